@@ -1,0 +1,33 @@
+# The two commands of the README: `make demo` and `make test`. Each builds .venv
+# first where it is missing, from PyPI wheels only (requirements.txt pins them).
+PYTHON ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.npc_ga-installed
+MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/pyproject.toml
+
+.PHONY: venv test demo bench colcon clean
+
+venv: $(STAMP)
+
+$(STAMP): requirements.txt setup.py setup.cfg $(MSG_SOURCES)
+	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/pip install --disable-pip-version-check -q -r requirements.txt
+	# The interface package builds against the wheels just installed (no isolation,
+	# so that CMake finds them); see docs/packaging.md.
+	rm -rf msg_defs/build
+	$(BIN)/pip install --disable-pip-version-check -q --no-build-isolation --no-deps --force-reinstall ./msg_defs
+	$(BIN)/pip install --disable-pip-version-check -q --no-build-isolation --no-deps -e .
+	touch $(STAMP)
+
+test: venv
+	$(BIN)/python -m pytest -q test
+
+demo: venv
+	$(BIN)/npc-ga evolve --config config/demo.yaml --workers 2
+
+bench: venv
+	for b in bench/*.py; do echo "== $$b"; $(BIN)/python $$b || exit 1; done
+
+clean:
+	rm -rf $(VENV) msg_defs/build build install log

@@ -1,0 +1,13 @@
+# Heartbeat of one worker (topic /npc_ga/workers), about once a second.
+
+string name                   # unique worker name (also its genome topic: /npc_ga/worker/<name>/genomes)
+string host                   # host name of the machine it runs on
+uint32 pid                    # process id on that host
+string run_id                 # run it is configured for, '' before a run description arrived
+string state                  # 'waiting' (no run), 'idle' or 'busy'
+uint32 capacity               # genomes it wants in flight at once
+uint32 queued                 # genomes received but not yet evaluated
+uint64 evaluated              # genomes evaluated since it started
+uint64 rejected               # bad or foreign messages rejected since it started
+float64 episodes_per_s        # recent throughput
+builtin_interfaces/Time stamp

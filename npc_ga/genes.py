@@ -1,0 +1,91 @@
+"""Gene value encoding and the random gene stream shared by the GA and the simulator.
+
+Both sides must draw the same genes bit for bit: the simulator appends genes to an
+individual that is still standing after its last gene (the paper's dynamic genome
+length), and the GA engine regenerates those appended genes from the same seed. So
+the one definition of how a random gene is drawn lives here, in numpy only.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Iterator
+
+import numpy as np
+
+from npc_ga.errors import ConfigError
+
+ENCODINGS = ("int", "float")
+GENE_DTYPE = np.float32  # integers in [-100, 100] are exact in float32, and messages carry float32
+
+
+@dataclass(frozen=True)
+class GeneSpec:
+    """Shape and value range of one gene: `bodies` x 3 values in [low, high].
+
+    With the integer encoding (the paper's "most frequent parameter" needs it)
+    values are whole numbers; they are still stored as float32.
+    """
+
+    bodies: int = 12
+    low: float = -100.0
+    high: float = 100.0
+    encoding: str = "int"
+
+    def __post_init__(self):
+        if not isinstance(self.bodies, int) or self.bodies < 1:
+            raise ConfigError("genome.bodies", self.bodies, "an integer >= 1")
+        if not (np.isfinite(self.low) and np.isfinite(self.high)) or self.low >= self.high:
+            raise ConfigError("genome.low/high", (self.low, self.high), "finite with low < high")
+        if self.encoding not in ENCODINGS:
+            raise ConfigError("genome.encoding", self.encoding, f"one of {ENCODINGS}")
+        if self.encoding == "int" and (self.low != int(self.low) or self.high != int(self.high)):
+            raise ConfigError("genome.low/high", (self.low, self.high), "whole numbers with encoding 'int'")
+
+    @property
+    def size(self) -> int:
+        """Values per gene (bodies x 3)."""
+        return self.bodies * 3
+
+    def draw(self, rng: np.random.Generator, count: int) -> np.ndarray:
+        """Draw `count` random genes as a (count, size) float32 array."""
+        if self.encoding == "int":
+            values = rng.integers(int(self.low), int(self.high), size=(count, self.size), endpoint=True)
+        else:
+            values = rng.uniform(self.low, self.high, size=(count, self.size))
+        return values.astype(GENE_DTYPE)
+
+    def growth_stream(self, seed: int) -> Iterator[np.ndarray]:
+        """Yield appended genes one at a time, each a (size,) float32 array.
+
+        Drawn gene by gene so that the simulator can stop at any point and the
+        engine can regenerate exactly the first k with `growth_genes`.
+        """
+        rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
+        while True:
+            yield self.draw(rng, 1)[0]
+
+    def growth_genes(self, seed: int, count: int) -> np.ndarray:
+        """Return the first `count` genes of `growth_stream(seed)` as (count, size)."""
+        stream = self.growth_stream(seed)
+        genes = [next(stream) for _ in range(count)]
+        return np.stack(genes) if genes else np.zeros((0, self.size), GENE_DTYPE)
+
+    def validate(self, genome, field: str = "genome") -> np.ndarray:
+        """Return `genome` as a (n, size) float32 array, or raise ConfigError naming the fault."""
+        arr = np.asarray(genome)
+        if arr.ndim == 3 and arr.shape[1:] == (self.bodies, 3):
+            arr = arr.reshape(arr.shape[0], self.size)
+        if arr.ndim != 2 or arr.shape[1] != self.size or arr.shape[0] < 1:
+            raise ConfigError(f"{field}.shape", tuple(arr.shape), f"(genes >= 1, {self.size}) or (genes, {self.bodies}, 3)")
+        if not np.issubdtype(arr.dtype, np.number):
+            raise ConfigError(f"{field}.dtype", str(arr.dtype), "a real number type")
+        arr = arr.astype(GENE_DTYPE, copy=False)
+        if not np.all(np.isfinite(arr)):
+            bad = np.argwhere(~np.isfinite(arr))[0]
+            raise ConfigError(f"{field}[{bad[0]},{bad[1]}]", float(arr[tuple(bad)]), "finite")
+        out = (arr < self.low) | (arr > self.high)
+        if out.any():
+            bad = np.argwhere(out)[0]
+            raise ConfigError(f"{field}[{bad[0]},{bad[1]}]", float(arr[tuple(bad)]), f"within [{self.low}, {self.high}]")
+        return arr

@@ -1,0 +1,34 @@
+"""ament_python package npc_ga (colcon builds it; pip installs it into the venv)."""
+
+from glob import glob
+
+from setuptools import find_packages, setup
+
+PACKAGE = "npc_ga"
+
+setup(
+    name=PACKAGE,
+    version="0.1.0",
+    packages=find_packages(include=["npc_ga", "npc_ga.*"]),
+    data_files=[
+        ("share/ament_index/resource_index/packages", [f"resource/{PACKAGE}"]),
+        (f"share/{PACKAGE}", ["package.xml"]),
+        (f"share/{PACKAGE}/config", glob("config/*.yaml")),
+        (f"share/{PACKAGE}/launch", glob("launch/*.py")),
+    ],
+    install_requires=["setuptools"],
+    zip_safe=True,
+    maintainer="npc_ga developers",
+    maintainer_email="dev@npc-ga.invalid",
+    description="Evolve walking for a DART-simulated biped NPC with a GA, distributed over ROS 2.",
+    license="Apache-2.0",
+    python_requires=">=3.11",
+    entry_points={
+        "console_scripts": [
+            "coordinator = npc_ga.nodes.coordinator:main",
+            "worker = npc_ga.nodes.worker:main",
+            "replay = npc_ga.nodes.replay:main",
+            "npc-ga = npc_ga.cli:main",
+        ],
+    },
+)
