@@ -1,0 +1,34 @@
+"""Start a coordinator and N workers (a full ROS 2 Jazzy install with launch_ros).
+
+    ros2 launch npc_ga evolve.launch.py workers:=4 config:=/path/to/config.yaml
+"""
+
+import os
+
+from ament_index_python.packages import get_package_share_directory
+from launch import LaunchDescription
+from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.substitutions import LaunchConfiguration
+from launch_ros.actions import Node
+
+
+def _nodes(context):
+    config = LaunchConfiguration("config").perform(context)
+    workers = int(LaunchConfiguration("workers").perform(context))
+    if workers < 1:
+        raise ValueError(f"workers={workers} is invalid: must be an integer >= 1")
+    nodes = [Node(package="npc_ga", executable="coordinator", name="npc_ga_coordinator",
+                  parameters=[config], output="screen")]
+    for i in range(workers):
+        nodes.append(Node(package="npc_ga", executable="worker", name=f"npc_ga_worker_{i + 1}",
+                          parameters=[{"worker_name": f"w{i + 1}"}], output="screen"))
+    return nodes
+
+
+def generate_launch_description():
+    default_config = os.path.join(get_package_share_directory("npc_ga"), "config", "demo.yaml")
+    return LaunchDescription([
+        DeclareLaunchArgument("config", default_value=default_config, description="run config YAML"),
+        DeclareLaunchArgument("workers", default_value="2", description="number of worker nodes"),
+        OpaqueFunction(function=_nodes),
+    ])

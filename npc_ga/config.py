@@ -1,0 +1,200 @@
+"""The whole run config: seed, genome encoding, simulator, GA and coordinator settings.
+
+One YAML file is both a ROS 2 parameter file (`--ros-args --params-file`) and the
+input of `npc-ga evolve --config`: its `ros__parameters` hold nested sections
+(`genome`, `sim`, `ga`, `coordinator`), which ROS flattens to dotted parameter
+names (`ga.population_size`). Whatever the source, the values go through
+`RunConfig.from_dict` once, which refuses a bad value with its name and range.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field, fields
+from pathlib import Path
+
+import yaml
+
+from npc_ga.errors import ConfigError
+from npc_ga.genes import ENCODINGS, GeneSpec
+
+STORAGES = ("mcap", "sqlite3")
+SECTIONS = ("seed", "genome", "sim", "ga", "coordinator")
+
+
+@dataclass(frozen=True)
+class CoordinatorConfig:
+    """How the coordinator dispatches, times out and records."""
+
+    in_flight_per_worker: int = 3  # genomes queued at a worker so it never waits on the network
+    heartbeat_period: float = 0.5  # s between WorkerStatus messages of a worker
+    worker_timeout: float = 3.0  # s without a heartbeat before a worker's genomes go elsewhere
+    eval_deadline: float = 60.0  # s one genome may stay unanswered before it is sent again
+    record: bool = True
+    bag_dir: str = "runs"  # each run writes <bag_dir>/<run_id> unless bag_path is given
+    bag_path: str = ""
+    storage: str = "mcap"
+    compression: str = ""  # '' or 'zstd'
+    initial_genome: str = ""  # genome file (npc-ga export) that seeds the first population
+    resume_bag: str = ""  # a bag whose run this one continues
+    publish_best: bool = True  # republish each generation's best genome for live watching
+    exit_when_done: bool = True
+
+    def __post_init__(self):
+        _check_int(self, "in_flight_per_worker", 1, 64)
+        for name in ("heartbeat_period", "worker_timeout", "eval_deadline"):
+            value = getattr(self, name)
+            if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.01 <= value <= 3600:
+                raise ConfigError(f"coordinator.{name}", value, "a number of seconds in [0.01, 3600]")
+        if self.worker_timeout <= self.heartbeat_period:
+            raise ConfigError("coordinator.worker_timeout", self.worker_timeout,
+                              f"greater than coordinator.heartbeat_period ({self.heartbeat_period})")
+        if self.storage not in STORAGES:
+            raise ConfigError("coordinator.storage", self.storage, f"one of {STORAGES}")
+        if self.compression not in ("", "zstd"):
+            raise ConfigError("coordinator.compression", self.compression, "'' or 'zstd'")
+        for name in ("record", "publish_best", "exit_when_done"):
+            if not isinstance(getattr(self, name), bool):
+                raise ConfigError(f"coordinator.{name}", getattr(self, name), "true or false")
+        for name in ("bag_dir", "bag_path", "initial_genome", "resume_bag"):
+            if not isinstance(getattr(self, name), str):
+                raise ConfigError(f"coordinator.{name}", getattr(self, name), "a path string")
+
+
+@dataclass(frozen=True)
+class RunConfig:
+    """Everything that defines a run; equal configs and seeds give identical runs."""
+
+    seed: int = 0
+    genome: GeneSpec = field(default_factory=GeneSpec)
+    sim: object = None  # npc_ga.sim.SimConfig; imported lazily so that ga-only users need no DART
+    ga: object = None  # npc_ga.ga.GAConfig
+    coordinator: CoordinatorConfig = field(default_factory=CoordinatorConfig)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "RunConfig":
+        """Build and validate a config from nested dicts (missing keys take defaults).
+
+        Raises:
+            ConfigError: naming the first unknown or invalid key.
+        """
+        from npc_ga.ga import GAConfig
+        from npc_ga.sim import SimConfig
+
+        if not isinstance(data, dict):
+            raise ConfigError("config", type(data).__name__, "a mapping of sections")
+        for key in data:
+            if key not in SECTIONS:
+                raise ConfigError(str(key), data[key], f"a known section, one of {SECTIONS}")
+        seed = data.get("seed", 0)
+        if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
+            raise ConfigError("seed", seed, "an integer in [0, 2**63)")
+        genome = _section(data, "genome", GeneSpec)
+        sim = SimConfig.from_dict(_mapping(data, "sim"))
+        ga = GAConfig.from_dict(_mapping(data, "ga"))
+        coordinator = _section(data, "coordinator", CoordinatorConfig)
+        return cls(seed=seed, genome=genome, sim=sim, ga=ga, coordinator=coordinator)
+
+    def to_dict(self) -> dict:
+        """Return the config as plain nested dicts (JSON- and YAML-safe)."""
+        return {
+            "seed": self.seed,
+            "genome": asdict(self.genome),
+            "sim": self.sim.to_dict(),
+            "ga": self.ga.to_dict(),
+            "coordinator": asdict(self.coordinator),
+        }
+
+    def to_json(self) -> str:
+        """Return the canonical JSON text carried by the RunDescription message."""
+        return json.dumps(self.to_dict(), sort_keys=True)
+
+    @classmethod
+    def from_json(cls, text: str) -> "RunConfig":
+        """Parse the JSON of a RunDescription; ConfigError if it is not valid."""
+        try:
+            data = json.loads(text)
+        except (TypeError, ValueError) as exc:
+            raise ConfigError("config_json", str(text)[:60], f"valid JSON ({exc})") from None
+        return cls.from_dict(data)
+
+    def replace_section(self, **changes) -> "RunConfig":
+        """Return a copy with some coordinator fields changed (used by the CLI)."""
+        data = self.to_dict()
+        data["coordinator"].update(changes)
+        return RunConfig.from_dict(data)
+
+
+def load_yaml(path) -> RunConfig:
+    """Read a config YAML in ROS 2 parameter-file form, or plain nested form.
+
+    Raises:
+        ConfigError: the file is missing, not YAML, or holds a bad value.
+    """
+    path = Path(path)
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError("config file", str(path), f"a readable file ({exc.strerror})") from None
+    try:
+        data = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        raise ConfigError("config file", str(path), f"valid YAML ({exc})") from None
+    return RunConfig.from_dict(ros_parameters(data, str(path)))
+
+
+def ros_parameters(data, source: str = "config") -> dict:
+    """Return the `ros__parameters` mapping of a parameter file, or `data` itself."""
+    if not isinstance(data, dict):
+        raise ConfigError(source, type(data).__name__, "a YAML mapping")
+    for node_params in data.values():
+        if isinstance(node_params, dict) and "ros__parameters" in node_params:
+            return node_params["ros__parameters"] or {}
+    return data
+
+
+def unflatten(params: dict) -> dict:
+    """Turn dotted ROS parameter names ({'ga.population_size': 10}) into nested dicts."""
+    nested: dict = {}
+    for name, value in params.items():
+        node = nested
+        parts = name.split(".")
+        for part in parts[:-1]:
+            node = node.setdefault(part, {})
+        node[parts[-1]] = value
+    return nested
+
+
+def _mapping(data: dict, name: str) -> dict:
+    value = data.get(name, {}) or {}
+    if not isinstance(value, dict):
+        raise ConfigError(name, value, "a mapping of keys to values")
+    return value
+
+
+def _section(data: dict, name: str, cls):
+    values = _mapping(data, name)
+    known = {f.name for f in fields(cls)}
+    for key in values:
+        if key not in known:
+            raise ConfigError(f"{name}.{key}", values[key], f"a known key, one of {sorted(known)}")
+    if cls is GeneSpec:
+        values = dict(values)
+        if "encoding" in values and values["encoding"] not in ENCODINGS:
+            raise ConfigError("genome.encoding", values["encoding"], f"one of {ENCODINGS}")
+        for key in ("low", "high"):
+            if key in values and not _is_number(values[key]):
+                raise ConfigError(f"genome.{key}", values[key], "a number")
+            if key in values:
+                values[key] = float(values[key])
+    return cls(**values)
+
+
+def _is_number(value) -> bool:
+    return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _check_int(obj, name: str, low: int, high: int) -> None:
+    value = getattr(obj, name)
+    if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
+        raise ConfigError(f"coordinator.{name}", value, f"an integer in [{low}, {high}]")

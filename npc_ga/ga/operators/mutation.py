@@ -1,0 +1,105 @@
+"""Mutation operators: each value changes independently with probability `rate`, and stays in range.
+
+Mutated positions are found by geometric gaps between successes rather than one
+uniform draw per value: the same Bernoulli(rate) process, but it costs
+O(rate * size) draws instead of O(size), which is what makes 10,000 genomes of
+200 genes cheap at the paper's rates.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from npc_ga.genes import GENE_DTYPE, GeneSpec
+
+
+def bernoulli_positions(size: int, rate: float, rng: np.random.Generator) -> np.ndarray:
+    """Return the sorted flat positions hit by independent Bernoulli(rate) trials over `size` values.
+
+    Args:
+        size: number of values.
+        rate: per-value probability in [0, 1].
+        rng: the generator to draw from.
+
+    Returns:
+        int64 positions in [0, size), increasing.
+    """
+    if size <= 0 or rate <= 0.0:
+        return np.zeros(0, dtype=np.int64)
+    if rate >= 1.0:
+        return np.arange(size, dtype=np.int64)
+    expected = size * rate
+    chunk = int(expected + 6.0 * np.sqrt(expected) + 16)
+    found = []
+    last = -1
+    while True:
+        pos = np.cumsum(rng.geometric(rate, size=chunk)) + last
+        found.append(pos)
+        last = int(pos[-1])
+        if last >= size - 1:
+            break
+    pos = np.concatenate(found)
+    return pos[pos < size]
+
+
+def _prepare(values: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+    values = np.asarray(values, dtype=GENE_DTYPE)
+    if out is None:
+        return values.copy()
+    if out.shape != values.shape or out.dtype != GENE_DTYPE or not out.flags.c_contiguous:
+        raise ValueError("out must be a C-contiguous float32 array of the same shape as values")
+    if out is not values:
+        out[...] = values
+    return out
+
+
+def mut_reset(values: np.ndarray, rate: float, rng: np.random.Generator, spec: GeneSpec,
+              *, out: np.ndarray | None = None) -> np.ndarray:
+    """Replace each value, with probability rate, by a fresh uniform draw in [low, high].
+
+    The fresh value may equal the old one (probability 1/201 with the paper's integer range).
+
+    Args:
+        values: float32 array of gene values, any shape.
+        rate: per-value mutation probability.
+        rng: the generator to draw from.
+        spec: value range and encoding.
+        out: optional array to write into (may be `values` itself to mutate in place);
+            by default a new array is returned and `values` is untouched.
+
+    Returns:
+        The mutated array (`out` when given).
+    """
+    result = _prepare(values, out)
+    flat = result.reshape(-1)
+    pos = bernoulli_positions(flat.size, rate, rng)
+    if spec.encoding == "int":
+        flat[pos] = rng.integers(int(spec.low), int(spec.high), size=pos.size, endpoint=True)
+    else:
+        flat[pos] = rng.uniform(spec.low, spec.high, size=pos.size)
+    return result
+
+
+def mut_gaussian(values: np.ndarray, rate: float, rng: np.random.Generator, spec: GeneSpec,
+                 *, sigma: float = 10.0, out: np.ndarray | None = None) -> np.ndarray:
+    """Add N(0, sigma) noise to each value with probability rate, rounded for 'int', clipped to range.
+
+    Args:
+        values: float32 array of gene values, any shape.
+        rate: per-value mutation probability.
+        rng: the generator to draw from.
+        spec: value range and encoding.
+        sigma: standard deviation of the noise, in value units.
+        out: optional array to write into (may be `values` itself); by default a new array.
+
+    Returns:
+        The mutated array (`out` when given).
+    """
+    result = _prepare(values, out)
+    flat = result.reshape(-1)
+    pos = bernoulli_positions(flat.size, rate, rng)
+    moved = flat[pos].astype(np.float64) + rng.normal(0.0, sigma, size=pos.size)
+    if spec.encoding == "int":
+        moved = np.rint(moved)
+    flat[pos] = np.clip(moved, spec.low, spec.high)
+    return result

@@ -1,0 +1,98 @@
+"""Per-generation statistics: fitness summary, diversity, genome lengths and lineage."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from npc_ga.genes import GeneSpec
+from npc_ga.ga.population import Population, positions
+
+
+@dataclass(frozen=True)
+class GenerationStats:
+    """Summary of one evaluated generation, plus the lineage of the children bred from it.
+
+    Fitness figures ignore failed (NaN) evaluations; they are NaN only when every
+    evaluation failed. `lineage[k]` is (parents, operator) of child k of the next
+    generation; parents index this generation.
+    """
+
+    generation: int
+    best: float
+    mean: float
+    median: float
+    worst: float
+    best_index: int
+    diversity: float
+    genes_min: int
+    genes_mean: float
+    genes_max: int
+    evaluations: int
+    lineage: tuple[tuple[tuple[int, ...], str], ...] = ()
+    failed: int = 0
+    best_ever: float = math.nan
+    selected: tuple[int, ...] = field(default=())
+
+    def to_dict(self) -> dict[str, Any]:
+        """Return plain JSON-able data (NaN stays a float NaN; lineage as a list of dicts)."""
+        return {
+            "generation": self.generation, "best": self.best, "mean": self.mean, "median": self.median,
+            "worst": self.worst, "best_index": self.best_index, "diversity": self.diversity,
+            "genes_min": self.genes_min, "genes_mean": self.genes_mean, "genes_max": self.genes_max,
+            "evaluations": self.evaluations, "failed": self.failed, "best_ever": self.best_ever,
+            "selected": list(self.selected),
+            "lineage": [{"index": i, "parents": list(p), "operator": op} for i, (p, op) in enumerate(self.lineage)],
+        }
+
+
+def fitness_summary(fitness: np.ndarray) -> tuple[float, float, float, float, int]:
+    """Return (best, mean, median, worst, best_index) over the finite values; NaNs and -1 if none."""
+    ok = np.isfinite(fitness)
+    if not ok.any():
+        return math.nan, math.nan, math.nan, math.nan, -1
+    vals = fitness[ok]
+    best_index = int(np.flatnonzero(ok)[np.argmax(vals)])
+    return float(vals.max()), float(vals.mean()), float(np.median(vals)), float(vals.min()), best_index
+
+
+def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
+    """Return the mean per-value standard deviation across genomes, as a fraction of the value range.
+
+    Values are aligned by time step; a position counts when at least two genomes
+    have it. Estimated on `sample` evenly spaced individuals (exact when the
+    population is no larger): the full figure would cost as much as breeding.
+
+    Args:
+        pop: the population.
+        spec: value range.
+        sample: most individuals to look at.
+
+    Returns:
+        0 for identical genomes; about 0.29 for uniform random ones.
+    """
+    n = pop.count
+    idx = np.unique(np.linspace(0, n - 1, min(n, sample)).astype(np.int64))
+    if idx.size < 2:
+        return 0.0
+    span = spec.high - spec.low
+    uniform = pop.uniform_length
+    if uniform is not None:
+        vals = pop.genes.reshape(n, -1)[idx].astype(np.float64)
+        return float(vals.std(axis=0).mean() / span)
+    lengths = pop.lengths[idx]
+    t, owner = positions(lengths)
+    rows = pop.starts[idx][owner] + t
+    vals = pop.genes[rows].astype(np.float64)
+    count = np.bincount(t, minlength=int(lengths.max())).astype(np.float64)
+    s1 = np.zeros((count.size, spec.size))
+    s2 = np.zeros((count.size, spec.size))
+    np.add.at(s1, t, vals)
+    np.add.at(s2, t, vals * vals)
+    ok = count >= 2
+    c = count[ok][:, None]
+    var = np.maximum(s2[ok] / c - (s1[ok] / c) ** 2, 0.0)
+    return float(np.sqrt(var).mean() / span)

@@ -1,0 +1,131 @@
+"""Start a coordinator and N workers as separate ROS 2 processes, and stop them all.
+
+Used by `npc-ga evolve` and by the system tests. Each node is its own Python
+process talking over DDS, exactly as under `ros2 run`; the launcher only sets the
+environment (a domain of the run's own, discovery kept on this machine unless
+asked otherwise) and owns the process ids it started.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+# Fast DDS maps a domain id to UDP ports; ids above 232 overflow the port range.
+DOMAIN_ID_RANGE = (100, 232)
+
+
+def ros_env(domain_id: int, localhost_only: bool = True, base: dict | None = None) -> dict:
+    """Return an environment for ROS processes of one run."""
+    env = dict(os.environ if base is None else base)
+    env["ROS_DOMAIN_ID"] = str(int(domain_id))
+    if localhost_only:
+        env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    else:
+        env.pop("ROS_AUTOMATIC_DISCOVERY_RANGE", None)
+    env.setdefault("PYTHONUNBUFFERED", "1")
+    return env
+
+
+def pick_domain_id() -> int:
+    """Return a domain id for a new run (random, so that parallel runs rarely meet)."""
+    return random.SystemRandom().randint(*DOMAIN_ID_RANGE)
+
+
+def coordinator_command(config_path, overrides: dict | None = None) -> list[str]:
+    """Return the argv that starts a coordinator with a parameter file and overrides."""
+    cmd = [sys.executable, "-m", "npc_ga.nodes.coordinator", "--ros-args"]
+    if config_path:
+        cmd += ["--params-file", str(config_path)]
+    for name, value in (overrides or {}).items():
+        cmd += ["-p", f"{name}:={_param_text(value)}"]
+    return cmd
+
+
+def worker_command(name: str, capacity: int | None = None) -> list[str]:
+    """Return the argv that starts one worker named `name`."""
+    cmd = [sys.executable, "-m", "npc_ga.nodes.worker", "--ros-args", "-p", f"worker_name:={name}"]
+    if capacity is not None:
+        cmd += ["-p", f"capacity:={int(capacity)}"]
+    return cmd
+
+
+def _param_text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        # A quoted YAML string, so that '' or digits stay strings.
+        return "'" + value.replace("'", "''") + "'"
+    return str(value)
+
+
+@dataclass
+class RunProcesses:
+    """The processes of one run, each in its own process group."""
+
+    env: dict
+    log_dir: Path
+    coordinator: subprocess.Popen | None = None
+    workers: dict = field(default_factory=dict)  # name -> Popen
+
+    def start_coordinator(self, config_path, overrides: dict | None = None) -> subprocess.Popen:
+        """Start the coordinator; its output goes to log_dir/coordinator.log."""
+        self.coordinator = self._spawn("coordinator", coordinator_command(config_path, overrides))
+        return self.coordinator
+
+    def start_worker(self, name: str, capacity: int | None = None) -> subprocess.Popen:
+        """Start one worker; its output goes to log_dir/<name>.log."""
+        proc = self._spawn(name, worker_command(name, capacity))
+        self.workers[name] = proc
+        return proc
+
+    def _spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        log = open(self.log_dir / f"{name}.log", "ab")
+        try:
+            return subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                    stdin=subprocess.DEVNULL, start_new_session=True)
+        finally:
+            log.close()
+
+    def kill_worker(self, name: str, sig: int = signal.SIGKILL) -> None:
+        """Send `sig` to one worker (SIGKILL stands for a crash)."""
+        proc = self.workers[name]
+        if proc.poll() is None:
+            os.killpg(proc.pid, sig)
+        proc.wait(timeout=10)
+
+    def all(self) -> list[subprocess.Popen]:
+        """Return every process started, coordinator first."""
+        procs = [self.coordinator] if self.coordinator else []
+        return procs + list(self.workers.values())
+
+    def stop(self, timeout: float = 5.0) -> None:
+        """Stop every process: SIGINT, then SIGTERM, then SIGKILL."""
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            live = [p for p in self.all() if p.poll() is None]
+            if not live:
+                return
+            for proc in live:
+                try:
+                    os.killpg(proc.pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + timeout
+            for proc in live:
+                try:
+                    proc.wait(timeout=max(0.0, deadline - time.monotonic()))
+                except subprocess.TimeoutExpired:
+                    pass
+
+    def __enter__(self) -> "RunProcesses":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.stop()

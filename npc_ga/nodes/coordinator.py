@@ -1,0 +1,276 @@
+"""Coordinator node: owns the GA engine; asks, dispatches, collects, tells, records.
+
+One generation: the engine proposes genomes (ask); each goes to one worker, a
+few in flight per worker (Dispatcher); evaluations are collected by individual
+index, so their arrival order changes nothing; then the engine updates (tell),
+the summary is published and the whole generation is written to the bag.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+import uuid
+from pathlib import Path
+
+import numpy as np
+import rclpy
+from builtin_interfaces.msg import Time
+from npc_ga_msgs.msg import (Evaluation, GenerationSummary, Genome,
+                             RunDescription, WorkerStatus)
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+from rclpy.serialization import deserialize_message, serialize_message
+from rclpy.task import Future
+
+import npc_ga
+from npc_ga.config import RunConfig, unflatten
+from npc_ga.errors import ConfigError
+from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
+from npc_ga.nodes.messages import (check_evaluation, genome_msg,
+                                   summary_msg)
+from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, RESULTS_QOS, RUN_QOS,
+                              STATUS_QOS, TOPIC_BEST, TOPIC_EVALUATIONS,
+                              TOPIC_GENERATIONS, TOPIC_GENOMES, TOPIC_RUN,
+                              TOPIC_WORKERS, worker_genome_topic)
+
+NON_CONFIG_PARAMETERS = ("use_sim_time", "run_id", "start_type_description_service")
+
+
+def stamp_now() -> Time:
+    """Return the wall clock as a builtin_interfaces/Time."""
+    now = time.time_ns()
+    return Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
+
+
+class CoordinatorNode(Node):
+    """Runs one evolution over whatever workers announce themselves."""
+
+    def __init__(self):
+        super().__init__("npc_ga_coordinator", automatically_declare_parameters_from_overrides=True)
+        params = {name: self.get_parameter(name).value for name in self._parameters
+                  if name not in NON_CONFIG_PARAMETERS}
+        self.config = RunConfig.from_dict(unflatten(params))
+        run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
+        self.run_id = str(run_id or uuid.uuid4().hex[:12])
+        coord = self.config.coordinator
+        self.dispatcher = Dispatcher(coord.in_flight_per_worker, coord.worker_timeout, coord.eval_deadline)
+        self.parent_run_id = ""
+        self.engine, self.history = self._make_engine()
+        self.start_generation = self.engine.generation
+        self.elapsed = sum(s["wall_time"] for s in self.history)
+        self.bag = self._open_bag()
+        self.finished = Future()
+        self.stop_reason = ""
+
+        self.run_pub = self.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
+        self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
+        self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
+        self.genome_pubs: dict = {}
+        self.create_subscription(Evaluation, TOPIC_EVALUATIONS, self.on_evaluation, RESULTS_QOS, raw=True)
+        self.create_subscription(WorkerStatus, TOPIC_WORKERS, self.on_status, STATUS_QOS)
+
+        self.publish_run()
+        self._begin_generation()
+        self.create_timer(0.1, self.on_tick)
+        self._last_wait_log = time.monotonic()
+
+    # -- set-up -----------------------------------------------------------
+    def _make_engine(self):
+        from npc_ga.ga import Engine
+
+        coord = self.config.coordinator
+        if coord.resume_bag:
+            from npc_ga.resume import rebuild_engine
+
+            engine, history, parent = rebuild_engine(coord.resume_bag, self.config)
+            self.parent_run_id = parent
+            self.get_logger().info(
+                f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
+            return engine, history
+        initial = None
+        if coord.initial_genome:
+            from npc_ga.record.genome_file import load_genome
+
+            initial, _meta = load_genome(coord.initial_genome)
+        return Engine(self.config.ga, self.config.genome, seed=self.config.seed, initial=initial), []
+
+    def _open_bag(self):
+        coord = self.config.coordinator
+        if not coord.record:
+            return None
+        from npc_ga.record import BagWriter
+
+        path = Path(coord.bag_path or os.path.join(coord.bag_dir, self.run_id))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        self.bag_path = str(path)
+        self.get_logger().info(f"recording to {path}")
+        return BagWriter(path, storage=coord.storage, compression=coord.compression or None)
+
+    def publish_run(self) -> None:
+        """Latch the run description, and record it first in the bag."""
+        msg = RunDescription()
+        msg.run_id = self.run_id
+        msg.seed = self.config.seed
+        msg.config_json = self.config.to_json()
+        msg.parent_run_id = self.parent_run_id
+        msg.start_generation = self.start_generation
+        msg.body_count = self.config.genome.bodies
+        msg.gene_size = self.config.genome.size
+        msg.npc_ga_version = npc_ga.__version__
+        msg.stamp = stamp_now()
+        data = serialize_message(msg)
+        self.run_pub.publish(msg)
+        if self.bag is not None:
+            self.bag.write(TOPIC_RUN, data, time.time_ns())
+            self.bag.end_generation()
+
+    # -- one generation ---------------------------------------------------
+    def _begin_generation(self) -> None:
+        self.candidates = self.engine.ask()
+        self.generation = self.engine.generation
+        count = len(self.candidates)
+        self.dispatcher.start_generation(self.generation, count)
+        self.evaluations: list = [None] * count  # (Evaluation, bytes) of the accepted answer
+        self.sent: dict = {}  # (individual, worker, attempt) -> serialized Genome
+        self.gen_started = None
+
+    def on_status(self, msg: WorkerStatus) -> None:
+        """Track a worker; create its genome publisher; send it work when ready."""
+        if msg.run_id != self.run_id:
+            return  # still configuring, or serving another run
+        self.dispatcher.heartbeat(msg.name, msg.capacity, time.monotonic())
+        pub = self.genome_pubs.get(msg.name)
+        if pub is None:
+            pub = self.genome_pubs[msg.name] = self.create_publisher(
+                Genome, worker_genome_topic(msg.name), GENOME_QOS)
+        # Volatile samples published before the subscription matches are lost.
+        self.dispatcher.set_ready(msg.name, pub.get_subscription_count() > 0)
+        self.dispatch()
+
+    def dispatch(self) -> None:
+        """Send genomes to free worker slots."""
+        if self.finished.done():
+            return
+        now = time.monotonic()
+        for a in self.dispatcher.assign(now):
+            if self.gen_started is None:
+                self.gen_started = now
+            msg = genome_msg(self.run_id, self.generation, self.candidates[a.individual], a.worker, a.attempt)
+            data = serialize_message(msg)
+            self.sent[(a.individual, a.worker, a.attempt)] = data
+            self.genome_pubs[a.worker].publish(msg)
+
+    def on_evaluation(self, data: bytes) -> None:
+        """Collect one evaluation; drop foreign, stale, duplicate and malformed ones."""
+        try:
+            msg = deserialize_message(data, Evaluation)
+            if msg.run_id != self.run_id:
+                return  # another run shares the domain: not ours to count
+            check_evaluation(msg)
+        except (ConfigError, Exception) as exc:  # noqa: BLE001 - a bad message must not kill the node
+            self.dispatcher.dropped += 1
+            self.get_logger().warning(f"dropped malformed evaluation: {exc}")
+            return
+        verdict = self.dispatcher.accept(msg.generation, msg.individual, msg.worker, msg.attempt)
+        if verdict != ACCEPTED:
+            self.get_logger().debug(
+                f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} from {msg.worker}")
+            return
+        self.evaluations[msg.individual] = (msg, data)
+        if self.dispatcher.done:
+            self._finish_generation()
+        else:
+            self.dispatch()
+
+    def on_tick(self) -> None:
+        """Re-send the genomes of silent workers; nudge dispatch; report waiting."""
+        if self.finished.done():
+            return
+        now = time.monotonic()
+        requeued = self.dispatcher.expire(now)
+        if requeued:
+            self.get_logger().warning(f"re-sending {len(requeued)} genomes of silent workers")
+        for name in list(self.dispatcher.workers):
+            pub = self.genome_pubs.get(name)
+            self.dispatcher.set_ready(name, pub is not None and pub.get_subscription_count() > 0)
+        self.dispatch()
+        if not self.dispatcher.alive(now) and now - self._last_wait_log > 10:
+            self._last_wait_log = now
+            self.get_logger().info("waiting for workers")
+
+    def _finish_generation(self) -> None:
+        wall = time.monotonic() - (self.gen_started or time.monotonic())
+        self.elapsed += wall
+        evals = [e for e, _ in self.evaluations]
+        fitness = np.array([e.fitness for e in evals], dtype=np.float64)
+        appended = [int(e.genes_appended) for e in evals]
+        stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
+        self.stop_reason = self.engine.stop_reason or ""
+        best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
+        summary = summary_msg(
+            self.run_id, stats, best_eval, resent=self.dispatcher.resent, dropped=self.dispatcher.dropped,
+            workers_alive=len(self.dispatcher.alive(time.monotonic())), wall_time=wall,
+            evaluations=len(evals), stop_reason=self.stop_reason)
+        self._record(summary)
+        self.summary_pub.publish(summary)
+        if self.config.coordinator.publish_best and best_eval is not None:
+            self.best_pub.publish(deserialize_message(
+                self.sent[(best_eval.individual, best_eval.worker, best_eval.attempt)], Genome))
+        self.get_logger().info(
+            f"generation {stats.generation}: best {stats.best:.3f} mean {stats.mean:.3f} "
+            f"({len(evals) / wall if wall > 0 else 0:.1f} evals/s)")
+        if self.stop_reason:
+            self.get_logger().info(f"stopped: {self.stop_reason}")
+            self.close()
+            self.finished.set_result(self.stop_reason)
+            return
+        self._begin_generation()
+        self.dispatch()
+
+    def _record(self, summary: GenerationSummary) -> None:
+        if self.bag is None:
+            return
+        now = time.time_ns()
+        for individual, (msg, data) in enumerate(self.evaluations):
+            self.bag.write(TOPIC_GENOMES, self.sent[(individual, msg.worker, msg.attempt)], now)
+        for msg, data in self.evaluations:
+            self.bag.write(TOPIC_EVALUATIONS, data, now)
+        self.bag.write(TOPIC_GENERATIONS, serialize_message(summary), now)
+        self.bag.end_generation()
+
+    def close(self) -> None:
+        """Close the bag (idempotent)."""
+        if self.bag is not None:
+            self.bag.close()
+            self.bag = None
+
+
+def main(args=None) -> int:
+    """Run the coordinator until the run stops, Ctrl-C or shutdown."""
+    node = None
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = CoordinatorNode()
+            except ConfigError as exc:
+                print(f"npc_ga coordinator: bad parameter: {exc}", flush=True)
+                return 2
+            except ValueError as exc:  # BagError and friends from resume / initial genome
+                print(f"npc_ga coordinator: {exc}", flush=True)
+                return 2
+            rclpy.spin_until_future_complete(node, node.finished)
+            # Let reliable DDS deliver the last summary before the process goes.
+            deadline = time.monotonic() + 0.5
+            while time.monotonic() < deadline:
+                rclpy.spin_once(node, timeout_sec=0.05)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

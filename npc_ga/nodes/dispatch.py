@@ -1,0 +1,168 @@
+"""Which genome goes to which worker: flow control, liveness and re-sends (no ROS here).
+
+The coordinator node owns one Dispatcher and feeds it heartbeats, results and the
+clock; the Dispatcher answers with assignments. Keeping this free of rclpy makes
+the rules (a few genomes in flight per worker, re-send when a worker goes silent,
+drop duplicates and stale answers) testable without a ROS graph.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+ACCEPTED = "accepted"
+STALE = "stale"  # another generation
+DUPLICATE = "duplicate"  # that individual already has a result
+UNASSIGNED = "unassigned"  # no such (individual, worker, attempt) was ever sent
+OUT_OF_RANGE = "out_of_range"
+
+
+@dataclass
+class WorkerSlot:
+    """What the coordinator knows of one worker."""
+
+    name: str
+    capacity: int
+    last_seen: float
+    ready: bool = False  # its genome topic is matched, so sends are not lost
+    in_flight: dict = field(default_factory=dict)  # individual -> (attempt, sent_at)
+
+
+@dataclass(frozen=True)
+class Assignment:
+    """Send individual `individual` to `worker` as attempt number `attempt`."""
+
+    individual: int
+    worker: str
+    attempt: int
+
+
+class Dispatcher:
+    """Assigns the individuals of one generation at a time to live workers."""
+
+    def __init__(self, in_flight_per_worker: int, worker_timeout: float, eval_deadline: float):
+        self.in_flight_per_worker = in_flight_per_worker
+        self.worker_timeout = worker_timeout
+        self.eval_deadline = eval_deadline
+        self.workers: dict[str, WorkerSlot] = {}
+        self.generation = -1
+        self._pending: list[int] = []
+        self._done: set[int] = set()
+        self._count = 0
+        self._attempts: dict[int, int] = {}
+        self._issued: set[tuple[int, str, int]] = set()
+        self.resent = 0
+        self.dropped = 0
+
+    def start_generation(self, generation: int, count: int) -> None:
+        """Forget the last generation and queue individuals 0..count-1."""
+        self.generation = generation
+        self._count = count
+        self._pending = list(range(count))
+        self._done = set()
+        self._attempts = {}
+        self._issued = set()
+        self.resent = 0
+        self.dropped = 0
+        for slot in self.workers.values():
+            slot.in_flight.clear()
+
+    @property
+    def done(self) -> bool:
+        """Return whether every individual of the generation has a result."""
+        return self._count > 0 and len(self._done) == self._count
+
+    @property
+    def results(self) -> int:
+        """Return how many individuals of the generation have a result."""
+        return len(self._done)
+
+    def heartbeat(self, name: str, capacity: int, now: float) -> WorkerSlot:
+        """Note that worker `name` is alive and wants `capacity` genomes in flight."""
+        slot = self.workers.get(name)
+        if slot is None:
+            slot = self.workers[name] = WorkerSlot(name, capacity, now)
+        slot.capacity = max(1, int(capacity))
+        slot.last_seen = now
+        return slot
+
+    def set_ready(self, name: str, ready: bool) -> None:
+        """Mark whether sends to worker `name` can be delivered now."""
+        if name in self.workers:
+            self.workers[name].ready = ready
+
+    def alive(self, now: float) -> list[str]:
+        """Return the names of workers heard from within the timeout."""
+        return [n for n, s in self.workers.items() if now - s.last_seen <= self.worker_timeout]
+
+    def expire(self, now: float) -> list[int]:
+        """Requeue the genomes of silent workers and of overdue answers; return them."""
+        requeued = []
+        for name in list(self.workers):
+            slot = self.workers[name]
+            silent = now - slot.last_seen > self.worker_timeout
+            for individual, (_attempt, sent_at) in list(slot.in_flight.items()):
+                if silent or now - sent_at > self.eval_deadline:
+                    del slot.in_flight[individual]
+                    if individual not in self._done:
+                        requeued.append(individual)
+            if silent:
+                del self.workers[name]
+        if requeued:
+            self.resent += len(requeued)
+            # Lowest index first keeps the send order independent of timing.
+            self._pending = sorted(set(self._pending) | set(requeued))
+        return requeued
+
+    def assign(self, now: float) -> list[Assignment]:
+        """Fill the free in-flight slots of ready live workers from the queue."""
+        out = []
+        slots = [s for s in self.workers.values()
+                 if s.ready and now - s.last_seen <= self.worker_timeout]
+        limit = {s.name: min(s.capacity, self.in_flight_per_worker) for s in slots}
+        # Round robin, so that a generation is spread over all workers at once.
+        while self._pending and slots:
+            progressed = False
+            for slot in slots:
+                if not self._pending:
+                    break
+                if len(slot.in_flight) >= limit[slot.name]:
+                    continue
+                individual = self._pending.pop(0)
+                attempt = self._attempts.get(individual, -1) + 1
+                self._attempts[individual] = attempt
+                self._issued.add((individual, slot.name, attempt))
+                slot.in_flight[individual] = (attempt, now)
+                out.append(Assignment(individual, slot.name, attempt))
+                progressed = True
+            if not progressed:
+                break
+        return out
+
+    def accept(self, generation: int, individual: int, worker: str, attempt: int) -> str:
+        """Judge one result: ACCEPTED, or why it is dropped."""
+        verdict = self._judge(generation, individual, worker, attempt)
+        if verdict != ACCEPTED:
+            self.dropped += 1
+            return verdict
+        self._done.add(individual)
+        slot = self.workers.get(worker)
+        if slot is not None:
+            slot.in_flight.pop(individual, None)
+        # The same individual may still be in flight elsewhere after a re-send.
+        for other in self.workers.values():
+            other.in_flight.pop(individual, None)
+        if individual in self._pending:
+            self._pending.remove(individual)
+        return ACCEPTED
+
+    def _judge(self, generation: int, individual: int, worker: str, attempt: int) -> str:
+        if generation != self.generation:
+            return STALE
+        if not 0 <= individual < self._count:
+            return OUT_OF_RANGE
+        if individual in self._done:
+            return DUPLICATE
+        if (individual, worker, attempt) not in self._issued:
+            return UNASSIGNED
+        return ACCEPTED

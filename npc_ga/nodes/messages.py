@@ -1,0 +1,119 @@
+"""Conversions between npc_ga_msgs messages and the core's arrays and results.
+
+Validation of what arrives on a topic lives here too: a message is checked field
+by field, and a bad one raises ConfigError naming the field, never a crash in a
+callback.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+
+import numpy as np
+from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
+
+from npc_ga.errors import ConfigError
+from npc_ga.genes import GeneSpec
+
+UINT64_MAX = 2**64 - 1
+
+
+def genome_msg(run_id: str, generation: int, candidate, worker: str, attempt: int) -> Genome:
+    """Return the Genome message that sends `candidate` to `worker`."""
+    genome = np.ascontiguousarray(candidate.genome, dtype=np.float32)
+    msg = Genome()
+    msg.run_id = run_id
+    msg.generation = int(generation)
+    msg.individual = int(candidate.index)
+    msg.worker = worker
+    msg.attempt = int(attempt)
+    msg.gene_count = int(genome.shape[0])
+    msg.body_count = int(genome.shape[1] // 3)
+    msg.growth_seed = int(candidate.growth_seed) & UINT64_MAX
+    # array.array from raw bytes costs microseconds; assigning an ndarray costs ~0.5 ms.
+    msg.forces = array.array("f", genome.tobytes())
+    msg.parents = array.array("i", [int(p) for p in candidate.parents])
+    msg.origin = str(candidate.operator)
+    return msg
+
+
+def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
+    """Return the (gene_count, size) genome carried by `msg`, validated against `spec`.
+
+    Raises:
+        ConfigError: naming the field that is inconsistent or out of range.
+    """
+    if msg.body_count != spec.bodies:
+        raise ConfigError("Genome.body_count", msg.body_count, f"{spec.bodies} (the run's body count)")
+    if not 1 <= msg.gene_count <= max_genes:
+        raise ConfigError("Genome.gene_count", msg.gene_count, f"in [1, {max_genes}]")
+    expected = msg.gene_count * spec.size
+    forces = np.frombuffer(msg.forces, dtype=np.float32) if len(msg.forces) else np.zeros(0, np.float32)
+    if forces.size != expected:
+        raise ConfigError("Genome.forces", f"{forces.size} values",
+                          f"gene_count*body_count*3 = {expected} values")
+    return spec.validate(forces.reshape(msg.gene_count, spec.size), field="Genome.forces")
+
+
+def evaluation_msg(genome: Genome, worker: str, result) -> Evaluation:
+    """Return the Evaluation message of `result` for the genome message it answers."""
+    msg = Evaluation()
+    msg.run_id = genome.run_id
+    msg.generation = genome.generation
+    msg.individual = genome.individual
+    msg.worker = worker
+    msg.attempt = genome.attempt
+    msg.fitness = float(result.fitness)
+    msg.distance = float(result.distance)
+    msg.steps = int(result.steps)
+    msg.genes_appended = int(result.genes_appended)
+    msg.end_reason = str(getattr(result.end_reason, "value", result.end_reason))
+    msg.sim_time = float(result.sim_time)
+    msg.wall_time = float(result.wall_time)
+    return msg
+
+
+def check_evaluation(msg: Evaluation) -> None:
+    """Refuse an Evaluation whose numbers cannot come from a real episode.
+
+    A NaN fitness is allowed: a failed episode is data and ranks last.
+
+    Raises:
+        ConfigError: naming the bad field.
+    """
+    for name in ("fitness", "distance"):
+        value = getattr(msg, name)
+        if math.isinf(value) or (not math.isnan(value) and value < 0):
+            raise ConfigError(f"Evaluation.{name}", value, "finite and >= 0, or NaN for a failed episode")
+    for name in ("sim_time", "wall_time"):
+        value = getattr(msg, name)
+        if not math.isfinite(value) or value < 0:
+            raise ConfigError(f"Evaluation.{name}", value, "finite and >= 0")
+
+
+def summary_msg(run_id: str, stats, best_eval, *, resent: int, dropped: int, workers_alive: int,
+                wall_time: float, evaluations: int, stop_reason: str) -> GenerationSummary:
+    """Return the GenerationSummary message of one finished generation."""
+    msg = GenerationSummary()
+    msg.run_id = run_id
+    msg.generation = int(stats.generation)
+    msg.best_fitness = float(stats.best)
+    msg.mean_fitness = float(stats.mean)
+    msg.median_fitness = float(stats.median)
+    msg.worst_fitness = float(stats.worst)
+    msg.best_individual = int(stats.best_index)
+    msg.best_distance = float(best_eval.distance) if best_eval is not None else 0.0
+    msg.best_steps = int(best_eval.steps) if best_eval is not None else 0
+    msg.diversity = float(stats.diversity)
+    msg.genes_mean = float(stats.genes_mean)
+    msg.genes_min = int(stats.genes_min)
+    msg.genes_max = int(stats.genes_max)
+    msg.evaluations_total = int(stats.evaluations)
+    msg.resent = int(resent)
+    msg.dropped = int(dropped)
+    msg.workers_alive = int(workers_alive)
+    msg.wall_time = float(wall_time)
+    msg.evaluations_per_s = float(evaluations / wall_time) if wall_time > 0 else 0.0
+    msg.stop_reason = stop_reason or ""
+    return msg

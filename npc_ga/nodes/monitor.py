@@ -1,0 +1,124 @@
+"""Watch a live run without ros2cli: progress, the graph, and readable topic echo."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import rclpy
+from npc_ga_msgs.msg import (Evaluation, GenerationSummary, Genome,
+                             RunDescription, WorkerStatus)
+from rclpy.node import Node
+
+from npc_ga.nodes.qos import (BEST_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
+                              TOPIC_BEST, TOPIC_EVALUATIONS, TOPIC_GENERATIONS,
+                              TOPIC_RUN, TOPIC_WORKERS)
+
+ECHO_TYPES = {
+    TOPIC_RUN: (RunDescription, RUN_QOS),
+    TOPIC_GENERATIONS: (GenerationSummary, RESULTS_QOS),
+    TOPIC_EVALUATIONS: (Evaluation, RESULTS_QOS),
+    TOPIC_WORKERS: (WorkerStatus, STATUS_QOS),
+    TOPIC_BEST: (Genome, BEST_QOS),
+}
+
+
+class ProgressNode(Node):
+    """Follows generation summaries and worker heartbeats of a run."""
+
+    def __init__(self):
+        super().__init__("npc_ga_progress")
+        self.summaries: list = []
+        self.workers: dict = {}  # name -> last heartbeat time
+        self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self._on_summary, RESULTS_QOS)
+        self.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
+
+    def _on_summary(self, msg: GenerationSummary) -> None:
+        self.summaries.append(msg)
+
+    def _on_status(self, msg: WorkerStatus) -> None:
+        self.workers[msg.name] = time.monotonic()
+
+    def workers_alive(self, timeout: float = 3.0) -> int:
+        """Return how many workers sent a heartbeat within `timeout` seconds."""
+        now = time.monotonic()
+        return sum(1 for t in self.workers.values() if now - t <= timeout)
+
+
+def progress_line(summary, total_generations: int, workers_alive: int, width: int = 24) -> str:
+    """Return one progress-bar line for the latest generation summary."""
+    done = summary.generation + 1
+    frac = min(1.0, done / total_generations) if total_generations else 0.0
+    bar = "#" * int(frac * width) + "." * (width - int(frac * width))
+    return (f"gen {done}/{total_generations} [{bar}] best {summary.best_fitness:.3f} "
+            f"mean {summary.mean_fitness:.3f} evals/s {summary.evaluations_per_s:.1f} "
+            f"workers {workers_alive}")
+
+
+def message_to_dict(msg) -> dict:
+    """Return a ROS message as a dict of its fields (nested messages as dicts)."""
+    out = {}
+    for name in msg.get_fields_and_field_types():
+        value = getattr(msg, name)
+        if hasattr(value, "get_fields_and_field_types"):
+            value = message_to_dict(value)
+        elif not isinstance(value, (str, bytes, int, float, bool)):
+            value = list(value)
+        out[name] = value
+    return out
+
+
+def format_message(msg) -> str:
+    """Return a message as readable `field: value` lines; long arrays are summarised."""
+    lines = []
+    for name, value in message_to_dict(msg).items():
+        if isinstance(value, (list, tuple)) and len(value) > 8:
+            vals = [float(v) for v in value]
+            finite = [v for v in vals if math.isfinite(v)]
+            head = ", ".join(f"{v:g}" for v in vals[:6])
+            lo = min(finite) if finite else float("nan")
+            hi = max(finite) if finite else float("nan")
+            value = f"[{head}, ...] ({len(vals)} values, min {lo:g}, max {hi:g})"
+        elif isinstance(value, str) and len(value) > 200:
+            value = value[:200] + f"... ({len(value)} chars)"
+        lines.append(f"{name}: {value}")
+    return "\n".join(lines)
+
+
+def echo(topic: str, count: int, timeout: float, out=sys.stdout) -> int:
+    """Print `count` messages of `topic` (0 = until Ctrl-C); return how many arrived."""
+    if topic not in ECHO_TYPES:
+        raise ValueError(f"topic {topic!r} is not an npc_ga topic: one of {sorted(ECHO_TYPES)}")
+    msg_type, qos = ECHO_TYPES[topic]
+    node = rclpy.create_node("npc_ga_echo")
+    seen = []
+
+    def on_msg(msg):
+        seen.append(msg)
+        print(format_message(msg), file=out)
+        print("---", file=out, flush=True)
+
+    node.create_subscription(msg_type, topic, on_msg, qos)
+    deadline = time.monotonic() + timeout if timeout > 0 else math.inf
+    try:
+        while (count == 0 or len(seen) < count) and time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.1)
+    finally:
+        node.destroy_node()
+    return len(seen)
+
+
+def graph(wait: float = 2.0) -> tuple[list, list]:
+    """Return (nodes, topics) seen in the domain after `wait` seconds of discovery."""
+    node = rclpy.create_node("npc_ga_graph")
+    try:
+        end = time.monotonic() + wait
+        while time.monotonic() < end:
+            rclpy.spin_once(node, timeout_sec=0.1)
+        nodes = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
+                       if name not in ("npc_ga_graph",))
+        topics = sorted((name, ",".join(types)) for name, types in node.get_topic_names_and_types())
+    finally:
+        node.destroy_node()
+    return nodes, topics

@@ -1,0 +1,139 @@
+"""Worker node: simulates the genomes sent to it in DART and publishes their fitness.
+
+It configures its simulator from the run description the coordinator latches, not
+from a config of its own, so that every worker of a run simulates the same
+physics. A bad message (wrong sizes, NaN, another run) is logged, counted and
+dropped; the node never dies of one.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import time
+from collections import deque
+
+import rclpy
+from builtin_interfaces.msg import Time
+from npc_ga_msgs.msg import Evaluation, Genome, RunDescription, WorkerStatus
+from rclpy.executors import ExternalShutdownException
+from rclpy.node import Node
+
+from npc_ga.config import RunConfig
+from npc_ga.errors import ConfigError
+from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
+from npc_ga.nodes.qos import (GENOME_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
+                              TOPIC_EVALUATIONS, TOPIC_RUN, TOPIC_WORKERS,
+                              valid_worker_name, worker_genome_topic)
+
+
+def default_worker_name() -> str:
+    """Return a name unique on the network: host and process id."""
+    host = "".join(c if c.isalnum() else "_" for c in socket.gethostname()) or "host"
+    return f"w_{host}_{os.getpid()}"
+
+
+class WorkerNode(Node):
+    """Evaluates genomes of the current run, one at a time, in arrival order."""
+
+    def __init__(self):
+        super().__init__("npc_ga_worker_" + str(os.getpid()))
+        name = self.declare_parameter("worker_name", "").value or default_worker_name()
+        if not valid_worker_name(name):
+            raise ConfigError("worker_name", name, "letters, digits and '_', starting with a letter")
+        self.worker_name = name
+        self.capacity = int(self.declare_parameter("capacity", 3).value)
+        if not 1 <= self.capacity <= 64:
+            raise ConfigError("capacity", self.capacity, "an integer in [1, 64]")
+        self.run_id = ""
+        self.config: RunConfig | None = None
+        self.simulator = None
+        self.evaluated = 0
+        self.rejected = 0
+        self._recent = deque(maxlen=50)  # wall-clock ends of recent episodes, for throughput
+        self._busy = False
+
+        self.eval_pub = self.create_publisher(Evaluation, TOPIC_EVALUATIONS, RESULTS_QOS)
+        self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
+        self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
+        self.create_subscription(Genome, worker_genome_topic(name), self.on_genome, GENOME_QOS)
+        self.create_timer(0.5, self.publish_status)
+        self.get_logger().info(f"worker {name} waiting for a run on {TOPIC_RUN}")
+        self.publish_status()
+
+    def on_run(self, msg: RunDescription) -> None:
+        """Configure the simulator for a newly announced run."""
+        if msg.run_id == self.run_id:
+            return
+        try:
+            config = RunConfig.from_json(msg.config_json)
+            from npc_ga.sim import Simulator  # DART loads only in processes that simulate
+
+            simulator = Simulator(config.sim, config.genome)
+        except ConfigError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
+            return
+        self.run_id, self.config, self.simulator = msg.run_id, config, simulator
+        self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
+        self.publish_status()
+
+    def on_genome(self, msg: Genome) -> None:
+        """Simulate one genome and publish its evaluation; reject a bad message."""
+        try:
+            if not self.run_id or msg.run_id != self.run_id:
+                raise ConfigError("Genome.run_id", msg.run_id, f"the current run {self.run_id!r}")
+            if msg.worker != self.worker_name:
+                raise ConfigError("Genome.worker", msg.worker, f"this worker's name {self.worker_name!r}")
+            genome = genome_from_msg(msg, self.config.genome, self.simulator.max_genes)
+        except ConfigError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}")
+            return
+        self._busy = True
+        result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed)
+        self._busy = False
+        self.evaluated += 1
+        self._recent.append(time.monotonic())
+        self.eval_pub.publish(evaluation_msg(msg, self.worker_name, result))
+
+    def publish_status(self) -> None:
+        """Send the heartbeat by which the coordinator knows this worker is alive."""
+        msg = WorkerStatus()
+        msg.name = self.worker_name
+        msg.host = socket.gethostname()
+        msg.pid = os.getpid()
+        msg.run_id = self.run_id
+        msg.state = "waiting" if not self.run_id else ("busy" if self._busy else "idle")
+        msg.capacity = self.capacity
+        msg.evaluated = self.evaluated
+        msg.rejected = self.rejected
+        msg.episodes_per_s = self._throughput()
+        now = time.time()
+        msg.stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
+        self.status_pub.publish(msg)
+
+    def _throughput(self) -> float:
+        if len(self._recent) < 2:
+            return 0.0
+        span = self._recent[-1] - self._recent[0]
+        return (len(self._recent) - 1) / span if span > 0 else 0.0
+
+
+def main(args=None) -> int:
+    """Run one worker until Ctrl-C or shutdown."""
+    try:
+        with rclpy.init(args=args):
+            try:
+                node = WorkerNode()
+            except ConfigError as exc:
+                print(f"npc_ga worker: {exc}", flush=True)
+                return 2
+            rclpy.spin(node)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

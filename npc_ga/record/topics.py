@@ -1,0 +1,84 @@
+"""Topic names, message types and QoS of the live npc_ga system (shared with the nodes).
+
+The QoS descriptions are plain data so that this module needs neither rclpy nor
+rosbags; `rosbags_qos(topic)` turns one into the form a bag's metadata stores, and
+the nodes build an rclpy QoSProfile from the same fields.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+PACKAGE = "npc_ga_msgs"
+
+
+@dataclass(frozen=True)
+class QosSpec:
+    """QoS of one topic: the fields of an rclpy QoSProfile, as lower-case names."""
+
+    reliability: str  # 'reliable' | 'best_effort'
+    durability: str  # 'transient_local' | 'volatile'
+    history: str  # 'keep_last' | 'keep_all'
+    depth: int
+
+
+@dataclass(frozen=True)
+class TopicSpec:
+    """One topic of the system: name, full message type, QoS, and whether a bag must hold it."""
+
+    name: str
+    msgtype: str
+    qos: QosSpec
+    required: bool = True
+
+
+TOPIC_RUN = "/npc_ga/run"
+TOPIC_GENOMES = "/npc_ga/genomes"
+TOPIC_EVALUATIONS = "/npc_ga/evaluations"
+TOPIC_GENERATIONS = "/npc_ga/generations"
+TOPIC_WORKERS = "/npc_ga/workers"
+
+TYPE_RUN = f"{PACKAGE}/msg/RunDescription"
+TYPE_GENOME = f"{PACKAGE}/msg/Genome"
+TYPE_EVALUATION = f"{PACKAGE}/msg/Evaluation"
+TYPE_SUMMARY = f"{PACKAGE}/msg/GenerationSummary"
+TYPE_WORKER_STATUS = f"{PACKAGE}/msg/WorkerStatus"
+
+QOS_LATCHED = QosSpec("reliable", "transient_local", "keep_last", 1)
+QOS_DATA = QosSpec("reliable", "volatile", "keep_last", 1000)
+QOS_HEARTBEAT = QosSpec("best_effort", "volatile", "keep_last", 10)
+
+TOPICS: dict[str, TopicSpec] = {
+    t.name: t
+    for t in (
+        TopicSpec(TOPIC_RUN, TYPE_RUN, QOS_LATCHED),
+        TopicSpec(TOPIC_GENOMES, TYPE_GENOME, QOS_DATA),
+        TopicSpec(TOPIC_EVALUATIONS, TYPE_EVALUATION, QOS_DATA),
+        TopicSpec(TOPIC_GENERATIONS, TYPE_SUMMARY, QOS_DATA),
+        TopicSpec(TOPIC_WORKERS, TYPE_WORKER_STATUS, QOS_HEARTBEAT, required=False),
+    )
+}
+
+MSG_NAMES = ("RunDescription", "Genome", "Evaluation", "GenerationSummary", "WorkerStatus")
+
+
+def rosbags_qos(topic: str):
+    """Return the QoS of `topic` as a list of one rosbags `Qos` (what a bag's metadata holds)."""
+    from rosbags.interfaces import Qos, QosDurability, QosHistory, QosLiveliness, QosReliability, QosTime
+
+    spec = TOPICS[topic].qos
+    # rosbag2 of Jazzy writes an infinite duration as RMW_DURATION_INFINITE split like this
+    infinite = QosTime(9223372036, 854775807)
+    return [
+        Qos(
+            QosHistory[spec.history.upper()],
+            spec.depth,
+            QosReliability[spec.reliability.upper()],
+            QosDurability[spec.durability.upper()],
+            infinite,
+            infinite,
+            QosLiveliness.AUTOMATIC,
+            infinite,
+            False,
+        )
+    ]

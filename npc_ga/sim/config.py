@@ -1,0 +1,152 @@
+"""The simulator's settings: one frozen, validated record, the paper's values as defaults."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+
+from npc_ga.errors import ConfigError
+
+ACTUATIONS = ("external_force", "joint_torque")
+
+# Why each default is what it is: docs/sim.md, "Parameters".
+_RANGES = {
+    # name: (low, high, low_open) -- numeric range checked by from_dict and __post_init__
+    "control_dt": (0.0, 1.0, True),
+    "physics_dt": (0.0, 1.0, True),
+    "max_genes": (1, 10_000_000, False),
+    "total_mass": (0.0, 1e4, True),
+    "friction": (0.0, 1e3, False),
+    "gravity": (-100.0, 0.0, False),
+    "joint_damping": (0.0, 1e4, False),
+    "linear_drag": (0.0, 1e3, False),
+    "fall_height": (0.0, 2.0, False),
+    "flight_margin": (0.0, 10.0, True),
+    "max_airborne_time": (0.0, 1e3, True),
+    "max_speed": (0.0, 1e6, True),
+    "torque_waist": (0.0, 1e4, False),
+    "torque_shoulder": (0.0, 1e4, False),
+    "torque_elbow": (0.0, 1e4, False),
+    "torque_hip": (0.0, 1e4, False),
+    "torque_knee": (0.0, 1e4, False),
+    "torque_ankle": (0.0, 1e4, False),
+}
+_INTEGER_FIELDS = ("max_genes",)
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """Physics, model and episode settings of one simulator.
+
+    Attributes:
+        actuation: 'external_force' (the paper: a world-frame force on each body)
+            or 'joint_torque' (torques on the actuated joints only).
+        control_dt: seconds per gene (the paper's 0.02).
+        physics_dt: seconds per DART step; control_dt must be a whole multiple.
+        max_genes: maximum episode length in control steps (genome plus growth).
+        total_mass: kg, split by human segment mass fractions.
+        friction: Coulomb coefficient on the feet and the ground (the paper's 10).
+        gravity: m/s^2 along world z.
+        joint_damping: N*m*s/rad on every rotational DoF, standing for the
+            paper's angular drag 0.05 (mapping in docs/sim.md).
+        linear_drag: 1/s; damping of the root translation is linear_drag * total_mass.
+        fall_height: m; the episode ends as 'fall' when the pelvis centre drops below it.
+        flight_margin: m; 'flight' when the pelvis rises this far above standing height.
+        max_airborne_time: s; 'flight' when no foot touches the ground for longer.
+        max_speed: the state is 'unstable' when the norm of the velocity vector
+            (all DoFs, rad/s and m/s) exceeds it, or any value is not finite.
+        torque_*: N*m, torque of a gene value of +-100 in 'joint_torque' mode.
+    """
+
+    actuation: str = "external_force"
+    control_dt: float = 0.02
+    physics_dt: float = 0.02
+    max_genes: int = 500
+    total_mass: float = 60.0
+    friction: float = 10.0
+    gravity: float = -9.81
+    joint_damping: float = 0.5
+    linear_drag: float = 0.0
+    fall_height: float = 0.55
+    flight_margin: float = 0.25
+    max_airborne_time: float = 0.2
+    max_speed: float = 500.0
+    torque_waist: float = 150.0
+    torque_shoulder: float = 60.0
+    torque_elbow: float = 40.0
+    torque_hip: float = 150.0
+    torque_knee: float = 150.0
+    torque_ankle: float = 80.0
+
+    def __post_init__(self):
+        if self.actuation not in ACTUATIONS:
+            raise ConfigError("sim.actuation", self.actuation, f"one of {ACTUATIONS}")
+        for name, (low, high, low_open) in _RANGES.items():
+            value = getattr(self, name)
+            if name in _INTEGER_FIELDS:
+                if isinstance(value, bool) or not isinstance(value, int):
+                    raise ConfigError(f"sim.{name}", value, f"an integer in [{low}, {high}]")
+            elif isinstance(value, bool) or not isinstance(value, (int, float)):
+                raise ConfigError(f"sim.{name}", value, _describe(low, high, low_open))
+            if not math.isfinite(value) or value > high or value < low or (low_open and value == low):
+                raise ConfigError(f"sim.{name}", value, _describe(low, high, low_open))
+        ratio = self.control_dt / self.physics_dt
+        if abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ConfigError("sim.physics_dt", self.physics_dt,
+                              f"control_dt / n for a whole n (control_dt={self.control_dt})")
+        if self.fall_height >= self.standing_pelvis_height:
+            raise ConfigError("sim.fall_height", self.fall_height,
+                              f"below the standing pelvis height {self.standing_pelvis_height:.3f} m")
+
+    @property
+    def substeps(self) -> int:
+        """Physics steps per control step."""
+        return int(round(self.control_dt / self.physics_dt))
+
+    @property
+    def standing_pelvis_height(self) -> float:
+        """Height of the pelvis centre in the standing pose, in metres."""
+        from npc_ga.sim.model import STANDING_PELVIS_HEIGHT  # model imports config; avoid a cycle
+
+        return STANDING_PELVIS_HEIGHT
+
+    def torque_limit(self, group: str) -> float:
+        """Return the torque limit in N*m of joint group `group` ('hip', 'knee', ...)."""
+        return getattr(self, f"torque_{group}")
+
+    @classmethod
+    def from_dict(cls, data: dict) -> "SimConfig":
+        """Build a config from a plain dict; missing keys keep their defaults.
+
+        Args:
+            data: mapping of field name to value, e.g. from YAML or ROS parameters.
+
+        Returns:
+            The validated config.
+
+        Raises:
+            ConfigError: an unknown key or a value out of its range, named 'sim.<key>'.
+        """
+        if not isinstance(data, dict):
+            raise ConfigError("sim", data, "a mapping of setting names to values")
+        known = {f.name: f for f in dataclasses.fields(cls)}
+        values = {}
+        for key, value in data.items():
+            if key not in known:
+                raise ConfigError(f"sim.{key}", value, f"a known key, one of {sorted(known)}")
+            if key in _INTEGER_FIELDS and isinstance(value, float) and value.is_integer():
+                value = int(value)  # YAML and ROS may hand over 500.0
+            elif key not in _INTEGER_FIELDS and key != "actuation" and isinstance(value, int) \
+                    and not isinstance(value, bool):
+                value = float(value)  # keeps to_dict output typed the same after a round trip
+            values[key] = value
+        return cls(**values)
+
+    def to_dict(self) -> dict:
+        """Return the config as a plain JSON-able dict."""
+        return dataclasses.asdict(self)
+
+
+def _describe(low: float, high: float, low_open: bool) -> str:
+    return f"a finite number in {'(' if low_open else '['}{low}, {high}]"

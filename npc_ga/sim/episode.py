@@ -1,0 +1,263 @@
+"""Run episodes: one kept DART world per simulator, reset to the standing pose each time."""
+
+from __future__ import annotations
+
+import time
+
+import dartpy as dart
+import numpy as np
+
+from npc_ga.errors import ConfigError
+from npc_ga.genes import GeneSpec
+from npc_ga.sim import model
+from npc_ga.sim.config import SimConfig
+from npc_ga.sim.result import EndReason, EpisodeResult
+from npc_ga.sim.trajectory import Trajectory, rotations_to_quaternions
+
+# |q| above this (metres / radians) is a blown-up state, like a huge velocity.
+MAX_POSITION_NORM = 1e4
+
+
+def _new_detector():
+    """Return a fresh FCL collision detector.
+
+    FCL keeps state between episodes (its broadphase tree), so a reset world with
+    the old detector is not bit-identical to a fresh one; a new detector per
+    episode is (docs/sim.md, "Determinism"), costs ~0.1 ms, and FCL is the fastest
+    detector for boxes.
+    """
+    return dart.collision.FCLCollisionDetector()
+
+
+class Simulator:
+    """The biped in its world; evaluate genomes one episode at a time.
+
+    Build one per process and reuse it: building costs a millisecond, a reset
+    microseconds, and episodes do not influence each other (each is a pure
+    function of config, genome and growth seed).
+    """
+
+    def __init__(self, cfg: SimConfig | None = None, gene_spec: GeneSpec | None = None):
+        """Build the world.
+
+        Args:
+            cfg: the simulator settings; SimConfig() if None.
+            gene_spec: gene shape and range; GeneSpec() if None. Must have 12 bodies.
+
+        Raises:
+            ConfigError: cfg or gene_spec are of the wrong type, or gene_spec.bodies != 12.
+        """
+        cfg = SimConfig() if cfg is None else cfg
+        gene_spec = GeneSpec() if gene_spec is None else gene_spec
+        if not isinstance(cfg, SimConfig):
+            raise ConfigError("sim", type(cfg).__name__, "a SimConfig")
+        if not isinstance(gene_spec, GeneSpec):
+            raise ConfigError("genome", type(gene_spec).__name__, "a GeneSpec")
+        if gene_spec.bodies != len(model.BODY_NAMES):
+            raise ConfigError("genome.bodies", gene_spec.bodies, f"{len(model.BODY_NAMES)} (the biped's bodies)")
+        self.cfg = cfg
+        self.gene_spec = gene_spec
+        self._skel, coms = model.build_biped(cfg)
+        self._ground = model.build_ground(cfg)
+        self._world = dart.simulation.World()
+        self._world.setTimeStep(cfg.physics_dt)
+        self._world.setGravity(np.array([0.0, 0.0, cfg.gravity]))
+        self._world.addSkeleton(self._skel)
+        self._world.addSkeleton(self._ground)
+        self._q0 = model.standing_positions(self._skel, coms)
+        self._v0 = np.zeros(self._skel.getNumDofs())
+        self._nodes = [self._skel.getBodyNode(name) for name in model.BODY_NAMES]
+        self._feet = [self._skel.getBodyNode(n) for n in model.FOOT_BODIES]
+        self._fall_nodes = [self._skel.getBodyNode(n) for n in model.FALL_BODIES]
+        self._dof_names = tuple(self._skel.getDof(i).getName() for i in range(self._skel.getNumDofs()))
+        self._torque_map = self._build_torque_map()
+        self._boxes = model.box_table()
+
+    @property
+    def max_genes(self) -> int:
+        """Maximum episode length in control steps; a longer genome is refused."""
+        return self.cfg.max_genes
+
+    @property
+    def dof_names(self) -> tuple:
+        """Names of the skeleton's generalized coordinates, in DART's order."""
+        return self._dof_names
+
+    @property
+    def skeleton(self) -> dart.dynamics.Skeleton:
+        """The biped skeleton (for baselines and inspection; do not modify)."""
+        return self._skel
+
+    @property
+    def world(self) -> dart.simulation.World:
+        """The kept world (for baselines and inspection; do not modify)."""
+        return self._world
+
+    def torque_mapping(self) -> list[tuple[int, str, float]]:
+        """List (gene value index, DoF name, N*m at value 100) of 'joint_torque' mode."""
+        cols, dofs, scale = self._torque_map
+        return [(int(c), self._dof_names[d], float(s) * 100.0) for c, d, s in zip(cols, dofs, scale)]
+
+    def _build_torque_map(self):
+        """Map gene values to DoFs: body i's values (3i, 3i+1, 3i+2) drive its parent joint's DoFs in order."""
+        cols, dofs, scale = [], [], []
+        for i, spec in enumerate(model.BODY_SPECS):
+            if spec.torque_group is None:
+                continue  # the root: no actuator, its 3 values are unused
+            first = self._skel.getDof(spec.dof_names[0]).getIndexInSkeleton()
+            limit = self.cfg.torque_limit(spec.torque_group)
+            for k in range(len(spec.dof_names)):
+                cols.append(3 * i + k)
+                dofs.append(first + k)
+                scale.append(limit / 100.0)  # gene value 100 is the full torque
+        return np.array(cols), np.array(dofs), np.array(scale)
+
+    def reset(self) -> None:
+        """Put the world back into the standing pose at time 0, bit for bit."""
+        world, skel = self._world, self._skel
+        world.reset()
+        world.setTime(0.0)
+        skel.setPositions(self._q0)
+        skel.setVelocities(self._v0)
+        skel.resetAccelerations()
+        skel.clearExternalForces()
+        skel.clearInternalForces()
+        skel.resetCommands()
+        skel.clearConstraintImpulses()
+        world.setCollisionDetector(_new_detector())
+
+    def _prepare(self, genome) -> np.ndarray:
+        genes = self.gene_spec.validate(genome)
+        if len(genes) > self.cfg.max_genes:
+            raise ConfigError("genome.shape", tuple(genes.shape),
+                              f"at most sim.max_genes={self.cfg.max_genes} genes")
+        return genes
+
+    def evaluate(self, genome, growth_seed: int = 0, record: bool = False) -> EpisodeResult:
+        """Simulate one episode of `genome` from the standing pose.
+
+        Args:
+            genome: (n, 36) or (n, 12, 3) gene values, one gene per control step,
+                1 <= n <= max_genes, every value finite and within the GeneSpec range.
+            growth_seed: seed of the genes appended once the genome runs out
+                (GeneSpec.growth_stream); an integer >= 0.
+            record: also return the trajectory of every body.
+
+        Returns:
+            The episode's result.
+
+        Raises:
+            ConfigError: the genome or the seed is invalid; nothing was simulated.
+        """
+        genes = self._prepare(genome)
+        if isinstance(growth_seed, bool) or not isinstance(growth_seed, (int, np.integer)) or growth_seed < 0:
+            raise ConfigError("growth_seed", growth_seed, "an integer >= 0")
+        start = time.perf_counter()
+        self.reset()
+        return self._run(genes, int(growth_seed), record, start)
+
+    def _run(self, genes: np.ndarray, growth_seed: int, record: bool, start: float) -> EpisodeResult:
+        cfg = self.cfg
+        world, skel = self._world, self._skel
+        step = world.step
+        substeps = range(cfg.substeps)
+        nodes = self._nodes
+        foot_l, foot_r = self._feet
+        fall_nodes = self._fall_nodes
+        external = cfg.actuation == "external_force"
+        cols, dofs, scale = self._torque_map
+        tau = np.zeros(skel.getNumDofs())
+        n_genome = len(genes)
+        # float64 once, as DART takes it: no conversion inside the loop
+        gene_rows = genes.astype(np.float64).reshape(n_genome, len(nodes), 3)
+        stream = None
+        max_speed2 = cfg.max_speed ** 2
+        max_pos2 = MAX_POSITION_NORM ** 2
+        fall_height = cfg.fall_height
+        flight_height = model.STANDING_PELVIS_HEIGHT + cfg.flight_margin
+        airborne_limit = cfg.max_airborne_time / cfg.control_dt
+        x0 = self._q0[3]
+        frames = [self._snapshot()] if record else None
+
+        end = EndReason.MAX_LENGTH
+        survived = 0          # control steps survived (T)
+        last_x = x0           # pelvis x after the last survived step
+        grounded_steps, grounded_x = 0, x0  # the same at the last step with a foot on the ground
+        airborne = 0
+        simulated = 0
+        for t in range(cfg.max_genes):
+            if t < n_genome:
+                gene = gene_rows[t]
+            else:
+                if stream is None:
+                    stream = self.gene_spec.growth_stream(growth_seed)
+                gene = next(stream).astype(np.float64).reshape(len(nodes), 3)
+            # step(False) keeps forces and torques for all substeps (step() clears them)
+            if external:
+                for node, force in zip(nodes, gene):
+                    node.setExtForce(force)
+            else:
+                tau[dofs] = gene.reshape(-1)[cols] * scale
+                skel.setForces(tau)
+            for _ in substeps:
+                step(False)
+            simulated = t + 1
+            q = skel.getPositions()
+            v = skel.getVelocities()
+            # NaN fails both comparisons; DART may also hide NaN behind huge values
+            if not (v.dot(v) < max_speed2 and q.dot(q) < max_pos2):
+                end = EndReason.UNSTABLE
+                break
+            if record:
+                frames.append(self._snapshot())
+            z = q[5]
+            result = world.getLastCollisionResult()
+            if z < fall_height or any(result.inCollision(b) for b in fall_nodes):
+                end = EndReason.FALL
+                break
+            on_ground = result.inCollision(foot_l) or result.inCollision(foot_r)
+            if z > flight_height:
+                end = EndReason.FLIGHT
+                break
+            if on_ground:
+                airborne = 0
+            else:
+                airborne += 1
+                if airborne > airborne_limit:
+                    end = EndReason.FLIGHT
+                    break
+            survived = simulated
+            last_x = q[3]
+            if on_ground:
+                grounded_steps, grounded_x = survived, last_x
+
+        if end is EndReason.FLIGHT:
+            # the airborne part never scores: count up to the last step on the ground
+            survived, last_x = grounded_steps, grounded_x
+        distance = max(0.0, float(last_x - x0))
+        fitness = 0.0 if end is EndReason.UNSTABLE else distance * survived
+        trajectory = self._trajectory(frames) if record else None
+        return EpisodeResult(
+            fitness=fitness, distance=distance, steps=survived, end_reason=end,
+            genes_appended=max(0, simulated - n_genome), sim_time=simulated * cfg.control_dt,
+            wall_time=time.perf_counter() - start, trajectory=trajectory)
+
+    def _snapshot(self):
+        rot = np.empty((len(self._nodes), 3, 3))
+        pos = np.empty((len(self._nodes), 3))
+        for i, node in enumerate(self._nodes):
+            tf = node.getWorldTransform()
+            rot[i] = tf.rotation()
+            pos[i] = tf.translation()
+        return self._world.getTime(), pos, rot, self._skel.getPositions()
+
+    def _trajectory(self, frames) -> Trajectory:
+        box_body, box_sizes, box_offsets = self._boxes
+        return Trajectory(
+            times=np.array([f[0] for f in frames]),
+            positions=np.stack([f[1] for f in frames]),
+            orientations=rotations_to_quaternions(np.stack([f[2] for f in frames])),
+            joint_positions=np.stack([f[3] for f in frames]),
+            body_names=model.BODY_NAMES, dof_names=self._dof_names,
+            parents=np.array(model.PARENTS, dtype=np.int32),
+            box_body=box_body, box_sizes=box_sizes, box_offsets=box_offsets)
