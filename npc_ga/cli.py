@@ -6,7 +6,6 @@ import argparse
 import os
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 from npc_ga.errors import ConfigError
@@ -42,14 +41,16 @@ def cmd_evolve(args) -> int:
 
     overrides = {}
     if args.resume:
+        # The coordinator takes the run's config from the bag itself.
         from npc_ga.record import BagReader
 
         reader = BagReader(args.resume)
         config = RunConfig.from_json(reader.run_description()["config_json"])
-        if args.config:
-            print("npc-ga evolve: --config is ignored with --resume (the bag holds the run's config)",
-                  file=sys.stderr)
-        params_file = _write_params(config)
+        if args.config or args.seed is not None or args.initial_genome:
+            print("npc-ga evolve: --config, --seed and --initial-genome are ignored with --resume "
+                  "(the bag holds the run's config)", file=sys.stderr)
+            args.seed = args.initial_genome = None
+        params_file = None
         overrides["coordinator.resume_bag"] = str(args.resume)
     else:
         if not args.config:
@@ -69,7 +70,7 @@ def cmd_evolve(args) -> int:
     domain = args.domain_id if args.domain_id is not None else pick_domain_id()
     env = ros_env(domain, localhost_only=not args.network)
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="npc_ga_logs_"))
-    total = config.ga.max_generations if hasattr(config.ga, "max_generations") else 0
+    total = config.ga.max_generations or 0
     print(f"npc-ga: ROS_DOMAIN_ID={domain} ({'network' if args.network else 'this machine only'}), "
           f"logs in {log_dir}", file=sys.stderr)
 
@@ -120,16 +121,6 @@ def cmd_evolve(args) -> int:
         node.destroy_node()
         rclpy.try_shutdown()
     return code
-
-
-def _write_params(config) -> str:
-    """Write `config` as a ROS 2 parameter file and return its path."""
-    import yaml
-
-    fd, path = tempfile.mkstemp(prefix="npc_ga_params_", suffix=".yaml")
-    with os.fdopen(fd, "w") as f:
-        yaml.safe_dump({"/**": {"ros__parameters": config.to_dict()}}, f)
-    return path
 
 
 def _tail(path: Path, lines: int = 15) -> str:

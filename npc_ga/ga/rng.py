@@ -12,6 +12,7 @@ CROSS = 3
 BASE = 4
 MUTATE = 5
 GROWTH = 6
+PLAN = 7
 
 
 def keyed(seed: int, generation: int, purpose: int) -> np.random.Generator:

@@ -43,6 +43,23 @@ def stamp_now() -> Time:
     return Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
 
 
+def run_config(params: dict) -> RunConfig:
+    """Return the validated config of the parameters; on resume, the bag's config.
+
+    A resumed run must simulate and select exactly as the recorded one, so only
+    the coordinator section (where to record, timeouts) may be overridden then.
+    """
+    resume = (params.get("coordinator") or {}).get("resume_bag")
+    if not resume:
+        return RunConfig.from_dict(params)
+    from npc_ga.record import BagReader
+
+    data = RunConfig.from_json(BagReader(resume).run_description()["config_json"]).to_dict()
+    coordinator = dict(data["coordinator"], bag_path="", resume_bag="")
+    coordinator.update(params.get("coordinator") or {})
+    return RunConfig.from_dict({**data, "coordinator": coordinator})
+
+
 class CoordinatorNode(Node):
     """Runs one evolution over whatever workers announce themselves."""
 
@@ -50,7 +67,7 @@ class CoordinatorNode(Node):
         super().__init__("npc_ga_coordinator", automatically_declare_parameters_from_overrides=True)
         params = {name: self.get_parameter(name).value for name in self._parameters
                   if name not in NON_CONFIG_PARAMETERS}
-        self.config = RunConfig.from_dict(unflatten(params))
+        self.config = run_config(unflatten(params))
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])
         coord = self.config.coordinator
@@ -248,27 +265,27 @@ class CoordinatorNode(Node):
 
 def main(args=None) -> int:
     """Run the coordinator until the run stops, Ctrl-C or shutdown."""
+    rclpy.init(args=args)  # rclpy 7 (Jazzy): init is not a context manager yet
     node = None
     try:
-        with rclpy.init(args=args):
-            try:
-                node = CoordinatorNode()
-            except ConfigError as exc:
-                print(f"npc_ga coordinator: bad parameter: {exc}", flush=True)
-                return 2
-            except ValueError as exc:  # BagError and friends from resume / initial genome
-                print(f"npc_ga coordinator: {exc}", flush=True)
-                return 2
-            rclpy.spin_until_future_complete(node, node.finished)
-            # Let reliable DDS deliver the last summary before the process goes.
-            deadline = time.monotonic() + 0.5
-            while time.monotonic() < deadline:
-                rclpy.spin_once(node, timeout_sec=0.05)
+        node = CoordinatorNode()
+        rclpy.spin_until_future_complete(node, node.finished)
+        # Let reliable DDS deliver the last summary before the process goes.
+        deadline = time.monotonic() + 0.5
+        while time.monotonic() < deadline:
+            rclpy.spin_once(node, timeout_sec=0.05)
+    except ConfigError as exc:
+        print(f"npc_ga coordinator: bad parameter: {exc}", flush=True)
+        return 2
+    except ValueError as exc:  # BagError: a bag to resume from, or a genome file, is unusable
+        print(f"npc_ga coordinator: {exc}", flush=True)
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         if node is not None:
             node.close()
+        rclpy.try_shutdown()
     return 0
 
 

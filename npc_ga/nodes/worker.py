@@ -57,7 +57,7 @@ class WorkerNode(Node):
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
         self.create_subscription(Genome, worker_genome_topic(name), self.on_genome, GENOME_QOS)
-        self.create_timer(0.5, self.publish_status)
+        self.status_timer = self.create_timer(0.5, self.publish_status)
         self.get_logger().info(f"worker {name} waiting for a run on {TOPIC_RUN}")
         self.publish_status()
 
@@ -75,6 +75,9 @@ class WorkerNode(Node):
             self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
             return
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
+        # The coordinator's liveness timeout is set against the run's heartbeat period.
+        self.destroy_timer(self.status_timer)
+        self.status_timer = self.create_timer(config.coordinator.heartbeat_period, self.publish_status)
         self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
         self.publish_status()
 
@@ -122,16 +125,17 @@ class WorkerNode(Node):
 
 def main(args=None) -> int:
     """Run one worker until Ctrl-C or shutdown."""
+    rclpy.init(args=args)  # rclpy 7 (Jazzy): init is not a context manager yet
     try:
-        with rclpy.init(args=args):
-            try:
-                node = WorkerNode()
-            except ConfigError as exc:
-                print(f"npc_ga worker: {exc}", flush=True)
-                return 2
-            rclpy.spin(node)
+        node = WorkerNode()
+        rclpy.spin(node)
+    except ConfigError as exc:
+        print(f"npc_ga worker: {exc}", flush=True)
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    finally:
+        rclpy.try_shutdown()
     return 0
 
 

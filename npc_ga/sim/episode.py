@@ -192,15 +192,20 @@ class Simulator:
                 if stream is None:
                     stream = self.gene_spec.growth_stream(growth_seed)
                 gene = next(stream).astype(np.float64).reshape(len(nodes), 3)
-            # step(False) keeps forces and torques for all substeps (step() clears them)
             if external:
-                for node, force in zip(nodes, gene):
-                    node.setExtForce(force)
+                # DART stores an external force in the body's frame, converted when it
+                # is set, and step() clears it: set it again before every physics step
+                # so that it stays a world-frame force while the body turns.
+                for _ in substeps:
+                    for node, force in zip(nodes, gene):
+                        node.setExtForce(force)
+                    step(False)
             else:
+                # joint forces are in joint coordinates: step(False) keeps them for all substeps
                 tau[dofs] = gene.reshape(-1)[cols] * scale
                 skel.setForces(tau)
-            for _ in substeps:
-                step(False)
+                for _ in substeps:
+                    step(False)
             simulated = t + 1
             q = skel.getPositions()
             v = skel.getVelocities()

@@ -79,9 +79,13 @@ def base_chromosome(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.r
     if uniform is not None and uniform >= n_genes:
         flat = pop.genes.reshape(pop.count, uniform * size)
         offsets = np.arange(_BLOCK, dtype=np.int64) * k
+        exact = spec.encoding == "int"
+        if exact:
+            offsets -= int(spec.low)  # whole numbers already in range: shift instead of quantize
         for start in range(0, cols, _BLOCK):
             stop = min(start + _BLOCK, cols)
-            q = quantize(flat[pool, start:stop], spec, bins)
+            block = flat[pool, start:stop]
+            q = block.astype(np.int64) if exact else quantize(block, spec, bins)
             q += offsets[None, :stop - start]
             counts[start:stop] = np.bincount(q.ravel(), minlength=(stop - start) * k).reshape(-1, k)
     else:

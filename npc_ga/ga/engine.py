@@ -1,0 +1,311 @@
+"""The ask/tell GA engine: propose a generation, take its fitness, breed the next one.
+
+The engine never evaluates anything and never reads a clock: the caller owns the
+loop, passes elapsed wall time into `tell`, and gets the same run for the same
+seed however its evaluations were scheduled.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from npc_ga.errors import ConfigError
+from npc_ga.genes import GENE_DTYPE, GeneSpec
+from npc_ga.ga import rng as keys
+from npc_ga.ga.config import GAConfig
+from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION, base_chromosome, rank, sel_pool
+from npc_ga.ga.population import Population, splice
+from npc_ga.ga.stats import GenerationStats, diversity, fitness_summary
+
+STOP_REASONS = ("target_fitness", "max_generations", "max_evaluations", "wall_time", "stagnation")
+
+# How each individual came about; the engine stores codes, candidates show names.
+RANDOM, SEEDED, SEEDED_MUTATED, ELITE, MUTATED, CROSSED = range(6)
+
+
+class Candidate(NamedTuple):
+    """One individual to evaluate. A NamedTuple: cheap to make 10,000 of per generation."""
+
+    generation: int
+    index: int
+    genome: np.ndarray  # (n_genes, size) float32, read-only
+    parents: tuple[int, ...]
+    operator: str
+    growth_seed: int
+
+
+class Engine:
+    """The paper's GA as a seeded ask/tell object.
+
+    Args:
+        config: GA settings.
+        spec: gene shape, range and encoding.
+        seed: run seed (a non-negative int); None draws fresh entropy, readable as `engine.seed`.
+        initial: None for random individuals of `config.initial_genes` genes; one saved
+            genome (its exact copy plus mutated copies fill the population); or a list of
+            genomes (a saved population: the first population_size are used, missing ones
+            are mutated copies of those given).
+
+    Raises:
+        ConfigError: for a bad seed or initial genome.
+    """
+
+    def __init__(self, config: GAConfig, spec: GeneSpec | None = None, seed: int | None = 0, initial=None):
+        if not isinstance(config, GAConfig):
+            raise ConfigError("ga", type(config).__name__, "a GAConfig")
+        if seed is None:
+            seed = int(np.random.SeedSequence().entropy)
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ConfigError("ga.seed", seed, "a non-negative integer")
+        self._configure(config, spec if spec is not None else GeneSpec(), int(seed))
+        self.generation = 0
+        self.evaluations = 0
+        self.best_fitness = math.nan
+        self.best_genome: np.ndarray | None = None
+        self.best_generation = -1
+        self.since_improvement = 0
+        self.stop_reason: str | None = None
+        self.last_stats: GenerationStats | None = None
+        self._candidates: list[Candidate] | None = None
+        self._set_population(*self._initial(initial))
+
+    # ----- the loop -------------------------------------------------------------------------
+
+    def ask(self) -> list[Candidate]:
+        """Return the candidates of the current generation (the same list until `tell`).
+
+        Returns:
+            population_size candidates, `index` 0..N-1.
+        """
+        if self._candidates is None:
+            g = self.generation
+            names = self._op_names
+            pa, pb = self._parent_a.tolist(), self._parent_b.tolist()
+            ops = self._ops.tolist()
+            seeds = self._seeds.tolist()
+            genomes = self._pop.genomes()
+            self._candidates = [
+                Candidate(g, i, genomes[i], (() if a < 0 else (a,) if b < 0 else (a, b)), names[ops[i]], seeds[i])
+                for i, a, b in zip(range(len(genomes)), pa, pb)
+            ]
+        return self._candidates
+
+    def tell(self, fitness: Sequence[float], genes_appended: Sequence[int] | None = None,
+             wall_time: float | None = None) -> GenerationStats:
+        """Take the fitness of the current generation and breed the next.
+
+        Args:
+            fitness: one value per candidate, by candidate index; NaN marks a failed evaluation
+                (it ranks last and weighs nothing in the roulette).
+            genes_appended: per candidate, how many genes the simulator appended (drawn from
+                the candidate's growth_seed); the engine appends the same genes and keeps them.
+            wall_time: seconds elapsed in the run so far, for the wall-time budget.
+
+        Returns:
+            Statistics of the generation just evaluated (lineage: of the children bred).
+
+        Raises:
+            ConfigError: for a fitness or genes_appended of the wrong length or with bad values.
+        """
+        n = self.config.population_size
+        fit = self._check_fitness(fitness, n)
+        if wall_time is not None and (not isinstance(wall_time, (int, float)) or isinstance(wall_time, bool)
+                                      or not wall_time >= 0):
+            raise ConfigError("tell.wall_time", wall_time, "a number of seconds >= 0 or None")
+        pop = self._grow(genes_appended, n)
+        best, mean, median, worst, best_index = fitness_summary(fit)
+        improved = best_index >= 0 and not (best <= self.best_fitness)  # NaN best_fitness: first finite wins
+        if improved:
+            self.best_fitness = best
+            best_genome = pop.genome(best_index).copy()
+            best_genome.flags.writeable = False
+            self.best_genome = best_genome
+            self.best_generation = self.generation
+            self.since_improvement = 0
+        else:
+            self.since_improvement += 1
+        self.evaluations += n
+        order = rank(fit)
+        pool = sel_pool(fit, self.config.n_best, self.config.n_random, keys.keyed(self.seed, self.generation + 1, keys.SELECT))
+        child = self._breed(pop, fit, order, pool)
+        lineage = self._lineage(child)
+        lengths = pop.lengths
+        stats = GenerationStats(
+            generation=self.generation, best=best, mean=mean, median=median, worst=worst, best_index=best_index,
+            diversity=diversity(pop, self.spec, self.config.diversity_sample),
+            genes_min=int(lengths.min()), genes_mean=float(lengths.mean()), genes_max=int(lengths.max()),
+            evaluations=self.evaluations, lineage=lineage, failed=int(np.isnan(fit).sum()),
+            best_ever=self.best_fitness, selected=tuple(pool.tolist()))
+        self.stop_reason = self._stop_reason(wall_time)
+        self.generation += 1
+        self._set_population(*child)
+        self.last_stats = stats
+        return stats
+
+    # ----- serialization --------------------------------------------------------------------
+
+    def to_bytes(self) -> bytes:
+        """Return the whole engine state (config, spec, seed, population, counters, best) as bytes."""
+        from npc_ga.ga.state import dump
+        return dump(self)
+
+    @classmethod
+    def from_bytes(cls, data: bytes) -> "Engine":
+        """Restore an engine saved by `to_bytes`; it continues the run bit for bit.
+
+        Raises:
+            ConfigError: if the bytes are not an npc_ga engine state.
+        """
+        from npc_ga.ga.state import load
+        return load(cls, data)
+
+    # ----- internals ------------------------------------------------------------------------
+
+    def _configure(self, config: GAConfig, spec: GeneSpec, seed: int):
+        self.config = config
+        self.spec = spec
+        self.seed = seed
+        self._cx = CROSSOVER[config.crossover.name]
+        self._mut = MUTATION[config.mutation.name]
+        self._sel = SELECTION[config.selection.name]
+        self._op_names = ("random", "initial", f"initial+{config.mutation.name}", "elite",
+                          config.mutation.name, f"{config.crossover.name}+{config.mutation.name}")
+
+    def _set_population(self, pop: Population, parent_a: np.ndarray, parent_b: np.ndarray, ops: np.ndarray):
+        self._pop = pop.frozen()
+        self._parent_a = parent_a
+        self._parent_b = parent_b
+        self._ops = ops
+        self._seeds = keys.growth_seeds(self.seed, self.generation, pop.count)
+        self._candidates = None
+
+    def _initial(self, initial):
+        cfg, spec = self.config, self.spec
+        n = cfg.population_size
+        rng = keys.keyed(self.seed, 0, keys.INIT)
+        none = np.full(n, -1, np.int64)
+        if initial is None:
+            genes = spec.draw(rng, n * cfg.initial_genes)
+            return Population(genes, np.full(n, cfg.initial_genes, np.int64)), none, none.copy(), np.full(n, RANDOM, np.int8)
+        if isinstance(initial, np.ndarray) and (initial.ndim == 2 or (initial.ndim == 3 and initial.shape[1:] == (spec.bodies, 3))):
+            given = [spec.validate(initial, "initial")]
+        elif isinstance(initial, (list, tuple)) or (isinstance(initial, np.ndarray) and initial.ndim == 3):
+            if len(initial) == 0:
+                raise ConfigError("initial", "[]", "None, one genome, or a non-empty list of genomes")
+            given = [spec.validate(g, f"initial[{i}]") for i, g in enumerate(initial[:n])]
+        else:
+            raise ConfigError("initial", type(initial).__name__, "None, one genome (n, size), or a list of genomes")
+        ops = np.full(n, SEEDED_MUTATED, np.int8)
+        ops[:len(given)] = SEEDED
+        genomes = [given[i % len(given)] for i in range(n)]
+        pop = Population.from_genomes(genomes, spec.size)
+        start = int(pop.lengths[:len(given)].sum())
+        if start < pop.genes.shape[0]:
+            # Fill the population with mutated copies so that generation 0 is not n clones.
+            tail = pop.genes[start:]
+            self._mut.func(tail, cfg.mutation.rate, rng, spec, **cfg.mutation.kwargs, out=tail)
+        return pop, none, none.copy(), ops
+
+    def _check_fitness(self, fitness, n):
+        try:
+            fit = np.array(fitness, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ConfigError("tell.fitness", fitness, f"a sequence of {n} numbers (NaN for a failed evaluation)") from None
+        if fit.ndim != 1 or fit.shape[0] != n:
+            raise ConfigError("tell.fitness", f"shape {fit.shape}", f"a sequence of population_size = {n} values")
+        bad = np.isinf(fit)
+        if bad.any():
+            i = int(np.flatnonzero(bad)[0])
+            raise ConfigError(f"tell.fitness[{i}]", float(fit[i]), "finite, or NaN for a failed evaluation")
+        return fit
+
+    def _grow(self, genes_appended, n) -> Population:
+        pop = self._pop
+        if genes_appended is None:
+            return pop
+        try:
+            counts = np.array(genes_appended)
+        except (TypeError, ValueError):
+            counts = np.array([None])
+        if counts.shape != (n,) or not (np.issubdtype(counts.dtype, np.integer) or counts.size == 0):
+            raise ConfigError("tell.genes_appended", genes_appended, f"None or {n} non-negative integers")
+        if (counts < 0).any():
+            i = int(np.flatnonzero(counts < 0)[0])
+            raise ConfigError(f"tell.genes_appended[{i}]", int(counts[i]), "an integer >= 0")
+        if not counts.any():
+            return pop
+        genomes = pop.genomes()
+        seeds = self._seeds.tolist()
+        grown = [np.concatenate((g, self.spec.growth_genes(seeds[i], int(k)))) if k else g
+                 for i, (g, k) in enumerate(zip(genomes, counts.tolist()))]
+        return Population.from_genomes(grown, self.spec.size).frozen()
+
+    def _breed(self, pop: Population, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
+        cfg, spec, g = self.config, self.spec, self.generation + 1
+        n = cfg.population_size
+        n_elite = cfg.elitism
+        n_kids = n - n_elite
+        draw = self._sel.func
+        sel_kw = cfg.selection.kwargs
+        parents_rng = keys.keyed(self.seed, g, keys.PARENTS)
+        ia = pool[draw(fit[pool], n_kids, parents_rng, **sel_kw)]
+        cross = keys.keyed(self.seed, g, keys.CROSS).random(n_kids) < cfg.crossover.rate
+        cx_kw = cfg.crossover.kwargs
+        if self._cx.partner == "base":
+            if cross.any():
+                base = base_chromosome(pop, pool, spec, keys.keyed(self.seed, g, keys.BASE),
+                                       length=cx_kw["length"], bins=cx_kw["bins"])
+            else:
+                base = pop.genome(int(pool[0]))  # unused: no pair crosses
+            partner = Population(base, np.array([base.shape[0]], np.int64))
+            ib = np.zeros(n_kids, np.int64)
+            plan_kw = {"cut": cx_kw["cut"], "indpb": cx_kw["indpb"]}
+        else:
+            partner = pop
+            ib = pool[draw(fit[pool], n_kids, parents_rng, **sel_kw)]
+            plan_kw = cx_kw
+        elite = order[:n_elite]
+        all_a = np.concatenate((elite, ia))
+        all_b = np.concatenate((np.zeros(n_elite, np.int64), ib))
+        all_cross = np.concatenate((np.zeros(n_elite, bool), cross))
+        lengths, from_b = self._cx.func(pop.lengths[all_a], partner.lengths[all_b], all_cross,
+                                        keys.keyed(self.seed, g, keys.PLAN), **plan_kw)
+        child = splice(pop, all_a, partner, all_b, lengths, from_b)
+        first = int(lengths[:n_elite].sum())
+        tail = child.genes[first:]
+        self._mut.func(tail, cfg.mutation.rate, keys.keyed(self.seed, g, keys.MUTATE), spec,
+                       **cfg.mutation.kwargs, out=tail)
+        parent_b = np.full(n, -1, np.int64)
+        if self._cx.partner != "base":
+            parent_b[n_elite:] = np.where(cross, ib, -1)
+        ops = np.full(n, MUTATED, np.int8)
+        ops[:n_elite] = ELITE
+        ops[n_elite:][cross] = CROSSED
+        return child, all_a.astype(np.int64), parent_b, ops
+
+    def _lineage(self, child) -> tuple:
+        _, pa, pb, ops = child
+        names = self._op_names
+        return tuple(((a,) if b < 0 else (a, b), names[o]) for a, b, o in zip(pa.tolist(), pb.tolist(), ops.tolist()))
+
+    def _stop_reason(self, wall_time) -> str | None:
+        cfg = self.config
+        if cfg.target_fitness is not None and self.best_fitness >= cfg.target_fitness:
+            return "target_fitness"
+        if cfg.max_generations is not None and self.generation + 1 >= cfg.max_generations:
+            return "max_generations"
+        if cfg.max_evaluations is not None and self.evaluations >= cfg.max_evaluations:
+            return "max_evaluations"
+        if cfg.wall_time is not None and wall_time is not None and wall_time >= cfg.wall_time:
+            return "wall_time"
+        if cfg.stagnation is not None and self.since_improvement >= cfg.stagnation:
+            return "stagnation"
+        return None
+
+    @property
+    def population(self) -> list[np.ndarray]:
+        """Return the current genomes (read-only views), e.g. to save a population."""
+        return self._pop.genomes()

@@ -1,0 +1,264 @@
+"""BagReader: the run, the summaries and whole generations of an npc_ga bag."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+from ruamel.yaml import YAML
+from ruamel.yaml.error import YAMLError
+
+from npc_ga.record import metadata as bagmeta
+from npc_ga.record.errors import BagError
+from npc_ga.record.msgtypes import decode, get_npc_typestore
+from npc_ga.record.storage import McapStore, SqliteStore
+from npc_ga.record.topics import (
+    TOPIC_EVALUATIONS,
+    TOPIC_GENERATIONS,
+    TOPIC_GENOMES,
+    TOPIC_RUN,
+    TOPICS,
+)
+
+
+@dataclass
+class Generation:
+    """One complete generation: its summary, genomes and evaluations (each sorted by individual)."""
+
+    generation: int
+    summary: dict
+    genomes: list[dict] = field(default_factory=list)
+    evaluations: list[dict] = field(default_factory=list)
+
+
+def _find_storage(path: Path) -> tuple[Path, dict | None]:
+    """Return (storage file, rosbag2 metadata or None) of the bag at `path`."""
+    if not path.exists():
+        raise BagError(path, "does not exist")
+    if path.is_file():
+        if path.suffix in (".mcap", ".db3"):
+            return path, None
+        raise BagError(path, "not a bag: expected a bag directory, a .mcap or a .db3 file")
+    meta_file = path / "metadata.yaml"
+    if meta_file.exists():
+        try:
+            info = YAML(typ="safe").load(meta_file.read_text(encoding="utf8"))["rosbag2_bagfile_information"]
+            version = int(info["version"])
+            storage = info["storage_identifier"]
+            files = list(info["relative_file_paths"])
+        except (YAMLError, OSError, KeyError, TypeError, ValueError, UnicodeDecodeError) as exc:
+            raise BagError(meta_file, f"not a readable rosbag2 metadata file: {type(exc).__name__}: {exc}") from None
+        if version > bagmeta.ROSBAG2_VERSION:
+            raise BagError(meta_file, f"incompatible: rosbag2 metadata version {version}, this npc_ga reads <= 9")
+        if storage not in ("mcap", "sqlite3"):
+            raise BagError(meta_file, f"incompatible: storage {storage!r}, this npc_ga reads 'mcap' and 'sqlite3'")
+        if len(files) != 1:
+            raise BagError(meta_file, f"incompatible: {len(files)} storage files, npc_ga bags have exactly 1")
+        if (info.get("compression_mode") or "").lower() == "file":
+            raise BagError(meta_file, "incompatible: file compression (npc_ga writes none or per chunk/message)")
+        custom = info.get("custom_data") or {}
+        if custom.get("format") == bagmeta.BAG_FORMAT:
+            fmt = int(custom.get("format_version", 0))
+            if fmt > bagmeta.BAG_FORMAT_VERSION:
+                raise BagError(
+                    meta_file,
+                    f"incompatible: npc_ga bag format {fmt}, this npc_ga {bagmeta.__version__} reads <= {bagmeta.BAG_FORMAT_VERSION}",
+                )
+        file = path / Path(files[0]).name
+        if not file.exists():
+            raise BagError(file, "missing: metadata.yaml lists it but it does not exist")
+        return file, info
+    found = sorted(list(path.glob("*.mcap")) + list(path.glob("*.db3")))
+    if len(found) != 1:
+        raise BagError(path, f"not a bag: no metadata.yaml and {len(found)} .mcap/.db3 files (expected 1)")
+    return found[0], None
+
+
+class BagReader:
+    """Read an npc_ga bag: a directory written by BagWriter, or its .mcap / .db3 file alone.
+
+    A bag left by a killed writer is read as it is: everything up to its last
+    finished generation (`needs_repair` tells whether other tools need
+    `repair_bag` first). Usable as a context manager.
+
+    Raises:
+        BagError: missing, not a bag, truncated, corrupt, foreign (no npc_ga
+            topics) or incompatible (other message types or versions).
+    """
+
+    def __init__(self, path):
+        self.path = Path(path)
+        file, self.metadata = _find_storage(self.path)
+        mode = ((self.metadata or {}).get("compression_mode") or "").lower()
+        if file.suffix == ".mcap" or (self.metadata or {}).get("storage_identifier") == "mcap":
+            self._store = McapStore(file, self.path)
+        else:
+            self._store = SqliteStore(file, self.path, message_compression=(mode == "message"))
+        try:
+            self._check()
+            self._load()
+        except BaseException:
+            self._store.close()
+            raise
+
+    # -- opening -------------------------------------------------------------
+
+    def _check(self) -> None:
+        store = get_npc_typestore()
+        digests = {}
+        for t in (self.metadata or {}).get("topics_with_message_count", []) or []:
+            md = t.get("topic_metadata", {})
+            digests[md.get("name")] = (md.get("type_description_hash") or "", int(t.get("message_count", 0)))
+        self.conns = {}
+        for c in self._store.conns:
+            spec = TOPICS.get(c.topic)
+            if spec is None:
+                continue
+            if c.msgtype != spec.msgtype:
+                raise BagError(self.path, f"incompatible: topic {c.topic} has type {c.msgtype}, npc_ga expects {spec.msgtype}")
+            digest = c.digest or digests.get(c.topic, ("", 0))[0]
+            expected = store.hash_rihs01(spec.msgtype)
+            if digest and digest != expected:
+                raise BagError(
+                    self.path,
+                    f"incompatible: {spec.msgtype} in the bag has type hash {digest}, this npc_ga's is {expected}"
+                    " (the message definition changed)",
+                )
+            self.conns[c.topic] = c
+        if not any(t in self.conns for t in (TOPIC_RUN, TOPIC_GENOMES, TOPIC_GENERATIONS)):
+            found = sorted({c.topic for c in self._store.conns})
+            raise BagError(self.path, f"foreign: no npc_ga topics in this bag (it holds {found or 'no topics'})")
+        counts = self._store.counts()
+        self.counts = {t: counts.get(c.id, 0) for t, c in self.conns.items()}
+        for topic, (_, committed) in digests.items():
+            if topic in self.conns and self.counts[topic] < committed:
+                raise BagError(
+                    self.path,
+                    f"truncated or corrupt: metadata.yaml records {committed} messages on {topic}, "
+                    f"the storage holds only {self.counts[topic]}",
+                )
+        custom = (self.metadata or {}).get("custom_data") or {}
+        if isinstance(self._store, McapStore) and "committed_bytes" in custom:
+            committed = int(custom["committed_bytes"])
+            if self._store.readable_bytes < committed:
+                raise BagError(
+                    self._store.file,
+                    f"truncated or corrupt: {self._store.readable_bytes} readable bytes, {committed} were committed "
+                    f"({self._store.scan.problem})",
+                )
+        self.needs_repair = self.metadata is None or not self._store.clean or custom.get("closed") != "true"
+
+    def _decode(self, data: bytes, topic: str) -> dict:
+        try:
+            return decode(data, TOPICS[topic].msgtype)
+        except Exception as exc:  # noqa: BLE001 - any failure here means corrupt bytes
+            raise BagError(self.path, f"corrupt message on {topic}: {type(exc).__name__}: {exc}") from None
+
+    def _iter(self, topic, start=None, stop=None):
+        conn = self.conns.get(topic)
+        if conn is None:
+            return
+        for _, t, data in self._store.messages([conn.id], start, stop):
+            yield t, data
+
+    def _load(self) -> None:
+        self._runs = [self._decode(d, TOPIC_RUN) for _, d in self._iter(TOPIC_RUN)]
+        by_gen: dict[int, tuple[int, dict]] = {}
+        for t, d in self._iter(TOPIC_GENERATIONS):
+            s = self._decode(d, TOPIC_GENERATIONS)
+            by_gen[s["generation"]] = (t, s)  # a repeated summary: the later one wins
+        self._summaries = {g: s for g, (_, s) in sorted(by_gen.items())}
+        # generation g's messages are stamped after the previous summary and up to its own
+        times = sorted((t, g) for g, (t, _) in by_gen.items())
+        self._window = {}
+        previous = None
+        for t, g in times:
+            self._window[g] = (None if previous is None else previous + 1, t + 1)
+            previous = t
+
+    # -- queries -------------------------------------------------------------
+
+    def runs(self) -> list[dict]:
+        """Return every RunDescription in the bag, in time order."""
+        return list(self._runs)
+
+    def run_description(self, run_id: str | None = None) -> dict:
+        """Return the (first, or the one with `run_id`) RunDescription as a dict."""
+        for run in self._runs:
+            if run_id is None or run["run_id"] == run_id:
+                return run
+        what = "no run description" if run_id is None else f"no run description with run_id={run_id!r}"
+        raise BagError(self.path, f"{what} (truncated before the run started?)")
+
+    def summaries(self) -> list[dict]:
+        """Return the GenerationSummary of every complete generation, ordered by generation."""
+        return list(self._summaries.values())
+
+    def complete_generations(self) -> list[int]:
+        """Return the generations whose summary was written, ascending."""
+        return list(self._summaries)
+
+    def generation(self, g: int) -> Generation:
+        """Return complete generation `g` with genomes ('forces' as (gene_count, body_count*3) float32)."""
+        summary = self._summaries.get(g)
+        if summary is None:
+            have = self.complete_generations()
+            span = f"{have[0]}..{have[-1]}" if have else "none"
+            raise BagError(self.path, f"generation {g} is not complete in this bag (complete: {span})")
+        start, stop = self._window[g]
+        genomes, evaluations = self._collect(g, summary["run_id"], start, stop)
+        if not genomes and start is not None:  # stamped outside the expected window: look everywhere
+            genomes, evaluations = self._collect(g, summary["run_id"], None, None)
+        return Generation(g, summary, genomes, evaluations)
+
+    def _collect(self, g, run_id, start, stop):
+        genomes, evaluations = {}, {}
+        for _, data in self._iter(TOPIC_GENOMES, start, stop):
+            m = self._decode(data, TOPIC_GENOMES)
+            if m["generation"] == g and m["run_id"] == run_id:
+                width = m["body_count"] * 3
+                if m["forces"].size != m["gene_count"] * width:
+                    raise BagError(
+                        self.path,
+                        f"corrupt genome {g}/{m['individual']}: {m['forces'].size} forces for "
+                        f"gene_count={m['gene_count']} x body_count={m['body_count']} x 3",
+                    )
+                m["forces"] = m["forces"].reshape(m["gene_count"], width)
+                m["parents"] = [int(p) for p in m["parents"]]
+                genomes[m["individual"]] = m  # a re-sent genome: the later copy wins
+        for _, data in self._iter(TOPIC_EVALUATIONS, start, stop):
+            m = self._decode(data, TOPIC_EVALUATIONS)
+            if m["generation"] == g and m["run_id"] == run_id:
+                evaluations[m["individual"]] = m
+        return [genomes[i] for i in sorted(genomes)], [evaluations[i] for i in sorted(evaluations)]
+
+    def messages(self, topics=None):
+        """Yield (topic, msgtype, t_ns, cdr_bytes) of `topics` (default: all npc_ga topics) in time order."""
+        if topics is None:
+            conns = list(self.conns.values())
+        else:
+            missing = [t for t in topics if t not in self.conns]
+            if missing:
+                raise BagError(self.path, f"topics {missing} are not in this bag (it has {sorted(self.conns)})")
+            conns = [self.conns[t] for t in topics]
+        by_id = {c.id: c for c in conns}
+        for cid, t, data in self._store.messages(list(by_id)):
+            c = by_id[cid]
+            yield c.topic, c.msgtype, t, data
+
+    @property
+    def storage(self) -> str:
+        """'mcap' or 'sqlite3'."""
+        return self._store.storage
+
+    def close(self) -> None:
+        """Release the storage file."""
+        self._store.close()
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False

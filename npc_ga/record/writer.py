@@ -1,0 +1,185 @@
+"""BagWriter: a rosbag2 bag (MCAP or SQLite 3) that survives a kill after every generation.
+
+Crash safety (see docs/record.md):
+- MCAP: the pending chunk is closed before each GenerationSummary and at
+  `end_generation`, and the file is flushed; data written before that point is
+  complete chunks plus their message indexes. Only the summary section and the
+  footer are missing after a kill, and `repair_bag` writes them.
+- SQLite: WAL journal; one transaction per generation, committed (and the WAL
+  checkpointed into the database file, without waiting for readers) at
+  `end_generation`. A kill rolls back the unfinished generation only.
+- Both: `metadata.yaml` is rewritten atomically at every `end_generation`, with
+  the counts and (MCAP) the byte length of what was committed.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+from rosbags.rosbag2 import Writer
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+
+from npc_ga.record import metadata
+from npc_ga.record.errors import BagError
+from npc_ga.record.msgtypes import get_npc_typestore
+from npc_ga.record.topics import TOPIC_GENERATIONS, TOPICS, rosbags_qos
+
+STORAGES = ("mcap", "sqlite3")
+COMPRESSIONS = (None, "zstd")
+
+
+class BagWriter:
+    """Record the messages of one run into a new bag directory at `path`.
+
+    Args:
+        path: bag directory to create; an existing path is refused.
+        storage: 'mcap' (ROS 2 Jazzy's default) or 'sqlite3'.
+        compression: None or 'zstd' (per chunk with MCAP, per message with SQLite).
+        fsync: also survive power loss (fsync at every generation); a process
+            kill is survived without it.
+
+    Raises:
+        BagError: the path exists, or storage / compression is unknown.
+    """
+
+    def __init__(self, path, storage: str = "mcap", compression: str | None = None, *, fsync: bool = False):
+        self.path = Path(path)
+        if storage not in STORAGES:
+            raise BagError(self.path, f"storage={storage!r} is invalid: must be one of {STORAGES}")
+        if compression not in COMPRESSIONS:
+            raise BagError(self.path, f"compression={compression!r} is invalid: must be one of {COMPRESSIONS}")
+        if self.path.exists():
+            raise BagError(self.path, "exists already; a bag is never overwritten")
+        self.storage = storage
+        self.compression = compression
+        self.fsync = fsync
+        self.generations_ended = 0
+        self.last_commit_s = 0.0  # duration of the last end_generation
+        self._counts = {name: 0 for name in TOPICS}
+        self._committed_counts = dict(self._counts)
+        self._start, self._end = 2**63 - 1, 0
+        self._committed_span = (0, 0)
+        plugin = StoragePlugin.MCAP if storage == "mcap" else StoragePlugin.SQLITE3
+        self._writer = Writer(self.path, version=metadata.ROSBAG2_VERSION, storage_plugin=plugin)
+        if compression == "zstd":
+            mode = CompressionMode.STORAGE if storage == "mcap" else CompressionMode.MESSAGE
+            self._writer.set_compression(mode, CompressionFormat.ZSTD)
+        self._writer.open()
+        self._store = self._writer.storage
+        if storage == "sqlite3":
+            conn = self._store.conn
+            conn.commit()
+            conn.execute("PRAGMA journal_mode=WAL")
+            conn.execute(f"PRAGMA synchronous={'FULL' if fsync else 'OFF'}")
+        store = get_npc_typestore()
+        self._conns = {}
+        for name, spec in TOPICS.items():
+            self._conns[name] = self._writer.add_connection(
+                name, spec.msgtype, typestore=store, offered_qos_profiles=rosbags_qos(name)
+            )
+        self._filename = self._store.path.name
+        self._closed = False
+        self._commit()  # an empty but readable bag from the start
+
+    # -- writing -------------------------------------------------------------
+
+    def write(self, topic: str, data: bytes, t_ns: int) -> None:
+        """Append one message: CDR bytes `data` of `topic`'s type, stamped `t_ns` (ns since epoch)."""
+        if self._closed:
+            raise BagError(self.path, "write() after close()")
+        conn = self._conns.get(topic)
+        if conn is None:
+            raise BagError(self.path, f"topic={topic!r} is not an npc_ga topic: must be one of {tuple(TOPICS)}")
+        if not isinstance(t_ns, int) or t_ns < 0:
+            raise BagError(self.path, f"t_ns={t_ns!r} is invalid: must be an int >= 0")
+        if self.storage == "mcap" and topic == TOPIC_GENERATIONS and self._store.chunk.msgs:
+            # summaries get chunks of their own: a reader of summaries skips the genomes
+            self._store.close_chunk()
+        self._writer.write(conn, t_ns, data)
+        self._counts[topic] += 1
+        if t_ns < self._start:
+            self._start = t_ns
+        if t_ns > self._end:
+            self._end = t_ns
+
+    def end_generation(self) -> None:
+        """Make everything written so far survive a kill of this process from now on."""
+        if self._closed:
+            raise BagError(self.path, "end_generation() after close()")
+        t0 = time.perf_counter()
+        self._commit()
+        self.generations_ended += 1
+        self.last_commit_s = time.perf_counter() - t0
+
+    def _commit(self) -> None:
+        if self.storage == "mcap":
+            store = self._store
+            if store.chunk.bio.tell():
+                if not store.chunk.msgs:  # only schema and channel records: no time range
+                    store.chunk.message_start_time = store.chunk.message_end_time = 0
+                store.close_chunk()
+            store.bio.flush()
+            if self.fsync:
+                os.fsync(store.bio.fileno())
+            committed = {"committed_bytes": store.bio.tell()}
+        else:
+            conn = self._store.conn
+            conn.commit()
+            # PASSIVE never waits for readers; what it cannot copy stays in the WAL,
+            # where every SQLite reader finds it
+            conn.execute("PRAGMA wal_checkpoint(PASSIVE)")
+            committed = {}
+        self._committed_counts = dict(self._counts)
+        self._committed_span = (self._start, self._end)
+        self._write_metadata(committed)
+
+    def _write_metadata(self, custom: dict) -> None:
+        topics = [
+            metadata.topic_entry(name, c.msgtype, c.digest, self._committed_counts[name], c.ext.offered_qos_profiles)
+            for name, c in self._conns.items()
+        ]
+        mode = ""
+        if self.compression == "zstd" and self.storage == "sqlite3":
+            mode = "message"
+        info = metadata.build(
+            storage=self.storage,
+            filename=self._filename,
+            topics=topics,
+            start=self._committed_span[0],
+            end=self._committed_span[1],
+            compression_mode=mode,
+            compression_format="zstd" if mode else "",
+            custom={"generations": self.generations_ended, **custom},
+        )
+        metadata.write(self.path, info, fsync=self.fsync)
+
+    # -- closing -------------------------------------------------------------
+
+    def close(self) -> None:
+        """Commit the rest, write the storage's index and the final metadata.yaml."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.storage == "sqlite3":
+            conn = self._store.conn
+            conn.commit()
+            conn.execute("PRAGMA wal_checkpoint(TRUNCATE)")
+            # a finished bag is a plain rollback-journal database, as rosbag2 writes it
+            conn.execute("PRAGMA journal_mode=DELETE")
+        self._writer.close()  # rosbags writes the MCAP summary and its own metadata.yaml
+        self._committed_counts = dict(self._counts)
+        self._committed_span = (self._start, self._end)
+        custom = {"closed": "true"}
+        if self.storage == "mcap":
+            custom["committed_bytes"] = (self.path / self._filename).stat().st_size
+        self._write_metadata(custom)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, exc_type, exc, tb):
+        # close normally even on an exception: the generations recorded are the run's record
+        self.close()
+        return False

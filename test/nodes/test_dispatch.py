@@ -1,0 +1,115 @@
+"""The dispatcher's rules, without a ROS graph."""
+
+from npc_ga.nodes.dispatch import (ACCEPTED, DUPLICATE, OUT_OF_RANGE, STALE,
+                                   UNASSIGNED, Dispatcher)
+
+
+def make(count=10, in_flight=3, timeout=3.0, deadline=60.0):
+    d = Dispatcher(in_flight, timeout, deadline)
+    d.start_generation(0, count)
+    return d
+
+
+def ready(d, name, now=0.0, capacity=8):
+    d.heartbeat(name, capacity, now)
+    d.set_ready(name, True)
+
+
+def test_no_worker_no_assignment():
+    d = make()
+    assert d.assign(0.0) == []
+
+
+def test_flow_control_limits_in_flight_per_worker():
+    d = make(count=20, in_flight=3)
+    ready(d, "a")
+    ready(d, "b")
+    out = d.assign(0.0)
+    assert len(out) == 6
+    assert sorted(a.individual for a in out) == list(range(6))
+    assert {a.worker for a in out} == {"a", "b"}
+    assert d.assign(0.0) == []  # all slots full
+
+
+def test_worker_capacity_below_limit_is_respected():
+    d = make(count=20, in_flight=5)
+    ready(d, "a", capacity=2)
+    assert len(d.assign(0.0)) == 2
+
+
+def test_unready_worker_gets_nothing():
+    d = make()
+    d.heartbeat("a", 3, 0.0)
+    assert d.assign(0.0) == []
+
+
+def test_results_free_slots_and_complete_generation():
+    d = make(count=4, in_flight=2)
+    ready(d, "a")
+    sent = d.assign(0.0)
+    for a in sent:
+        assert d.accept(0, a.individual, a.worker, a.attempt) == ACCEPTED
+    sent = d.assign(0.0)
+    assert [a.individual for a in sent] == [2, 3]
+    for a in sent:
+        d.accept(0, a.individual, a.worker, a.attempt)
+    assert d.done and d.results == 4
+
+
+def test_drops_duplicate_stale_unassigned_and_out_of_range():
+    d = make(count=4)
+    ready(d, "a")
+    a = d.assign(0.0)[0]
+    assert d.accept(0, a.individual, "a", a.attempt) == ACCEPTED
+    assert d.accept(0, a.individual, "a", a.attempt) == DUPLICATE
+    assert d.accept(1, 1, "a", 0) == STALE
+    assert d.accept(0, 1, "intruder", 0) == UNASSIGNED
+    assert d.accept(0, 1, "a", 7) == UNASSIGNED
+    assert d.accept(0, 99, "a", 0) == OUT_OF_RANGE
+    assert d.dropped == 5
+    assert not d.done
+
+
+def test_silent_worker_genomes_go_elsewhere():
+    d = make(count=6, in_flight=3, timeout=3.0)
+    ready(d, "a", now=0.0)
+    first = d.assign(0.0)
+    assert {x.worker for x in first} == {"a"}
+    ready(d, "b", now=3.5)
+    requeued = d.expire(3.5)  # a is silent for 3.5 s > 3 s
+    assert sorted(requeued) == [0, 1, 2]
+    assert "a" not in d.workers
+    again = d.assign(3.5)
+    assert [x.individual for x in again] == [0, 1, 2]
+    assert all(x.worker == "b" and x.attempt == 1 for x in again)
+    assert d.resent == 3
+
+
+def test_late_answer_of_a_resent_genome_still_counts_once():
+    d = make(count=2, in_flight=2, timeout=3.0)
+    ready(d, "a", now=0.0)
+    old = d.assign(0.0)
+    ready(d, "b", now=4.0)
+    d.expire(4.0)
+    new = d.assign(4.0)
+    # The slow worker answers after all: first answer wins, the re-send's is a duplicate.
+    assert d.accept(0, old[0].individual, "a", old[0].attempt) == ACCEPTED
+    assert d.accept(0, new[0].individual, "b", new[0].attempt) == DUPLICATE
+
+
+def test_deadline_requeues_overdue_genome():
+    d = make(count=1, in_flight=1, timeout=100.0, deadline=5.0)
+    ready(d, "a", now=0.0)
+    d.assign(0.0)
+    d.heartbeat("a", 3, 6.0)
+    assert d.expire(6.0) == [0]
+    assert d.assign(6.0)[0].attempt == 1
+
+
+def test_new_generation_forgets_old_assignments():
+    d = make(count=2)
+    ready(d, "a")
+    a = d.assign(0.0)[0]
+    d.start_generation(1, 2)
+    assert d.accept(0, a.individual, "a", a.attempt) == STALE
+    assert d.accept(1, a.individual, "a", a.attempt) == UNASSIGNED

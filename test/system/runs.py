@@ -1,0 +1,94 @@
+"""Run real evolutions (coordinator and workers as separate ROS processes) for the tests."""
+
+from __future__ import annotations
+
+import os
+import random
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from npc_ga.launcher import RunProcesses, ros_env
+
+# Small enough for seconds per run, large enough that generations take several
+# dispatch rounds over the workers.
+SMALL = {
+    "seed": 7,
+    "genome": {"encoding": "int"},
+    "sim": {"max_genes": 60},
+    "ga": {"population_size": 12, "initial_genes": 15, "max_generations": 4, "target_fitness": 1.0e9},
+    "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 1.0, "in_flight_per_worker": 2},
+}
+
+# Fields of a summary that depend on timing or on the run id, not on the evolution.
+TIMING_FIELDS = ("run_id", "wall_time", "evaluations_per_s", "workers_alive", "resent", "dropped")
+
+
+def private_domain() -> int:
+    """Return a domain id for one test run (the machine is shared)."""
+    return random.SystemRandom().randint(150, 230)
+
+
+def write_config(path: Path, config: dict) -> Path:
+    """Write `config` as a ROS 2 parameter file."""
+    path.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
+    return path
+
+
+def start_run(tmp: Path, workers: int, config: dict = SMALL, name: str = "run", domain: int | None = None):
+    """Start a coordinator and `workers` workers; return (RunProcesses, bag path, domain)."""
+    domain = domain or private_domain()
+    cfg = write_config(tmp / f"{name}.yaml", config)
+    bag = tmp / f"{name}_bag"
+    procs = RunProcesses(env=ros_env(domain), log_dir=tmp / f"{name}_logs")
+    procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
+    for i in range(workers):
+        procs.start_worker(f"w{i + 1}")
+    return procs, bag, domain
+
+
+def wait_coordinator(procs: RunProcesses, timeout: float = 120.0) -> int:
+    """Wait for the coordinator to exit; fail loudly with its log if it does not."""
+    try:
+        return procs.coordinator.wait(timeout=timeout)
+    except Exception:
+        procs.stop()
+        log = (procs.log_dir / "coordinator.log").read_text(errors="replace")
+        raise AssertionError(f"coordinator did not finish in {timeout} s:\n{log[-3000:]}") from None
+
+
+def run_evolution(tmp: Path, workers: int, config: dict = SMALL, name: str = "run") -> Path:
+    """Run a whole evolution to its stop and return its bag."""
+    procs, bag, _ = start_run(tmp, workers, config, name)
+    with procs:
+        code = wait_coordinator(procs)
+    assert code == 0, (procs.log_dir / "coordinator.log").read_text(errors="replace")[-3000:]
+    return bag
+
+
+def outcome(bag: Path) -> dict:
+    """Return what must not depend on workers or timing: summaries and every genome."""
+    from npc_ga.record import BagReader
+
+    reader = BagReader(bag)
+    summaries = [{k: v for k, v in s.items() if k not in TIMING_FIELDS} for s in reader.summaries()]
+    genomes = {}
+    fitness = {}
+    for g in reader.complete_generations():
+        record = reader.generation(g)
+        genomes[g] = [np.asarray(x["forces"]).copy() for x in record.genomes]
+        fitness[g] = [(e["fitness"], e["steps"], e["genes_appended"], e["end_reason"]) for e in record.evaluations]
+    return {"summaries": summaries, "genomes": genomes, "fitness": fitness}
+
+
+def assert_same_outcome(a: dict, b: dict) -> None:
+    """Assert two runs evolved identically, generation by generation."""
+    assert a["summaries"] == b["summaries"]
+    assert a["fitness"] == b["fitness"]
+    assert a["genomes"].keys() == b["genomes"].keys()
+    for g in a["genomes"]:
+        assert len(a["genomes"][g]) == len(b["genomes"][g])
+        for x, y in zip(a["genomes"][g], b["genomes"][g]):
+            assert np.array_equal(x, y)

@@ -1,0 +1,190 @@
+"""The distributed system for real: coordinator and workers as ROS 2 processes over DDS."""
+
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from npc_ga.launcher import RunProcesses, ros_env
+from .runs import (SMALL, assert_same_outcome, outcome,
+                              private_domain, run_evolution, start_run,
+                              wait_coordinator, write_config)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """The outcome of SMALL on one worker: what every other run must equal."""
+    bag = run_evolution(tmp_path_factory.mktemp("reference"), workers=1)
+    return outcome(bag)
+
+
+def test_short_run_completes_with_every_generation(reference):
+    summaries = reference["summaries"]
+    assert [s["generation"] for s in summaries] == list(range(SMALL["ga"]["max_generations"]))
+    assert summaries[-1]["stop_reason"] == "max_generations"
+    assert all(len(reference["genomes"][g]) == SMALL["ga"]["population_size"] for g in reference["genomes"])
+
+
+def test_three_workers_give_the_same_run_as_one(reference, tmp_path):
+    bag = run_evolution(tmp_path, workers=3)
+    assert_same_outcome(reference, outcome(bag))
+
+
+def _generation_lines(log_path) -> int:
+    try:
+        return log_path.read_text(errors="replace").count("generation ")
+    except OSError:
+        return 0
+
+
+def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
+    from npc_ga.record import BagReader
+
+    procs, bag, _ = start_run(tmp_path, workers=3)
+    with procs:
+        log = procs.log_dir / "coordinator.log"
+        deadline = time.monotonic() + 60
+        # Right after generation 0 is told, generation 1 is in flight on every worker.
+        while _generation_lines(log) < 1 and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert _generation_lines(log) >= 1, log.read_text(errors="replace")
+        procs.kill_worker("w1")
+        assert wait_coordinator(procs) == 0
+    raw = BagReader(bag).summaries()
+    assert sum(s["resent"] for s in raw) >= 1, "the killed worker's genomes were never re-sent"
+    assert_same_outcome(reference, outcome(bag))
+
+
+class Injector:
+    """A node in this test process that floods the run's topics with bad messages."""
+
+    def __init__(self, domain: int):
+        import rclpy
+        from npc_ga_msgs.msg import (Evaluation, Genome, RunDescription,
+                                     WorkerStatus)
+
+        from npc_ga.nodes.qos import (GENOME_QOS, RESULTS_QOS, RUN_QOS,
+                                      STATUS_QOS, TOPIC_EVALUATIONS, TOPIC_RUN,
+                                      TOPIC_WORKERS, worker_genome_topic)
+
+        self.rclpy = rclpy
+        self.Genome, self.Evaluation = Genome, Evaluation
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("injector", context=self.context)
+        self.run_id = ""
+        self.max_rejected = 0
+        self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
+        self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
+        self.genome_pub = self.node.create_publisher(Genome, worker_genome_topic("w1"), GENOME_QOS)
+        self.eval_pub = self.node.create_publisher(Evaluation, TOPIC_EVALUATIONS, RESULTS_QOS)
+        self.sent = 0
+
+    def _on_run(self, msg):
+        self.run_id = msg.run_id
+
+    def _on_status(self, msg):
+        self.max_rejected = max(self.max_rejected, msg.rejected)
+
+    def bad_genomes(self):
+        def genome(**fields):
+            msg = self.Genome(run_id=self.run_id, generation=0, individual=0, worker="w1",
+                              gene_count=2, body_count=12)
+            msg.forces = [0.0] * 72
+            for k, v in fields.items():
+                setattr(msg, k, v)
+            return msg
+
+        return [
+            genome(run_id="foreign"),
+            genome(forces=[0.0] * 71),  # wrong size
+            genome(forces=[math.nan] * 72),
+            genome(forces=[500.0] * 72),  # out of range
+            genome(body_count=11),
+            genome(gene_count=100000, forces=[0.0] * 72),
+            genome(worker="someone_else"),
+        ]
+
+    def bad_evaluations(self):
+        E = self.Evaluation
+        return [
+            E(run_id="foreign", generation=0, individual=0, worker="w1", fitness=1e6),
+            E(run_id=self.run_id, generation=0, individual=9999, worker="w1", fitness=1e6),
+            E(run_id=self.run_id, generation=0, individual=0, worker="intruder", fitness=1e6),
+            E(run_id=self.run_id, generation=0, individual=1, worker="w1", attempt=5, fitness=1e6),
+            E(run_id=self.run_id, generation=0, individual=2, worker="w1", fitness=math.inf),
+            E(run_id=self.run_id, generation=0, individual=3, worker="w1", fitness=1.0, wall_time=-1.0),
+        ]
+
+    def flood(self, stop: threading.Event):
+        while not stop.is_set():
+            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+            if self.run_id:
+                for msg in self.bad_genomes():
+                    self.genome_pub.publish(msg)
+                for msg in self.bad_evaluations():
+                    self.eval_pub.publish(msg)
+                self.sent += 1
+
+    def close(self):
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.context)
+
+
+def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path, monkeypatch):
+    from npc_ga.record import BagReader
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = private_domain()
+    injector = Injector(domain)
+    stop = threading.Event()
+    thread = threading.Thread(target=injector.flood, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=1, domain=domain)
+        with procs:
+            code = wait_coordinator(procs)
+            # The worker keeps running after the bad messages: it still answers heartbeats.
+            assert procs.workers["w1"].poll() is None
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        injector.close()
+    assert code == 0
+    assert injector.sent > 0
+    assert injector.max_rejected > 0, "the worker reported no rejected genome"
+    raw = BagReader(bag).summaries()
+    assert sum(s["dropped"] for s in raw) > 0, "the coordinator dropped no injected evaluation"
+    assert_same_outcome(reference, outcome(bag))
+
+
+@pytest.mark.parametrize("key,value,name", [
+    ("ga", {"population_size": 1}, "ga.population_size"),
+    ("sim", {"physics_dt": -1.0}, "sim.physics_dt"),
+    ("coordinator", {"storage": "tape"}, "coordinator.storage"),
+])
+def test_bad_parameter_file_fails_fast_naming_the_parameter(tmp_path, key, value, name):
+    config = {**SMALL, key: {**SMALL.get(key, {}), **value}}
+    path = write_config(tmp_path / "bad.yaml", config)
+    procs = RunProcesses(env=ros_env(private_domain()), log_dir=tmp_path / "logs")
+    with procs:
+        procs.start_coordinator(path)
+        code = procs.coordinator.wait(timeout=30)
+    text = (tmp_path / "logs" / "coordinator.log").read_text()
+    assert code == 2
+    assert name in text and "Traceback" not in text
+
+
+def test_cli_refuses_a_bad_config_before_starting_anything(tmp_path):
+    path = write_config(tmp_path / "bad.yaml", {**SMALL, "ga": {"keep_best": 0.8, "keep_random": 0.5}})
+    proc = subprocess.run([sys.executable, "-m", "npc_ga.cli", "evolve", "--config", str(path)],
+                          capture_output=True, text=True, timeout=60,
+                          env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    assert proc.returncode == 2
+    assert "ga.keep" in proc.stderr and "Traceback" not in proc.stderr
