@@ -73,23 +73,25 @@ class RunProcesses:
     log_dir: Path
     coordinator: subprocess.Popen | None = None
     workers: dict = field(default_factory=dict)  # name -> Popen
+    wrap: tuple = ()  # argv prefix, e.g. ('ip', 'netns', 'exec', 'ns1') to run elsewhere
 
-    def start_coordinator(self, config_path, overrides: dict | None = None) -> subprocess.Popen:
+    def start_coordinator(self, config_path, overrides: dict | None = None, wrap=None) -> subprocess.Popen:
         """Start the coordinator; its output goes to log_dir/coordinator.log."""
-        self.coordinator = self._spawn("coordinator", coordinator_command(config_path, overrides))
+        self.coordinator = self._spawn("coordinator", coordinator_command(config_path, overrides), wrap)
         return self.coordinator
 
-    def start_worker(self, name: str, capacity: int | None = None) -> subprocess.Popen:
+    def start_worker(self, name: str, capacity: int | None = None, wrap=None) -> subprocess.Popen:
         """Start one worker; its output goes to log_dir/<name>.log."""
-        proc = self._spawn(name, worker_command(name, capacity))
+        proc = self._spawn(name, worker_command(name, capacity), wrap)
         self.workers[name] = proc
         return proc
 
-    def _spawn(self, name: str, cmd: list[str]) -> subprocess.Popen:
+    def _spawn(self, name: str, cmd: list[str], wrap=None) -> subprocess.Popen:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log = open(self.log_dir / f"{name}.log", "ab")
+        prefix = list(self.wrap if wrap is None else wrap)
         try:
-            return subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+            return subprocess.Popen(prefix + cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, start_new_session=True)
         finally:
             log.close()

@@ -13,7 +13,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from npc_ga.errors import ConfigError
-from npc_ga.genes import GENE_DTYPE, GeneSpec
+from npc_ga.genes import GeneSpec
 from npc_ga.ga import rng as keys
 from npc_ga.ga.config import GAConfig
 from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION, base_chromosome, rank, sel_pool

@@ -79,6 +79,9 @@ class CoordinatorNode(Node):
         self.bag = self._open_bag()
         self.finished = Future()
         self.stop_reason = ""
+        # A generation's wall time runs from the previous one's end (so tell, ask and
+        # recording count too); the first one's from its first dispatch.
+        self.gen_started = None
 
         self.run_pub = self.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
         self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
@@ -150,7 +153,6 @@ class CoordinatorNode(Node):
         self.dispatcher.start_generation(self.generation, count)
         self.evaluations: list = [None] * count  # (Evaluation, bytes) of the accepted answer
         self.sent: dict = {}  # (individual, worker, attempt) -> serialized Genome
-        self.gen_started = None
 
     def on_status(self, msg: WorkerStatus) -> None:
         """Track a worker; create its genome publisher; send it work when ready."""
@@ -217,7 +219,9 @@ class CoordinatorNode(Node):
             self.get_logger().info("waiting for workers")
 
     def _finish_generation(self) -> None:
-        wall = time.monotonic() - (self.gen_started or time.monotonic())
+        end = time.monotonic()
+        wall = end - (self.gen_started or end)
+        self.gen_started = end
         self.elapsed += wall
         evals = [e for e, _ in self.evaluations]
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)

@@ -8,3 +8,12 @@ class BagError(ValueError):
         self.path = str(path)
         self.problem = problem
         super().__init__(f"{self.path}: {problem}")
+
+
+class GenomeFileError(ValueError):
+    """An exported genome file is unreadable or a field of it is invalid; the text names both."""
+
+    def __init__(self, path, field: str, problem: str):
+        self.path = str(path)
+        self.field = field
+        super().__init__(f"{self.path}: field {field!r} {problem}")

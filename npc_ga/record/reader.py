@@ -139,7 +139,7 @@ class BagReader:
                     f"the storage holds only {self.counts[topic]}",
                 )
         custom = (self.metadata or {}).get("custom_data") or {}
-        if isinstance(self._store, McapStore) and "committed_bytes" in custom:
+        if isinstance(self._store, McapStore) and not self._store.clean and "committed_bytes" in custom:
             committed = int(custom["committed_bytes"])
             if self._store.readable_bytes < committed:
                 raise BagError(

@@ -61,7 +61,7 @@ class SimConfig:
 
     actuation: str = "external_force"
     control_dt: float = 0.02
-    physics_dt: float = 0.02
+    physics_dt: float = 0.01
     max_genes: int = 500
     total_mass: float = 60.0
     friction: float = 10.0
@@ -71,7 +71,7 @@ class SimConfig:
     fall_height: float = 0.55
     flight_margin: float = 0.25
     max_airborne_time: float = 0.2
-    max_speed: float = 500.0
+    max_speed: float = 1000.0
     torque_waist: float = 150.0
     torque_shoulder: float = 60.0
     torque_elbow: float = 40.0

@@ -68,6 +68,7 @@ class Simulator:
         self._v0 = np.zeros(self._skel.getNumDofs())
         self._nodes = [self._skel.getBodyNode(name) for name in model.BODY_NAMES]
         self._feet = [self._skel.getBodyNode(n) for n in model.FOOT_BODIES]
+        # unpacked by name in _run: keep the order of model.FALL_BODIES
         self._fall_nodes = [self._skel.getBodyNode(n) for n in model.FALL_BODIES]
         self._dof_names = tuple(self._skel.getDof(i).getName() for i in range(self._skel.getNumDofs()))
         self._torque_map = self._build_torque_map()
@@ -163,7 +164,9 @@ class Simulator:
         substeps = range(cfg.substeps)
         nodes = self._nodes
         foot_l, foot_r = self._feet
-        fall_nodes = self._fall_nodes
+        torso, upper_l, upper_r, fore_l, fore_r = self._fall_nodes
+        get_positions, get_velocities = skel.getPositions, skel.getVelocities
+        last_collisions = world.getLastCollisionResult
         external = cfg.actuation == "external_force"
         cols, dofs, scale = self._torque_map
         tau = np.zeros(skel.getNumDofs())
@@ -182,7 +185,9 @@ class Simulator:
         end = EndReason.MAX_LENGTH
         survived = 0          # control steps survived (T)
         last_x = x0           # pelvis x after the last survived step
-        grounded_steps, grounded_x = 0, x0  # the same at the last step with a foot on the ground
+        # the same, and the pelvis height, at the last step with a foot on the ground
+        grounded_steps, grounded_x, grounded_z = 0, x0, self._q0[5]
+        g = abs(cfg.gravity)
         airborne = 0
         simulated = 0
         for t in range(cfg.max_genes):
@@ -207,8 +212,8 @@ class Simulator:
                 for _ in substeps:
                     step(False)
             simulated = t + 1
-            q = skel.getPositions()
-            v = skel.getVelocities()
+            q = get_positions()
+            v = get_velocities()
             # NaN fails both comparisons; DART may also hide NaN behind huge values
             if not (v.dot(v) < max_speed2 and q.dot(q) < max_pos2):
                 end = EndReason.UNSTABLE
@@ -216,11 +221,13 @@ class Simulator:
             if record:
                 frames.append(self._snapshot())
             z = q[5]
-            result = world.getLastCollisionResult()
-            if z < fall_height or any(result.inCollision(b) for b in fall_nodes):
+            touches = last_collisions().inCollision
+            # spelled out, not any(): these checks run every control step
+            if z < fall_height or touches(torso) or touches(upper_l) or touches(upper_r) \
+                    or touches(fore_l) or touches(fore_r):
                 end = EndReason.FALL
                 break
-            on_ground = result.inCollision(foot_l) or result.inCollision(foot_r)
+            on_ground = touches(foot_l) or touches(foot_r)
             if z > flight_height:
                 end = EndReason.FLIGHT
                 break
@@ -228,15 +235,19 @@ class Simulator:
                 airborne = 0
             else:
                 airborne += 1
-                if airborne > airborne_limit:
-                    end = EndReason.FLIGHT
+                if end is EndReason.FLIGHT or airborne > airborne_limit:
+                    # Held up by forces, or falling with the legs folded? A body that
+                    # sank more than half as far as a free fall would have is falling.
+                    air_time = airborne * cfg.control_dt
+                    sunk = grounded_z - z
+                    end = EndReason.FALL if sunk > 0.25 * g * air_time * air_time else EndReason.FLIGHT
                     break
             survived = simulated
             last_x = q[3]
             if on_ground:
-                grounded_steps, grounded_x = survived, last_x
+                grounded_steps, grounded_x, grounded_z = survived, last_x, z
 
-        if end is EndReason.FLIGHT:
+        if end is EndReason.FLIGHT or airborne > airborne_limit:
             # the airborne part never scores: count up to the last step on the ground
             survived, last_x = grounded_steps, grounded_x
         distance = max(0.0, float(last_x - x0))

@@ -1,0 +1,113 @@
+"""Measure npc_ga.sim throughput against a bare DART loop stepping the same model with the same forces.
+
+Prints episodes/s, control steps/s, simulated NPC-seconds per wall second, mean
+episode length, and the ratio of simulator to bare-loop speed (the bound), then,
+as its last line:
+    RESULT ratio=... episodes_per_s=... steps_per_s=... npc_seconds_per_s=... mean_steps=...
+
+Both sides run interleaved in rounds in this process; each side's figure is its
+fastest round, so a busy neighbour on the machine slows both rather than one.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import numpy as np
+
+from npc_ga.genes import GeneSpec
+from npc_ga.sim import BODY_NAMES, SimConfig, Simulator
+
+
+def run_simulator(sim: Simulator, genomes, seeds) -> tuple[float, list]:
+    """Evaluate every genome; return (wall seconds, results)."""
+    start = time.perf_counter()
+    results = [sim.evaluate(g, growth_seed=s) for g, s in zip(genomes, seeds)]
+    return time.perf_counter() - start, results
+
+
+def run_bare(sim: Simulator, force_rows, lengths) -> float:
+    """Step the same model with the same forces for the same control steps; return wall seconds.
+
+    The bound: per episode only a state reset, per physics step only the forces
+    and World.step -- no validation, no end checks, no bookkeeping.
+    """
+    world, skel = sim.world, sim.skeleton
+    nodes = [skel.getBodyNode(n) for n in BODY_NAMES]
+    q0 = skel.getPositions() * 0.0
+    q0[3:6] = [0.0, 0.0, 0.97]
+    v0 = np.zeros(skel.getNumDofs())
+    substeps = range(sim.cfg.substeps)
+    step = world.step
+    start = time.perf_counter()
+    for rows, n in zip(force_rows, lengths):
+        world.reset()
+        skel.setPositions(q0)
+        skel.setVelocities(v0)
+        for t in range(n):
+            gene = rows[t]
+            for _ in substeps:
+                for node, force in zip(nodes, gene):
+                    node.setExtForce(force)
+                step(False)
+    return time.perf_counter() - start
+
+
+def main(argv=None) -> None:
+    """Run the benchmark and print its figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--long", action="store_true", help="more genomes and rounds (about 3 min)")
+    parser.add_argument("--genomes", type=int, default=None, help="genomes per round")
+    parser.add_argument("--genes", type=int, default=100, help="genes per genome (growth continues after)")
+    parser.add_argument("--rounds", type=int, default=None)
+    parser.add_argument("--seed", type=int, default=2021)
+    parser.add_argument("--physics-dt", type=float, default=None)
+    args = parser.parse_args(argv)
+    n_genomes = args.genomes or (1500 if args.long else 300)
+    rounds = args.rounds or (7 if args.long else 5)
+
+    cfg = SimConfig() if args.physics_dt is None else SimConfig(physics_dt=args.physics_dt)
+    spec = GeneSpec()
+    sim = Simulator(cfg, spec)
+    rng = np.random.default_rng(args.seed)
+    genomes = [spec.draw(rng, args.genes) for _ in range(n_genomes)]
+    seeds = list(range(n_genomes))
+
+    # One unmeasured pass gives the episode lengths and the full force rows
+    # (genome plus the growth genes it used) for the bare loop.
+    _, results = run_simulator(sim, genomes, seeds)
+    lengths = [round(r.sim_time / cfg.control_dt) for r in results]
+    force_rows = []
+    for g, s, r in zip(genomes, seeds, results):
+        rows = np.concatenate([g, spec.growth_genes(s, r.genes_appended)]) if r.genes_appended else g
+        force_rows.append(rows.astype(np.float64).reshape(len(rows), len(BODY_NAMES), 3))
+
+    sim_times, bare_times = [], []
+    for _ in range(rounds):
+        bare_times.append(run_bare(sim, force_rows, lengths))
+        wall, again = run_simulator(sim, genomes, seeds)
+        sim_times.append(wall)
+        if [r.fitness for r in again] != [r.fitness for r in results]:
+            raise SystemExit("non-deterministic: a round differs from the first pass")
+    wall, bare = min(sim_times), min(bare_times)
+
+    steps = sum(lengths)
+    npc_seconds = sum(r.sim_time for r in results)
+    ratio = bare / wall
+    print(f"config: physics_dt={cfg.physics_dt} substeps={cfg.substeps} actuation={cfg.actuation} "
+          f"max_genes={cfg.max_genes}")
+    print(f"genomes: {n_genomes} x {args.genes} genes, seed {args.seed}, {rounds} rounds (fastest kept)")
+    ends = {}
+    for r in results:
+        ends[r.end_reason.value] = ends.get(r.end_reason.value, 0) + 1
+    print(f"endings: {ends}; mean steps survived {np.mean([r.steps for r in results]):.1f}")
+    print(f"simulator: {wall:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in sim_times)})")
+    print(f"bare DART loop: {bare:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in bare_times)})")
+    print(f"bare DART loop: {steps / bare:.0f} control steps/s")
+    print(f"RESULT ratio={ratio:.3f} episodes_per_s={n_genomes / wall:.1f} steps_per_s={steps / wall:.0f} "
+          f"npc_seconds_per_s={npc_seconds / wall:.1f} mean_steps={steps / n_genomes:.1f}")
+
+
+if __name__ == "__main__":
+    main()

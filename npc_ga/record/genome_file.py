@@ -1,0 +1,162 @@
+"""One exported genome as a JSON file (format 'npc_ga.genome', version 1).
+
+Fields (all required unless marked optional):
+    format        "npc_ga.genome"
+    version       1
+    run_id        run the genome comes from
+    generation    its generation
+    individual    its index in that generation
+    fitness       R = L * T of its evaluation (null if it has none)
+    distance      L in m (null if no evaluation)
+    steps         T in control steps (null if no evaluation)
+    end_reason    why its episode ended ('' if no evaluation)
+    gene_spec     {"bodies": int, "low": float, "high": float, "encoding": "int" | "float"}
+    gene_count    number of genes (rows of `genes`)
+    genes         gene_count lists of bodies*3 numbers: forces per body and axis (x, y, z)
+    growth_seed   seed of the genes appended when the NPC outlives its genome
+    origin        how the GA made it (optional)
+    parents       indices of its parents in the previous generation (optional)
+    seed          the run seed
+    config_json   the run's full config as JSON text, so that it can be re-simulated
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+from npc_ga.errors import ConfigError
+from npc_ga.genes import GeneSpec
+from npc_ga.record.errors import BagError, GenomeFileError
+
+FORMAT = "npc_ga.genome"
+VERSION = 1
+
+
+def gene_spec_of(run: dict) -> dict:
+    """Return the gene spec of a run description (its config's 'genome' section, else defaults)."""
+    spec = {"bodies": int(run["body_count"]) or GeneSpec().bodies, "low": GeneSpec().low,
+            "high": GeneSpec().high, "encoding": GeneSpec().encoding}
+    try:
+        genome = json.loads(run["config_json"]).get("genome", {})
+    except (ValueError, AttributeError):
+        genome = {}
+    for key in spec:
+        if key in genome:
+            spec[key] = genome[key]
+    return spec
+
+
+def _pick(reader, generation, individual, best) -> tuple[int, int]:
+    gens = reader.complete_generations()
+    if not gens:
+        raise BagError(reader.path, "no complete generation to export from")
+    if best or individual is None:
+        pool = reader.summaries() if generation is None else [reader.generation(generation).summary]
+        top = max(pool, key=lambda s: s["best_fitness"])
+        return top["generation"], top["best_individual"]
+    if generation is None:
+        raise BagError(reader.path, f"individual={individual} needs a generation")
+    return generation, individual
+
+
+def export_genome(reader, path, generation: int | None = None, individual: int | None = None,
+                  best: bool = False) -> dict:
+    """Write one genome of `reader`'s bag to a new JSON file at `path`; return what was written.
+
+    With best=True, or without an individual: the best individual of
+    `generation`, or of the whole run if no generation is given.
+
+    Raises:
+        BagError: the generation or individual is not in the bag.
+        FileExistsError: `path` exists (never overwritten).
+    """
+    g, i = _pick(reader, generation, individual, best)
+    gen = reader.generation(g)
+    genome = next((x for x in gen.genomes if x["individual"] == i), None)
+    if genome is None:
+        have = [x["individual"] for x in gen.genomes]
+        raise BagError(reader.path, f"individual {i} is not in generation {g} (it has {len(have)} genomes)")
+    ev = next((x for x in gen.evaluations if x["individual"] == i), None)
+    run = reader.run_description(genome["run_id"]) if reader.runs() else {"body_count": genome["body_count"],
+                                                                            "config_json": "{}", "seed": 0}
+    doc = {
+        "format": FORMAT,
+        "version": VERSION,
+        "run_id": genome["run_id"],
+        "generation": g,
+        "individual": i,
+        "fitness": None if ev is None else ev["fitness"],
+        "distance": None if ev is None else ev["distance"],
+        "steps": None if ev is None else ev["steps"],
+        "end_reason": "" if ev is None else ev["end_reason"],
+        "gene_spec": gene_spec_of(run),
+        "gene_count": int(genome["gene_count"]),
+        "genes": [[float(v) for v in row] for row in genome["forces"]],
+        "growth_seed": int(genome["growth_seed"]),
+        "origin": genome["origin"],
+        "parents": list(genome["parents"]),
+        "seed": int(run["seed"]),
+        "config_json": run["config_json"],
+    }
+    with open(Path(path), "x", encoding="utf8") as f:
+        json.dump(doc, f, indent=1)
+        f.write("\n")
+    return doc
+
+
+_REQUIRED = {
+    "format": str, "version": int, "run_id": str, "generation": int, "individual": int,
+    "gene_spec": dict, "gene_count": int, "genes": list, "growth_seed": int, "seed": int, "config_json": str,
+}
+
+
+def load_genome(path) -> tuple[np.ndarray, dict]:
+    """Read a genome file; return (genes as (gene_count, bodies*3) float32, the other fields).
+
+    Raises:
+        GenomeFileError: unreadable file, or a missing or invalid field (named).
+    """
+    path = Path(path)
+    try:
+        doc = json.loads(path.read_text(encoding="utf8"))
+    except FileNotFoundError:
+        raise GenomeFileError(path, "(file)", "does not exist") from None
+    except (OSError, ValueError) as exc:
+        raise GenomeFileError(path, "(file)", f"is not JSON: {exc}") from None
+    if not isinstance(doc, dict):
+        raise GenomeFileError(path, "(file)", "is not a JSON object")
+    for name, kind in _REQUIRED.items():
+        if name not in doc:
+            raise GenomeFileError(path, name, "is missing")
+        value = doc[name]
+        if not isinstance(value, kind) or (kind is int and isinstance(value, bool)):
+            raise GenomeFileError(path, name, f"must be of type {kind.__name__}, got {type(value).__name__}")
+    if doc["format"] != FORMAT:
+        raise GenomeFileError(path, "format", f"is {doc['format']!r}, expected {FORMAT!r}")
+    if doc["version"] > VERSION or doc["version"] < 1:
+        raise GenomeFileError(path, "version", f"is {doc['version']}, this npc_ga reads 1..{VERSION}")
+    gs = doc["gene_spec"]
+    try:
+        spec = GeneSpec(bodies=gs["bodies"], low=float(gs["low"]), high=float(gs["high"]), encoding=gs["encoding"])
+    except KeyError as exc:
+        raise GenomeFileError(path, f"gene_spec.{exc.args[0]}", "is missing") from None
+    except (TypeError, ValueError) as exc:
+        raise GenomeFileError(path, "gene_spec", f"is invalid: {exc}") from None
+    genes = doc["genes"]
+    if len(genes) != doc["gene_count"]:
+        raise GenomeFileError(path, "genes", f"has {len(genes)} rows, gene_count says {doc['gene_count']}")
+    for r, row in enumerate(genes):
+        if not isinstance(row, list) or len(row) != spec.size:
+            raise GenomeFileError(path, f"genes[{r}]", f"must be a list of {spec.size} numbers")
+        for c, v in enumerate(row):
+            if not isinstance(v, (int, float)) or isinstance(v, bool):
+                raise GenomeFileError(path, f"genes[{r}][{c}]", f"must be a number, got {v!r}")
+    try:
+        arr = spec.validate(np.asarray(genes, dtype=np.float64), field="genes")
+    except ConfigError as exc:
+        raise GenomeFileError(path, exc.field, f"is invalid: {exc}") from None
+    meta = {k: v for k, v in doc.items() if k != "genes"}
+    return arr, meta

@@ -1,0 +1,98 @@
+"""Run reports from a bag: key generations, text report, CSV table, fitness plot."""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+from npc_ga.record.msgtypes import get_npc_typestore
+from npc_ga.record.topics import TYPE_SUMMARY
+
+
+def summary_fields() -> list[str]:
+    """Return the GenerationSummary field names in message order."""
+    return [name for name, _ in get_npc_typestore().fielddefs[TYPE_SUMMARY][1]]
+
+
+def key_generations(summaries: list[dict]) -> list[dict]:
+    """Return the summaries whose best fitness differs from the previous generation's (first included).
+
+    These are the rows of the paper's Tables 1-2: the generations where the
+    best individual's fitness changed, up or down.
+    """
+    out = []
+    previous = None
+    for s in summaries:
+        if previous is None or s["best_fitness"] != previous:
+            out.append(s)
+        previous = s["best_fitness"]
+    return out
+
+
+def format_report(reader) -> str:
+    """Return a text report of the run in `reader` (a BagReader)."""
+    summaries = reader.summaries()
+    lines = [f"bag: {reader.path} ({reader.storage}{', needs repair_bag for other tools' if reader.needs_repair else ''})"]
+    runs = reader.runs()
+    for run in runs:
+        parent = f", resumes {run['parent_run_id']}" if run["parent_run_id"] else ""
+        lines.append(
+            f"run {run['run_id']}: seed {run['seed']}, start generation {run['start_generation']}, "
+            f"{run['body_count']} bodies, npc_ga {run['npc_ga_version'] or '?'}{parent}"
+        )
+    if not runs:
+        lines.append("run: no run description in the bag")
+    if not summaries:
+        lines.append("generations: none complete")
+        return "\n".join(lines) + "\n"
+    gens = [s["generation"] for s in summaries]
+    evaluations = reader.counts.get("/npc_ga/evaluations", 0)
+    best = max(summaries, key=lambda s: s["best_fitness"])
+    wall = sum(s["wall_time"] for s in summaries)
+    lines += [
+        f"generations: {len(summaries)} complete ({gens[0]}..{gens[-1]}); last stop reason: "
+        f"{summaries[-1]['stop_reason'] or '(none: still running or killed)'}",
+        f"evaluations: {evaluations} recorded, {summaries[-1]['evaluations_total']} counted by the engine",
+        f"best fitness: {best['best_fitness']:.4f} in generation {best['generation']}, individual "
+        f"{best['best_individual']} (distance {best['best_distance']:.3f} m, {best['best_steps']} steps)",
+        f"wall time: {wall:.1f} s, {wall / len(summaries) * 1000 / 60:.1f} min per 1000 generations",
+        "",
+        "key generations (best fitness changed):",
+        f"{'generation':>10}  {'best fitness':>12}  {'individual':>10}  {'distance':>9}  {'steps':>6}",
+    ]
+    for s in key_generations(summaries):
+        lines.append(
+            f"{s['generation']:>10}  {s['best_fitness']:>12.4f}  {s['best_individual']:>10}  "
+            f"{s['best_distance']:>9.3f}  {s['best_steps']:>6}"
+        )
+    return "\n".join(lines) + "\n"
+
+
+def write_csv(summaries: list[dict], path) -> None:
+    """Write one row per generation with every GenerationSummary field (header = field names)."""
+    fields = summary_fields()
+    with open(Path(path), "w", newline="", encoding="utf8") as f:
+        out = csv.writer(f)
+        out.writerow(fields)
+        for s in summaries:
+            out.writerow([repr(s[k]) if isinstance(s[k], float) else s[k] for k in fields])
+
+
+def plot_fitness(summaries: list[dict], png_path) -> None:
+    """Plot best and mean fitness per generation to a PNG (the paper's Figs. 3-4)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    gens = [s["generation"] for s in summaries]
+    fig = Figure(figsize=(8, 4.5), dpi=100)
+    ax = fig.add_subplot()
+    ax.plot(gens, [s["best_fitness"] for s in summaries], label="best", linewidth=1.2)
+    ax.plot(gens, [s["mean_fitness"] for s in summaries], label="mean", linewidth=1.0)
+    ax.set_xlabel("generation")
+    ax.set_ylabel("fitness R = L * T")
+    ax.grid(True, alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(Path(png_path))

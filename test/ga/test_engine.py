@@ -1,0 +1,199 @@
+import math
+
+import numpy as np
+import pytest
+
+from npc_ga.errors import ConfigError
+from npc_ga.genes import GeneSpec
+from npc_ga.ga import Engine, GAConfig, GenerationStats
+
+
+def small(**kw):
+    base = dict(population_size=40, initial_genes=8, target_fitness=None)
+    base.update(kw)
+    return GAConfig(**base)
+
+
+def sphere(cands):
+    """Cheap synthetic fitness >= 0, optimum 100 at all-zero forces."""
+    return [100.0 - float(np.abs(c.genome).mean()) for c in cands]
+
+
+def run(eng, gens, fitness=sphere, grow=None):
+    out = []
+    for _ in range(gens):
+        cands = eng.ask()
+        out.append(eng.tell(fitness(cands), genes_appended=None if grow is None else grow(cands)))
+    return out
+
+
+def test_ask_shape_and_is_stable():
+    eng = Engine(small(), GeneSpec(), seed=1)
+    cands = eng.ask()
+    assert len(cands) == 40 and eng.ask() is cands and eng.generation == 0
+    c = cands[3]
+    assert c.index == 3 and c.generation == 0 and c.genome.shape == (8, 36) and c.genome.dtype == np.float32
+    assert not c.genome.flags.writeable and c.parents == () and c.operator == "random"
+    assert isinstance(c.growth_seed, int) and 0 <= c.growth_seed < 2**64
+    with pytest.raises(ValueError):
+        c.genome[0, 0] = 1
+
+
+def test_same_seed_same_run_and_different_seed_differs():
+    a = run(Engine(small(), GeneSpec(), seed=5), 5)
+    b = run(Engine(small(), GeneSpec(), seed=5), 5)
+    c = run(Engine(small(), GeneSpec(), seed=6), 5)
+    assert [s.to_dict() for s in a] == [s.to_dict() for s in b]
+    assert a[-1].best != c[-1].best
+
+
+def test_evolves_synthetic_fitness_to_optimum():
+    # OneMax-like: fitness counts values equal to a hidden target genome; optimum 36 = all match.
+    spec = GeneSpec(bodies=2, low=-5, high=5)
+    target = np.random.default_rng(0).integers(-5, 6, (6, 6)).astype(np.float32)
+
+    def matches(cands):
+        return [float((c.genome[:6] == target[:len(c.genome)]).sum()) for c in cands]
+
+    cfg = GAConfig(population_size=100, initial_genes=6, elitism=1, target_fitness=36.0, max_generations=300,
+                   mutation={"name": "reset", "rate": 0.01})
+    eng = Engine(cfg, spec, seed=3)
+    history = []
+    while eng.stop_reason is None:
+        history.append(run(eng, 1, fitness=matches)[0])
+    assert eng.stop_reason == "target_fitness", (history[-1].best, len(history))
+    assert eng.best_fitness == 36.0 and history[0].best < 20
+    np.testing.assert_array_equal(eng.best_genome[:6], target)
+    bests = [s.best for s in history]
+    assert all(b2 >= b1 for b1, b2 in zip(bests, bests[1:]))  # elitism: never worse
+
+
+@pytest.mark.parametrize("cfg_kw", [{}, {"crossover": "two_point", "elitism": 2},
+                                     {"crossover": {"name": "uniform"}, "mutation": "gaussian"}])
+def test_resume_is_bit_for_bit(cfg_kw):
+    grow = lambda cands: [(c.index * 7 + c.generation) % 3 for c in cands]  # noqa: E731
+    cfg = small(**cfg_kw)
+    straight = Engine(cfg, GeneSpec(), seed=11)
+    s1 = run(straight, 20, grow=grow)
+    first = Engine(cfg, GeneSpec(), seed=11)
+    s2 = run(first, 10, grow=grow)
+    restored = Engine.from_bytes(first.to_bytes())
+    s2 += run(restored, 10, grow=grow)
+    assert [s.to_dict() for s in s1] == [s.to_dict() for s in s2]
+    for x, y in zip(straight.ask(), restored.ask()):
+        assert x[:2] == y[:2] and x.parents == y.parents and x.operator == y.operator and x.growth_seed == y.growth_seed
+        np.testing.assert_array_equal(x.genome, y.genome)
+    np.testing.assert_array_equal(straight.best_genome, restored.best_genome)
+    assert restored.generation == 20 and restored.evaluations == 800
+
+
+def test_nan_ranks_last_and_never_poisons():
+    eng = Engine(small(), GeneSpec(), seed=2)
+    for _ in range(3):
+        fit = np.array(sphere(eng.ask()))
+        fit[::3] = np.nan
+        stats = eng.tell(fit)
+        assert stats.failed == 14 and math.isfinite(stats.mean) and math.isfinite(stats.best)
+        assert all(not math.isnan(fit[p]) for p in stats.selected[:16])
+    stats = eng.tell([np.nan] * 40)
+    assert math.isnan(stats.best) and stats.best_index == -1 and math.isfinite(eng.best_fitness)
+    assert len(eng.ask()) == 40
+    assert eng.tell([0.0] * 40).best == 0.0  # all-zero roulette still works
+
+
+def test_growth_appends_the_simulators_genes():
+    spec = GeneSpec()
+    eng = Engine(small(elitism=1), spec, seed=4)
+    cands = eng.ask()
+    appended = [0] * 40
+    appended[7] = 5
+    fit = [1.0] * 40
+    fit[7] = 50.0
+    stats = eng.tell(fit, genes_appended=appended)
+    expected = np.concatenate([cands[7].genome, spec.growth_genes(cands[7].growth_seed, 5)])
+    np.testing.assert_array_equal(eng.best_genome, expected)
+    assert stats.genes_max == 13 and stats.genes_min == 8
+    np.testing.assert_array_equal(eng.ask()[0].genome, expected)  # the elite keeps its grown genome
+    assert eng.ask()[0].operator == "elite" and eng.ask()[0].parents == (7,)
+
+
+def test_lineage_and_stats_fields():
+    eng = Engine(small(crossover={"name": "one_point", "rate": 0.5}), GeneSpec(), seed=9)
+    stats = run(eng, 1)[0]
+    assert isinstance(stats, GenerationStats) and len(stats.lineage) == 40
+    nxt = eng.ask()
+    for c, (parents, op) in zip(nxt, stats.lineage):
+        assert c.parents == parents and c.operator == op and c.generation == 1
+        assert op in ("reset", "one_point+reset") and len(parents) == (2 if "+" in op else 1)
+    assert 0 < stats.diversity < 0.35 and stats.evaluations == 40
+    d = stats.to_dict()
+    assert d["lineage"][0]["index"] == 0 and set(d) >= {"best", "mean", "median", "worst", "diversity", "genes_mean"}
+
+
+@pytest.mark.parametrize("kw, reason, gens", [
+    ({"max_generations": 3}, "max_generations", 3),
+    ({"max_evaluations": 100}, "max_evaluations", 3),
+    ({"stagnation": 2}, "stagnation", 3),
+])
+def test_stop_reasons(kw, reason, gens):
+    eng = Engine(small(**kw), GeneSpec(), seed=1)
+    count = 0
+    while eng.stop_reason is None:
+        run(eng, 1, fitness=lambda cands: [1.0] * len(cands))
+        count += 1
+    assert eng.stop_reason == reason and count == gens
+
+
+def test_wall_time_and_target():
+    eng = Engine(small(wall_time=10.0), GeneSpec(), seed=1)
+    eng.tell([1.0] * 40, wall_time=3.0)
+    assert eng.stop_reason is None
+    eng.tell([1.0] * 40, wall_time=10.5)
+    assert eng.stop_reason == "wall_time"
+    eng = Engine(small(target_fitness=60.0), GeneSpec(), seed=1)
+    eng.tell([60.0] + [0.0] * 39)
+    assert eng.stop_reason == "target_fitness"
+
+
+def test_bad_tell_input_is_named():
+    eng = Engine(small(), GeneSpec(), seed=1)
+    with pytest.raises(ConfigError, match="tell.fitness"):
+        eng.tell([1.0] * 39)
+    with pytest.raises(ConfigError, match=r"tell.fitness\[2\]"):
+        eng.tell([1.0, 1.0, np.inf] + [1.0] * 37)
+    with pytest.raises(ConfigError, match="tell.genes_appended"):
+        eng.tell([1.0] * 40, genes_appended=[1] * 3)
+    with pytest.raises(ConfigError, match=r"tell.genes_appended\[0\]"):
+        eng.tell([1.0] * 40, genes_appended=[-1] + [0] * 39)
+    assert eng.generation == 0
+
+
+def test_initial_from_genome_and_population(rng):
+    spec = GeneSpec()
+    saved = spec.draw(rng, 12)
+    eng = Engine(small(), spec, seed=1, initial=saved)
+    cands = eng.ask()
+    np.testing.assert_array_equal(cands[0].genome, saved)
+    assert cands[0].operator == "initial" and cands[1].operator == "initial+reset"
+    assert 0 < (cands[1].genome != saved).mean() < 0.1
+    saved_pop = [spec.draw(rng, n) for n in (3, 5, 9)]
+    cands = Engine(small(), spec, seed=1, initial=saved_pop).ask()
+    assert [c.genome.shape[0] for c in cands[:4]] == [3, 5, 9, 3]
+    with pytest.raises(ConfigError, match=r"initial\[1\]"):
+        Engine(small(), spec, seed=1, initial=[saved, saved + 500])
+    with pytest.raises(ConfigError, match="ga.seed"):
+        Engine(small(), spec, seed=-1)
+
+
+def test_float_encoding_runs_in_range():
+    spec = GeneSpec(encoding="float")
+    eng = Engine(small(crossover={"name": "base", "bins": 41}), spec, seed=1)
+    run(eng, 5)
+    genes = np.concatenate([c.genome for c in eng.ask()])
+    assert genes.min() >= -100 and genes.max() <= 100
+    assert Engine.from_bytes(eng.to_bytes()).spec == spec
+
+
+def test_from_bytes_rejects_garbage():
+    with pytest.raises(ConfigError, match="state"):
+        Engine.from_bytes(b"not a state")

@@ -1,0 +1,206 @@
+import numpy as np
+import pytest
+
+from npc_ga.genes import GeneSpec
+from npc_ga.ga.operators import (base_chromosome, bernoulli_positions, cx_base, cx_one_point, cx_two_point,
+                                 cx_uniform, mut_gaussian, mut_reset, rank, sel_pool, sel_random, sel_roulette,
+                                 sel_tournament)
+from npc_ga.ga.population import Population, positions, splice
+
+PLANS = [cx_one_point, cx_two_point, cx_uniform]
+
+
+# ----- selection ------------------------------------------------------------------------------
+
+def test_rank_puts_nan_last_and_keeps_ties_in_order():
+    assert rank(np.array([1.0, np.nan, 3.0, 1.0])).tolist() == [2, 0, 3, 1]
+
+
+def test_pool_keeps_best_then_random_from_rest(rng):
+    fit = np.arange(100, dtype=float)
+    fit_copy = fit.copy()
+    pool = sel_pool(fit, 40, 10, rng)
+    assert pool.size == 50 and np.unique(pool).size == 50
+    assert pool[:40].tolist() == list(range(99, 59, -1))
+    assert np.all(pool[40:] < 60)
+    np.testing.assert_array_equal(fit, fit_copy)
+    np.testing.assert_array_equal(pool, sel_pool(fit, 40, 10, np.random.default_rng(20210206)))
+
+
+def test_roulette_probabilities_follow_eq_19(rng):
+    fit = np.array([0.0, 1.0, 2.0, 3.0, 4.0, np.nan, -5.0])
+    draws = sel_roulette(fit, 200_000, rng)
+    freq = np.bincount(draws, minlength=fit.size) / draws.size
+    expected = np.array([0, 1, 2, 3, 4, 0, 0]) / 10.0
+    np.testing.assert_allclose(freq, expected, atol=0.004)
+    assert freq[0] == 0 and freq[5] == 0 and freq[6] == 0  # zero weight never drawn
+
+
+def test_roulette_all_zero_draws_uniformly(rng):
+    draws = sel_roulette(np.zeros(4), 40_000, rng)
+    np.testing.assert_allclose(np.bincount(draws) / draws.size, 0.25, atol=0.01)
+    assert sel_roulette(np.full(3, np.nan), 10, rng).max() < 3
+
+
+@pytest.mark.parametrize("op", [sel_roulette, sel_tournament, sel_random])
+def test_selection_same_seed_same_draws(op):
+    fit = np.linspace(0, 1, 30)
+    a = op(fit, 50, np.random.default_rng(1))
+    b = op(fit, 50, np.random.default_rng(1))
+    assert a.shape == (50,) and a.dtype == np.int64 and np.array_equal(a, b)
+    assert a.min() >= 0 and a.max() < 30
+
+
+def test_tournament_never_picks_nan_when_a_rival_exists(rng):
+    fit = np.array([np.nan, 1.0])
+    draws = sel_tournament(fit, 4000, rng, size=2)
+    assert abs((draws == 0).mean() - 0.25) < 0.03  # NaN wins only a tournament of itself twice
+
+
+# ----- crossover plans and splice -------------------------------------------------------------
+
+def _pop(rng, lengths, spec):
+    lengths = np.asarray(lengths, np.int64)
+    return Population(spec.draw(rng, int(lengths.sum())), lengths)
+
+
+@pytest.mark.parametrize("plan", PLANS)
+def test_plans_shapes_and_alignment(plan, rng, spec):
+    a = _pop(rng, [5, 8, 3, 1, 6], spec)
+    b = _pop(rng, [7, 8, 2, 4, 6], spec)
+    ia = np.arange(5)
+    cross = np.array([True, True, True, True, False])
+    lengths, from_b = plan(a.lengths, b.lengths, cross, rng)
+    assert lengths.shape == (5,) and from_b.shape == (int(lengths.sum()),)
+    child = splice(a, ia, b, ia, lengths, from_b)
+    t, owner = positions(lengths)
+    for k in range(5):
+        genes = child.genome(k)
+        assert genes.shape == (lengths[k], spec.size)
+        for pos in range(lengths[k]):
+            src = b.genome(k) if from_b[np.flatnonzero(owner == k)[pos]] else a.genome(k)
+            np.testing.assert_array_equal(genes[pos], src[pos])  # genes keep their time step
+    assert lengths[3] == 1 and lengths[4] == 6  # length-1 pair and non-crossing pair copy a
+    np.testing.assert_array_equal(child.genome(4), a.genome(4))
+
+
+@pytest.mark.parametrize("plan", PLANS)
+def test_plans_same_seed_same_plan_and_inputs_untouched(plan):
+    la, lb = np.array([10, 20, 30]), np.array([12, 20, 5])
+    cross = np.ones(3, bool)
+    la0, lb0 = la.copy(), lb.copy()
+    p1 = plan(la, lb, cross, np.random.default_rng(3))
+    p2 = plan(la, lb, cross, np.random.default_rng(3))
+    assert all(np.array_equal(x, y) for x, y in zip(p1, p2))
+    assert np.array_equal(la, la0) and np.array_equal(lb, lb0)
+
+
+def test_one_point_mixes_both_parents(rng):
+    lengths, from_b = cx_one_point(np.full(2000, 10), np.full(2000, 10), np.ones(2000, bool), rng)
+    per_child = from_b.reshape(2000, 10)
+    n_b = per_child.sum(1)
+    assert n_b.min() >= 1 and n_b.max() <= 9  # cut strictly inside
+    changes = np.abs(np.diff(per_child.astype(int), axis=1)).sum(1)
+    assert np.all(changes == 1)
+
+
+def test_two_point_has_two_switches_at_most(rng):
+    _, from_b = cx_two_point(np.full(500, 10), np.full(500, 10), np.ones(500, bool), rng)
+    changes = np.abs(np.diff(from_b.reshape(500, 10).astype(int), axis=1)).sum(1)
+    assert changes.max() <= 2 and changes.min() >= 1
+
+
+def test_uniform_swap_rate(rng):
+    _, from_b = cx_uniform(np.full(1000, 100), np.full(1000, 100), np.ones(1000, bool), rng, indpb=0.3)
+    assert abs(from_b.mean() - 0.5) < 0.05  # primary parent is a or b half the time
+    per = from_b.reshape(1000, 100).mean(1)
+    assert abs(np.minimum(per, 1 - per).mean() - 0.3) < 0.01
+
+
+def test_splice_fast_path_equals_general_path(rng, spec):
+    a = _pop(rng, [6] * 7, spec)
+    b = _pop(rng, [6], spec)
+    ia = rng.integers(0, 7, 9)
+    lengths, from_b = cx_base(a.lengths[ia], np.full(9, 6), np.ones(9, bool), rng)
+    fast = splice(a, ia, b, np.zeros(9, np.int64), lengths, from_b)
+    lengths_v = lengths.copy()
+    # Force the general path: a population with one odd length at the end.
+    odd = Population(np.concatenate([a.genes, spec.draw(rng, 2)]), np.append(a.lengths, 2))
+    slow = splice(odd, ia, b, np.zeros(9, np.int64), lengths_v, from_b)
+    np.testing.assert_array_equal(fast.genes, slow.genes)
+
+
+# ----- base chromosome ------------------------------------------------------------------------
+
+def test_base_is_positionwise_mode(rng, spec):
+    genomes = [np.zeros((4, 36), np.float32) for _ in range(5)]
+    genomes[0][:] = 7
+    genomes[1][:] = 7
+    genomes[2][:] = 7
+    genomes[3][:2] = -3
+    genomes[4] = np.full((6, 36), 50, np.float32)  # longest: positions 4, 5 only here
+    pop = Population.from_genomes(genomes, 36)
+    base = base_chromosome(pop, np.arange(5), spec, rng, length="max")
+    assert base.shape == (6, 36) and base.dtype == np.float32
+    assert np.all(base[:4] == 7) and np.all(base[4:] == 50)
+    assert base_chromosome(pop, np.arange(5), spec, rng, length="min").shape == (4, 36)
+    assert base_chromosome(pop, np.array([4, 0]), spec, rng, length="best").shape == (6, 36)
+
+
+def test_base_fast_and_general_paths_agree(spec):
+    pop = _pop(np.random.default_rng(5), [30] * 40, spec)
+    grown = Population(np.concatenate([pop.genes, spec.draw(np.random.default_rng(6), 1)]), np.append(pop.lengths, 1))
+    pool = np.arange(0, 40, 2)
+    a = base_chromosome(pop, pool, spec, np.random.default_rng(7))
+    b = base_chromosome(grown, pool, spec, np.random.default_rng(7))
+    np.testing.assert_array_equal(a, b)
+
+
+def test_base_ties_are_not_biased(rng, spec):
+    pop = Population(np.array([[-100.0] * 36, [100.0] * 36] * 1, np.float32).reshape(2, 36), np.array([1, 1]))
+    base = base_chromosome(pop, np.array([0, 1]), spec, rng, length="max")
+    assert 0.3 < (base == 100).mean() < 0.7
+
+
+def test_base_float_encoding_in_range(rng):
+    fspec = GeneSpec(encoding="float")
+    pop = _pop(rng, [20] * 30, fspec)
+    base = base_chromosome(pop, np.arange(30), fspec, rng, bins=21)
+    assert base.shape == (20, 36) and base.min() >= -100 and base.max() <= 100
+    assert np.unique(base).size <= 21
+
+
+# ----- mutation -------------------------------------------------------------------------------
+
+def test_bernoulli_positions_rate_and_uniformity(rng):
+    pos = bernoulli_positions(1_000_000, 0.04, rng)
+    assert np.all(np.diff(pos) > 0) and pos.min() >= 0 and pos.max() < 1_000_000
+    assert abs(pos.size / 1e6 - 0.04) < 0.001
+    hist = np.bincount(pos // 100_000, minlength=10) / (pos.size / 10)
+    np.testing.assert_allclose(hist, 1.0, atol=0.03)
+    assert bernoulli_positions(10, 0.0, rng).size == 0 and bernoulli_positions(10, 1.0, rng).size == 10
+
+
+@pytest.mark.parametrize("op", [mut_reset, mut_gaussian])
+@pytest.mark.parametrize("encoding", ["int", "float"])
+def test_mutation_rate_bounds_purity(op, encoding):
+    spec = GeneSpec(encoding=encoding)
+    values = spec.draw(np.random.default_rng(0), 2000)
+    before = values.copy()
+    out = op(values, 0.1, np.random.default_rng(1), spec)
+    again = op(values, 0.1, np.random.default_rng(1), spec)
+    np.testing.assert_array_equal(values, before)  # input untouched
+    np.testing.assert_array_equal(out, again)  # same seed, same output
+    assert out.shape == values.shape and out.dtype == np.float32
+    assert out.min() >= spec.low and out.max() <= spec.high
+    if encoding == "int":
+        assert np.all(out == np.rint(out))
+    changed = (out != values).mean()
+    # reset may redraw the old value; gaussian may round or clip back to it
+    assert 0.085 < changed < 0.101
+
+
+def test_mutation_out_in_place(rng, spec):
+    values = spec.draw(rng, 100)
+    same = mut_reset(values, 0.5, rng, spec, out=values)
+    assert same is values

@@ -1,0 +1,102 @@
+"""Round trips through BagWriter / BagReader / rosbags' Reader, and the CDR of rosbags vs rclpy."""
+
+import numpy as np
+import pytest
+from bagdata import RUN_ID, TYPES, generation_messages, run_description, write_run
+from rosbags.rosbag2 import Reader
+
+from npc_ga.record import BagError, BagReader, BagWriter
+from npc_ga.record.msgtypes import encode
+from npc_ga.record.topics import TOPIC_GENERATIONS, TOPIC_GENOMES, TOPIC_RUN, TOPICS
+
+
+@pytest.mark.parametrize("compression", [None, "zstd"])
+def test_everything_written_reads_back_identical(tmp_path, storage, compression):
+    path = tmp_path / "bag"
+    with BagWriter(path, storage=storage, compression=compression) as w:
+        written = write_run(w, 4)
+    with BagReader(path) as r:
+        got = [(topic, data, t) for topic, _, t, data in r.messages()]
+        assert got == written
+        assert r.complete_generations() == [0, 1, 2, 3]
+        assert not r.needs_repair
+        assert r.run_description() == run_description()
+        for g in range(4):
+            expected = generation_messages(g, 4, 20)
+            gen = r.generation(g)
+            want_genomes = [f for t, f, _ in expected if t == TOPIC_GENOMES]
+            assert [x["individual"] for x in gen.genomes] == [0, 1, 2, 3]
+            for have, want in zip(gen.genomes, want_genomes):
+                assert have["forces"].dtype == np.float32
+                assert have["forces"].shape == (want["gene_count"], 36)
+                np.testing.assert_array_equal(have["forces"], want["forces"])
+                assert have["parents"] == list(want["parents"])
+                assert {k: have[k] for k in ("run_id", "generation", "growth_seed", "origin")} == {
+                    k: want[k] for k in ("run_id", "generation", "growth_seed", "origin")}
+            want_evals = [f for t, f, _ in expected if t == "/npc_ga/evaluations"]
+            assert gen.evaluations == want_evals
+            assert gen.summary == [f for t, f, _ in expected if t == TOPIC_GENERATIONS][0]
+        assert r.summaries() == [r.generation(g).summary for g in range(4)]
+    # rosbags' own reader reads the finished bag without help
+    with Reader(path) as rr:
+        assert rr.message_count == len(written)
+        assert sorted((c.topic, t, bytes(d)) for c, t, d in rr.messages()) == sorted((a, c, b) for a, b, c in written)
+        assert {c.topic for c in rr.connections} == set(TOPICS)
+        assert all(c.ext.offered_qos_profiles for c in rr.connections)
+
+
+def test_unfinished_generation_is_not_complete(tmp_path, storage):
+    path = tmp_path / "bag"
+    with BagWriter(path, storage=storage) as w:
+        write_run(w, 2)
+        for topic, fields, t in generation_messages(2, 4, 20):
+            if topic != TOPIC_GENERATIONS:
+                w.write(topic, encode(fields, TYPES[topic]), t)
+    with BagReader(path) as r:
+        assert r.complete_generations() == [0, 1]
+        with pytest.raises(BagError, match="generation 2 is not complete"):
+            r.generation(2)
+
+
+def test_writer_refuses_existing_path_and_bad_input(tmp_path):
+    (tmp_path / "exists").mkdir()
+    with pytest.raises(BagError, match="exists already"):
+        BagWriter(tmp_path / "exists")
+    with pytest.raises(BagError, match="storage='rosbag1'"):
+        BagWriter(tmp_path / "a", storage="rosbag1")
+    with BagWriter(tmp_path / "b") as w:
+        with pytest.raises(BagError, match="/chatter"):
+            w.write("/chatter", b"", 1)
+        with pytest.raises(BagError, match="t_ns"):
+            w.write(TOPIC_RUN, b"", -1)
+
+
+def test_same_timestamps_keep_write_order(tmp_path, storage):
+    """The coordinator stamps a whole generation with one time: order must survive."""
+    path = tmp_path / "bag"
+    with BagWriter(path, storage=storage) as w:
+        msgs = [(t, encode(f, TYPES[t])) for t, f, _ in generation_messages(0, 6, 20)]
+        for topic, data in msgs:
+            w.write(topic, data, 42)
+        w.end_generation()
+    with BagReader(path) as r:
+        assert [(t, d) for t, _, _, d in r.messages()] == msgs
+        assert len(r.generation(0).genomes) == 6
+
+
+def test_rosbags_cdr_equals_rclpy_serialization():
+    from rclpy.serialization import deserialize_message, serialize_message
+    from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome, RunDescription
+
+    from npc_ga.record.msgtypes import decode
+
+    fields = {t: f for t, f, _ in generation_messages(3, 2, 5)}
+    cases = [(RunDescription, run_description(), TOPIC_RUN)] + [
+        (cls, fields[topic], topic)
+        for cls, topic in ((Genome, TOPIC_GENOMES), (Evaluation, "/npc_ga/evaluations"), (GenerationSummary, TOPIC_GENERATIONS))
+    ]
+    for cls, f, topic in cases:
+        ours = encode(f, TYPES[topic])
+        msg = deserialize_message(ours, cls)  # rclpy reads what rosbags wrote ...
+        assert serialize_message(msg) == ours  # ... and writes the very same bytes
+        assert decode(serialize_message(msg), TYPES[topic])["run_id"] == RUN_ID or topic == TOPIC_RUN
