@@ -127,9 +127,9 @@ def _repair_mcap(file: Path, done: list[str], old_custom: dict):
             text = bagmeta.dump_yaml(_info(file, topics, start, end, "", "", old_custom, size=0))
             mcap_io.close_file(bio, sc, keep, text)
             done.append(
-                f"MCAP file had no summary ({sc.problem}): kept {len(keep)} chunks, cut {sc.size - cut} bytes "
-                f"after byte {cut} ({len(dropped)} complete chunks of an unfinished generation, {lost} messages, "
-                "and any torn record); wrote message indexes, summary and footer"
+                f"MCAP file had no summary ({sc.problem}): kept {len(keep)} chunks, cut the file from "
+                f"{sc.size} to {cut} bytes (dropping {len(dropped)} chunks = {lost} messages of an unfinished "
+                "generation, and any torn record); wrote the last message index, the summary and the footer"
             )
     return topics, start, end
 

@@ -85,11 +85,13 @@ def test_same_timestamps_keep_write_order(tmp_path, storage):
 
 
 def test_rosbags_cdr_equals_rclpy_serialization():
+    """Same bytes both ways, except alignment padding: rclpy (Fast CDR) leaves it uninitialized."""
     from rclpy.serialization import deserialize_message, serialize_message
     from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome, RunDescription
 
-    from npc_ga.record.msgtypes import decode
+    from npc_ga.record.msgtypes import decode, get_npc_typestore
 
+    store = get_npc_typestore()
     fields = {t: f for t, f, _ in generation_messages(3, 2, 5)}
     cases = [(RunDescription, run_description(), TOPIC_RUN)] + [
         (cls, fields[topic], topic)
@@ -97,6 +99,12 @@ def test_rosbags_cdr_equals_rclpy_serialization():
     ]
     for cls, f, topic in cases:
         ours = encode(f, TYPES[topic])
-        msg = deserialize_message(ours, cls)  # rclpy reads what rosbags wrote ...
-        assert serialize_message(msg) == ours  # ... and writes the very same bytes
-        assert decode(serialize_message(msg), TYPES[topic])["run_id"] == RUN_ID or topic == TOPIC_RUN
+        msg = deserialize_message(ours, cls)  # rclpy reads what rosbags wrote
+        theirs = serialize_message(msg)
+        assert len(theirs) == len(ours)
+        assert encode(decode(theirs, TYPES[topic]), TYPES[topic]) == ours  # rosbags reads rclpy's bytes
+        differ = [i for i in range(len(ours)) if ours[i] != theirs[i]]
+        assert all(ours[i] == 0 for i in differ)  # only zero padding of ours can differ
+        assert len(differ) <= 3 * len(store.fielddefs[TYPES[topic]][1])
+        if topic == TOPIC_GENOMES:
+            np.testing.assert_array_equal(np.asarray(msg.forces, np.float32), f["forces"].ravel())

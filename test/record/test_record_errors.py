@@ -1,0 +1,118 @@
+"""Bad bags are refused with a BagError that names the path and the problem."""
+
+import os
+import shutil
+
+import pytest
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
+
+from npc_ga.record import BagError, BagReader, repair_bag
+
+
+def refused(path, match):
+    with pytest.raises(BagError, match=match) as info:
+        BagReader(path)
+    assert str(path).split("/")[-1] in str(info.value)
+    return str(info.value)
+
+
+def test_missing(tmp_path):
+    refused(tmp_path / "nothing", "does not exist")
+    with pytest.raises(BagError, match="does not exist"):
+        repair_bag(tmp_path / "nothing")
+
+
+def test_not_a_bag(tmp_path):
+    (tmp_path / "empty").mkdir()
+    refused(tmp_path / "empty", "not a bag")
+    (tmp_path / "notes.txt").write_text("hello")
+    refused(tmp_path / "notes.txt", "not a bag")
+    (tmp_path / "fake").mkdir()
+    (tmp_path / "fake" / "fake.mcap").write_bytes(b"hello world, this is not mcap")
+    refused(tmp_path / "fake", "not a readable MCAP")
+    (tmp_path / "fake2").mkdir()
+    (tmp_path / "fake2" / "metadata.yaml").write_text("{{{ not yaml")
+    refused(tmp_path / "fake2", "metadata")
+
+
+def test_metadata_lists_a_missing_file(small_bag):
+    path, _ = small_bag
+    for f in path.iterdir():
+        if f.suffix in (".mcap", ".db3"):
+            f.unlink()
+    refused(path, "missing")
+
+
+def test_truncated(small_bag):
+    path, _ = small_bag
+    file = next(f for f in path.iterdir() if f.suffix in (".mcap", ".db3"))
+    os.truncate(file, file.stat().st_size // 2)
+    refused(path, "truncated")
+
+
+def test_corrupted(small_bag):
+    path, _ = small_bag
+    file = next(f for f in path.iterdir() if f.suffix in (".mcap", ".db3"))
+    data = bytearray(file.read_bytes())
+    mid = len(data) // 3
+    data[mid : mid + 4096] = os.urandom(4096)
+    file.write_bytes(bytes(data))
+    with pytest.raises(BagError) as info:
+        with BagReader(path) as r:  # structure damage shows at open, payload damage on reading
+            list(r.messages())
+            for g in r.complete_generations():
+                r.generation(g)
+            assert False, "corruption went unnoticed"
+    assert path.name in str(info.value)
+
+
+def test_head_destroyed(small_bag):
+    path, _ = small_bag
+    file = next(f for f in path.iterdir() if f.suffix in (".mcap", ".db3"))
+    with open(file, "r+b") as f:
+        f.write(b"\0" * 64)
+    refused(path, "not a")
+
+
+@pytest.mark.parametrize("plugin", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
+def test_foreign(tmp_path, plugin):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    String = store.types["std_msgs/msg/String"]
+    with Writer(tmp_path / "chatter", version=9, storage_plugin=plugin) as w:
+        c = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        w.write(c, 1, store.serialize_cdr(String(data="hi"), "std_msgs/msg/String"))
+    msg = refused(tmp_path / "chatter", "foreign")
+    assert "/chatter" in msg
+
+
+def test_incompatible_type_on_our_topic(tmp_path):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with Writer(tmp_path / "other", version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        w.add_connection("/npc_ga/genomes", "std_msgs/msg/String", typestore=store)
+    refused(tmp_path / "other", "incompatible.*std_msgs/msg/String")
+
+
+def test_incompatible_versions(small_bag, tmp_path):
+    path, _ = small_bag
+    meta = path / "metadata.yaml"
+    text = meta.read_text()
+    newer = tmp_path / "newer"
+    shutil.copytree(path, newer)
+    (newer / "metadata.yaml").write_text(text.replace('format_version: "1"', 'format_version: "99"'))
+    refused(newer, "incompatible: npc_ga bag format 99")
+    v10 = tmp_path / "v10"
+    shutil.copytree(path, v10)
+    (v10 / "metadata.yaml").write_text(text.replace("  version: 9", "  version: 10", 1))
+    refused(v10, "incompatible: rosbag2 metadata version 10")
+    changed = tmp_path / "changed"
+    shutil.copytree(path, changed)
+    (changed / "metadata.yaml").write_text(text.replace("RIHS01_", "RIHS01_0", 1))
+    if path.joinpath("bag.db3").exists():  # sqlite keeps the hash in the database too
+        import sqlite3
+
+        db = sqlite3.connect(changed / "bag.db3")
+        db.execute("UPDATE topics SET type_description_hash = 'RIHS01_00' WHERE name = '/npc_ga/run'")
+        db.commit()
+        db.close()
+    refused(changed, "incompatible.*type hash")
