@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from helpers import fingerprint
+from .helpers import fingerprint
 from npc_ga.genes import GeneSpec
 from npc_ga.sim import EndReason, SimConfig, Simulator
 
@@ -31,7 +31,7 @@ SUBPROCESS = """
 import json, sys
 sys.path.insert(0, {test_dir!r})
 from npc_ga.sim import Simulator
-from test_determinism import reference_fingerprints
+from sim.test_determinism import reference_fingerprints
 print(json.dumps(reference_fingerprints(Simulator())))
 """
 
@@ -47,7 +47,7 @@ def test_kept_world_equals_a_fresh_world(sim):
 
 
 def test_another_process_gives_the_same_bits(sim):
-    code = SUBPROCESS.format(test_dir=str(Path(__file__).parent))
+    code = SUBPROCESS.format(test_dir=str(Path(__file__).parent.parent))
     env = dict(os.environ, PYTHONPATH=str(ROOT))
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
                          cwd=ROOT, timeout=120, check=True)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from helpers import constant_genome, fingerprint
+from .helpers import constant_genome, fingerprint
 from npc_ga.genes import GeneSpec
 from npc_ga.sim import BODY_NAMES, EndReason, SimConfig, Simulator
 

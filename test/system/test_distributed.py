@@ -66,6 +66,7 @@ class Injector:
 
     def __init__(self, domain: int):
         import rclpy
+        import rclpy.executors
         from npc_ga_msgs.msg import (Evaluation, Genome, RunDescription,
                                      WorkerStatus)
 
@@ -78,6 +79,8 @@ class Injector:
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node("injector", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
         self.run_id = ""
         self.max_rejected = 0
         self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
@@ -124,7 +127,7 @@ class Injector:
 
     def flood(self, stop: threading.Event):
         while not stop.is_set():
-            self.rclpy.spin_once(self.node, timeout_sec=0.02)
+            self.executor.spin_once(timeout_sec=0.02)
             if self.run_id:
                 for msg in self.bad_genomes():
                     self.genome_pub.publish(msg)
@@ -133,6 +136,7 @@ class Injector:
                 self.sent += 1
 
     def close(self):
+        self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.shutdown(context=self.context)
 
@@ -150,6 +154,11 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
         procs, bag, _ = start_run(tmp_path, workers=1, domain=domain)
         with procs:
             code = wait_coordinator(procs)
+            # A short run may end before the worker's next heartbeat reports its
+            # rejections: it stays configured for the run, so keep flooding until it does.
+            deadline = time.monotonic() + 15
+            while injector.max_rejected == 0 and time.monotonic() < deadline:
+                time.sleep(0.1)
             # The worker keeps running after the bad messages: it still answers heartbeats.
             assert procs.workers["w1"].poll() is None
     finally:
