@@ -12,7 +12,10 @@ Fields (all required unless marked optional):
     end_reason    why its episode ended ('' if no evaluation)
     gene_spec     {"bodies": int, "low": float, "high": float, "encoding": "int" | "float"}
     gene_count    number of genes (rows of `genes`)
-    genes         gene_count lists of bodies*3 numbers: forces per body and axis (x, y, z)
+    genes         gene_count lists of bodies*3 numbers: forces per body and axis (x, y, z);
+                  the whole walk, including the genes appended while it was evaluated
+    genes_appended  how many of the last rows of `genes` were appended during its
+                  evaluation (regenerated from growth_seed), optional, 0 if absent
     growth_seed   seed of the genes appended when the NPC outlives its genome
     origin        how the GA made it (optional)
     parents       indices of its parents in the previous generation (optional)
@@ -80,6 +83,8 @@ def export_genome(reader, path, generation: int | None = None, individual: int |
         have = [x["individual"] for x in gen.genomes]
         raise BagError(reader.path, f"individual {i} is not in generation {g} (it has {len(have)} genomes)")
     ev = next((x for x in gen.evaluations if x["individual"] == i), None)
+    genes = np.asarray(genome["forces"], dtype=np.float32)
+    appended = 0 if ev is None else int(ev["genes_appended"])
     run = reader.run_description(genome["run_id"]) if reader.runs() else {"body_count": genome["body_count"],
                                                                             "config_json": "{}", "seed": 0}
     doc = {
@@ -93,8 +98,10 @@ def export_genome(reader, path, generation: int | None = None, individual: int |
         "steps": None if ev is None else ev["steps"],
         "end_reason": "" if ev is None else ev["end_reason"],
         "gene_spec": gene_spec_of(run),
-        "gene_count": int(genome["gene_count"]),
-        "genes": [[float(v) for v in row] for row in genome["forces"]],
+        "gene_count": int(genome["gene_count"]) + appended,
+        "genes_appended": appended,
+        "genes": [[float(v) for v in row] for row in _with_growth(genes, gene_spec_of(run),
+                                                                   int(genome["growth_seed"]), appended)],
         "growth_seed": int(genome["growth_seed"]),
         "origin": genome["origin"],
         "parents": list(genome["parents"]),
@@ -105,6 +112,14 @@ def export_genome(reader, path, generation: int | None = None, individual: int |
         json.dump(doc, f, indent=1)
         f.write("\n")
     return doc
+
+
+def _with_growth(genes: np.ndarray, spec: dict, growth_seed: int, appended: int) -> np.ndarray:
+    """Return `genes` followed by the genes the simulator appended (the whole walk)."""
+    if appended == 0:
+        return genes
+    extra = GeneSpec(**spec).growth_genes(growth_seed, appended)
+    return np.concatenate([genes, extra])
 
 
 _REQUIRED = {

@@ -16,6 +16,7 @@ from npc_ga.sim.trajectory import Trajectory, rotations_to_quaternions
 
 # |q| above this (metres / radians) is a blown-up state, like a huge velocity.
 MAX_POSITION_NORM = 1e4
+_F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
 
 
 def _new_detector():
@@ -128,11 +129,25 @@ class Simulator:
         world.setCollisionDetector(_new_detector())
 
     def _prepare(self, genome) -> np.ndarray:
-        genes = self.gene_spec.validate(genome)
+        """Return the genome as (n, 36) float64 rows for DART, or raise ConfigError.
+
+        Fast path for the common case, a float32 or float64 array of the right shape:
+        cast to float32 as GeneSpec.validate does, then one min and one max (NaN makes
+        both range tests fail). Anything else, or any doubt, goes through
+        GeneSpec.validate, which names the fault.
+        """
+        spec = self.gene_spec
+        if type(genome) is np.ndarray and (genome.dtype == _F32 or genome.dtype == _F64) \
+                and 1 <= len(genome) <= self.cfg.max_genes and genome.size == len(genome) * spec.size \
+                and (genome.ndim == 2 or genome.shape[1:] == (spec.bodies, 3)):
+            arr = genome.astype(_F32, copy=False)
+            if spec.low <= arr.min() and arr.max() <= spec.high:
+                return arr.astype(_F64)
+        genes = spec.validate(genome)
         if len(genes) > self.cfg.max_genes:
             raise ConfigError("genome.shape", tuple(genes.shape),
                               f"at most sim.max_genes={self.cfg.max_genes} genes")
-        return genes
+        return genes.astype(_F64)
 
     def evaluate(self, genome, growth_seed: int = 0, record: bool = False) -> EpisodeResult:
         """Simulate one episode of `genome` from the standing pose.
