@@ -82,6 +82,7 @@ class CoordinatorNode(Node):
         # A generation's wall time runs from the previous one's end (so tell, ask and
         # recording count too); the first one's from its first dispatch.
         self.gen_started = None
+        self.record_seconds = 0.0
 
         self.run_pub = self.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
         self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
@@ -242,7 +243,10 @@ class CoordinatorNode(Node):
             f"generation {stats.generation}: best {stats.best:.3f} mean {stats.mean:.3f} "
             f"({len(evals) / wall if wall > 0 else 0:.1f} evals/s)")
         if self.stop_reason:
-            self.get_logger().info(f"stopped: {self.stop_reason}")
+            done = self.engine.generation - self.start_generation
+            self.get_logger().info(
+                f"stopped: {self.stop_reason} ({done} generations in {self.elapsed:.3f} s of evolution, "
+                f"{self.record_seconds:.3f} s of it recording)")
             self.close()
             self.finished.set_result(self.stop_reason)
             return
@@ -252,6 +256,11 @@ class CoordinatorNode(Node):
     def _record(self, summary: GenerationSummary) -> None:
         if self.bag is None:
             return
+        started = time.perf_counter()
+        self._record_generation(summary)
+        self.record_seconds += time.perf_counter() - started
+
+    def _record_generation(self, summary: GenerationSummary) -> None:
         now = time.time_ns()
         for individual, (msg, data) in enumerate(self.evaluations):
             self.bag.write(TOPIC_GENOMES, self.sent[(individual, msg.worker, msg.attempt)], now)

@@ -74,6 +74,8 @@ class Simulator:
         self._dof_names = tuple(self._skel.getDof(i).getName() for i in range(self._skel.getNumDofs()))
         self._torque_map = self._build_torque_map()
         self._boxes = model.box_table()
+        # _prepare's shortcut repeats GeneSpec.validate: only for GeneSpec's own validate
+        self._fast_validate = type(gene_spec).validate is GeneSpec.validate
 
     @property
     def max_genes(self) -> int:
@@ -137,8 +139,10 @@ class Simulator:
         GeneSpec.validate, which names the fault.
         """
         spec = self.gene_spec
-        if type(genome) is np.ndarray and (genome.dtype == _F32 or genome.dtype == _F64) \
-                and 1 <= len(genome) <= self.cfg.max_genes and genome.size == len(genome) * spec.size \
+        if self._fast_validate and type(genome) is np.ndarray \
+                and (genome.dtype == _F32 or genome.dtype == _F64) \
+                and (genome.ndim == 2 or genome.ndim == 3) and 1 <= len(genome) <= self.cfg.max_genes \
+                and genome.size == len(genome) * spec.size \
                 and (genome.ndim == 2 or genome.shape[1:] == (spec.bodies, 3)):
             arr = genome.astype(_F32, copy=False)
             if spec.low <= arr.min() and arr.max() <= spec.high:
@@ -186,8 +190,8 @@ class Simulator:
         cols, dofs, scale = self._torque_map
         tau = np.zeros(skel.getNumDofs())
         n_genome = len(genes)
-        # float64 once, as DART takes it: no conversion inside the loop
-        gene_rows = genes.astype(np.float64).reshape(n_genome, len(nodes), 3)
+        # float64 (from _prepare), as DART takes it: no conversion inside the loop
+        gene_rows = genes.reshape(n_genome, len(nodes), 3)
         stream = None
         max_speed2 = cfg.max_speed ** 2
         max_pos2 = MAX_POSITION_NORM ** 2
