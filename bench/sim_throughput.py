@@ -14,6 +14,7 @@ from __future__ import annotations
 import argparse
 import time
 
+import dartpy as dart
 import numpy as np
 
 from npc_ga.genes import GeneSpec
@@ -27,24 +28,28 @@ def run_simulator(sim: Simulator, genomes, seeds) -> tuple[float, list]:
     return time.perf_counter() - start, results
 
 
-def run_bare(sim: Simulator, force_rows, lengths) -> float:
+def run_bare(sim: Simulator, force_rows, lengths, fresh_detector: bool = False) -> float:
     """Step the same model with the same forces for the same control steps; return wall seconds.
 
-    The bound: per episode only a state reset, per physics step only the forces
-    and World.step -- no validation, no end checks, no bookkeeping.
+    The bound: per episode only a state reset (to the simulator's own standing
+    state), per physics step only the forces and World.step -- no validation, no
+    end checks, no bookkeeping, and (unless fresh_detector) not even the fresh
+    collision detector that the simulator needs for bit-identical episodes.
     """
     world, skel = sim.world, sim.skeleton
     nodes = [skel.getBodyNode(n) for n in BODY_NAMES]
-    q0 = skel.getPositions() * 0.0
-    q0[3:6] = [0.0, 0.0, 0.97]
-    v0 = np.zeros(skel.getNumDofs())
+    sim.reset()
+    q0, v0 = skel.getPositions().copy(), skel.getVelocities().copy()
     substeps = range(sim.cfg.substeps)
     step = world.step
+    new_detector = dart.collision.FCLCollisionDetector
     start = time.perf_counter()
     for rows, n in zip(force_rows, lengths):
         world.reset()
         skel.setPositions(q0)
         skel.setVelocities(v0)
+        if fresh_detector:
+            world.setCollisionDetector(new_detector())
         for t in range(n):
             gene = rows[t]
             for _ in substeps:
@@ -83,9 +88,10 @@ def main(argv=None) -> None:
         rows = np.concatenate([g, spec.growth_genes(s, r.genes_appended)]) if r.genes_appended else g
         force_rows.append(rows.astype(np.float64).reshape(len(rows), len(BODY_NAMES), 3))
 
-    sim_times, bare_times = [], []
+    sim_times, bare_times, fresh_times = [], [], []
     for _ in range(rounds):
         bare_times.append(run_bare(sim, force_rows, lengths))
+        fresh_times.append(run_bare(sim, force_rows, lengths, fresh_detector=True))
         wall, again = run_simulator(sim, genomes, seeds)
         sim_times.append(wall)
         if [r.fitness for r in again] != [r.fitness for r in results]:
@@ -105,6 +111,9 @@ def main(argv=None) -> None:
     print(f"simulator: {wall:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in sim_times)})")
     print(f"bare DART loop: {bare:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in bare_times)})")
     print(f"bare DART loop: {steps / bare:.0f} control steps/s")
+    print(f"for information, bare loop plus a fresh FCL detector per episode (what bit-identical "
+          f"episodes cost): {min(fresh_times):.3f} s, ratio {min(fresh_times) / wall:.3f} (RESULT uses the "
+          f"strict bound above)")
     print(f"RESULT ratio={ratio:.3f} episodes_per_s={n_genomes / wall:.1f} steps_per_s={steps / wall:.0f} "
           f"npc_seconds_per_s={npc_seconds / wall:.1f} mean_steps={steps / n_genomes:.1f}")
 

@@ -8,16 +8,20 @@ seed however its evaluations were scheduled.
 from __future__ import annotations
 
 import math
+import sys
+from itertools import repeat
 from typing import NamedTuple, Sequence
 
 import numpy as np
 
 from npc_ga.errors import ConfigError
-from npc_ga.genes import GeneSpec
+from npc_ga.genes import GENE_DTYPE, GeneSpec
 from npc_ga.ga import rng as keys
 from npc_ga.ga.config import GAConfig
-from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION, base_chromosome, rank, sel_pool
-from npc_ga.ga.population import Population, splice
+from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION, rank, sel_pool
+from npc_ga.ga.operators.base import base_levels, dequantize
+from npc_ga.ga.operators.crossover import SEGMENTS
+from npc_ga.ga.population import Population, code_dtype, splice
 from npc_ga.ga.stats import GenerationStats, diversity, fitness_summary
 
 STOP_REASONS = ("target_fitness", "max_generations", "max_evaluations", "wall_time", "stagnation")
@@ -81,16 +85,10 @@ class Engine:
             population_size candidates, `index` 0..N-1.
         """
         if self._candidates is None:
-            g = self.generation
-            names = self._op_names
-            pa, pb = self._parent_a.tolist(), self._parent_b.tolist()
-            ops = self._ops.tolist()
-            seeds = self._seeds.tolist()
             genomes = self._pop.genomes()
-            self._candidates = [
-                Candidate(g, i, genomes[i], (() if a < 0 else (a,) if b < 0 else (a, b)), names[ops[i]], seeds[i])
-                for i, a, b in zip(range(len(genomes)), pa, pb)
-            ]
+            parents, operators = self._lineage_lists()
+            self._candidates = list(map(Candidate._make, zip(
+                repeat(self.generation), range(len(genomes)), genomes, parents, operators, self._seeds.tolist())))
         return self._candidates
 
     def tell(self, fitness: Sequence[float], genes_appended: Sequence[int] | None = None,
@@ -116,6 +114,7 @@ class Engine:
                                       or not wall_time >= 0):
             raise ConfigError("tell.wall_time", wall_time, "a number of seconds >= 0 or None")
         pop = self._grow(genes_appended, n)
+        codes = self._codes if pop is self._pop else self._to_codes(pop.genes)
         best, mean, median, worst, best_index = fitness_summary(fit)
         improved = best_index >= 0 and not (best <= self.best_fitness)  # NaN best_fitness: first finite wins
         if improved:
@@ -130,18 +129,19 @@ class Engine:
         self.evaluations += n
         order = rank(fit)
         pool = sel_pool(fit, self.config.n_best, self.config.n_random, keys.keyed(self.seed, self.generation + 1, keys.SELECT))
-        child = self._breed(pop, fit, order, pool)
-        lineage = self._lineage(child)
+        child = self._breed(pop, codes, fit, order, pool)
+        parents, operators = self._lineage_lists(*child[1:4])
+        lineage = tuple(zip(parents, operators))
         lengths = pop.lengths
         stats = GenerationStats(
             generation=self.generation, best=best, mean=mean, median=median, worst=worst, best_index=best_index,
-            diversity=diversity(pop, self.spec, self.config.diversity_sample),
+            diversity=diversity(pop, self.spec, self.config.diversity_sample, values=codes),
             genes_min=int(lengths.min()), genes_mean=float(lengths.mean()), genes_max=int(lengths.max()),
             evaluations=self.evaluations, lineage=lineage, failed=int(np.isnan(fit).sum()),
             best_ever=self.best_fitness, selected=tuple(pool.tolist()))
         self.stop_reason = self._stop_reason(wall_time)
         self.generation += 1
-        self._set_population(*child)
+        self._set_population(*child, lineage=(parents, operators))
         self.last_stats = stats
         return stats
 
@@ -173,14 +173,72 @@ class Engine:
         self._sel = SELECTION[config.selection.name]
         self._op_names = ("random", "initial", f"initial+{config.mutation.name}", "elite",
                           config.mutation.name, f"{config.crossover.name}+{config.mutation.name}")
+        # Breeding works on a compact copy of the genes ("codes": int8/int16 for the int encoding,
+        # else the float32 genes themselves); the float32 genes handed out are cast from it.
+        self._code_dtype = code_dtype(spec)
+        self._pop = None
+        self._codes = None
+        self._spare_codes = None  # last generation's codes: the next children are written there
+        self._spare_genes = None  # last generation's genes: reused once no candidate views it
 
-    def _set_population(self, pop: Population, parent_a: np.ndarray, parent_b: np.ndarray, ops: np.ndarray):
+    def _to_codes(self, genes: np.ndarray) -> np.ndarray:
+        return genes if self._code_dtype is GENE_DTYPE else genes.astype(self._code_dtype)
+
+    def _set_population(self, pop: Population, parent_a: np.ndarray, parent_b: np.ndarray, ops: np.ndarray,
+                        codes: np.ndarray | None = None, lineage=None):
+        old_pop, old_codes = self._pop, self._codes
         self._pop = pop.frozen()
+        self._codes = self._to_codes(pop.genes) if codes is None else codes
+        if old_pop is not None and old_pop.genes is not pop.genes:
+            self._spare_genes = old_pop.genes
+        if old_codes is not None and self._code_dtype is not GENE_DTYPE and old_codes is not self._codes:
+            self._spare_codes = old_codes
         self._parent_a = parent_a
         self._parent_b = parent_b
         self._ops = ops
+        self._lineage_cache = lineage
         self._seeds = keys.growth_seeds(self.seed, self.generation, pop.count)
         self._candidates = None
+
+    def _fresh_genes(self, shape) -> np.ndarray:
+        """Return a writable float32 array of this shape: last generation's if nothing else holds it."""
+        buf, self._spare_genes = self._spare_genes, None
+        # Views (candidate genomes, population, user slices) all reference their owner array, so
+        # a reference count of 2 (this local and the call's argument) means nobody can see it.
+        if buf is not None and buf.shape == shape and buf.base is None and sys.getrefcount(buf) <= 2:
+            buf.flags.writeable = True
+            return buf
+        return np.empty(shape, GENE_DTYPE)
+
+    def _fresh_codes(self, shape) -> np.ndarray:
+        """Return a writable array of the code dtype (never handed out, so always reusable)."""
+        if self._code_dtype is GENE_DTYPE:
+            return self._fresh_genes(shape)
+        buf, self._spare_codes = self._spare_codes, None
+        if buf is not None and buf.shape == shape:
+            return buf
+        return np.empty(shape, self._code_dtype)
+
+    def _codes_to_genes(self, codes: np.ndarray, lengths: np.ndarray) -> Population:
+        if self._code_dtype is GENE_DTYPE:
+            return Population(codes, lengths)
+        genes = self._fresh_genes(codes.shape)
+        np.copyto(genes, codes, casting="unsafe")
+        return Population(genes, lengths)
+
+    def _lineage_lists(self, parent_a=None, parent_b=None, ops=None) -> tuple[list, list]:
+        """Return (parents tuples, operator names) of the current population, or of the arrays given."""
+        if parent_a is None:
+            if self._lineage_cache is None:
+                self._lineage_cache = self._lineage_lists(self._parent_a, self._parent_b, self._ops)
+            return self._lineage_cache
+        pa = parent_a.tolist()
+        if parent_b.size and parent_b.max() < 0:
+            parents = [(a,) if a >= 0 else () for a in pa]
+        else:
+            parents = [() if a < 0 else (a,) if b < 0 else (a, b) for a, b in zip(pa, parent_b.tolist())]
+        names = self._op_names
+        return parents, [names[o] for o in ops.tolist()]
 
     def _initial(self, initial):
         cfg, spec = self.config, self.spec
@@ -243,7 +301,7 @@ class Engine:
                  for i, (g, k) in enumerate(zip(genomes, counts.tolist()))]
         return Population.from_genomes(grown, self.spec.size).frozen()
 
-    def _breed(self, pop: Population, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
+    def _breed(self, pop: Population, codes: np.ndarray, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
         cfg, spec, g = self.config, self.spec, self.generation + 1
         n = cfg.population_size
         n_elite = cfg.elitism
@@ -254,42 +312,83 @@ class Engine:
         ia = pool[draw(fit[pool], n_kids, parents_rng, **sel_kw)]
         cross = keys.keyed(self.seed, g, keys.CROSS).random(n_kids) < cfg.crossover.rate
         cx_kw = cfg.crossover.kwargs
-        if self._cx.partner == "base":
+        with_base = self._cx.partner == "base"
+        if with_base:
             if cross.any():
-                base = base_chromosome(pop, pool, spec, keys.keyed(self.seed, g, keys.BASE),
-                                       length=cx_kw["length"], bins=cx_kw["bins"])
+                mode, n_base = base_levels(pop, pool, spec, keys.keyed(self.seed, g, keys.BASE),
+                                           length=cx_kw["length"], bins=cx_kw["bins"], codes=codes)
+                base = self._levels_to_codes(mode, cx_kw["bins"]).reshape(n_base, spec.size)
             else:
-                base = pop.genome(int(pool[0]))  # unused: no pair crosses
+                base = self._genome_codes(pop, codes, int(pool[0]))  # unused: no pair crosses
             partner = Population(base, np.array([base.shape[0]], np.int64))
+            partner_codes = base
             ib = np.zeros(n_kids, np.int64)
             plan_kw = {"cut": cx_kw["cut"], "indpb": cx_kw["indpb"]}
+            segments = SEGMENTS.get(cx_kw["cut"])
         else:
-            partner = pop
+            partner, partner_codes = pop, codes
             ib = pool[draw(fit[pool], n_kids, parents_rng, **sel_kw)]
             plan_kw = cx_kw
+            segments = SEGMENTS.get(self._cx.name)
         elite = order[:n_elite]
         all_a = np.concatenate((elite, ia))
         all_b = np.concatenate((np.zeros(n_elite, np.int64), ib))
         all_cross = np.concatenate((np.zeros(n_elite, bool), cross))
-        lengths, from_b = self._cx.func(pop.lengths[all_a], partner.lengths[all_b], all_cross,
-                                        keys.keyed(self.seed, g, keys.PLAN), **plan_kw)
-        child = splice(pop, all_a, partner, all_b, lengths, from_b)
-        first = int(lengths[:n_elite].sum())
-        tail = child.genes[first:]
+        len_a, len_b = pop.lengths[all_a], partner.lengths[all_b]
+        plan_rng = keys.keyed(self.seed, g, keys.PLAN)
+        length = pop.uniform_length
+        if segments is not None and length is not None and partner.uniform_length == length:
+            # Equal lengths and a one-segment plan: copy whole parents, then patch the segments.
+            lengths, can, lo, hi, b_inside = segments(len_a, len_b, all_cross, plan_rng)
+            child = self._splice_segments(codes, partner_codes, all_a, all_b, can, lo, hi, b_inside, length)
+            first = n_elite * length
+        else:
+            lengths, from_b = self._cx.func(len_a, len_b, all_cross, plan_rng, **plan_kw)
+            child = splice(Population(codes, pop.lengths), all_a, Population(partner_codes, partner.lengths),
+                           all_b, lengths, from_b).genes
+            first = int(lengths[:n_elite].sum())
+        tail = child[first:]
         self._mut.func(tail, cfg.mutation.rate, keys.keyed(self.seed, g, keys.MUTATE), spec,
                        **cfg.mutation.kwargs, out=tail)
         parent_b = np.full(n, -1, np.int64)
-        if self._cx.partner != "base":
+        if not with_base:
             parent_b[n_elite:] = np.where(cross, ib, -1)
         ops = np.full(n, MUTATED, np.int8)
         ops[:n_elite] = ELITE
         ops[n_elite:][cross] = CROSSED
-        return child, all_a.astype(np.int64), parent_b, ops
+        lengths = np.asarray(lengths, dtype=np.int64)
+        return self._codes_to_genes(child, lengths), all_a.astype(np.int64), parent_b, ops, child
 
-    def _lineage(self, child) -> tuple:
-        _, pa, pb, ops = child
-        names = self._op_names
-        return tuple(((a,) if b < 0 else (a, b), names[o]) for a, b, o in zip(pa.tolist(), pb.tolist(), ops.tolist()))
+    def _genome_codes(self, pop: Population, codes: np.ndarray, i: int) -> np.ndarray:
+        start = int(pop.starts[i])
+        return codes[start:start + int(pop.lengths[i])]
+
+    def _levels_to_codes(self, mode: np.ndarray, bins: int) -> np.ndarray:
+        spec = self.spec
+        if spec.encoding == "int":
+            return (mode + int(spec.low)).astype(self._code_dtype)
+        return dequantize(mode, spec, bins)
+
+    def _splice_segments(self, codes, partner_codes, ia, ib, can, lo, hi, b_inside, length) -> np.ndarray:
+        """Children of equal-length parents: a copy of a, with genes [lo, hi) from b (b_inside) or the rest from b."""
+        size = self.spec.size
+        cols = length * size
+        src = codes.reshape(-1, cols)
+        other = partner_codes.reshape(-1, cols)
+        child = self._fresh_codes((ia.size * length, size))
+        rows = child.reshape(ia.size, cols)
+        np.take(src, ia, axis=0, out=rows, mode="clip")  # indices are valid; 'clip' avoids a buffered copy
+        crossing = np.flatnonzero(can)
+        if crossing.size:
+            for k, j, a, b, inside in zip(crossing.tolist(), ib[crossing].tolist(), (lo[crossing] * size).tolist(),
+                                          (hi[crossing] * size).tolist(), b_inside[crossing].tolist()):
+                row, partner = rows[k], other[j]
+                if inside:
+                    row[a:b] = partner[a:b]
+                else:
+                    row[:a] = partner[:a]
+                    row[b:] = partner[b:]
+        return child
 
     def _stop_reason(self, wall_time) -> str | None:
         cfg = self.config

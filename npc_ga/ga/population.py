@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from npc_ga.genes import GENE_DTYPE
+from npc_ga.genes import GENE_DTYPE, GeneSpec
 
 
 @dataclass(frozen=True)
@@ -45,6 +45,9 @@ class Population:
 
     def genomes(self) -> list[np.ndarray]:
         """Return all genomes as views, in order."""
+        length = self.uniform_length
+        if length is not None:
+            return list(self.genes.reshape(self.count, length, self.genes.shape[1]))  # views, made in C
         bounds = np.concatenate(([0], np.cumsum(self.lengths))).tolist()
         genes = self.genes
         return [genes[bounds[i]:bounds[i + 1]] for i in range(self.count)]
@@ -61,6 +64,16 @@ class Population:
         lengths = np.array([g.shape[0] for g in genomes], dtype=np.int64)
         genes = np.concatenate(genomes, axis=0).astype(GENE_DTYPE, copy=False) if genomes else np.zeros((0, size), GENE_DTYPE)
         return Population(np.ascontiguousarray(genes), lengths)
+
+
+def code_dtype(spec: GeneSpec) -> type:
+    """Return the compact dtype the engine breeds in: int8 or int16 when the int range fits, else float32."""
+    if spec.encoding == "int":
+        for dtype in (np.int8, np.int16):
+            info = np.iinfo(dtype)
+            if info.min <= spec.low and spec.high <= info.max:
+                return dtype
+    return GENE_DTYPE
 
 
 def starts_of(lengths: np.ndarray) -> np.ndarray:

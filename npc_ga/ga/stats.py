@@ -59,7 +59,7 @@ def fitness_summary(fitness: np.ndarray) -> tuple[float, float, float, float, in
     return float(vals.max()), float(vals.mean()), float(np.median(vals)), float(vals.min()), best_index
 
 
-def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
+def diversity(pop: Population, spec: GeneSpec, sample: int, values: np.ndarray | None = None) -> float:
     """Return the mean per-value standard deviation across genomes, as a fraction of the value range.
 
     Values are aligned by time step; a position counts when at least two genomes
@@ -70,6 +70,8 @@ def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
         pop: the population.
         spec: value range.
         sample: most individuals to look at.
+        values: optional array of the same values as pop.genes in another dtype (the
+            engine's compact integer copy), read instead of pop.genes.
 
     Returns:
         0 for identical genomes; about 0.29 for uniform random ones.
@@ -79,14 +81,15 @@ def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
     if idx.size < 2:
         return 0.0
     span = spec.high - spec.low
+    genes = pop.genes if values is None else values
     uniform = pop.uniform_length
     if uniform is not None:
-        vals = pop.genes.reshape(n, -1)[idx].astype(np.float64)
+        vals = genes.reshape(n, -1)[idx].astype(np.float64)
         return float(vals.std(axis=0).mean() / span)
     lengths = pop.lengths[idx]
     t, owner = positions(lengths)
     rows = pop.starts[idx][owner] + t
-    vals = pop.genes[rows].astype(np.float64)
+    vals = genes[rows].astype(np.float64)
     count = np.bincount(t, minlength=int(lengths.max())).astype(np.float64)
     s1 = np.zeros((count.size, spec.size))
     s2 = np.zeros((count.size, spec.size))

@@ -63,3 +63,22 @@ def test_input_is_not_modified(sim):
     copy = genome.copy()
     sim.evaluate(genome)
     assert np.array_equal(genome, copy)
+
+
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("shape", [(7, 36), (7, 12, 3)])
+def test_fast_genome_check_matches_gene_spec_validate(sim, rng, dtype, shape):
+    """The simulator's shortcut accepts exactly what GeneSpec.validate accepts, with the same values."""
+    genome = rng.uniform(-100.0, 100.0, size=shape).astype(dtype)
+    genome.flat[0], genome.flat[1] = -100.0, 100.0  # the range is closed
+    fast = sim._prepare(genome)
+    assert fast.dtype == np.float64
+    np.testing.assert_array_equal(fast.reshape(7, 36), sim.gene_spec.validate(genome).astype(np.float64))
+    for bad in (math.nan, math.inf, -math.inf, 100.0001, -100.0001, 1e6):
+        broken = genome.copy()
+        broken.flat[40] = bad
+        with pytest.raises(ConfigError) as err:
+            sim._prepare(broken)
+        with pytest.raises(ConfigError) as ref:
+            sim.gene_spec.validate(broken)
+        assert (err.value.field, str(err.value)) == (ref.value.field, str(ref.value))

@@ -7,7 +7,9 @@ import numpy as np
 from npc_ga.genes import GENE_DTYPE, GeneSpec
 from npc_ga.ga.population import Population, positions
 
-_BLOCK = 512  # columns per bincount: keeps the counters in cache (about 3x faster than one big bincount)
+# Keys per bincount call: small enough that keys and counters stay in cache, large enough
+# that Python overhead per call does not matter.
+_KEYS_PER_BLOCK = 1 << 17
 LENGTHS = ("max", "median", "min", "best")
 
 
@@ -47,8 +49,73 @@ def base_length(lengths: np.ndarray, rule: str) -> int:
     return int(lengths[0])
 
 
+def pick_mode(counts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    """Return, per row of counts, the column of the largest count; ties broken uniformly at random.
+
+    Only rows with a tie draw a number (one uniform each), so the choice is exact: each of
+    t tied columns is picked with probability 1/t.
+
+    Args:
+        counts: (rows, levels) non-negative counts.
+        rng: the generator for tie-breaking.
+
+    Returns:
+        (rows,) int64 column indices.
+    """
+    rows = counts.shape[0]
+    mode = counts.argmax(axis=1)
+    top = counts[np.arange(rows), mode]
+    is_top = counts == top[:, None]
+    ties = np.count_nonzero(is_top, axis=1)
+    tied = np.flatnonzero(ties > 1)
+    if tied.size:
+        r = (rng.random(tied.size) * ties[tied]).astype(np.int64)  # which of the tied columns, 0..t-1
+        rank = np.cumsum(is_top[tied], axis=1, dtype=np.int32)
+        mode[tied] = np.argmax(rank > r[:, None], axis=1)
+    return mode
+
+
+def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec, bins: int) -> np.ndarray:
+    """Count level occurrences per column over the pool rows of an equal-length population.
+
+    Args:
+        rows: (count, >= n_cols) values, one genome per row: float32 genes or the engine's
+            integer codes (whole numbers in [low, high]).
+        pool: (p,) row indices to count.
+        n_cols: how many leading columns to count.
+        spec: value range and encoding.
+        bins: float-encoding levels.
+
+    Returns:
+        (n_cols, levels) int64 counts.
+    """
+    k = levels(spec, bins)
+    p = max(1, pool.size)
+    block = int(min(max(16, _KEYS_PER_BLOCK // p), max(n_cols, 1)))
+    counts = np.empty((n_cols, k), dtype=np.int64)
+    exact = spec.encoding == "int"
+    offsets = np.arange(block, dtype=np.int64) * k
+    if exact:
+        offsets -= int(spec.low)  # whole numbers already in range: shift instead of quantize
+    keys = np.empty((pool.size, block), dtype=np.int64)
+    flat_keys = keys.reshape(-1)
+    for start in range(0, n_cols, block):
+        stop = min(start + block, n_cols)
+        width = stop - start
+        part = rows[pool, start:stop]
+        if exact and width == block:
+            np.add(part, offsets, out=keys, casting="unsafe")
+            q = flat_keys
+        else:
+            q = part.astype(np.int64) if exact else quantize(part, spec, bins)
+            q += offsets[None, :width]
+            q = q.reshape(-1)
+        counts[start:stop] = np.bincount(q, minlength=width * k).reshape(width, k)
+    return counts
+
+
 def base_chromosome(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator,
-                    length: str = "max", bins: int = 201) -> np.ndarray:
+                    length: str = "max", bins: int = 201, *, codes: np.ndarray | None = None) -> np.ndarray:
     """Return the per-position mode of the pool's genomes, aligned from their first gene.
 
     Position (t, j) counts only the parents that have a gene t. Ties between
@@ -63,39 +130,34 @@ def base_chromosome(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.r
         rng: the generator for tie-breaking.
         length: 'max', 'median', 'min' or 'best' (the best parent's length).
         bins: float-encoding levels.
+        codes: optional array of the same values as pop.genes in another dtype (the
+            engine's compact integer copy); counted instead of pop.genes when given.
 
     Returns:
         (length, spec.size) float32 genome.
     """
+    mode, n_genes = base_levels(pop, pool, spec, rng, length, bins, codes=codes)
+    return dequantize(mode, spec, bins).reshape(n_genes, spec.size)
+
+
+def base_levels(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator,
+                length: str = "max", bins: int = 201, *, codes: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+    """Return (mode levels, n_genes): the base chromosome as level numbers (see base_chromosome)."""
     pool = np.asarray(pool, dtype=np.int64)
     size = spec.size
     k = levels(spec, bins)
+    values = pop.genes if codes is None else codes
     n_genes = base_length(pop.lengths[pool], length)
     cols = n_genes * size
-    # float32 noise < 1 only reorders equal counts.
-    noise = rng.random((cols, k), dtype=np.float32)
-    counts = np.empty((cols, k), dtype=np.float32)
     uniform = pop.uniform_length
     if uniform is not None and uniform >= n_genes:
-        flat = pop.genes.reshape(pop.count, uniform * size)
-        offsets = np.arange(_BLOCK, dtype=np.int64) * k
-        exact = spec.encoding == "int"
-        if exact:
-            offsets -= int(spec.low)  # whole numbers already in range: shift instead of quantize
-        for start in range(0, cols, _BLOCK):
-            stop = min(start + _BLOCK, cols)
-            block = flat[pool, start:stop]
-            q = block.astype(np.int64) if exact else quantize(block, spec, bins)
-            q += offsets[None, :stop - start]
-            counts[start:stop] = np.bincount(q.ravel(), minlength=(stop - start) * k).reshape(-1, k)
+        counts = count_levels(values.reshape(pop.count, uniform * size), pool, cols, spec, bins)
     else:
         lengths = pop.lengths[pool]
         t, owner = positions(lengths)
         keep = t < n_genes
         rows = (pop.starts[pool][owner] + t)[keep]
-        q = quantize(pop.genes[rows], spec, bins)
+        q = quantize(values[rows], spec, bins)
         q += (t[keep][:, None] * size + np.arange(size)[None, :]) * k
-        counts[:] = np.bincount(q.ravel(), minlength=cols * k).reshape(cols, k)
-    counts += noise
-    mode = np.argmax(counts, axis=1)
-    return dequantize(mode, spec, bins).reshape(n_genes, size)
+        counts = np.bincount(q.ravel(), minlength=cols * k).reshape(cols, k)
+    return pick_mode(counts, rng), n_genes

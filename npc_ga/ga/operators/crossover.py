@@ -26,6 +26,44 @@ def _pairs(len_a, len_b, cross):
     return len_a, len_b, can, common
 
 
+def one_point_segments(len_a, len_b, cross, rng: np.random.Generator):
+    """Draw one-point crossover as segments (the draws of `cx_one_point`).
+
+    Returns:
+        (lengths, can, lo, hi, b_inside): child k is parent a with genes [lo, hi) taken
+        from b when b_inside[k], else parent b with genes [lo, hi) taken from a; pairs
+        with can[k] False copy a.
+    """
+    len_a, len_b, can, common = _pairs(len_a, len_b, cross)
+    cut = rng.integers(1, np.maximum(common, 2))
+    b_first = rng.random(len_a.size) < 0.5
+    # The child is as long as the parent that supplies its tail.
+    lengths = np.where(can & ~b_first, len_b, len_a)
+    lo = np.where(b_first, 0, cut)
+    hi = np.where(b_first, cut, lengths)
+    return lengths, can, lo, hi, np.ones(len_a.size, dtype=bool)
+
+
+def two_point_segments(len_a, len_b, cross, rng: np.random.Generator):
+    """Draw two-point crossover as segments (the draws of `cx_two_point`); see one_point_segments."""
+    len_a, len_b, can, common = _pairs(len_a, len_b, cross)
+    high = np.maximum(common, 2)
+    c1 = rng.integers(1, high)
+    c2 = rng.integers(1, high)
+    lo, hi = np.minimum(c1, c2), np.maximum(c1, c2)
+    hi = np.where(lo == hi, np.minimum(hi + 1, common), hi)  # a non-empty middle, at most to the common end
+    b_outer = rng.random(len_a.size) < 0.5
+    lengths = np.where(can & b_outer, len_b, len_a)
+    return lengths, can, lo, hi, ~b_outer
+
+
+def _expand(lengths, can, lo, hi, b_inside):
+    t, owner = positions(lengths)
+    inside = (t >= lo[owner]) & (t < hi[owner])
+    from_b = np.where(b_inside[owner], inside, ~inside) & can[owner]
+    return lengths, from_b
+
+
 def cx_one_point(len_a, len_b, cross, rng: np.random.Generator):
     """Plan one-point crossover: a[:c] + b[c:], or b[:c] + a[c:] (each half the time).
 
@@ -38,15 +76,7 @@ def cx_one_point(len_a, len_b, cross, rng: np.random.Generator):
     Returns:
         (lengths, from_b): (n,) child lengths and a bool per child gene.
     """
-    len_a, len_b, can, common = _pairs(len_a, len_b, cross)
-    cut = rng.integers(1, np.maximum(common, 2))
-    b_first = rng.random(len_a.size) < 0.5
-    # The child is as long as the parent that supplies its tail.
-    lengths = np.where(can & ~b_first, len_b, len_a)
-    t, owner = positions(lengths)
-    before = t < cut[owner]
-    from_b = np.where(b_first[owner], before, ~before) & can[owner]
-    return lengths, from_b
+    return _expand(*one_point_segments(len_a, len_b, cross, rng))
 
 
 def cx_two_point(len_a, len_b, cross, rng: np.random.Generator):
@@ -61,18 +91,7 @@ def cx_two_point(len_a, len_b, cross, rng: np.random.Generator):
     Returns:
         (lengths, from_b): (n,) child lengths and a bool per child gene.
     """
-    len_a, len_b, can, common = _pairs(len_a, len_b, cross)
-    high = np.maximum(common, 2)
-    c1 = rng.integers(1, high)
-    c2 = rng.integers(1, high)
-    lo, hi = np.minimum(c1, c2), np.maximum(c1, c2)
-    hi = np.where(lo == hi, np.minimum(hi + 1, common), hi)  # a non-empty middle, at most to the common end
-    b_outer = rng.random(len_a.size) < 0.5
-    lengths = np.where(can & b_outer, len_b, len_a)
-    t, owner = positions(lengths)
-    middle = (t >= lo[owner]) & (t < hi[owner])
-    from_b = np.where(b_outer[owner], ~middle, middle) & can[owner]
-    return lengths, from_b
+    return _expand(*two_point_segments(len_a, len_b, cross, rng))
 
 
 def cx_uniform(len_a, len_b, cross, rng: np.random.Generator, indpb: float = 0.5):
@@ -100,6 +119,8 @@ def cx_uniform(len_a, len_b, cross, rng: np.random.Generator, indpb: float = 0.5
 
 
 CUTS = {"one_point": cx_one_point, "two_point": cx_two_point, "uniform": cx_uniform}
+# Plans that are one contiguous segment from the other parent: the engine copies those directly.
+SEGMENTS = {"one_point": one_point_segments, "two_point": two_point_segments}
 
 
 def cx_base(len_a, len_b, cross, rng: np.random.Generator, cut: str = "one_point", indpb: float = 0.5):

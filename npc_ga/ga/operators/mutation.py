@@ -3,7 +3,9 @@
 Mutated positions are found by geometric gaps between successes rather than one
 uniform draw per value: the same Bernoulli(rate) process, but it costs
 O(rate * size) draws instead of O(size), which is what makes 10,000 genomes of
-200 genes cheap at the paper's rates.
+200 genes cheap at the paper's rates. A geometric gap is drawn as
+floor(E / -log(1 - rate)) with E standard exponential (numpy's ziggurat: faster
+than `Generator.geometric`, the same distribution).
 """
 
 from __future__ import annotations
@@ -28,21 +30,33 @@ def bernoulli_positions(size: int, rate: float, rng: np.random.Generator) -> np.
         return np.zeros(0, dtype=np.int64)
     if rate >= 1.0:
         return np.arange(size, dtype=np.int64)
+    scale = 1.0 / -np.log1p(-rate)  # mean gap length minus 1 is (1 - rate) / rate
     expected = size * rate
     chunk = int(expected + 6.0 * np.sqrt(expected) + 16)
     found = []
     last = -1
     while True:
-        pos = np.cumsum(rng.geometric(rate, size=chunk)) + last
+        gaps = rng.standard_exponential(chunk)
+        gaps *= scale
+        np.minimum(gaps, float(size), out=gaps)  # far past the end anyway; keeps the cast in range
+        pos = gaps.astype(np.int64)
+        pos += 1
+        pos[0] += last
+        np.cumsum(pos, out=pos)
         found.append(pos)
         last = int(pos[-1])
         if last >= size - 1:
             break
-    pos = np.concatenate(found)
-    return pos[pos < size]
+    pos = found[0] if len(found) == 1 else np.concatenate(found)
+    return pos[:np.searchsorted(pos, size)]
 
 
-def _prepare(values: np.ndarray, out: np.ndarray | None) -> np.ndarray:
+def _prepare(values: np.ndarray, out: np.ndarray | None, spec: GeneSpec) -> np.ndarray:
+    if out is not None and out is values and out.dtype != GENE_DTYPE:
+        # The engine's compact integer codes (whole values in range), mutated in place.
+        if spec.encoding != "int" or not np.issubdtype(out.dtype, np.integer) or not out.flags.c_contiguous:
+            raise ValueError("integer out arrays are only for the 'int' encoding and must be C-contiguous")
+        return out
     values = np.asarray(values, dtype=GENE_DTYPE)
     if out is None:
         return values.copy()
@@ -65,16 +79,19 @@ def mut_reset(values: np.ndarray, rate: float, rng: np.random.Generator, spec: G
         rng: the generator to draw from.
         spec: value range and encoding.
         out: optional array to write into (may be `values` itself to mutate in place);
-            by default a new array is returned and `values` is untouched.
+            by default a new array is returned and `values` is untouched. With the 'int'
+            encoding `values` may be an integer array when `out is values` (the engine's
+            compact codes); the draws are the same as for float32 values.
 
     Returns:
         The mutated array (`out` when given).
     """
-    result = _prepare(values, out)
+    result = _prepare(values, out, spec)
     flat = result.reshape(-1)
     pos = bernoulli_positions(flat.size, rate, rng)
     if spec.encoding == "int":
-        flat[pos] = rng.integers(int(spec.low), int(spec.high), size=pos.size, endpoint=True)
+        fresh = rng.integers(int(spec.low), int(spec.high), size=pos.size, endpoint=True)
+        flat[pos] = fresh.astype(flat.dtype, copy=False)  # cast first: a scatter of the target type is faster
     else:
         flat[pos] = rng.uniform(spec.low, spec.high, size=pos.size)
     return result
@@ -95,11 +112,11 @@ def mut_gaussian(values: np.ndarray, rate: float, rng: np.random.Generator, spec
     Returns:
         The mutated array (`out` when given).
     """
-    result = _prepare(values, out)
+    result = _prepare(values, out, spec)
     flat = result.reshape(-1)
     pos = bernoulli_positions(flat.size, rate, rng)
     moved = flat[pos].astype(np.float64) + rng.normal(0.0, sigma, size=pos.size)
     if spec.encoding == "int":
         moved = np.rint(moved)
-    flat[pos] = np.clip(moved, spec.low, spec.high)
+    flat[pos] = np.clip(moved, spec.low, spec.high).astype(flat.dtype)
     return result
