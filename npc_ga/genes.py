@@ -16,6 +16,7 @@ import numpy as np
 from npc_ga.errors import ConfigError
 
 ENCODINGS = ("int", "float")
+GROWTH_BLOCK = 64  # genes drawn per generator call in the growth stream
 GENE_DTYPE = np.float32  # integers in [-100, 100] are exact in float32, and messages carry float32
 
 
@@ -58,18 +59,21 @@ class GeneSpec:
     def growth_stream(self, seed: int) -> Iterator[np.ndarray]:
         """Yield appended genes one at a time, each a (size,) float32 array.
 
-        Drawn gene by gene so that the simulator can stop at any point and the
-        engine can regenerate exactly the first k with `growth_genes`.
+        Drawn in fixed blocks of GROWTH_BLOCK genes (one generator call each, far
+        cheaper than one per gene), so that the simulator can stop at any point
+        and the engine regenerates exactly the first k with `growth_genes`.
         """
         rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
         while True:
-            yield self.draw(rng, 1)[0]
+            yield from self.draw(rng, GROWTH_BLOCK)
 
     def growth_genes(self, seed: int, count: int) -> np.ndarray:
         """Return the first `count` genes of `growth_stream(seed)` as (count, size)."""
-        stream = self.growth_stream(seed)
-        genes = [next(stream) for _ in range(count)]
-        return np.stack(genes) if genes else np.zeros((0, self.size), GENE_DTYPE)
+        rng = np.random.default_rng(np.random.SeedSequence(int(seed)))
+        blocks = -(-int(count) // GROWTH_BLOCK)
+        if blocks == 0:
+            return np.zeros((0, self.size), GENE_DTYPE)
+        return np.concatenate([self.draw(rng, GROWTH_BLOCK) for _ in range(blocks)])[:count]
 
     def validate(self, genome, field: str = "genome") -> np.ndarray:
         """Return `genome` as a (n, size) float32 array, or raise ConfigError naming the fault."""

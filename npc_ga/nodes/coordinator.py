@@ -151,7 +151,8 @@ class CoordinatorNode(Node):
         self.candidates = self.engine.ask()
         self.generation = self.engine.generation
         count = len(self.candidates)
-        self.dispatcher.start_generation(self.generation, count)
+        longest_first = sorted(range(count), key=lambda i: (-len(self.candidates[i].genome), i))
+        self.dispatcher.start_generation(self.generation, count, order=longest_first)
         self.evaluations: list = [None] * count  # (Evaluation, bytes) of the accepted answer
         self.sent: dict = {}  # (individual, worker, attempt) -> serialized Genome
 

@@ -49,16 +49,27 @@ class Dispatcher:
         self._pending: list[int] = []
         self._done: set[int] = set()
         self._count = 0
+        self._rank: dict[int, int] = {}
         self._attempts: dict[int, int] = {}
         self._issued: set[tuple[int, str, int]] = set()
         self.resent = 0
         self.dropped = 0
 
-    def start_generation(self, generation: int, count: int) -> None:
-        """Forget the last generation and queue individuals 0..count-1."""
+    def start_generation(self, generation: int, count: int, order=None) -> None:
+        """Forget the last generation and queue individuals 0..count-1.
+
+        Args:
+            order: the individuals in the order to send them (default by index).
+                Longest genomes first shortens the generation's tail, where one
+                worker still simulates while the others wait; results are
+                collected by index, so the order never changes the run.
+        """
         self.generation = generation
         self._count = count
-        self._pending = list(range(count))
+        self._pending = list(range(count)) if order is None else [int(i) for i in order]
+        if sorted(self._pending) != list(range(count)):
+            raise ValueError(f"order must be a permutation of 0..{count - 1}")
+        self._rank = {individual: rank for rank, individual in enumerate(self._pending)}
         self._done = set()
         self._attempts = {}
         self._issued = set()
@@ -110,8 +121,8 @@ class Dispatcher:
                 del self.workers[name]
         if requeued:
             self.resent += len(requeued)
-            # Lowest index first keeps the send order independent of timing.
-            self._pending = sorted(set(self._pending) | set(requeued))
+            # The generation's own order, so that the send order does not depend on timing.
+            self._pending = sorted(set(self._pending) | set(requeued), key=self._rank.__getitem__)
         return requeued
 
     def assign(self, now: float) -> list[Assignment]:

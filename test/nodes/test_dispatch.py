@@ -113,3 +113,21 @@ def test_new_generation_forgets_old_assignments():
     d.start_generation(1, 2)
     assert d.accept(0, a.individual, "a", a.attempt) == STALE
     assert d.accept(1, a.individual, "a", a.attempt) == UNASSIGNED
+
+
+def test_given_order_is_the_send_order_and_survives_requeue():
+    d = Dispatcher(2, 3.0, 60.0)
+    d.start_generation(0, 4, order=[3, 1, 0, 2])
+    ready(d, "a", now=0.0)
+    assert [x.individual for x in d.assign(0.0)] == [3, 1]
+    ready(d, "b", now=3.5)
+    d.expire(3.5)
+    assert [x.individual for x in d.assign(3.5)] == [3, 1]
+
+
+def test_order_must_be_a_permutation():
+    d = Dispatcher(2, 3.0, 60.0)
+    import pytest
+
+    with pytest.raises(ValueError, match="permutation"):
+        d.start_generation(0, 3, order=[0, 0, 1])
