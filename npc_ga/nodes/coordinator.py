@@ -180,7 +180,7 @@ class CoordinatorNode(Node):
             msg = genome_msg(self.run_id, self.generation, self.candidates[a.individual], a.worker, a.attempt)
             data = serialize_message(msg)
             self.sent[(a.individual, a.worker, a.attempt)] = data
-            self.genome_pubs[a.worker].publish(msg)
+            self.genome_pubs[a.worker].publish(data)  # serialized once, for DDS and the bag
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect one evaluation; drop foreign, stale, duplicate and malformed ones."""
@@ -236,10 +236,18 @@ class CoordinatorNode(Node):
             workers_alive=len(self.dispatcher.alive(time.monotonic())), wall_time=wall,
             evaluations=len(evals), stop_reason=self.stop_reason)
         self._record(summary)
-        self.summary_pub.publish(summary)
+        best_genome = None
         if self.config.coordinator.publish_best and best_eval is not None:
-            self.best_pub.publish(deserialize_message(
-                self.sent[(best_eval.individual, best_eval.worker, best_eval.attempt)], Genome))
+            best_genome = self.sent[(best_eval.individual, best_eval.worker, best_eval.attempt)]
+        if not self.stop_reason:
+            # Workers wait while a generation is told: send them the next one first,
+            # and publish for watchers after (recording stays first: see the bag's
+            # crash-safety promise, at most the generation in progress is lost).
+            self._begin_generation()
+            self.dispatch()
+        self.summary_pub.publish(summary)
+        if best_genome is not None:
+            self.best_pub.publish(best_genome)
         self.get_logger().info(
             f"generation {stats.generation}: best {stats.best:.3f} mean {stats.mean:.3f} "
             f"({len(evals) / wall if wall > 0 else 0:.1f} evals/s)")
@@ -250,9 +258,6 @@ class CoordinatorNode(Node):
                 f"{self.record_seconds:.3f} s of it recording)")
             self.close()
             self.finished.set_result(self.stop_reason)
-            return
-        self._begin_generation()
-        self.dispatch()
 
     def _record(self, summary: GenerationSummary) -> None:
         if self.bag is None:

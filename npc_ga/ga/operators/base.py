@@ -9,7 +9,8 @@ from npc_ga.ga.population import Population, positions
 
 # Keys per bincount call: small enough that keys and counters stay in cache, large enough
 # that Python overhead per call does not matter.
-_KEYS_PER_BLOCK = 1 << 17
+_KEYS_PER_BLOCK = 1 << 15
+_L1_COUNTERS = 3200  # int64 counters per block (about 25 KB)
 LENGTHS = ("max", "median", "min", "best")
 
 
@@ -91,18 +92,21 @@ def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec
     """
     k = levels(spec, bins)
     p = max(1, pool.size)
-    block = int(min(max(16, _KEYS_PER_BLOCK // p), max(n_cols, 1)))
+    # Columns per bincount: counters of a block stay in L1 for large pools; small pools take
+    # wider blocks so that the Python loop stays short.
+    block = int(min(max(_L1_COUNTERS // k, _KEYS_PER_BLOCK // p, 1), max(n_cols, 1), 4096))
     counts = np.empty((n_cols, k), dtype=np.int64)
     exact = spec.encoding == "int"
     offsets = np.arange(block, dtype=np.int64) * k
     if exact:
         offsets -= int(spec.low)  # whole numbers already in range: shift instead of quantize
+    picked = np.take(rows, pool, axis=0, mode="clip")  # pool indices are valid; 'clip' skips a buffered copy
     keys = np.empty((pool.size, block), dtype=np.int64)
     flat_keys = keys.reshape(-1)
     for start in range(0, n_cols, block):
         stop = min(start + block, n_cols)
         width = stop - start
-        part = rows[pool, start:stop]
+        part = picked[:, start:stop]
         if exact and width == block:
             np.add(part, offsets, out=keys, casting="unsafe")
             q = flat_keys

@@ -31,6 +31,7 @@ def bernoulli_positions(size: int, rate: float, rng: np.random.Generator) -> np.
     if rate >= 1.0:
         return np.arange(size, dtype=np.int64)
     scale = 1.0 / -np.log1p(-rate)  # mean gap length minus 1 is (1 - rate) / rate
+    clip = scale * 1000.0 > 2.0**62  # exponential draws stay far below 1000
     expected = size * rate
     chunk = int(expected + 6.0 * np.sqrt(expected) + 16)
     found = []
@@ -38,7 +39,8 @@ def bernoulli_positions(size: int, rate: float, rng: np.random.Generator) -> np.
     while True:
         gaps = rng.standard_exponential(chunk)
         gaps *= scale
-        np.minimum(gaps, float(size), out=gaps)  # far past the end anyway; keeps the cast in range
+        if clip:
+            np.minimum(gaps, float(size), out=gaps)  # far past the end anyway; keeps the cast in range
         pos = gaps.astype(np.int64)
         pos += 1
         pos[0] += last
