@@ -18,6 +18,8 @@
       friction: 10.0         # "friction coefficient 10"
       gravity: -9.81         # "normal gravity"
       linear_drag: 0.0       # "no linear drag"
+      joint_damping: 0.5     # stands for "angular drag 0.05": Unity's per-body decay rate has no
+                             # DART equivalent; 0.05 x inertia blows up under random forces (docs/sim.md)
       max_genes: 500         # genomes grow while the NPC stands (dynamic length); the best had 197
     ga:
       population_size: 100   # "population 100"

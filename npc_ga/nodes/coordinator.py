@@ -43,6 +43,11 @@ def stamp_now() -> Time:
     return Time(sec=now // 1_000_000_000, nanosec=now % 1_000_000_000)
 
 
+def from_ros_value(value):
+    """Return None for a YAML null, which ROS 2 parameter files pass on as the string 'null'."""
+    return None if isinstance(value, str) and value in ("null", "~", "Null", "NULL") else value
+
+
 def run_config(params: dict) -> RunConfig:
     """Return the validated config of the parameters; on resume, the bag's config.
 
@@ -65,7 +70,7 @@ class CoordinatorNode(Node):
 
     def __init__(self):
         super().__init__("npc_ga_coordinator", automatically_declare_parameters_from_overrides=True)
-        params = {name: self.get_parameter(name).value for name in self._parameters
+        params = {name: from_ros_value(self.get_parameter(name).value) for name in self._parameters
                   if name not in NON_CONFIG_PARAMETERS}
         self.config = run_config(unflatten(params))
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""

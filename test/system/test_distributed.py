@@ -197,3 +197,15 @@ def test_cli_refuses_a_bad_config_before_starting_anything(tmp_path):
                           env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     assert proc.returncode == 2
     assert "ga.keep" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_yaml_null_in_a_parameter_file_means_off(tmp_path):
+    from npc_ga.record import BagReader
+
+    config = {**SMALL, "ga": {**SMALL["ga"], "target_fitness": None, "max_generations": 2}}
+    bag = run_evolution(tmp_path, workers=1, config=config)
+    description = BagReader(bag).run_description()
+    import json
+
+    assert json.loads(description["config_json"])["ga"]["target_fitness"] is None
+    assert [s["stop_reason"] for s in BagReader(bag).summaries()][-1] == "max_generations"

@@ -1,0 +1,55 @@
+"""The whole run config: YAML in ROS parameter form, validation by name, JSON round trip."""
+
+import pytest
+import yaml
+
+from npc_ga.config import RunConfig, load_yaml, unflatten
+from npc_ga.errors import ConfigError
+
+
+def test_shipped_configs_load(tmp_path):
+    demo = load_yaml("config/demo.yaml")
+    paper = load_yaml("config/paper.yaml")
+    assert demo.ga.population_size == 40
+    assert paper.ga.population_size == 100 and paper.ga.keep_best == 0.4 and paper.ga.keep_random == 0.1
+    assert paper.ga.target_fitness == 60.0 and paper.sim.control_dt == 0.02
+    assert paper.sim.total_mass == 60.0 and paper.sim.friction == 10.0
+
+
+def test_json_round_trip_is_exact():
+    config = load_yaml("config/paper.yaml")
+    assert RunConfig.from_json(config.to_json()) == config
+    assert RunConfig.from_json(config.to_json()).to_json() == config.to_json()
+
+
+def test_unflatten_turns_ros_names_into_sections():
+    assert unflatten({"ga.population_size": 5, "seed": 1, "ga.crossover.rate": 0.2}) == {
+        "ga": {"population_size": 5, "crossover": {"rate": 0.2}}, "seed": 1}
+
+
+@pytest.mark.parametrize("data,field", [
+    ({"sed": 1}, "sed"),
+    ({"seed": -1}, "seed"),
+    ({"genome": {"encodng": "int"}}, "genome.encodng"),
+    ({"coordinator": {"in_flight_per_worker": 0}}, "coordinator.in_flight_per_worker"),
+    ({"coordinator": {"worker_timeout": 0.1, "heartbeat_period": 0.5}}, "coordinator.worker_timeout"),
+    ({"coordinator": {"storage": "tape"}}, "coordinator.storage"),
+    ({"ga": {"population_size": 1}}, "ga.population_size"),
+    ({"sim": {"friction": -1.0}}, "sim.friction"),
+])
+def test_bad_values_are_refused_by_name(data, field):
+    with pytest.raises(ConfigError) as err:
+        RunConfig.from_dict(data)
+    assert str(err.value).startswith(field + "=")
+
+
+def test_load_yaml_names_the_file_problem(tmp_path):
+    with pytest.raises(ConfigError, match="readable file"):
+        load_yaml(tmp_path / "missing.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("a: [unclosed")
+    with pytest.raises(ConfigError, match="valid YAML"):
+        load_yaml(bad)
+    plain = tmp_path / "plain.yaml"
+    plain.write_text(yaml.safe_dump({"seed": 3, "ga": {"population_size": 7}}))
+    assert load_yaml(plain).ga.population_size == 7
