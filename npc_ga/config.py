@@ -39,6 +39,9 @@ class CoordinatorConfig:
     resume_bag: str = ""  # a bag whose run this one continues
     publish_best: bool = True  # republish each generation's best genome for live watching
     exit_when_done: bool = True
+    # The paper's time scale: 1.0 paces every episode at real time, 2.0 twice as
+    # fast, 0 as fast as the machine goes. Workers pace; results never change.
+    time_scale: float = 0.0
 
     def __post_init__(self):
         _check_int(self, "in_flight_per_worker", 1, 64)
@@ -49,6 +52,9 @@ class CoordinatorConfig:
         if self.worker_timeout <= self.heartbeat_period:
             raise ConfigError("coordinator.worker_timeout", self.worker_timeout,
                               f"greater than coordinator.heartbeat_period ({self.heartbeat_period})")
+        ts = self.time_scale
+        if not isinstance(ts, (int, float)) or isinstance(ts, bool) or not (ts == 0 or 0.01 <= ts <= 1000):
+            raise ConfigError("coordinator.time_scale", ts, "0 (unpaced) or a factor in [0.01, 1000]")
         if self.storage not in STORAGES:
             raise ConfigError("coordinator.storage", self.storage, f"one of {STORAGES}")
         if self.compression not in ("", "zstd"):

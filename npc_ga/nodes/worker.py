@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import os
 import socket
+import threading
 import time
 from collections import deque
 
@@ -57,9 +58,14 @@ class WorkerNode(Node):
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
         self.create_subscription(Genome, worker_genome_topic(name), self.on_genome, GENOME_QOS)
-        self.status_timer = self.create_timer(0.5, self.publish_status)
+        # Heartbeats come from a thread of their own: an episode paced at real time
+        # (coordinator.time_scale) takes seconds, and a worker busy that long must
+        # not look dead to the coordinator.
+        self.heartbeat_period = 0.5
+        self._stop = threading.Event()
+        self._heartbeat = threading.Thread(target=self._heartbeat_loop, name="heartbeat", daemon=True)
+        self._heartbeat.start()
         self.get_logger().info(f"worker {name} waiting for a run on {TOPIC_RUN}")
-        self.publish_status()
 
     def on_run(self, msg: RunDescription) -> None:
         """Configure the simulator for a newly announced run."""
@@ -76,8 +82,7 @@ class WorkerNode(Node):
             return
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
         # The coordinator's liveness timeout is set against the run's heartbeat period.
-        self.destroy_timer(self.status_timer)
-        self.status_timer = self.create_timer(config.coordinator.heartbeat_period, self.publish_status)
+        self.heartbeat_period = config.coordinator.heartbeat_period
         self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
         self.publish_status()
 
@@ -95,10 +100,28 @@ class WorkerNode(Node):
             return
         self._busy = True
         result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed)
+        scale = self.config.coordinator.time_scale
+        if scale > 0:
+            # Pacing only delays the answer; the episode was computed as always.
+            time.sleep(max(0.0, result.sim_time / scale - result.wall_time))
         self._busy = False
         self.evaluated += 1
         self._recent.append(time.monotonic())
         self.eval_pub.publish(evaluation_msg(msg, self.worker_name, result))
+
+    def _heartbeat_loop(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self.publish_status()
+            except Exception:  # noqa: BLE001 - the context is shutting down
+                return
+            self._stop.wait(self.heartbeat_period)
+
+    def destroy_node(self) -> None:
+        """Stop the heartbeat thread, then the node."""
+        self._stop.set()
+        self._heartbeat.join(timeout=2)
+        super().destroy_node()
 
     def publish_status(self) -> None:
         """Send the heartbeat by which the coordinator knows this worker is alive."""
@@ -126,6 +149,7 @@ class WorkerNode(Node):
 def main(args=None) -> int:
     """Run one worker until Ctrl-C or shutdown."""
     rclpy.init(args=args)  # rclpy 7 (Jazzy): init is not a context manager yet
+    node = None
     try:
         node = WorkerNode()
         rclpy.spin(node)
@@ -135,6 +159,8 @@ def main(args=None) -> int:
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
+        if node is not None:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 

@@ -209,3 +209,17 @@ def test_yaml_null_in_a_parameter_file_means_off(tmp_path):
 
     assert json.loads(description["config_json"])["ga"]["target_fitness"] is None
     assert [s["stop_reason"] for s in BagReader(bag).summaries()][-1] == "max_generations"
+
+
+def test_time_scale_changes_the_pace_never_the_result(reference, tmp_path):
+    from npc_ga.record import BagReader
+
+    scale = 6.0
+    config = {**SMALL, "coordinator": {**SMALL["coordinator"], "time_scale": scale}}
+    bag = run_evolution(tmp_path, workers=3, config=config)
+    assert_same_outcome(reference, outcome(bag))
+    reader = BagReader(bag)
+    simulated = sum(e["sim_time"] for g in reader.complete_generations() for e in reader.generation(g).evaluations)
+    evolution = sum(s["wall_time"] for s in reader.summaries())
+    # Three workers in parallel, each holding every answer until sim_time / scale.
+    assert evolution >= simulated / scale / 3
