@@ -1,26 +1,37 @@
-"""Topic names and QoS profiles of the live system, shared by every node."""
+"""Topic names and QoS profiles of the live system, shared by every node.
+
+The QoS of each topic is defined once, as plain data in npc_ga.record.topics (a
+bag's metadata offers the same profiles); this module turns it into rclpy's.
+"""
 
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
 
 from npc_ga.record.topics import (TOPIC_EVALUATIONS, TOPIC_GENERATIONS,  # noqa: F401
-                                  TOPIC_GENOMES, TOPIC_RUN, TOPIC_WORKERS)
+                                  TOPIC_GENOMES, TOPIC_RUN, TOPIC_WORKERS,
+                                  TOPICS, QosSpec)
 
 TOPIC_BEST = "/npc_ga/best"  # the best genome of each generation, for live watching
 
+
+def profile(spec: QosSpec) -> QoSProfile:
+    """Return the rclpy QoSProfile of a QoS description."""
+    return QoSProfile(
+        depth=spec.depth,
+        reliability=ReliabilityPolicy[spec.reliability.upper()],
+        durability=DurabilityPolicy[spec.durability.upper()],
+        history=HistoryPolicy[spec.history.upper()],
+    )
+
+
 # Latched: a worker that starts late still receives the run it must simulate.
-RUN_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                     durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+RUN_QOS = profile(TOPICS[TOPIC_RUN].qos)
 # Reliable KEEP_LAST silently overwrites the oldest sample when a burst exceeds
-# the depth (see notes): size it far above what is ever in flight.
-RESULTS_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-GENOME_QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-STATUS_QOS = QoSProfile(depth=50, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
-BEST_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                      durability=DurabilityPolicy.TRANSIENT_LOCAL, history=HistoryPolicy.KEEP_LAST)
+# the depth (see notes): the depth is far above what is ever in flight.
+RESULTS_QOS = profile(TOPICS[TOPIC_EVALUATIONS].qos)
+GENOME_QOS = profile(TOPICS[TOPIC_GENOMES].qos)
+STATUS_QOS = profile(TOPICS[TOPIC_WORKERS].qos)
+BEST_QOS = RUN_QOS
 
 
 def worker_genome_topic(worker: str) -> str:

@@ -17,9 +17,10 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.task import Future
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import QoSProfile
 
 from npc_ga.record import BagError, BagReader
+from npc_ga.nodes.qos import profile
 from npc_ga.record.topics import TOPICS
 
 FAST_BATCH = 50  # messages per timer tick with --fast: keeps the executor responsive
@@ -27,13 +28,7 @@ FAST_BATCH = 50  # messages per timer tick with --fast: keeps the executor respo
 
 def qos_profile(topic: str) -> QoSProfile:
     """Return the rclpy QoS of an npc_ga topic (from npc_ga.record.topics)."""
-    spec = TOPICS[topic].qos
-    return QoSProfile(
-        depth=spec.depth,
-        history=HistoryPolicy.KEEP_LAST if spec.history == "keep_last" else HistoryPolicy.KEEP_ALL,
-        reliability=ReliabilityPolicy.RELIABLE if spec.reliability == "reliable" else ReliabilityPolicy.BEST_EFFORT,
-        durability=DurabilityPolicy.TRANSIENT_LOCAL if spec.durability == "transient_local" else DurabilityPolicy.VOLATILE,
-    )
+    return profile(TOPICS[topic].qos)
 
 
 def message_class(msgtype: str):
