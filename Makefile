@@ -4,7 +4,8 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.npc_ga-installed
-MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/pyproject.toml
+MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/pyproject.toml \
+	$(wildcard msg_defs/tf2_msgs/msg/*.msg) msg_defs/tf2_msgs/CMakeLists.txt msg_defs/tf2_msgs/pyproject.toml
 
 .PHONY: venv test demo bench colcon clean
 
@@ -15,8 +16,10 @@ $(STAMP): requirements.txt setup.py setup.cfg $(MSG_SOURCES)
 	$(BIN)/pip install --disable-pip-version-check -q -r requirements.txt
 	# The interface package builds against the wheels just installed (no isolation,
 	# so that CMake finds them); see docs/packaging.md.
-	rm -rf msg_defs/build
+	rm -rf msg_defs/build msg_defs/tf2_msgs/build
 	$(BIN)/pip install --disable-pip-version-check -q --no-build-isolation --no-deps --force-reinstall ./msg_defs
+	# tf2_msgs (for /tf) has no PyPI wheel: the same TFMessage, built the same way.
+	$(BIN)/pip install --disable-pip-version-check -q --no-build-isolation --no-deps --force-reinstall ./msg_defs/tf2_msgs
 	$(BIN)/pip install --disable-pip-version-check -q --no-build-isolation --no-deps -e .
 	touch $(STAMP)
 

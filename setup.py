@@ -28,6 +28,7 @@ setup(
             "coordinator = npc_ga.nodes.coordinator:main",
             "worker = npc_ga.nodes.worker:main",
             "replay = npc_ga.nodes.replay:main",
+            "play = npc_ga.nodes.play:main",
             "npc-ga = npc_ga.cli:main",
         ],
     },

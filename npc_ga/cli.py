@@ -283,6 +283,10 @@ def build_parser() -> argparse.ArgumentParser:
         add_replay_arguments(pl)
         _live_options(pl)
         pl.set_defaults(func=cmd_replay)
+
+    from npc_ga.watch.commands import add_watch_commands  # render, export-motion, play
+
+    add_watch_commands(sub, _live_options)
     return parser
 
 

@@ -84,7 +84,16 @@ def diversity(pop: Population, spec: GeneSpec, sample: int, values: np.ndarray |
     genes = pop.genes if values is None else values
     uniform = pop.uniform_length
     if uniform is not None:
-        vals = genes.reshape(n, -1)[idx].astype(np.float64)
+        vals = genes.reshape(n, -1)[idx]
+        if np.issubdtype(vals.dtype, np.integer):
+            # Whole numbers: exact integer sums, then the population variance per position.
+            wide = vals.astype(np.int64)
+            s1 = wide.sum(axis=0)
+            wide *= wide
+            s2 = wide.sum(axis=0)
+            var = np.maximum(s2 / idx.size - (s1 / idx.size) ** 2, 0.0)
+            return float(np.sqrt(var).mean() / span)
+        vals = vals.astype(np.float64)
         return float(vals.std(axis=0).mean() / span)
     lengths = pop.lengths[idx]
     t, owner = positions(lengths)

@@ -168,7 +168,7 @@ def write_bvh(traj, path, *, scale: float = 1.0, up: str = "y") -> dict:
         if not kids[i]:
             kind = names[i].split("_")[0]
             end = np.asarray(_END_SITES.get(kind, (0.0, 0.0, -0.1))) @ axes.T * scale
-            lines += [f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {_fmt(end)}", f"{pad}  }}"]
+            lines.extend([f"{pad}  End Site", f"{pad}  {{", f"{pad}    OFFSET {_fmt(end)}", f"{pad}  }}"])
         lines.append(f"{pad}}}")
 
     roots = [i for i, p in enumerate(traj.parents) if p < 0]

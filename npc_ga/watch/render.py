@@ -366,9 +366,10 @@ def write_strip(traj, path, cam: Camera = Camera(width=320, height=400), count: 
     if path.exists():
         raise FileExistsError(f"{path} exists (never overwritten)")
     idx = key_frames(traj, count)
-    # one fixed lateral target for all tiles, so that the walk shows as progress along x
     sky = _background(cam)
-    tiles = [render_frame(traj, i, cam, background=sky, label=f"t {traj.times[i]:.2f} s") for i in idx]
+    x0 = traj.positions[0, 0, 0]
+    tiles = [render_frame(traj, i, cam, background=sky,
+                          label=f"t {traj.times[i]:.2f} s  x {traj.positions[i, 0, 0] - x0:+.2f} m") for i in idx]
     head = 0 if title is None else max(18, cam.height // 16)
     strip = Image.new("RGB", (cam.width * len(tiles), cam.height + head), (255, 255, 255))
     for k, tile in enumerate(tiles):

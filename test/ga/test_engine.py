@@ -197,3 +197,59 @@ def test_float_encoding_runs_in_range():
 def test_from_bytes_rejects_garbage():
     with pytest.raises(ConfigError, match="state"):
         Engine.from_bytes(b"not a state")
+
+
+# ----- the fast breeding path and buffer reuse -------------------------------------------------
+
+@pytest.mark.parametrize("cfg_kw", [{}, {"crossover": {"name": "base", "cut": "two_point"}, "elitism": 3},
+                                     {"crossover": "one_point", "mutation": "gaussian"},
+                                     {"crossover": {"name": "two_point", "rate": 0.9}, "elitism": 1}])
+@pytest.mark.parametrize("spec", [GeneSpec(), GeneSpec(low=-1000, high=1000), GeneSpec(encoding="float")],
+                         ids=["int8", "int16", "float"])
+def test_segment_fast_path_matches_general_splice(monkeypatch, cfg_kw, spec):
+    import npc_ga.ga.engine as engine_module
+
+    def history(eng):
+        out = []
+        for _ in range(6):
+            cands = eng.ask()
+            out.append((np.stack([c.genome for c in cands]).copy(), [(c.parents, c.operator) for c in cands]))
+            eng.tell(sphere(cands))
+        return out
+
+    fast = history(Engine(small(**cfg_kw), spec, seed=21))
+    monkeypatch.setattr(engine_module, "SEGMENTS", {})  # every plan through cx_* + splice
+    slow = history(Engine(small(**cfg_kw), spec, seed=21))
+    for (ga, la), (gb, lb) in zip(fast, slow):
+        np.testing.assert_array_equal(ga, gb)
+        assert la == lb
+
+
+def test_held_genomes_are_never_overwritten():
+    eng = Engine(small(), GeneSpec(), seed=3)
+    held = eng.ask()
+    snapshot = [c.genome.copy() for c in held]
+    kept_view = eng.ask()[5].genome[2:4]  # a user slice of a later-dropped candidate list
+    kept_copy = kept_view.copy()
+    for _ in range(6):
+        eng.tell(sphere(eng.ask()))
+    for c, s in zip(held, snapshot):
+        np.testing.assert_array_equal(c.genome, s)
+    np.testing.assert_array_equal(kept_view, kept_copy)
+    pop = eng.population
+    pop_copy = [g.copy() for g in pop]
+    for _ in range(3):
+        eng.tell(sphere(eng.ask()))
+    for g, s in zip(pop, pop_copy):
+        np.testing.assert_array_equal(g, s)
+
+
+def test_unreferenced_generation_buffers_are_reused():
+    eng = Engine(small(), GeneSpec(), seed=3)
+    owners = []
+    for _ in range(5):
+        cands = eng.ask()
+        owners.append(id(cands[0].genome.base))
+        eng.tell(sphere(cands))
+        del cands
+    assert len(set(owners[1:])) == 2  # two buffers alternate once nothing else holds them

@@ -204,3 +204,18 @@ def test_mutation_out_in_place(rng, spec):
     values = spec.draw(rng, 100)
     same = mut_reset(values, 0.5, rng, spec, out=values)
     assert same is values
+
+
+@pytest.mark.parametrize("low, high, n_cols", [(-100, 100, 7 * 36), (-5, 5, 36), (0, 255, 40), (-100, 100, 10)])
+def test_count_levels_same_for_codes_and_genes(low, high, n_cols):
+    from npc_ga.ga.operators.base import count_levels
+    spec = GeneSpec(bodies=12, low=low, high=high)
+    genes = spec.draw(np.random.default_rng(3), 50 * 7).reshape(50, 7 * 36)
+    genes[:, :5] = high  # a column where one level wins outright
+    codes = genes.astype(np.int16 if high > 127 else np.int8)
+    pool = np.array([4, 9, 0, 33, 17, 2, 41, 8, 8 + 1])
+    a = count_levels(genes, pool, n_cols, spec, 201)
+    b = count_levels(codes, pool, n_cols, spec, 201)
+    np.testing.assert_array_equal(a, b)
+    assert a.shape == (n_cols, high - low + 1) and np.all(a.sum(axis=1) == pool.size)
+    np.testing.assert_array_equal(codes, genes.astype(codes.dtype))  # the codes are left untouched

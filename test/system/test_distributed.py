@@ -46,7 +46,10 @@ def _generation_lines(log_path) -> int:
 def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
     from npc_ga.record import BagReader
 
-    procs, bag, _ = start_run(tmp_path, workers=3)
+    # Paced episodes (time_scale changes nothing else) make a generation last long
+    # enough that the kill surely lands while the worker holds genomes.
+    paced = {**SMALL, "coordinator": {**SMALL["coordinator"], "time_scale": 4.0}}
+    procs, bag, _ = start_run(tmp_path, workers=3, config=paced)
     with procs:
         log = procs.log_dir / "coordinator.log"
         deadline = time.monotonic() + 60

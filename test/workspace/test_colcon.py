@@ -44,7 +44,7 @@ def workspace(tmp_path_factory):
 
 def test_colcon_installs_the_ros2_run_executables(workspace):
     lib = workspace / "install" / "npc_ga" / "lib" / "npc_ga"
-    for exe in ("coordinator", "worker", "replay"):
+    for exe in ("coordinator", "worker", "replay", "play"):
         assert (lib / exe).is_file() and os.access(lib / exe, os.X_OK), f"missing {lib / exe}"
     share = workspace / "install" / "npc_ga" / "share"
     assert (share / "ament_index" / "resource_index" / "packages" / "npc_ga").is_file()

@@ -3,9 +3,9 @@
 Mutated positions are found by geometric gaps between successes rather than one
 uniform draw per value: the same Bernoulli(rate) process, but it costs
 O(rate * size) draws instead of O(size), which is what makes 10,000 genomes of
-200 genes cheap at the paper's rates. A geometric gap is drawn as
-floor(E / -log(1 - rate)) with E standard exponential (numpy's ziggurat: faster
-than `Generator.geometric`, the same distribution).
+200 genes cheap at the paper's rates. A geometric gap is drawn by inversion,
+floor(log(U) / log(1 - rate)) with U uniform in (0, 1] (what `Generator.geometric`
+does, but as three whole-array numpy calls).
 """
 
 from __future__ import annotations
@@ -30,14 +30,16 @@ def bernoulli_positions(size: int, rate: float, rng: np.random.Generator) -> np.
         return np.zeros(0, dtype=np.int64)
     if rate >= 1.0:
         return np.arange(size, dtype=np.int64)
-    scale = 1.0 / -np.log1p(-rate)  # mean gap length minus 1 is (1 - rate) / rate
-    clip = scale * 1000.0 > 2.0**62  # exponential draws stay far below 1000
+    scale = 1.0 / np.log1p(-rate)  # negative: gap = floor(log(U) / log(1 - rate)), U in (0, 1]
+    clip = -scale * 800.0 > 2.0**62  # -log(U) <= 745 for float64 U > 0
     expected = size * rate
     chunk = int(expected + 6.0 * np.sqrt(expected) + 16)
     found = []
     last = -1
     while True:
-        gaps = rng.standard_exponential(chunk)
+        gaps = rng.random(chunk)
+        np.subtract(1.0, gaps, out=gaps)  # (0, 1]: log never sees 0
+        np.log(gaps, out=gaps)
         gaps *= scale
         if clip:
             np.minimum(gaps, float(size), out=gaps)  # far past the end anyway; keeps the cast in range

@@ -1,0 +1,122 @@
+"""The `npc-ga render`, `npc-ga export-motion` and `npc-ga play` subcommands (argparse and wiring)."""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+
+
+def _source_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("source", help="bag, genome file (.json, npc-ga export) or trajectory (.npz)")
+    p.add_argument("--best", action="store_true", help="the best individual (of --generation, or the run)")
+    p.add_argument("--generation", type=int, help="generation of the individual (bag only)")
+    p.add_argument("--individual", type=int, help="index of the individual in --generation (bag only)")
+
+
+def _positive_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"{text!r}: value must be a number > 0")
+    return value
+
+
+def _load(args):
+    """Re-simulate the chosen individual (or read the .npz); print the reproduction check."""
+    from npc_ga.watch.resimulate import load_trajectory
+
+    traj, replay = load_trajectory(args.source, args.generation, args.individual, args.best)
+    if replay is not None:
+        print(f"{replay.individual.source}: {replay.check.describe()}")
+    return traj, replay
+
+
+def cmd_render(args) -> int:
+    """Render an individual's walk headless: GIF or MP4, and/or a PNG strip of key frames."""
+    from npc_ga.watch.render import Camera, write_animation, write_strip
+
+    if not args.output and not args.strip:
+        print("npc-ga render: give -o FILE.gif|FILE.mp4 and/or --strip FILE.png", file=sys.stderr)
+        return 2
+    traj, replay = _load(args)
+    if args.output:
+        cam = Camera(width=args.width, height=args.height)
+        n = write_animation(traj, args.output, cam, fps=args.fps, time_scale=args.time_scale)
+        print(f"animation: {args.output} ({n} frames, {args.width}x{args.height})")
+    if args.strip:
+        title = None
+        if replay is not None:
+            r = replay.result
+            title = (f"run {replay.individual.run_id}, generation {replay.individual.generation}, "
+                     f"individual {replay.individual.individual}: fitness {r.fitness:.2f}, "
+                     f"{r.distance:.2f} m in {r.steps} steps, {r.end_reason.value}")
+        idx = write_strip(traj, args.strip, Camera(width=args.strip_width, height=args.strip_height),
+                          count=args.frames, title=title)
+        print(f"key frames: {args.strip} (frames {idx})")
+    return 0
+
+
+def cmd_export_motion(args) -> int:
+    """Write an individual's motion as a BVH file."""
+    from npc_ga.watch.bvh import write_bvh
+
+    traj, _ = _load(args)
+    info = write_bvh(traj, args.output, scale=args.scale, up=args.up)
+    print(f"motion: {args.output} ({info['joints']} joints, {info['channels']} channels, "
+          f"{info['frames']} frames, rotation order {info['order']})")
+    return 0
+
+
+def cmd_play(args) -> int:
+    """Publish an individual's walk for RViz (see npc_ga.nodes.play)."""
+    if args.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    if not args.network:
+        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    from npc_ga.nodes.play import run_play
+
+    return run_play(args)
+
+
+def add_watch_commands(sub, live_options) -> None:
+    """Add `render`, `export-motion` and `play` to the `npc-ga` subparsers `sub`.
+
+    Args:
+        sub: the subparsers action of the npc-ga parser.
+        live_options: adds --domain-id and --network to a parser (npc_ga.cli's).
+    """
+    rd = sub.add_parser("render", help="render an individual's walk to a GIF or MP4 and a PNG strip")
+    _source_options(rd)
+    rd.add_argument("-o", "--output", help="animation: FILE.gif or FILE.mp4 (never overwritten)")
+    rd.add_argument("--strip", metavar="FILE.png", help="also write a PNG strip of key frames")
+    rd.add_argument("--frames", type=int, default=6, help="key frames in the strip (default 6)")
+    rd.add_argument("--width", type=int, default=640, help="animation width in pixels (default 640)")
+    rd.add_argument("--height", type=int, default=480, help="animation height in pixels (default 480)")
+    rd.add_argument("--strip-width", type=int, default=320, help="width of one strip tile (default 320)")
+    rd.add_argument("--strip-height", type=int, default=400, help="height of the strip (default 400)")
+    rd.add_argument("--fps", type=_positive_float, default=25.0,
+                    help="frames per second of simulated time (default 25: every 2nd control step)")
+    rd.add_argument("--time-scale", type=_positive_float, default=1.0,
+                    help="playback speed of the animation: 1.0 real time, 2.0 twice as fast")
+    rd.set_defaults(func=cmd_render)
+
+    ex = sub.add_parser("export-motion", help="export an individual's motion as BVH")
+    _source_options(ex)
+    ex.add_argument("-o", "--output", default="walk.bvh", help="BVH file (never overwritten)")
+    ex.add_argument("--scale", type=_positive_float, default=1.0,
+                    help="length unit factor: 1 metres (default), 100 centimetres")
+    ex.add_argument("--up", choices=("y", "z"), default="y",
+                    help="up axis: y (BVH convention, default) or z (the simulator's axes)")
+    ex.set_defaults(func=cmd_export_motion)
+
+    try:
+        from npc_ga.nodes.play import add_play_arguments
+    except ImportError:  # play needs rclpy; render and export-motion do not
+        return
+    pl = sub.add_parser("play", help="re-simulate an individual and publish it for RViz")
+    add_play_arguments(pl)
+    live_options(pl)
+    pl.set_defaults(func=cmd_play)
