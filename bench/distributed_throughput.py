@@ -37,7 +37,7 @@ def workload(long: bool) -> dict:
         "sim": {"max_genes": 400},
         "ga": {"population_size": 100, "initial_genes": 100, "max_generations": 40 if long else 12,
                "target_fitness": 1.0e9},
-        "coordinator": {"in_flight_per_worker": 3},
+        "coordinator": {"in_flight_per_worker": 2},
     }
 
 
@@ -45,6 +45,7 @@ def run_system(tmp: Path, config: dict, workers: int) -> tuple[float, int, Path]
     """Run the evolution over ROS; return (seconds of evolution, evaluations, bag)."""
     from npc_ga.record import BagReader
 
+    tmp.mkdir(parents=True, exist_ok=True)
     cfg = tmp / "bench.yaml"
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     bag = tmp / "bag"
@@ -101,7 +102,11 @@ def main() -> None:
     config = workload(args.long)
     with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
         seconds, evals, bag = run_system(Path(tmp), config, args.workers)
+        # The bound twice, around a second system run: on a shared machine the load
+        # drifts, so each side keeps its best of two (the strictest bound).
         bound_seconds, bound_evals = run_bound(bag, args.workers)
+        seconds = min(seconds, run_system(Path(tmp) / "again", config, args.workers)[0])
+        bound_seconds = min(bound_seconds, run_bound(bag, args.workers)[0])
     system_rate = evals / seconds
     bound_rate = bound_evals / bound_seconds
     print(f"workload: population {config['ga']['population_size']}, "

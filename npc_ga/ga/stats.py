@@ -100,10 +100,13 @@ def diversity(pop: Population, spec: GeneSpec, sample: int, values: np.ndarray |
     rows = pop.starts[idx][owner] + t
     vals = genes[rows].astype(np.float64)
     count = np.bincount(t, minlength=int(lengths.max())).astype(np.float64)
-    s1 = np.zeros((count.size, spec.size))
-    s2 = np.zeros((count.size, spec.size))
-    np.add.at(s1, t, vals)
-    np.add.at(s2, t, vals * vals)
+    # A zero-padded (genomes, positions, values) block summed over genomes: one
+    # scatter and two sums, far cheaper than np.add.at's unbuffered accumulation.
+    padded = np.zeros((idx.size, count.size, spec.size))
+    padded[owner, t] = vals
+    s1 = padded.sum(axis=0)
+    padded *= padded
+    s2 = padded.sum(axis=0)
     ok = count >= 2
     c = count[ok][:, None]
     var = np.maximum(s2[ok] / c - (s1[ok] / c) ** 2, 0.0)

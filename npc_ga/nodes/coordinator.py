@@ -29,7 +29,8 @@ from npc_ga.errors import ConfigError
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.messages import (check_evaluation, genome_msg,
                                    summary_msg)
-from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, RESULTS_QOS, RUN_QOS,
+from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, HOT_PUBLISHER,
+                              HOT_SUBSCRIPTION, RESULTS_QOS, RUN_QOS,
                               STATUS_QOS, TOPIC_BEST, TOPIC_EVALUATIONS,
                               TOPIC_GENERATIONS, TOPIC_GENOMES, TOPIC_RUN,
                               TOPIC_WORKERS, worker_genome_topic)
@@ -69,7 +70,10 @@ class CoordinatorNode(Node):
     """Runs one evolution over whatever workers announce themselves."""
 
     def __init__(self):
-        super().__init__("npc_ga_coordinator", automatically_declare_parameters_from_overrides=True)
+        # No parameter services: the config is read once here and published, whole,
+        # in the run description; services would only add to every spin's wait set.
+        super().__init__("npc_ga_coordinator", automatically_declare_parameters_from_overrides=True,
+                         start_parameter_services=False)
         params = {name: from_ros_value(self.get_parameter(name).value) for name in self._parameters
                   if name not in NON_CONFIG_PARAMETERS}
         self.config = run_config(unflatten(params))
@@ -93,7 +97,9 @@ class CoordinatorNode(Node):
         self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
         self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
         self.genome_pubs: dict = {}
-        self.create_subscription(Evaluation, TOPIC_EVALUATIONS, self.on_evaluation, RESULTS_QOS, raw=True)
+        self.eval_sub = self.create_subscription(
+            Evaluation, TOPIC_EVALUATIONS, self.on_evaluation, RESULTS_QOS, raw=True,
+            event_callbacks=HOT_SUBSCRIPTION)
         self.create_subscription(WorkerStatus, TOPIC_WORKERS, self.on_status, STATUS_QOS)
 
         self.publish_run()
@@ -169,7 +175,7 @@ class CoordinatorNode(Node):
         pub = self.genome_pubs.get(msg.name)
         if pub is None:
             pub = self.genome_pubs[msg.name] = self.create_publisher(
-                Genome, worker_genome_topic(msg.name), GENOME_QOS)
+                Genome, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER)
         # Volatile samples published before the subscription matches are lost.
         self.dispatcher.set_ready(msg.name, pub.get_subscription_count() > 0)
         self.dispatch()
@@ -188,7 +194,20 @@ class CoordinatorNode(Node):
             self.genome_pubs[a.worker].publish(data)  # serialized once, for DDS and the bag
 
     def on_evaluation(self, data: bytes) -> None:
-        """Collect one evaluation; drop foreign, stale, duplicate and malformed ones."""
+        """Collect an evaluation, and every other one already waiting, then dispatch."""
+        self._collect(data)
+        # A burst of answers costs one executor wake-up, not one each: the
+        # executor's per-callback overhead is the coordinator's largest cost.
+        while not self.finished.done():
+            with self.eval_sub.handle:
+                taken = self.eval_sub.handle.take_message(Evaluation, True)
+            if taken is None:
+                break
+            self._collect(taken[0])
+        self.dispatch()
+
+    def _collect(self, data: bytes) -> None:
+        """Judge one evaluation; drop foreign, stale, duplicate and malformed ones."""
         try:
             msg = deserialize_message(data, Evaluation)
             if msg.run_id != self.run_id:
@@ -206,8 +225,6 @@ class CoordinatorNode(Node):
         self.evaluations[msg.individual] = (msg, data)
         if self.dispatcher.done:
             self._finish_generation()
-        else:
-            self.dispatch()
 
     def on_tick(self) -> None:
         """Re-send the genomes of silent workers; nudge dispatch; report waiting."""

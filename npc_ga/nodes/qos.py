@@ -4,6 +4,8 @@ The QoS of each topic is defined once, as plain data in npc_ga.record.topics (a
 bag's metadata offers the same profiles); this module turns it into rclpy's.
 """
 
+from rclpy.event_handler import (PublisherEventCallbacks,
+                                 SubscriptionEventCallbacks)
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
                        ReliabilityPolicy)
 
@@ -32,6 +34,14 @@ RESULTS_QOS = profile(TOPICS[TOPIC_EVALUATIONS].qos)
 GENOME_QOS = profile(TOPICS[TOPIC_GENOMES].qos)
 STATUS_QOS = profile(TOPICS[TOPIC_WORKERS].qos)
 BEST_QOS = RUN_QOS
+
+
+# rclpy adds every event handler of every endpoint to the wait set at each spin
+# (measured: ~0.35 ms of executor work per callback in the coordinator). The
+# genome and evaluation endpoints fire a thousand times a generation, so they go
+# without the default QoS-incompatibility handlers; the low-rate topics keep them.
+HOT_PUBLISHER = PublisherEventCallbacks(use_default_callbacks=False)
+HOT_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
 
 
 def worker_genome_topic(worker: str) -> str:

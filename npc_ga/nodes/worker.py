@@ -23,7 +23,8 @@ from rclpy.node import Node
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
-from npc_ga.nodes.qos import (GENOME_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
+from npc_ga.nodes.qos import (GENOME_QOS, HOT_PUBLISHER, HOT_SUBSCRIPTION,
+                              RESULTS_QOS, RUN_QOS, STATUS_QOS,
                               TOPIC_EVALUATIONS, TOPIC_RUN, TOPIC_WORKERS,
                               valid_worker_name, worker_genome_topic)
 
@@ -38,7 +39,8 @@ class WorkerNode(Node):
     """Evaluates genomes of the current run, one at a time, in arrival order."""
 
     def __init__(self):
-        super().__init__("npc_ga_worker_" + str(os.getpid()))
+        # No parameter services: they would only add to every spin's wait set.
+        super().__init__("npc_ga_worker_" + str(os.getpid()), start_parameter_services=False)
         name = self.declare_parameter("worker_name", "").value or default_worker_name()
         if not valid_worker_name(name):
             raise ConfigError("worker_name", name, "letters, digits and '_', starting with a letter")
@@ -54,10 +56,12 @@ class WorkerNode(Node):
         self._recent = deque(maxlen=50)  # wall-clock ends of recent episodes, for throughput
         self._busy = False
 
-        self.eval_pub = self.create_publisher(Evaluation, TOPIC_EVALUATIONS, RESULTS_QOS)
+        self.eval_pub = self.create_publisher(Evaluation, TOPIC_EVALUATIONS, RESULTS_QOS,
+                                              event_callbacks=HOT_PUBLISHER)
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
-        self.create_subscription(Genome, worker_genome_topic(name), self.on_genome, GENOME_QOS)
+        self.create_subscription(Genome, worker_genome_topic(name), self.on_genome, GENOME_QOS,
+                                 event_callbacks=HOT_SUBSCRIPTION)
         # Heartbeats come from a thread of their own: an episode paced at real time
         # (coordinator.time_scale) takes seconds, and a worker busy that long must
         # not look dead to the coordinator.

@@ -1,0 +1,54 @@
+"""docs/RESULTS.md: its tables are what docs/results/make_tables.py makes of the committed CSVs."""
+
+import importlib.util
+import shutil
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "docs" / "results"
+
+
+@pytest.fixture()
+def make_tables():
+    spec = importlib.util.spec_from_file_location("make_tables", RESULTS / "make_tables.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_tables_in_results_md_equal_their_regeneration_from_the_csvs(make_tables):
+    regenerated = make_tables.render()
+    written = make_tables.doc_tables((ROOT / "docs" / "RESULTS.md").read_text(encoding="utf8"))
+    assert set(written) == set(regenerated), "RESULTS.md table blocks differ from make_tables.render()"
+    for name, text in regenerated.items():
+        assert text.strip(), f"table {name} is empty"
+        assert written[name] == text, (f"table {name} of docs/RESULTS.md is stale: run "
+                                       "`python docs/results/make_tables.py --write`")
+
+
+def test_every_run_has_its_csv_and_every_figure_exists(make_tables):
+    for name in make_tables.runs():
+        assert (RESULTS / f"{name}.csv").is_file(), name
+    text = (ROOT / "docs" / "RESULTS.md").read_text(encoding="utf8")
+    for png in ("series1_seed1", "series2_seed1", "series2_seed2", "series2_seed3", "joint_torque_seed1"):
+        assert f"(results/{png}.png)" in text and (RESULTS / f"{png}.png").is_file(), png
+
+
+def test_a_changed_csv_makes_the_tables_differ(make_tables, tmp_path):
+    """Even a column no table shows (diversity) changes a table: the data-file hashes."""
+    copy = tmp_path / "results"
+    shutil.copytree(RESULTS, copy)
+    path = copy / "series2_seed1.csv"
+    lines = path.read_text(encoding="utf8").splitlines(keepends=True)
+    header = lines[0].rstrip("\r\n").split(",")
+    row = lines[1].rstrip("\r\n").split(",")
+    row[header.index("diversity")] = "0.5"
+    lines[1] = ",".join(row) + "\r\n"
+    path.write_text("".join(lines), encoding="utf8", newline="")
+    before = make_tables.render()
+    make_tables.HERE = copy
+    after = make_tables.render()
+    assert after["datafiles"] != before["datafiles"]
+    assert after["key_series2"] == before["key_series2"]  # diversity is in no other table
