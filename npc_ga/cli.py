@@ -74,9 +74,9 @@ def cmd_evolve(args) -> int:
     print(f"npc-ga: ROS_DOMAIN_ID={domain} ({'network' if args.network else 'this machine only'}), "
           f"logs in {log_dir}", file=sys.stderr)
 
-    os.environ.update({k: env[k] for k in ("ROS_DOMAIN_ID",)})
-    if not args.network:
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+    # This process's own node (the progress bar) joins the run's domain as well.
+    os.environ.clear()
+    os.environ.update(env)
     import rclpy
 
     from npc_ga.nodes.monitor import ProgressNode, progress_line
