@@ -1,6 +1,6 @@
 """Evaluations/s of the whole system (coordinator + 2 workers over ROS 2) vs. bare DART.
 
-Workload: a fixed, seeded evolution (population, generations and seed below). The
+Workload: a fixed, seeded evolution (the paper's series 2 GA, seed 1, 30 generations). The
 system runs it as real processes over DDS and records it; the bound is the same
 episodes (the genomes read back from the bag, with their growth seeds) simulated
 by bare Simulator loops in 2 processes on the same 2 cores, in the same run.
@@ -23,22 +23,35 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
 
-from npc_ga.config import RunConfig  # noqa: E402
+from npc_ga.config import RunConfig, load_yaml  # noqa: E402
+from npc_ga.sim import SimConfig  # noqa: E402
 from npc_ga.launcher import RunProcesses, ros_env  # noqa: E402
 
 
-def workload(long: bool) -> dict:
-    """Return the benchmark's run config: a real evolution, fixed seed."""
-    return {
-        "seed": 12345,
-        "genome": {"encoding": "int"},
-        "sim": {"max_genes": 400},
-        "ga": {"population_size": 100, "initial_genes": 100, "max_generations": 40 if long else 12,
-               "target_fitness": 1.0e9},
-        "coordinator": {"in_flight_per_worker": 2},
-    }
+PAPER_RUN = REPO / "config" / "paper_series2.yaml"
+GENERATIONS = 30
+
+
+def workload(paper_dt: bool = False) -> dict:
+    """Return the benchmark's run config: the paper's series 2 to its stop, seed fixed.
+
+    The paper's GA from a random start for GENERATIONS generations: early
+    generations fall within ~0.5 s, later ones stand longer. The simulator
+    runs at its default physics step (0.01 s, two DART steps per gene, chosen for
+    stability: docs/sim.md) unless `paper_dt`, the paper's single 0.02 s step,
+    whose episodes cost half as much, so that every fixed cost weighs double.
+    """
+    config = load_yaml(PAPER_RUN).to_dict()
+    config["seed"] = 1
+    # A fixed length, whatever the fitness: the stop at 60 comes within 13 to 60
+    # generations, too few to measure a steady state.
+    config["ga"].update(target_fitness=None, max_generations=GENERATIONS)
+    if not paper_dt:
+        config["sim"]["physics_dt"] = SimConfig().physics_dt
+    return config
 
 
 def run_system(tmp: Path, config: dict, workers: int) -> tuple[float, int, Path]:
@@ -94,28 +107,40 @@ def run_bound(bag: Path, processes: int) -> tuple[float, int]:
     return max(times), len(jobs)
 
 
+def measure(config: dict, workers: int, tmp: Path) -> tuple[float, float, int]:
+    """Return (system evals/s, bound evals/s, generations) of one workload."""
+    seconds, evals, bag = run_system(tmp, config, workers)
+    # The bound twice, around a second system run: on a shared machine the load
+    # drifts, so each side keeps its best of two (the strictest bound).
+    bound_seconds, bound_evals = run_bound(bag, workers)
+    seconds = min(seconds, run_system(tmp / "again", config, workers)[0])
+    bound_seconds = min(bound_seconds, run_bound(bag, workers)[0])
+    return evals / seconds, bound_evals / bound_seconds, evals // config["ga"]["population_size"]
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--long", action="store_true", help="40 generations instead of 12")
+    parser.add_argument("--long", action="store_true",
+                        help="also measure at the paper's 0.02 s physics step (cheaper episodes)")
     parser.add_argument("--workers", type=int, default=2)
     args = parser.parse_args()
-    config = workload(args.long)
-    with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-        seconds, evals, bag = run_system(Path(tmp), config, args.workers)
-        # The bound twice, around a second system run: on a shared machine the load
-        # drifts, so each side keeps its best of two (the strictest bound).
-        bound_seconds, bound_evals = run_bound(bag, args.workers)
-        seconds = min(seconds, run_system(Path(tmp) / "again", config, args.workers)[0])
-        bound_seconds = min(bound_seconds, run_bound(bag, args.workers)[0])
-    system_rate = evals / seconds
-    bound_rate = bound_evals / bound_seconds
-    print(f"workload: population {config['ga']['population_size']}, "
-          f"{evals // config['ga']['population_size']} generations, seed {config['seed']}")
-    print(f"system: {evals} evaluations in {seconds:.2f} s over {args.workers} workers = {system_rate:.1f}/s")
-    print(f"bound:  {bound_evals} episodes in {bound_seconds:.2f} s on {args.workers} bare processes "
-          f"= {bound_rate:.1f}/s")
+    variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
+    figures = {}
+    for name, paper_dt in variants:
+        config = workload(paper_dt)
+        with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
+            system_rate, bound_rate, generations = measure(config, args.workers, Path(tmp))
+        print(f"{name}: paper series 2, seed {config['seed']}, population "
+              f"{config['ga']['population_size']}, {generations} generations")
+        print(f"  system: {system_rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers over ROS 2)")
+        print(f"  bound:  {bound_rate:.1f} episodes/s of bare DART in {args.workers} processes")
+        figures[paper_dt] = (system_rate, bound_rate)
+    system_rate, bound_rate = figures[False]
+    extra = ""
+    if True in figures:
+        extra = f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
     print(f"RESULT ratio={system_rate / bound_rate:.3f} system_evals_per_s={system_rate:.1f} "
-          f"bound_evals_per_s={bound_rate:.1f}")
+          f"bound_evals_per_s={bound_rate:.1f}{extra}")
 
 
 if __name__ == "__main__":

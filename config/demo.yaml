@@ -21,6 +21,7 @@
       target_fitness: 60.0
       max_generations: 30
     coordinator:
-      in_flight_per_worker: 3
+      in_flight_per_worker: 12 # genomes queued per worker
+      batch_size: 6          # genomes per message (0: half the window)
       bag_dir: runs
       storage: mcap

@@ -26,7 +26,10 @@ SECTIONS = ("seed", "genome", "sim", "ga", "coordinator")
 class CoordinatorConfig:
     """How the coordinator dispatches, times out and records."""
 
-    in_flight_per_worker: int = 3  # genomes queued at a worker so it never waits on the network
+    in_flight_per_worker: int = 12  # genomes queued at a worker so it never waits on the network
+    # Genomes per message to a worker (one DDS sample, one wake-up each); 0 = half
+    # the in-flight window, so that one batch is simulated while the next travels.
+    batch_size: int = 0
     heartbeat_period: float = 0.5  # s between WorkerStatus messages of a worker
     worker_timeout: float = 3.0  # s without a heartbeat before a worker's genomes go elsewhere
     eval_deadline: float = 60.0  # s one genome may stay unanswered before it is sent again
@@ -45,6 +48,10 @@ class CoordinatorConfig:
 
     def __post_init__(self):
         _check_int(self, "in_flight_per_worker", 1, 64)
+        _check_int(self, "batch_size", 0, 64)
+        if self.batch_size > self.in_flight_per_worker:
+            raise ConfigError("coordinator.batch_size", self.batch_size,
+                              f"at most coordinator.in_flight_per_worker ({self.in_flight_per_worker})")
         for name in ("heartbeat_period", "worker_timeout", "eval_deadline"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.01 <= value <= 3600:
@@ -65,6 +72,12 @@ class CoordinatorConfig:
         for name in ("bag_dir", "bag_path", "initial_genome", "resume_bag"):
             if not isinstance(getattr(self, name), str):
                 raise ConfigError(f"coordinator.{name}", getattr(self, name), "a path string")
+
+
+    @property
+    def batch(self) -> int:
+        """Return the batch size in force (batch_size, or half the window if 0)."""
+        return self.batch_size or max(1, self.in_flight_per_worker // 2)
 
 
 @dataclass(frozen=True)

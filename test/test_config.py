@@ -53,3 +53,11 @@ def test_load_yaml_names_the_file_problem(tmp_path):
     plain = tmp_path / "plain.yaml"
     plain.write_text(yaml.safe_dump({"seed": 3, "ga": {"population_size": 7}}))
     assert load_yaml(plain).ga.population_size == 7
+
+
+def test_batch_size_defaults_to_half_the_window_and_never_exceeds_it():
+    assert RunConfig.from_dict({"coordinator": {"in_flight_per_worker": 2}}).coordinator.batch == 1
+    assert RunConfig.from_dict({"coordinator": {"in_flight_per_worker": 12}}).coordinator.batch == 6
+    assert RunConfig.from_dict({"coordinator": {"batch_size": 3}}).coordinator.batch == 3
+    with pytest.raises(ConfigError, match="coordinator.batch_size"):
+        RunConfig.from_dict({"coordinator": {"in_flight_per_worker": 2, "batch_size": 4}})

@@ -16,8 +16,8 @@ from pathlib import Path
 import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
-from npc_ga_msgs.msg import (Evaluation, GenerationSummary, Genome,
-                             RunDescription, WorkerStatus)
+from npc_ga_msgs.msg import (Evaluation, EvaluationBatch, GenerationSummary,
+                             Genome, GenomeBatch, RunDescription, WorkerStatus)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -31,7 +31,7 @@ from npc_ga.nodes.messages import (check_evaluation, genome_msg,
                                    summary_msg)
 from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, HOT_PUBLISHER,
                               HOT_SUBSCRIPTION, RESULTS_QOS, RUN_QOS,
-                              STATUS_QOS, TOPIC_BEST, TOPIC_EVALUATIONS,
+                              STATUS_QOS, TOPIC_BEST, TOPIC_EVALUATION_BATCHES, TOPIC_EVALUATIONS,
                               TOPIC_GENERATIONS, TOPIC_GENOMES, TOPIC_RUN,
                               TOPIC_WORKERS, worker_genome_topic)
 
@@ -80,7 +80,8 @@ class CoordinatorNode(Node):
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])
         coord = self.config.coordinator
-        self.dispatcher = Dispatcher(coord.in_flight_per_worker, coord.worker_timeout, coord.eval_deadline)
+        self.dispatcher = Dispatcher(coord.in_flight_per_worker, coord.worker_timeout, coord.eval_deadline,
+                                     batch_size=coord.batch)
         self.parent_run_id = ""
         self.engine, self.history = self._make_engine()
         self.start_generation = self.engine.generation
@@ -98,7 +99,7 @@ class CoordinatorNode(Node):
         self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
         self.genome_pubs: dict = {}
         self.eval_sub = self.create_subscription(
-            Evaluation, TOPIC_EVALUATIONS, self.on_evaluation, RESULTS_QOS, raw=True,
+            EvaluationBatch, TOPIC_EVALUATION_BATCHES, self.on_evaluation, RESULTS_QOS, raw=True,
             event_callbacks=HOT_SUBSCRIPTION)
         self.create_subscription(WorkerStatus, TOPIC_WORKERS, self.on_status, STATUS_QOS)
 
@@ -175,45 +176,59 @@ class CoordinatorNode(Node):
         pub = self.genome_pubs.get(msg.name)
         if pub is None:
             pub = self.genome_pubs[msg.name] = self.create_publisher(
-                Genome, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER)
+                GenomeBatch, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER)
         # Volatile samples published before the subscription matches are lost.
         self.dispatcher.set_ready(msg.name, pub.get_subscription_count() > 0)
         self.dispatch()
 
     def dispatch(self) -> None:
-        """Send genomes to free worker slots."""
+        """Send genomes to free worker slots, one batch message per worker."""
         if self.finished.done():
             return
         now = time.monotonic()
+        batches: dict[str, GenomeBatch] = {}
         for a in self.dispatcher.assign(now):
             if self.gen_started is None:
                 self.gen_started = now
             msg = genome_msg(self.run_id, self.generation, self.candidates[a.individual], a.worker, a.attempt)
-            data = serialize_message(msg)
-            self.sent[(a.individual, a.worker, a.attempt)] = data
-            self.genome_pubs[a.worker].publish(data)  # serialized once, for DDS and the bag
+            # Each genome's own bytes are what the bag records, if its answer is taken.
+            self.sent[(a.individual, a.worker, a.attempt)] = serialize_message(msg)
+            batches.setdefault(a.worker, GenomeBatch()).genomes.append(msg)
+        for worker, batch in batches.items():
+            self.genome_pubs[worker].publish(batch)
 
     def on_evaluation(self, data: bytes) -> None:
-        """Collect an evaluation, and every other one already waiting, then dispatch."""
-        self._collect(data)
+        """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""
+        self._collect_batch(data)
         # A burst of answers costs one executor wake-up, not one each: the
         # executor's per-callback overhead is the coordinator's largest cost.
         while not self.finished.done():
             with self.eval_sub.handle:
-                taken = self.eval_sub.handle.take_message(Evaluation, True)
+                taken = self.eval_sub.handle.take_message(EvaluationBatch, True)
             if taken is None:
                 break
-            self._collect(taken[0])
+            self._collect_batch(taken[0])
         self.dispatch()
 
-    def _collect(self, data: bytes) -> None:
-        """Judge one evaluation; drop foreign, stale, duplicate and malformed ones."""
+    def _collect_batch(self, data: bytes) -> None:
         try:
-            msg = deserialize_message(data, Evaluation)
-            if msg.run_id != self.run_id:
-                return  # another run shares the domain: not ours to count
+            batch = deserialize_message(data, EvaluationBatch)
+        except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
+            self.dispatcher.dropped += 1
+            self.get_logger().warning(f"dropped malformed evaluation batch: {exc}")
+            return
+        for msg in batch.evaluations:
+            if self.finished.done():
+                return
+            self._collect(msg)
+
+    def _collect(self, msg: Evaluation) -> None:
+        """Judge one evaluation; drop foreign, stale, duplicate and malformed ones."""
+        if msg.run_id != self.run_id:
+            return  # another run shares the domain: not ours to count
+        try:
             check_evaluation(msg)
-        except (ConfigError, Exception) as exc:  # noqa: BLE001 - a bad message must not kill the node
+        except ConfigError as exc:
             self.dispatcher.dropped += 1
             self.get_logger().warning(f"dropped malformed evaluation: {exc}")
             return
@@ -222,7 +237,7 @@ class CoordinatorNode(Node):
             self.get_logger().debug(
                 f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} from {msg.worker}")
             return
-        self.evaluations[msg.individual] = (msg, data)
+        self.evaluations[msg.individual] = (msg, serialize_message(msg))
         if self.dispatcher.done:
             self._finish_generation()
 

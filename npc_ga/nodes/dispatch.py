@@ -40,8 +40,12 @@ class Assignment:
 class Dispatcher:
     """Assigns the individuals of one generation at a time to live workers."""
 
-    def __init__(self, in_flight_per_worker: int, worker_timeout: float, eval_deadline: float):
+    def __init__(self, in_flight_per_worker: int, worker_timeout: float, eval_deadline: float,
+                 batch_size: int = 1):
         self.in_flight_per_worker = in_flight_per_worker
+        # A worker is topped up only once it has room for a whole batch (or for its
+        # share of what is left), so genomes travel in batches, not one by one.
+        self.batch_size = max(1, min(batch_size, in_flight_per_worker))
         self.worker_timeout = worker_timeout
         self.eval_deadline = eval_deadline
         self.workers: dict[str, WorkerSlot] = {}
@@ -126,12 +130,21 @@ class Dispatcher:
         return requeued
 
     def assign(self, now: float) -> list[Assignment]:
-        """Fill the free in-flight slots of ready live workers from the queue."""
-        out = []
+        """Fill the free in-flight slots of ready live workers from the queue.
+
+        Returns the assignments grouped by worker, in queue order within each.
+        """
         slots = [s for s in self.workers.values()
                  if s.ready and now - s.last_seen <= self.worker_timeout]
+        if not slots or not self._pending:
+            return []
         limit = {s.name: min(s.capacity, self.in_flight_per_worker) for s in slots}
-        # Round robin, so that a generation is spread over all workers at once.
+        # Near the end of a generation a whole batch would leave other workers idle:
+        # then a worker's share of what is left is enough.
+        threshold = min(self.batch_size, -(-len(self._pending) // len(slots)))
+        slots = [s for s in slots if limit[s.name] - len(s.in_flight) >= min(threshold, limit[s.name])]
+        given: dict[str, list[Assignment]] = {s.name: [] for s in slots}
+        # Round robin, so that what is left is spread over all workers at once.
         while self._pending and slots:
             progressed = False
             for slot in slots:
@@ -144,11 +157,11 @@ class Dispatcher:
                 self._attempts[individual] = attempt
                 self._issued.add((individual, slot.name, attempt))
                 slot.in_flight[individual] = (attempt, now)
-                out.append(Assignment(individual, slot.name, attempt))
+                given[slot.name].append(Assignment(individual, slot.name, attempt))
                 progressed = True
             if not progressed:
                 break
-        return out
+        return [a for batch in given.values() for a in batch]
 
     def accept(self, generation: int, individual: int, worker: str, attempt: int) -> str:
         """Judge one result: ACCEPTED, or why it is dropped."""

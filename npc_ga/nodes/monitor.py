@@ -7,18 +7,18 @@ import sys
 import time
 
 import rclpy
-from npc_ga_msgs.msg import (Evaluation, GenerationSummary, Genome,
+from npc_ga_msgs.msg import (EvaluationBatch, GenerationSummary, Genome,
                              RunDescription, WorkerStatus)
 from rclpy.node import Node
 
 from npc_ga.nodes.qos import (BEST_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
-                              TOPIC_BEST, TOPIC_EVALUATIONS, TOPIC_GENERATIONS,
-                              TOPIC_RUN, TOPIC_WORKERS)
+                              TOPIC_BEST, TOPIC_EVALUATION_BATCHES,
+                              TOPIC_GENERATIONS, TOPIC_RUN, TOPIC_WORKERS)
 
 ECHO_TYPES = {
     TOPIC_RUN: (RunDescription, RUN_QOS),
     TOPIC_GENERATIONS: (GenerationSummary, RESULTS_QOS),
-    TOPIC_EVALUATIONS: (Evaluation, RESULTS_QOS),
+    TOPIC_EVALUATION_BATCHES: (EvaluationBatch, RESULTS_QOS),
     TOPIC_WORKERS: (WorkerStatus, STATUS_QOS),
     TOPIC_BEST: (Genome, BEST_QOS),
 }
@@ -64,16 +64,23 @@ def message_to_dict(msg) -> dict:
         if hasattr(value, "get_fields_and_field_types"):
             value = message_to_dict(value)
         elif not isinstance(value, (str, bytes, int, float, bool)):
-            value = list(value)
+            value = [message_to_dict(v) if hasattr(v, "get_fields_and_field_types") else v for v in value]
         out[name] = value
     return out
 
 
 def format_message(msg) -> str:
     """Return a message as readable `field: value` lines; long arrays are summarised."""
+    return format_message_dict(message_to_dict(msg))
+
+
+def format_message_dict(fields: dict) -> str:
+    """Return `field: value` lines of a message dict (nested messages indented)."""
     lines = []
-    for name, value in message_to_dict(msg).items():
-        if isinstance(value, (list, tuple)) and len(value) > 8:
+    for name, value in fields.items():
+        if isinstance(value, list) and value and isinstance(value[0], dict):
+            value = "\n" + "\n".join("  - " + format_message_dict(v).replace("\n", "\n    ") for v in value)
+        elif isinstance(value, (list, tuple)) and len(value) > 8:
             vals = [float(v) for v in value]
             finite = [v for v in vals if math.isfinite(v)]
             head = ", ".join(f"{v:g}" for v in vals[:6])

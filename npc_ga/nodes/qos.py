@@ -14,6 +14,9 @@ from npc_ga.record.topics import (TOPIC_EVALUATIONS, TOPIC_GENERATIONS,  # noqa:
                                   TOPICS, QosSpec)
 
 TOPIC_BEST = "/npc_ga/best"  # the best genome of each generation, for live watching
+# Workers answer in batches (EvaluationBatch); a bag holds each evaluation on its
+# own on TOPIC_EVALUATIONS, as it holds each genome on TOPIC_GENOMES.
+TOPIC_EVALUATION_BATCHES = "/npc_ga/evaluation_batches"
 
 
 def profile(spec: QosSpec) -> QoSProfile:

@@ -16,7 +16,8 @@ from collections import deque
 
 import rclpy
 from builtin_interfaces.msg import Time
-from npc_ga_msgs.msg import Evaluation, Genome, RunDescription, WorkerStatus
+from npc_ga_msgs.msg import (EvaluationBatch, Genome, GenomeBatch,
+                             RunDescription, WorkerStatus)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
@@ -25,8 +26,11 @@ from npc_ga.errors import ConfigError
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
 from npc_ga.nodes.qos import (GENOME_QOS, HOT_PUBLISHER, HOT_SUBSCRIPTION,
                               RESULTS_QOS, RUN_QOS, STATUS_QOS,
-                              TOPIC_EVALUATIONS, TOPIC_RUN, TOPIC_WORKERS,
+                              TOPIC_EVALUATION_BATCHES, TOPIC_RUN, TOPIC_WORKERS,
                               valid_worker_name, worker_genome_topic)
+
+
+MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
 
 
 def default_worker_name() -> str:
@@ -45,7 +49,7 @@ class WorkerNode(Node):
         if not valid_worker_name(name):
             raise ConfigError("worker_name", name, "letters, digits and '_', starting with a letter")
         self.worker_name = name
-        self.capacity = int(self.declare_parameter("capacity", 3).value)
+        self.capacity = int(self.declare_parameter("capacity", 16).value)
         if not 1 <= self.capacity <= 64:
             raise ConfigError("capacity", self.capacity, "an integer in [1, 64]")
         self.run_id = ""
@@ -56,11 +60,11 @@ class WorkerNode(Node):
         self._recent = deque(maxlen=50)  # wall-clock ends of recent episodes, for throughput
         self._busy = False
 
-        self.eval_pub = self.create_publisher(Evaluation, TOPIC_EVALUATIONS, RESULTS_QOS,
+        self.eval_pub = self.create_publisher(EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS,
                                               event_callbacks=HOT_PUBLISHER)
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
-        self.create_subscription(Genome, worker_genome_topic(name), self.on_genome, GENOME_QOS,
+        self.create_subscription(GenomeBatch, worker_genome_topic(name), self.on_batch, GENOME_QOS,
                                  event_callbacks=HOT_SUBSCRIPTION)
         # Heartbeats come from a thread of their own: an episode paced at real time
         # (coordinator.time_scale) takes seconds, and a worker busy that long must
@@ -90,8 +94,25 @@ class WorkerNode(Node):
         self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
         self.publish_status()
 
-    def on_genome(self, msg: Genome) -> None:
-        """Simulate one genome and publish its evaluation; reject a bad message."""
+    def on_batch(self, batch: GenomeBatch) -> None:
+        """Simulate a batch of genomes and publish their evaluations together."""
+        if not 1 <= len(batch.genomes) <= MAX_BATCH:
+            self.rejected += 1
+            self.get_logger().warning(f"rejected genome batch of {len(batch.genomes)} genomes: "
+                                      f"must hold 1 to {MAX_BATCH}")
+            return
+        answers = EvaluationBatch()
+        self._busy = True
+        for msg in batch.genomes:
+            result = self.evaluate(msg)
+            if result is not None:
+                answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
+        self._busy = False
+        if answers.evaluations:
+            self.eval_pub.publish(answers)
+
+    def evaluate(self, msg: Genome):
+        """Return the episode result of one genome message, or None if it is rejected."""
         try:
             if not self.run_id or msg.run_id != self.run_id:
                 raise ConfigError("Genome.run_id", msg.run_id, f"the current run {self.run_id!r}")
@@ -101,17 +122,15 @@ class WorkerNode(Node):
         except ConfigError as exc:
             self.rejected += 1
             self.get_logger().warning(f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}")
-            return
-        self._busy = True
+            return None
         result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed)
         scale = self.config.coordinator.time_scale
         if scale > 0:
             # Pacing only delays the answer; the episode was computed as always.
             time.sleep(max(0.0, result.sim_time / scale - result.wall_time))
-        self._busy = False
         self.evaluated += 1
         self._recent.append(time.monotonic())
-        self.eval_pub.publish(evaluation_msg(msg, self.worker_name, result))
+        return result
 
     def _heartbeat_loop(self) -> None:
         while not self._stop.is_set():

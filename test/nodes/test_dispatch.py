@@ -131,3 +131,30 @@ def test_order_must_be_a_permutation():
 
     with pytest.raises(ValueError, match="permutation"):
         d.start_generation(0, 3, order=[0, 0, 1])
+
+
+def test_batches_wait_for_room_for_a_whole_batch():
+    d = Dispatcher(8, 3.0, 60.0, batch_size=4)
+    d.start_generation(0, 40)
+    ready(d, "a")
+    first = d.assign(0.0)
+    assert len(first) == 8  # the whole window, two batches
+    for x in first[:3]:
+        d.accept(0, x.individual, "a", x.attempt)
+    assert d.assign(0.0) == []  # 3 free slots: less than a batch
+    d.accept(0, first[3].individual, "a", first[3].attempt)
+    assert len(d.assign(0.0)) == 4
+
+
+def test_tail_of_a_generation_is_shared_not_batched():
+    d = Dispatcher(8, 3.0, 60.0, batch_size=4)
+    d.start_generation(0, 18)
+    ready(d, "a")
+    ready(d, "b")
+    d.assign(0.0)  # 8 each, 2 left
+    done = [x for x in d.workers["a"].in_flight.items()][:1]
+    for individual, (attempt, _) in done:
+        d.accept(0, individual, "a", attempt)
+    # One free slot at a, two genomes left for two workers: a's share (1) is enough.
+    tail = d.assign(0.0)
+    assert [x.worker for x in tail] == ["a"] and len(tail) == 1

@@ -19,7 +19,8 @@ SMALL = {
     "genome": {"encoding": "int"},
     "sim": {"max_genes": 60},
     "ga": {"population_size": 12, "initial_genes": 15, "max_generations": 4, "target_fitness": 1.0e9},
-    "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 1.0, "in_flight_per_worker": 2},
+    "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 1.0, "in_flight_per_worker": 4,
+                    "batch_size": 2},
 }
 
 # Fields of a summary that depend on timing or on the run id, not on the evolution.

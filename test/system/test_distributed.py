@@ -70,15 +70,17 @@ class Injector:
     def __init__(self, domain: int):
         import rclpy
         import rclpy.executors
-        from npc_ga_msgs.msg import (Evaluation, Genome, RunDescription,
-                                     WorkerStatus)
+        from npc_ga_msgs.msg import (Evaluation, EvaluationBatch, Genome,
+                                     GenomeBatch, RunDescription, WorkerStatus)
 
         from npc_ga.nodes.qos import (GENOME_QOS, RESULTS_QOS, RUN_QOS,
-                                      STATUS_QOS, TOPIC_EVALUATIONS, TOPIC_RUN,
-                                      TOPIC_WORKERS, worker_genome_topic)
+                                      STATUS_QOS, TOPIC_EVALUATION_BATCHES,
+                                      TOPIC_RUN, TOPIC_WORKERS,
+                                      worker_genome_topic)
 
         self.rclpy = rclpy
         self.Genome, self.Evaluation = Genome, Evaluation
+        self.GenomeBatch, self.EvaluationBatch = GenomeBatch, EvaluationBatch
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context, domain_id=domain)
         self.node = rclpy.create_node("injector", context=self.context)
@@ -88,8 +90,8 @@ class Injector:
         self.max_rejected = 0
         self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
         self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
-        self.genome_pub = self.node.create_publisher(Genome, worker_genome_topic("w1"), GENOME_QOS)
-        self.eval_pub = self.node.create_publisher(Evaluation, TOPIC_EVALUATIONS, RESULTS_QOS)
+        self.genome_pub = self.node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
+        self.eval_pub = self.node.create_publisher(EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS)
         self.sent = 0
 
     def _on_run(self, msg):
@@ -132,10 +134,13 @@ class Injector:
         while not stop.is_set():
             self.executor.spin_once(timeout_sec=0.02)
             if self.run_id:
-                for msg in self.bad_genomes():
-                    self.genome_pub.publish(msg)
-                for msg in self.bad_evaluations():
-                    self.eval_pub.publish(msg)
+                bad = self.bad_genomes()
+                for msg in bad:
+                    self.genome_pub.publish(self.GenomeBatch(genomes=[msg]))
+                self.genome_pub.publish(self.GenomeBatch(genomes=bad))  # all bad, in one batch
+                self.genome_pub.publish(self.GenomeBatch())  # empty
+                self.genome_pub.publish(self.GenomeBatch(genomes=bad * 10))  # over the batch limit
+                self.eval_pub.publish(self.EvaluationBatch(evaluations=self.bad_evaluations()))
                 self.sent += 1
 
     def close(self):
