@@ -165,7 +165,7 @@ class CoordinatorNode(Node):
         count = len(self.candidates)
         longest_first = sorted(range(count), key=lambda i: (-len(self.candidates[i].genome), i))
         self.dispatcher.start_generation(self.generation, count, order=longest_first)
-        self.evaluations: list = [None] * count  # (Evaluation, bytes) of the accepted answer
+        self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
         self.sent: dict = {}  # (individual, worker, attempt) -> serialized Genome
 
     def on_status(self, msg: WorkerStatus) -> None:
@@ -237,7 +237,8 @@ class CoordinatorNode(Node):
             self.get_logger().debug(
                 f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} from {msg.worker}")
             return
-        self.evaluations[msg.individual] = (msg, serialize_message(msg))
+        self.evaluations[msg.individual] = msg
+        self._record_answer(msg)
         if self.dispatcher.done:
             self._finish_generation()
 
@@ -262,7 +263,7 @@ class CoordinatorNode(Node):
         wall = end - (self.gen_started or end)
         self.gen_started = end
         self.elapsed += wall
-        evals = [e for e, _ in self.evaluations]
+        evals = self.evaluations
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)
         appended = [int(e.genes_appended) for e in evals]
         stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
@@ -296,21 +297,29 @@ class CoordinatorNode(Node):
             self.close()
             self.finished.set_result(self.stop_reason)
 
-    def _record(self, summary: GenerationSummary) -> None:
+    def _record_answer(self, msg: Evaluation) -> None:
+        """Write an accepted evaluation and its genome to the bag at once.
+
+        Spread over the generation, the writes cost the workers nothing; readers
+        and repair take a generation only once its summary is in, so a kill still
+        loses at most the generation in progress.
+        """
         if self.bag is None:
             return
         started = time.perf_counter()
-        self._record_generation(summary)
+        now = time.time_ns()
+        self.bag.write(TOPIC_GENOMES, self.sent[(msg.individual, msg.worker, msg.attempt)], now)
+        self.bag.write(TOPIC_EVALUATIONS, serialize_message(msg), now)
         self.record_seconds += time.perf_counter() - started
 
-    def _record_generation(self, summary: GenerationSummary) -> None:
-        now = time.time_ns()
-        for individual, (msg, data) in enumerate(self.evaluations):
-            self.bag.write(TOPIC_GENOMES, self.sent[(individual, msg.worker, msg.attempt)], now)
-        for msg, data in self.evaluations:
-            self.bag.write(TOPIC_EVALUATIONS, data, now)
-        self.bag.write(TOPIC_GENERATIONS, serialize_message(summary), now)
+    def _record(self, summary: GenerationSummary) -> None:
+        """Complete the generation in the bag: its summary, then make it durable."""
+        if self.bag is None:
+            return
+        started = time.perf_counter()
+        self.bag.write(TOPIC_GENERATIONS, serialize_message(summary), time.time_ns())
         self.bag.end_generation()
+        self.record_seconds += time.perf_counter() - started
 
     def close(self) -> None:
         """Close the bag (idempotent)."""
