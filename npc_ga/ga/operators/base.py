@@ -77,6 +77,57 @@ def pick_mode(counts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return mode
 
 
+def padded_levels(pop: Population, pool: np.ndarray, values: np.ndarray, spec: GeneSpec, bins: int,
+                  n_genes: int) -> np.ndarray:
+    """Return (pool, n_genes*size) int16 levels of the pool's genomes; level `levels` where one is too short."""
+    size = spec.size
+    k = levels(spec, bins)
+    out = np.full((pool.size, n_genes * size), k, dtype=np.int16)
+    lengths = np.minimum(pop.lengths[pool], n_genes)
+    t, owner = positions(lengths)
+    rows = pop.starts[pool][owner] + t
+    out.reshape(pool.size, n_genes, size)[owner, t] = quantize(values[rows], spec, bins)
+    return out
+
+
+def mode_by_sorting(padded: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
+    """Return pick_mode of the level counts of each column of `padded`, without the counts.
+
+    Equal to `pick_mode(counts, rng)` bit for bit, draws included: in a sorted
+    column the runs of equal levels come in level order, so the first longest run
+    is argmax's column and the tied runs are pick_mode's tied columns, in order.
+    Level `k` marks a missing value and never counts.
+
+    Args:
+        padded: (values per position, positions) levels in 0..k, k = missing.
+        k: number of real levels.
+        rng: the generator for tie-breaking.
+
+    Returns:
+        (positions,) int64 levels.
+    """
+    s = np.sort(padded.T, axis=1)  # (positions, values)
+    n = s.shape[1]
+    idx = np.arange(n)
+    start = np.ones(s.shape, dtype=bool)
+    start[:, 1:] = s[:, 1:] != s[:, :-1]
+    end = np.ones(s.shape, dtype=bool)
+    end[:, :-1] = start[:, 1:]
+    run_start = np.maximum.accumulate(np.where(start, idx, 0), axis=1)
+    run_end = np.minimum.accumulate(np.where(end, idx, n)[:, ::-1], axis=1)[:, ::-1]
+    run = np.where(s < k, run_end - run_start + 1, 0)
+    top = run.max(axis=1)
+    is_top = start & (run == top[:, None])
+    mode = s[np.arange(s.shape[0]), is_top.argmax(axis=1)].astype(np.int64)
+    ties = np.count_nonzero(is_top, axis=1)
+    tied = np.flatnonzero(ties > 1)
+    if tied.size:
+        r = (rng.random(tied.size) * ties[tied]).astype(np.int64)
+        rank = np.cumsum(is_top[tied], axis=1, dtype=np.int32)
+        mode[tied] = s[tied, np.argmax(rank > r[:, None], axis=1)]
+    return mode
+
+
 def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec, bins: int) -> np.ndarray:
     """Count level occurrences per column over the pool rows of an equal-length population.
 
@@ -184,6 +235,10 @@ def base_levels(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.rando
     n_genes = base_length(pop.lengths[pool], length)
     cols = n_genes * size
     uniform = pop.uniform_length
+    if pool.size < k:
+        # Fewer parents than levels (the paper's 40 of 100): sorting each position's
+        # few values beats counting over every level; same result, same draws.
+        return mode_by_sorting(padded_levels(pop, pool, values, spec, bins, n_genes), k, rng), n_genes
     if uniform is not None and uniform >= n_genes:
         counts = count_levels(values.reshape(pop.count, uniform * size), pool, cols, spec, bins)
     else:
