@@ -186,16 +186,20 @@ class CoordinatorNode(Node):
         if self.finished.done():
             return
         now = time.monotonic()
-        batches: dict[str, GenomeBatch] = {}
+        size = self.config.coordinator.batch
+        batches: dict[str, list] = {}
         for a in self.dispatcher.assign(now):
             if self.gen_started is None:
                 self.gen_started = now
             msg = genome_msg(self.run_id, self.generation, self.candidates[a.individual], a.worker, a.attempt)
             # Each genome's own bytes are what the bag records, if its answer is taken.
             self.sent[(a.individual, a.worker, a.attempt)] = serialize_message(msg)
-            batches.setdefault(a.worker, GenomeBatch()).genomes.append(msg)
-        for worker, batch in batches.items():
-            self.genome_pubs[worker].publish(batch)
+            batches.setdefault(a.worker, []).append(msg)
+        for worker, genomes in batches.items():
+            # Several batches, not one: the worker answers a batch as a whole, so the
+            # next must already be waiting when it does.
+            for start in range(0, len(genomes), size):
+                self.genome_pubs[worker].publish(GenomeBatch(genomes=genomes[start:start + size]))
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""
