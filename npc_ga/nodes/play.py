@@ -41,6 +41,7 @@ from npc_ga_msgs.msg import Genome, RunDescription
 
 from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_RUN
 from npc_ga.watch.bvh import local_rotations
+from npc_ga.watch.commands import positive_float
 from npc_ga.watch.render import body_colour, quaternion_matrices
 
 try:  # not in the ROS PyPI wheels: msg_defs/tf2_msgs builds it for the venv
@@ -260,23 +261,13 @@ class LiveNode(PlayNode):
         self.play(replay.trajectory)
 
 
-def _positive(text: str) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"time-scale={text} is invalid: must be a number > 0")
-    return value
-
-
 def add_play_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
     """Add the play options to `parser` (shared by `play` and `npc-ga play`)."""
     parser.add_argument("source", nargs="?", help="bag, genome file (.json) or trajectory (.npz)")
     parser.add_argument("--best", action="store_true", help="the best individual (of --generation, or the run)")
     parser.add_argument("--generation", type=int, help="generation of the individual (bag only)")
     parser.add_argument("--individual", type=int, help="index of the individual in --generation (bag only)")
-    parser.add_argument("--time-scale", type=_positive, default=1.0,
+    parser.add_argument("--time-scale", type=positive_float, default=1.0,
                         help="pace: 1.0 real time, 2.0 twice as fast (changes nothing else)")
     parser.add_argument("--loop", action="store_true", help="start over at the end, until interrupted")
     parser.add_argument("--frame-id", default="world", help="fixed frame of TF and markers (default world)")

@@ -14,7 +14,8 @@ def _source_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--individual", type=int, help="index of the individual in --generation (bag only)")
 
 
-def _positive_float(text: str) -> float:
+def positive_float(text: str) -> float:
+    """Parse a number > 0 for argparse, refusing anything else by value."""
     try:
         value = float(text)
     except ValueError:
@@ -97,16 +98,16 @@ def add_watch_commands(sub, live_options) -> None:
     rd.add_argument("--height", type=int, default=480, help="animation height in pixels (default 480)")
     rd.add_argument("--strip-width", type=int, default=320, help="width of one strip tile (default 320)")
     rd.add_argument("--strip-height", type=int, default=400, help="height of the strip (default 400)")
-    rd.add_argument("--fps", type=_positive_float, default=25.0,
+    rd.add_argument("--fps", type=positive_float, default=25.0,
                     help="frames per second of simulated time (default 25: every 2nd control step)")
-    rd.add_argument("--time-scale", type=_positive_float, default=1.0,
+    rd.add_argument("--time-scale", type=positive_float, default=1.0,
                     help="playback speed of the animation: 1.0 real time, 2.0 twice as fast")
     rd.set_defaults(func=cmd_render)
 
     ex = sub.add_parser("export-motion", help="export an individual's motion as BVH")
     _source_options(ex)
     ex.add_argument("-o", "--output", default="walk.bvh", help="BVH file (never overwritten)")
-    ex.add_argument("--scale", type=_positive_float, default=1.0,
+    ex.add_argument("--scale", type=positive_float, default=1.0,
                     help="length unit factor: 1 metres (default), 100 centimetres")
     ex.add_argument("--up", choices=("y", "z"), default="y",
                     help="up axis: y (BVH convention, default) or z (the simulator's axes)")

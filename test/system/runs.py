@@ -69,6 +69,14 @@ def run_evolution(tmp: Path, workers: int, config: dict = SMALL, name: str = "ru
     return bag
 
 
+def generations_logged(log: Path) -> int:
+    """Return how many generations the coordinator's log reports as told."""
+    try:
+        return log.read_text(errors="replace").count("]: generation ")
+    except OSError:
+        return 0
+
+
 def outcome(bag: Path) -> dict:
     """Return what must not depend on workers or timing: summaries and every genome."""
     from npc_ga.record import BagReader

@@ -12,7 +12,7 @@ import time
 import numpy as np
 import pytest
 
-from .runs import (SMALL, assert_same_outcome, outcome, private_domain,
+from .runs import (SMALL, assert_same_outcome, generations_logged, outcome, private_domain,
                    run_evolution, start_run, write_config)
 
 LONGER = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 25}}
@@ -31,13 +31,6 @@ def finished_bag(tmp_path_factory):
     return run_evolution(tmp_path_factory.mktemp("finished"), workers=2, config=LONGER)
 
 
-def _generations_logged(log) -> int:
-    try:
-        return log.read_text(errors="replace").count("]: generation ")
-    except OSError:
-        return 0
-
-
 def test_resume_after_sigkill_gives_the_uninterrupted_run(finished_bag, tmp_path):
     from npc_ga.record import BagReader
 
@@ -45,7 +38,7 @@ def test_resume_after_sigkill_gives_the_uninterrupted_run(finished_bag, tmp_path
     with procs:
         log = procs.log_dir / "coordinator.log"
         deadline = time.monotonic() + 60
-        while _generations_logged(log) < 4 and time.monotonic() < deadline:
+        while generations_logged(log) < 4 and time.monotonic() < deadline:
             time.sleep(0.005)
         os.killpg(procs.coordinator.pid, signal.SIGKILL)
         procs.coordinator.wait(timeout=10)

@@ -12,7 +12,7 @@ import time
 import pytest
 
 from npc_ga.launcher import RunProcesses, ros_env
-from .runs import (SMALL, assert_same_outcome, outcome,
+from .runs import (SMALL, assert_same_outcome, generations_logged, outcome,
                               private_domain, run_evolution, start_run,
                               wait_coordinator, write_config)
 
@@ -36,13 +36,6 @@ def test_three_workers_give_the_same_run_as_one(reference, tmp_path):
     assert_same_outcome(reference, outcome(bag))
 
 
-def _generation_lines(log_path) -> int:
-    try:
-        return log_path.read_text(errors="replace").count("generation ")
-    except OSError:
-        return 0
-
-
 def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
     from npc_ga.record import BagReader
 
@@ -54,9 +47,9 @@ def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
         log = procs.log_dir / "coordinator.log"
         deadline = time.monotonic() + 60
         # Right after generation 0 is told, generation 1 is in flight on every worker.
-        while _generation_lines(log) < 1 and time.monotonic() < deadline:
+        while generations_logged(log) < 1 and time.monotonic() < deadline:
             time.sleep(0.01)
-        assert _generation_lines(log) >= 1, log.read_text(errors="replace")
+        assert generations_logged(log) >= 1, log.read_text(errors="replace")
         procs.kill_worker("w1")
         assert wait_coordinator(procs) == 0
     raw = BagReader(bag).summaries()
