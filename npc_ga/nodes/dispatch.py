@@ -58,6 +58,8 @@ class Dispatcher:
         self._issued: set[tuple[int, str, int]] = set()
         self.resent = 0
         self.dropped = 0
+        self.stolen = 0
+        self._stolen: set[int] = set()
 
     def start_generation(self, generation: int, count: int, order=None) -> None:
         """Forget the last generation and queue individuals 0..count-1.
@@ -79,6 +81,8 @@ class Dispatcher:
         self._issued = set()
         self.resent = 0
         self.dropped = 0
+        self.stolen = 0
+        self._stolen = set()
         for slot in self.workers.values():
             slot.in_flight.clear()
 
@@ -134,10 +138,13 @@ class Dispatcher:
 
         Returns the assignments grouped by worker, in queue order within each.
         """
-        slots = [s for s in self.workers.values()
-                 if s.ready and now - s.last_seen <= self.worker_timeout]
-        if not slots or not self._pending:
+        live = [s for s in self.workers.values()
+                if s.ready and now - s.last_seen <= self.worker_timeout]
+        if not live:
             return []
+        if not self._pending:
+            return self._steal(live, now)
+        slots = live
         limit = {s.name: min(s.capacity, self.in_flight_per_worker) for s in slots}
         # Near the end of a generation a whole batch would leave other workers idle:
         # then a worker's share of what is left is enough.
@@ -162,6 +169,31 @@ class Dispatcher:
             if not progressed:
                 break
         return [a for batch in given.values() for a in batch]
+
+    def _steal(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
+        """At a generation's tail, give an idle worker copies of a busy worker's queue.
+
+        The copies are the genomes sent last, the least likely to have started; the
+        first answer of either worker counts and the other is a duplicate, so the
+        run does not change, but the generation ends when the work does, not when
+        the unluckiest queue does.
+        """
+        out = []
+        for thief in (s for s in live if not s.in_flight):
+            victim = max((s for s in live if s is not thief), key=lambda s: len(s.in_flight), default=None)
+            if victim is None:
+                break
+            queued = [i for i in reversed(victim.in_flight) if i not in self._stolen]
+            take = queued[:min(len(victim.in_flight) // 2, self.batch_size, thief.capacity)]
+            for individual in take:
+                attempt = self._attempts.get(individual, -1) + 1
+                self._attempts[individual] = attempt
+                self._issued.add((individual, thief.name, attempt))
+                thief.in_flight[individual] = (attempt, now)
+                self._stolen.add(individual)
+                out.append(Assignment(individual, thief.name, attempt))
+            self.stolen += len(take)
+        return out
 
     def accept(self, generation: int, individual: int, worker: str, attempt: int) -> str:
         """Judge one result: ACCEPTED, or why it is dropped."""

@@ -64,8 +64,11 @@ class WorkerNode(Node):
                                               event_callbacks=HOT_PUBLISHER)
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
-        self.create_subscription(GenomeBatch, worker_genome_topic(name), self.on_batch, GENOME_QOS,
-                                 event_callbacks=HOT_SUBSCRIPTION)
+        self.genome_sub = self.create_subscription(
+            GenomeBatch, worker_genome_topic(name), self.on_batch, GENOME_QOS, event_callbacks=HOT_SUBSCRIPTION)
+        self._queue: deque = deque()  # genome batches received, in arrival order
+        self._newest = -1  # newest generation of the current run seen in a genome
+        self.skipped = 0
         # Heartbeats come from a thread of their own: an episode paced at real time
         # (coordinator.time_scale) takes seconds, and a worker busy that long must
         # not look dead to the coordinator.
@@ -89,21 +92,48 @@ class WorkerNode(Node):
             self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
             return
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
+        self._newest = -1
         # The coordinator's liveness timeout is set against the run's heartbeat period.
         self.heartbeat_period = config.coordinator.heartbeat_period
         self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
         self.publish_status()
 
     def on_batch(self, batch: GenomeBatch) -> None:
-        """Simulate a batch of genomes and publish their evaluations together."""
+        """Queue a batch of genomes, then simulate everything queued, batch by batch."""
+        self._enqueue(batch)
+        while self._queue:
+            self._work(self._queue.popleft())
+
+    def _enqueue(self, batch: GenomeBatch) -> None:
         if not 1 <= len(batch.genomes) <= MAX_BATCH:
             self.rejected += 1
             self.get_logger().warning(f"rejected genome batch of {len(batch.genomes)} genomes: "
                                       f"must hold 1 to {MAX_BATCH}")
             return
+        for msg in batch.genomes:
+            if msg.run_id == self.run_id and msg.worker == self.worker_name:
+                self._newest = max(self._newest, msg.generation)
+        self._queue.append(batch.genomes)
+
+    def _take_waiting(self) -> None:
+        """Queue the batches that arrived meanwhile, to learn of a newer generation."""
+        while True:
+            with self.genome_sub.handle:
+                taken = self.genome_sub.handle.take_message(GenomeBatch, False)
+            if taken is None:
+                return
+            self._enqueue(taken[0])
+
+    def _work(self, genomes) -> None:
         answers = EvaluationBatch()
         self._busy = True
-        for msg in batch.genomes:
+        for msg in genomes:
+            self._take_waiting()
+            if msg.run_id == self.run_id and msg.generation < self._newest:
+                # The coordinator has moved on (another worker answered it first):
+                # its answer would be dropped as stale.
+                self.skipped += 1
+                continue
             result = self.evaluate(msg)
             if result is not None:
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))

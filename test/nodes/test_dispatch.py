@@ -158,3 +158,35 @@ def test_tail_of_a_generation_is_shared_not_batched():
     # One free slot at a, two genomes left for two workers: a's share (1) is enough.
     tail = d.assign(0.0)
     assert [x.worker for x in tail] == ["a"] and len(tail) == 1
+
+
+def test_idle_worker_steals_copies_of_the_last_sent_genomes_and_first_answer_wins():
+    d = Dispatcher(8, 3.0, 60.0, batch_size=4)
+    d.start_generation(0, 10)
+    ready(d, "a")
+    ready(d, "b")
+    sent = d.assign(0.0)  # 5 each: the queue is empty
+    mine = [x for x in sent if x.worker == "a"]
+    for x in mine:
+        d.accept(0, x.individual, "a", x.attempt)
+    b_order = [x.individual for x in sent if x.worker == "b"]
+    stolen = d.assign(0.0)
+    assert [x.worker for x in stolen] == ["a", "a"]  # half of b's 5
+    assert [x.individual for x in stolen] == b_order[::-1][:2]  # b's last sent first
+    assert all(x.attempt == 1 for x in stolen) and d.stolen == 2
+    assert d.assign(0.0) == []  # a is busy again, and nothing is stolen twice
+    first = stolen[0]
+    assert d.accept(0, first.individual, "a", first.attempt) == ACCEPTED
+    assert d.accept(0, first.individual, "b", 0) == DUPLICATE
+
+
+def test_no_stealing_while_genomes_are_queued():
+    d = Dispatcher(2, 3.0, 60.0)
+    d.start_generation(0, 10)
+    ready(d, "a")
+    ready(d, "b", capacity=2)
+    d.assign(0.0)
+    for individual in list(d.workers["a"].in_flight):
+        d.accept(0, individual, "a", 0)
+    assert {x.worker for x in d.assign(0.0)} == {"a"}
+    assert d.stolen == 0
