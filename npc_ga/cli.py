@@ -163,8 +163,12 @@ def cmd_echo(args) -> int:
     rclpy = _with_domain(args)
     from npc_ga.nodes.monitor import echo
 
+    from rclpy.executors import ExternalShutdownException
+
     try:
         got = echo(args.topic, args.count, args.timeout)
+    except (KeyboardInterrupt, ExternalShutdownException):
+        return 130  # Ctrl-C or a termination signal: what was printed stands
     finally:
         rclpy.try_shutdown()
     if args.count and got < args.count:

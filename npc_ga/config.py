@@ -13,6 +13,8 @@ import json
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
+import re
+
 import yaml
 
 from npc_ga.errors import ConfigError
@@ -144,6 +146,19 @@ class RunConfig:
         return RunConfig.from_dict(data)
 
 
+class _Loader(yaml.SafeLoader):
+    """YAML 1.1 as PyYAML reads it, but with YAML 1.2 floats: `1e9` and `1.0e9` are
+    numbers, as ROS 2's own parameter parser reads them, not strings."""
+
+
+_Loader.add_implicit_resolver(
+    "tag:yaml.org,2002:float",
+    re.compile(r"^[-+]?(?:[0-9][0-9_]*)?(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)$|^[-+]?[0-9][0-9_]*\.[0-9_]*$"
+               r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"),
+    list("-+0123456789."),
+)
+
+
 def load_yaml(path) -> RunConfig:
     """Read a config YAML in ROS 2 parameter-file form, or plain nested form.
 
@@ -156,7 +171,7 @@ def load_yaml(path) -> RunConfig:
     except OSError as exc:
         raise ConfigError("config file", str(path), f"a readable file ({exc.strerror})") from None
     try:
-        data = yaml.safe_load(text)
+        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise ConfigError("config file", str(path), f"valid YAML ({exc})") from None
     return RunConfig.from_dict(ros_parameters(data, str(path)))

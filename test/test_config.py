@@ -61,3 +61,10 @@ def test_batch_size_defaults_to_half_the_window_and_never_exceeds_it():
     assert RunConfig.from_dict({"coordinator": {"batch_size": 3}}).coordinator.batch == 3
     with pytest.raises(ConfigError, match="coordinator.batch_size"):
         RunConfig.from_dict({"coordinator": {"in_flight_per_worker": 2, "batch_size": 4}})
+
+
+def test_exponent_floats_read_as_ros_reads_them(tmp_path):
+    path = tmp_path / "exp.yaml"
+    path.write_text("/**:\n  ros__parameters:\n    ga: {target_fitness: 1.0e9, population_size: 10}\n")
+    config = load_yaml(path)
+    assert config.ga.target_fitness == 1.0e9 and config.ga.population_size == 10

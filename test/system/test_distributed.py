@@ -224,3 +224,26 @@ def test_time_scale_changes_the_pace_never_the_result(reference, tmp_path):
     evolution = sum(s["wall_time"] for s in reader.summaries())
     # Three workers in parallel, each holding every answer until sim_time / scale.
     assert evolution >= simulated / scale / 3
+
+
+def test_live_run_can_be_inspected_without_ros2cli(tmp_path):
+    paced = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 40},
+             "coordinator": {**SMALL["coordinator"], "time_scale": 2.0}}
+    procs, _bag, domain = start_run(tmp_path, workers=1, config=paced)
+    env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
+
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "npc_ga.cli", *args, "--domain-id", str(domain)],
+                              capture_output=True, text=True, timeout=60, env=env)
+
+    with procs:
+        topics = cli("topics", "--wait", "3")
+        nodes = cli("nodes", "--wait", "1")
+        summary = cli("echo", "/npc_ga/generations", "--count", "1", "--timeout", "30")
+        heartbeat = cli("echo", "/npc_ga/workers", "--count", "1", "--timeout", "30")
+        assert procs.coordinator.poll() is None, "the run ended before it was inspected"
+    assert "/npc_ga/generations [npc_ga_msgs/msg/GenerationSummary]" in topics.stdout
+    assert "/npc_ga/worker/w1/genomes [npc_ga_msgs/msg/GenomeBatch]" in topics.stdout
+    assert "/npc_ga_coordinator" in nodes.stdout
+    assert summary.returncode == 0 and "best_fitness: " in summary.stdout
+    assert heartbeat.returncode == 0 and "name: w1" in heartbeat.stdout
