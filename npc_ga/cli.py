@@ -131,11 +131,16 @@ def _tail(path: Path, lines: int = 15) -> str:
 
 
 # -- live inspection ---------------------------------------------------------
-def _with_domain(args):
+def _set_domain(args) -> None:
+    """Join the run's domain (set before rclpy starts; discovery on this machine by default)."""
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     if not args.network:
         os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+
+
+def _with_domain(args):
+    _set_domain(args)
     import rclpy
 
     rclpy.init()
@@ -220,8 +225,8 @@ def cmd_repair(args) -> int:
 
 
 def cmd_replay(args) -> int:
-    """Republish a bag's topics (see `npc_ga.nodes.replay`)."""
-    _with_domain(args)
+    """Republish a bag's topics (see `npc_ga.nodes.replay`, which starts rclpy itself)."""
+    _set_domain(args)
     from npc_ga.nodes.replay import run_replay
 
     return run_replay(args) or 0

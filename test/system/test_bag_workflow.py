@@ -120,3 +120,14 @@ def test_bad_bags_give_a_clear_error_not_a_traceback(tmp_path):
     for proc in (missing, junk):
         assert proc.returncode == 2
         assert "Traceback" not in proc.stderr and str(tmp_path) in proc.stderr
+
+
+def test_repair_and_replay_commands_on_a_real_bag(finished_bag, tmp_path):
+    import shutil
+
+    bag = tmp_path / "copy"
+    shutil.copytree(finished_bag, bag)
+    repaired = npc_ga("repair", str(bag))
+    assert repaired.returncode == 0 and "generation summaries" in repaired.stdout
+    replayed = npc_ga("replay", str(bag), "--fast", domain=private_domain())
+    assert replayed.returncode == 0, replayed.stderr[-2000:]
