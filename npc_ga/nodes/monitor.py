@@ -119,12 +119,18 @@ def echo(topic: str, count: int, timeout: float, out=sys.stdout) -> int:
 def graph(wait: float = 2.0) -> tuple[list, list]:
     """Return (nodes, topics) seen in the domain after `wait` seconds of discovery."""
     node = rclpy.create_node("npc_ga_graph")
+
+    def others():
+        return sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
+                      if name != "npc_ga_graph")
+
     try:
-        end = time.monotonic() + wait
-        while time.monotonic() < end:
+        start = time.monotonic()
+        # Node names arrive by their own discovery messages, sometimes seconds after
+        # the topics: an empty graph gets up to twice the wait again.
+        while time.monotonic() - start < wait or (not others() and time.monotonic() - start < 3 * wait):
             rclpy.spin_once(node, timeout_sec=0.1)
-        nodes = sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
-                       if name not in ("npc_ga_graph",))
+        nodes = others()
         topics = sorted((name, ",".join(types)) for name, types in node.get_topic_names_and_types())
     finally:
         node.destroy_node()

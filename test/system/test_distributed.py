@@ -238,7 +238,12 @@ def test_live_run_can_be_inspected_without_ros2cli(tmp_path):
 
     with procs:
         topics = cli("topics", "--wait", "3")
-        nodes = cli("nodes", "--wait", "1")
+        # Node names come by their own discovery messages, eventually: ask again
+        # (as a user would) rather than wait long every time.
+        for _ in range(3):
+            nodes = cli("nodes", "--wait", "2")
+            if "/npc_ga_coordinator" in nodes.stdout:
+                break
         summary = cli("echo", "/npc_ga/generations", "--count", "1", "--timeout", "30")
         heartbeat = cli("echo", "/npc_ga/workers", "--count", "1", "--timeout", "30")
         assert procs.coordinator.poll() is None, "the run ended before it was inspected"
