@@ -117,6 +117,9 @@ class CoordinatorNode(Node):
             from npc_ga.resume import rebuild_engine
 
             engine, history, parent = rebuild_engine(coord.resume_bag, self.config)
+            if engine.stop_reason:
+                raise ValueError(f"{coord.resume_bag}: run {parent} already stopped "
+                                 f"({engine.stop_reason}) at generation {engine.generation - 1}: nothing to resume")
             self.parent_run_id = parent
             self.get_logger().info(
                 f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
