@@ -78,6 +78,7 @@ def cmd_evolve(args) -> int:
     os.environ.clear()
     os.environ.update(env)
     import rclpy
+    from rclpy.executors import ExternalShutdownException
 
     from npc_ga.nodes.monitor import ProgressNode, progress_line
 
@@ -113,7 +114,8 @@ def cmd_evolve(args) -> int:
         for line in coord_log.splitlines():
             if "recording to" in line:
                 print("bag: " + line.split("recording to", 1)[1].strip())
-    except KeyboardInterrupt:
+    except (KeyboardInterrupt, ExternalShutdownException):
+        # rclpy turns Ctrl-C into a shutdown of this process's context.
         print("\nnpc-ga evolve: interrupted, stopping the run", file=sys.stderr)
         code = 130
     finally:

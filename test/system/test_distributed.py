@@ -252,3 +252,32 @@ def test_live_run_can_be_inspected_without_ros2cli(tmp_path):
     assert "/npc_ga_coordinator" in nodes.stdout
     assert summary.returncode == 0 and "best_fitness: " in summary.stdout
     assert heartbeat.returncode == 0 and "name: w1" in heartbeat.stdout
+
+
+def test_ctrl_c_stops_the_whole_run_cleanly(tmp_path):
+    import re
+    import signal
+
+    config = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 500}}
+    path = write_config(tmp_path / "long.yaml", config)
+    logs = tmp_path / "logs"
+    proc = subprocess.Popen([sys.executable, "-m", "npc_ga.cli", "evolve", "--config", str(path), "--workers", "2",
+                             "--quiet", "--log-dir", str(logs), "--domain-id", str(private_domain())],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    try:
+        deadline = time.monotonic() + 60
+        while generations_logged(logs / "coordinator.log") < 2 and time.monotonic() < deadline:
+            time.sleep(0.1)
+        proc.send_signal(signal.SIGINT)
+        _out, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130
+    assert "interrupted, stopping the run" in err and "Traceback" not in err
+    # Every node it started is gone (worker node names carry their pids).
+    pids = {int(p) for w in ("w1", "w2") for p in re.findall(r"npc_ga_worker_(\d+)", (logs / f"{w}.log").read_text())}
+    assert len(pids) == 2
+    for pid in pids:
+        assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z"
