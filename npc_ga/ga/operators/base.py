@@ -10,7 +10,7 @@ from npc_ga.ga.population import Population, positions
 # Keys per bincount call: small enough that keys and counters stay in cache, large enough
 # that Python overhead per call does not matter.
 _KEYS_PER_BLOCK = 1 << 15
-_BYTE_BLOCK = 16  # columns per bincount with two-byte keys (4096 counters, 32 KB)
+_BYTE_BLOCK = 8  # columns per bincount with two-byte keys (2048 counters, 16 KB; measured fastest of 4-128)
 _L1_COUNTERS = 3300  # int64 counters per block (about 26 KB: 16 columns of 201 levels)
 LENGTHS = ("max", "median", "min", "best")
 
