@@ -4,7 +4,7 @@ PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.npc_ga-installed
-MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/pyproject.toml \
+MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/cmake/ros_wheels.cmake msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/pyproject.toml \
 	$(wildcard msg_defs/tf2_msgs/msg/*.msg) msg_defs/tf2_msgs/CMakeLists.txt msg_defs/tf2_msgs/pyproject.toml
 
 .PHONY: venv test demo bench colcon clean

@@ -139,12 +139,6 @@ class RunConfig:
             raise ConfigError("config_json", str(text)[:60], f"valid JSON ({exc})") from None
         return cls.from_dict(data)
 
-    def replace_section(self, **changes) -> "RunConfig":
-        """Return a copy with some coordinator fields changed (used by the CLI)."""
-        data = self.to_dict()
-        data["coordinator"].update(changes)
-        return RunConfig.from_dict(data)
-
 
 class _Loader(yaml.SafeLoader):
     """YAML 1.1 as PyYAML reads it, but with YAML 1.2 floats: `1e9` and `1.0e9` are

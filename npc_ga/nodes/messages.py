@@ -39,10 +39,13 @@ def genome_msg(run_id: str, generation: int, candidate, worker: str, attempt: in
 
 
 def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
-    """Return the (gene_count, size) genome carried by `msg`, validated against `spec`.
+    """Return the (gene_count, size) genome carried by `msg`, its sizes checked against `spec`.
+
+    The values (finite, in range) are checked once, by Simulator.evaluate, which
+    refuses a bad genome with the same ConfigError before DART sees it.
 
     Raises:
-        ConfigError: naming the field that is inconsistent or out of range.
+        ConfigError: naming the field whose size is inconsistent.
     """
     if msg.body_count != spec.bodies:
         raise ConfigError("Genome.body_count", msg.body_count, f"{spec.bodies} (the run's body count)")
@@ -53,7 +56,7 @@ def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
     if forces.size != expected:
         raise ConfigError("Genome.forces", f"{forces.size} values",
                           f"gene_count*body_count*3 = {expected} values")
-    return spec.validate(forces.reshape(msg.gene_count, spec.size), field="Genome.forces")
+    return forces.reshape(msg.gene_count, spec.size)
 
 
 def evaluation_msg(genome: Genome, worker: str, result) -> Evaluation:

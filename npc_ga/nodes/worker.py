@@ -149,11 +149,11 @@ class WorkerNode(Node):
             if msg.worker != self.worker_name:
                 raise ConfigError("Genome.worker", msg.worker, f"this worker's name {self.worker_name!r}")
             genome = genome_from_msg(msg, self.config.genome, self.simulator.max_genes)
-        except ConfigError as exc:
+            result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed)
+        except ConfigError as exc:  # sizes above, or values (NaN, out of range) in evaluate
             self.rejected += 1
             self.get_logger().warning(f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}")
             return None
-        result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed)
         scale = self.config.coordinator.time_scale
         if scale > 0:
             # Pacing only delays the answer; the episode was computed as always.
