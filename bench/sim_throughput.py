@@ -28,13 +28,26 @@ def run_simulator(sim: Simulator, genomes, seeds) -> tuple[float, list]:
     return time.perf_counter() - start, results
 
 
-def run_bare(sim: Simulator, force_rows, lengths, fresh_detector: bool = False) -> float:
+def final_states(sim: Simulator, genomes, seeds) -> list:
+    """Evaluate every genome; return the skeleton's positions at the end of each episode."""
+    finals = []
+    for g, s in zip(genomes, seeds):
+        sim.evaluate(g, growth_seed=s)
+        finals.append(sim.skeleton.getPositions().copy())
+    return finals
+
+
+def run_bare(sim: Simulator, force_rows, lengths, fresh_detector: bool = True, finals=None) -> float:
     """Step the same model with the same forces for the same control steps; return wall seconds.
 
     The bound: per episode only a state reset (to the simulator's own standing
-    state), per physics step only the forces and World.step -- no validation, no
-    end checks, no bookkeeping, and (unless fresh_detector) not even the fresh
-    collision detector that the simulator needs for bit-identical episodes.
+    state) and, with fresh_detector, a new FCL detector; per physics step only the
+    forces and World.step -- no validation, no end checks, no bookkeeping.
+
+    Without the new detector the loop is cheaper but steps other episodes than the
+    simulator's: FCL's broadphase tree remembers earlier episodes and changes the
+    order of the contacts (about 99 of 100 random episodes end elsewhere). If
+    `finals` is a list, the end state of every episode is appended to it.
     """
     world, skel = sim.world, sim.skeleton
     nodes = [skel.getBodyNode(n) for n in BODY_NAMES]
@@ -56,6 +69,8 @@ def run_bare(sim: Simulator, force_rows, lengths, fresh_detector: bool = False) 
                 for node, force in zip(nodes, gene):
                     node.setExtForce(force)
                 step(False)
+        if finals is not None:
+            finals.append(skel.getPositions().copy())
     return time.perf_counter() - start
 
 
@@ -88,10 +103,21 @@ def main(argv=None) -> None:
         rows = np.concatenate([g, spec.growth_genes(s, r.genes_appended)]) if r.genes_appended else g
         force_rows.append(rows.astype(np.float64).reshape(len(rows), len(BODY_NAMES), 3))
 
-    sim_times, bare_times, fresh_times = [], [], []
+    # The bound must compute the simulator's very episodes: check it, bit for bit, unmeasured.
+    expected = final_states(sim, genomes, seeds)
+    for fresh, name in ((True, "same"), (False, "kept")):
+        got = []
+        run_bare(sim, force_rows, lengths, fresh_detector=fresh, finals=got)
+        same = sum(np.array_equal(a, b) for a, b in zip(got, expected))
+        print(f"bare loop, {'fresh' if fresh else 'kept'} detector: {same} of {n_genomes} episodes end in "
+              f"the simulator's state, bit for bit")
+        if fresh and same != n_genomes:
+            raise SystemExit("the bare loop does not reproduce the simulator's episodes")
+
+    sim_times, bare_times, kept_times = [], [], []
     for _ in range(rounds):
         bare_times.append(run_bare(sim, force_rows, lengths))
-        fresh_times.append(run_bare(sim, force_rows, lengths, fresh_detector=True))
+        kept_times.append(run_bare(sim, force_rows, lengths, fresh_detector=False))
         wall, again = run_simulator(sim, genomes, seeds)
         sim_times.append(wall)
         if [r.fitness for r in again] != [r.fitness for r in results]:
@@ -111,11 +137,12 @@ def main(argv=None) -> None:
     print(f"simulator: {wall:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in sim_times)})")
     print(f"bare DART loop: {bare:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in bare_times)})")
     print(f"bare DART loop: {steps / bare:.0f} control steps/s")
-    print(f"for information, bare loop plus a fresh FCL detector per episode (what bit-identical "
-          f"episodes cost): {min(fresh_times):.3f} s, ratio {min(fresh_times) / wall:.3f} (RESULT uses the "
-          f"strict bound above)")
+    kept = min(kept_times)
+    print(f"bare loop keeping one detector (other episodes, for comparison): {kept:.3f} s, "
+          f"ratio {kept / wall:.3f}")
     print(f"RESULT ratio={ratio:.3f} episodes_per_s={n_genomes / wall:.1f} steps_per_s={steps / wall:.0f} "
-          f"npc_seconds_per_s={npc_seconds / wall:.1f} mean_steps={steps / n_genomes:.1f}")
+          f"npc_seconds_per_s={npc_seconds / wall:.1f} mean_steps={steps / n_genomes:.1f} "
+          f"ratio_kept_detector={kept / wall:.3f}")
 
 
 if __name__ == "__main__":

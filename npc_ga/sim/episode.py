@@ -69,8 +69,12 @@ class Simulator:
         self._v0 = np.zeros(self._skel.getNumDofs())
         self._nodes = [self._skel.getBodyNode(name) for name in model.BODY_NAMES]
         self._feet = [self._skel.getBodyNode(n) for n in model.FOOT_BODIES]
-        # unpacked by name in _run: keep the order of model.FALL_BODIES
         self._fall_nodes = [self._skel.getBodyNode(n) for n in model.FALL_BODIES]
+        # Contacts come back as a set of BodyNode wrappers, compared by identity:
+        # dartpy hands out the same wrapper object for a BodyNode while one is alive,
+        # so these references (the ground's too, or it gets a new one every step) matter.
+        self._fall_set = frozenset(self._fall_nodes)
+        self._ground_nodes = [self._ground.getBodyNode(i) for i in range(self._ground.getNumBodyNodes())]
         self._dof_names = tuple(self._skel.getDof(i).getName() for i in range(self._skel.getNumDofs()))
         self._torque_map = self._build_torque_map()
         self._boxes = model.box_table()
@@ -176,46 +180,45 @@ class Simulator:
         self.reset()
         return self._run(genes, int(growth_seed), record, start)
 
+    def _genes(self, genes: np.ndarray, growth_seed: int):
+        """Yield the control steps' genes as (bodies, 3) float64 rows: the genome, then growth, up to max_genes."""
+        rows = genes.reshape(len(genes), len(self._nodes), 3)
+        yield from rows
+        if len(rows) < self.cfg.max_genes:
+            shape = rows.shape[1:]
+            for _, gene in zip(range(self.cfg.max_genes - len(rows)), self.gene_spec.growth_stream(growth_seed)):
+                yield gene.astype(np.float64).reshape(shape)
+
     def _run(self, genes: np.ndarray, growth_seed: int, record: bool, start: float) -> EpisodeResult:
+        # This loop runs once per control step of every episode of a run: each line
+        # in it costs about 1 % of the simulator's speed (bench/sim_throughput.py).
+        # Hence locals for everything, numbers as Python floats, and the steps
+        # survived and distance read off the loop index and the last q afterwards.
         cfg = self.cfg
         world, skel = self._world, self._skel
         step = world.step
         substeps = range(cfg.substeps)
         nodes = self._nodes
         foot_l, foot_r = self._feet
-        torso, upper_l, upper_r, fore_l, fore_r = self._fall_nodes
+        fall_nodes = self._fall_set
         get_positions, get_velocities = skel.getPositions, skel.getVelocities
         last_collisions = world.getLastCollisionResult
         external = cfg.actuation == "external_force"
         cols, dofs, scale = self._torque_map
         tau = np.zeros(skel.getNumDofs())
-        n_genome = len(genes)
-        # float64 (from _prepare), as DART takes it: no conversion inside the loop
-        gene_rows = genes.reshape(n_genome, len(nodes), 3)
-        stream = None
         max_speed2 = cfg.max_speed ** 2
         max_pos2 = MAX_POSITION_NORM ** 2
         fall_height = cfg.fall_height
         flight_height = model.STANDING_PELVIS_HEIGHT + cfg.flight_margin
         airborne_limit = cfg.max_airborne_time / cfg.control_dt
-        x0 = self._q0[3]
         frames = [self._snapshot()] if record else None
 
         end = EndReason.MAX_LENGTH
-        survived = 0          # control steps survived (T)
-        last_x = x0           # pelvis x after the last survived step
-        # the same, and the pelvis height, at the last step with a foot on the ground
-        grounded_steps, grounded_x, grounded_z = 0, x0, self._q0[5]
-        g = abs(cfg.gravity)
+        t = -1
+        last_q = ground_q = self._q0   # q after the last survived step / the last one with a foot down
+        ground_t = -1                  # index of the last survived step with a foot on the ground
         airborne = 0
-        simulated = 0
-        for t in range(cfg.max_genes):
-            if t < n_genome:
-                gene = gene_rows[t]
-            else:
-                if stream is None:
-                    stream = self.gene_spec.growth_stream(growth_seed)
-                gene = next(stream).astype(np.float64).reshape(len(nodes), 3)
+        for t, gene in enumerate(self._genes(genes, growth_seed)):
             if external:
                 # DART stores an external force in the body's frame, converted when it
                 # is set, and step() clears it: set it again before every physics step
@@ -230,7 +233,6 @@ class Simulator:
                 skel.setForces(tau)
                 for _ in substeps:
                     step(False)
-            simulated = t + 1
             q = get_positions()
             v = get_velocities()
             # NaN fails both comparisons; DART may also hide NaN behind huge values
@@ -239,42 +241,43 @@ class Simulator:
                 break
             if record:
                 frames.append(self._snapshot())
-            z = q[5]
-            touches = last_collisions().inCollision
-            # spelled out, not any(): these checks run every control step
-            if z < fall_height or touches(torso) or touches(upper_l) or touches(upper_r) \
-                    or touches(fore_l) or touches(fore_r):
+            z = q.item(5)
+            # one call for every body in contact, instead of one call per body asked about
+            touching = last_collisions().getCollidingBodyNodes()
+            if z < fall_height or not fall_nodes.isdisjoint(touching):
                 end = EndReason.FALL
                 break
-            on_ground = touches(foot_l) or touches(foot_r)
             if z > flight_height:
                 end = EndReason.FLIGHT
                 break
-            if on_ground:
+            if foot_l in touching or foot_r in touching:
                 airborne = 0
+                ground_t, ground_q = t, q
             else:
                 airborne += 1
-                if end is EndReason.FLIGHT or airborne > airborne_limit:
+                if airborne > airborne_limit:
                     # Held up by forces, or falling with the legs folded? A body that
                     # sank more than half as far as a free fall would have is falling.
                     air_time = airborne * cfg.control_dt
-                    sunk = grounded_z - z
-                    end = EndReason.FALL if sunk > 0.25 * g * air_time * air_time else EndReason.FLIGHT
+                    sunk = ground_q.item(5) - z
+                    end = EndReason.FALL if sunk > 0.25 * abs(cfg.gravity) * air_time * air_time else EndReason.FLIGHT
                     break
-            survived = simulated
-            last_x = q[3]
-            if on_ground:
-                grounded_steps, grounded_x, grounded_z = survived, last_x, z
+            last_q = q
 
-        if end is EndReason.FLIGHT or airborne > airborne_limit:
+        simulated = t + 1
+        if end is EndReason.MAX_LENGTH:
+            survived = simulated
+        elif end is EndReason.FLIGHT or airborne > airborne_limit:
             # the airborne part never scores: count up to the last step on the ground
-            survived, last_x = grounded_steps, grounded_x
-        distance = max(0.0, float(last_x - x0))
+            survived, last_q = ground_t + 1, ground_q
+        else:
+            survived = t   # the step in which the ending was seen does not count
+        distance = max(0.0, last_q.item(3) - self._q0.item(3))
         fitness = 0.0 if end is EndReason.UNSTABLE else distance * survived
         trajectory = self._trajectory(frames) if record else None
         return EpisodeResult(
             fitness=fitness, distance=distance, steps=survived, end_reason=end,
-            genes_appended=max(0, simulated - n_genome), sim_time=simulated * cfg.control_dt,
+            genes_appended=max(0, simulated - len(genes)), sim_time=simulated * cfg.control_dt,
             wall_time=time.perf_counter() - start, trajectory=trajectory)
 
     def _snapshot(self):
