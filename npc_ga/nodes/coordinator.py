@@ -27,6 +27,7 @@ import npc_ga
 from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
+from npc_ga.nodes.executor import make_executor, spin_until_done
 from npc_ga.nodes.messages import (check_evaluation, genome_msg,
                                    summary_msg)
 from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, HOT_PUBLISHER,
@@ -190,19 +191,31 @@ class CoordinatorNode(Node):
             return
         now = time.monotonic()
         size = self.config.coordinator.batch
-        batches: dict[str, list] = {}
+        assigned: dict[str, list] = {}
         for a in self.dispatcher.assign(now):
-            if self.gen_started is None:
-                self.gen_started = now
+            assigned.setdefault(a.worker, []).append(a)
+        if not assigned:
+            return
+        if self.gen_started is None:
+            self.gen_started = now
+        # Several batches per worker, not one: a worker answers a batch as a whole,
+        # so the next must already be waiting when it does. Built and sent one
+        # batch at a time, in turns over the workers: at the start of a generation
+        # every worker gets its first batch before anyone's second is even built.
+        chunks = {w: [lst[i:i + size] for i in range(0, len(lst), size)] for w, lst in assigned.items()}
+        for turn in range(max(len(c) for c in chunks.values())):
+            for worker, worker_chunks in chunks.items():
+                if turn < len(worker_chunks):
+                    self._send(worker, worker_chunks[turn])
+
+    def _send(self, worker: str, assignments: list) -> None:
+        genomes = []
+        for a in assignments:
             msg = genome_msg(self.run_id, self.generation, self.candidates[a.individual], a.worker, a.attempt)
             # Each genome's own bytes are what the bag records, if its answer is taken.
             self.sent[(a.individual, a.worker, a.attempt)] = serialize_message(msg)
-            batches.setdefault(a.worker, []).append(msg)
-        for worker, genomes in batches.items():
-            # Several batches, not one: the worker answers a batch as a whole, so the
-            # next must already be waiting when it does.
-            for start in range(0, len(genomes), size):
-                self.genome_pubs[worker].publish(GenomeBatch(genomes=genomes[start:start + size]))
+            genomes.append(msg)
+        self.genome_pubs[worker].publish(GenomeBatch(genomes=genomes))
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""
@@ -276,20 +289,24 @@ class CoordinatorNode(Node):
         stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
         self.stop_reason = self.engine.stop_reason or ""
         best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
-        summary = summary_msg(
-            self.run_id, stats, best_eval, resent=self.dispatcher.resent, dropped=self.dispatcher.dropped,
-            workers_alive=len(self.dispatcher.alive(time.monotonic())), wall_time=wall,
-            evaluations=len(evals), stop_reason=self.stop_reason)
-        self._record(summary)
         best_genome = None
         if self.config.coordinator.publish_best and best_eval is not None:
             best_genome = self.sent[(best_eval.individual, best_eval.worker, best_eval.attempt)]
+        # What the summary reports of this generation, read before the next one resets it.
+        resent, dropped = self.dispatcher.resent, self.dispatcher.dropped
+        alive = len(self.dispatcher.alive(time.monotonic()))
         if not self.stop_reason:
-            # Workers wait while a generation is told: send them the next one first,
-            # and publish for watchers after (recording stays first: see the bag's
-            # crash-safety promise, at most the generation in progress is lost).
+            # Both workers wait from the last answer until the next genomes arrive:
+            # send them first. Nothing of the next generation reaches the bag before
+            # this generation's summary (answers are recorded as they arrive, and none
+            # can arrive before this callback returns), so a crash still loses at most
+            # the generation in progress.
             self._begin_generation()
             self.dispatch()
+        summary = summary_msg(
+            self.run_id, stats, best_eval, resent=resent, dropped=dropped,
+            workers_alive=alive, wall_time=wall, evaluations=len(evals), stop_reason=self.stop_reason)
+        self._record(summary)
         self.summary_pub.publish(summary)
         if best_genome is not None:
             self.best_pub.publish(best_genome)
@@ -341,11 +358,13 @@ def main(args=None) -> int:
     node = None
     try:
         node = CoordinatorNode()
-        rclpy.spin_until_future_complete(node, node.finished)
+        executor = make_executor(node.context)
+        executor.add_node(node)
+        spin_until_done(executor, node.finished, node.context)
         # Let reliable DDS deliver the last summary before the process goes.
         deadline = time.monotonic() + 0.5
         while time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.05)
+            executor.spin_once(timeout_sec=0.05)
     except ConfigError as exc:
         print(f"npc_ga coordinator: bad parameter: {exc}", flush=True)
         return 2

@@ -23,6 +23,7 @@ from rclpy.node import Node
 
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
+from npc_ga.nodes.executor import make_executor, spin_forever
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
 from npc_ga.nodes.qos import (GENOME_QOS, HOT_PUBLISHER, HOT_SUBSCRIPTION,
                               RESULTS_QOS, RUN_QOS, STATUS_QOS,
@@ -137,6 +138,13 @@ class WorkerNode(Node):
             result = self.evaluate(msg)
             if result is not None:
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
+            if not self._queue and answers.evaluations:
+                # Nothing else is queued here: at a generation's tail the coordinator
+                # waits for these answers, or gives copies of this worker's genomes to
+                # idle workers. Answering each at once ends the generation sooner and
+                # tells it which genomes are done, so that fewer copies are simulated twice.
+                self.eval_pub.publish(answers)
+                answers = EvaluationBatch()
         self._busy = False
         if answers.evaluations:
             self.eval_pub.publish(answers)
@@ -205,7 +213,9 @@ def main(args=None) -> int:
     node = None
     try:
         node = WorkerNode()
-        rclpy.spin(node)
+        executor = make_executor(node.context)
+        executor.add_node(node)
+        spin_forever(executor, node.context)
     except ConfigError as exc:
         print(f"npc_ga worker: {exc}", flush=True)
         return 2

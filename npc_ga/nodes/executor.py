@@ -1,0 +1,49 @@
+"""The executor the coordinator spins: rclpy's events executor where it exists.
+
+rclpy's SingleThreadedExecutor rebuilds its wait set in Python at every wake-up;
+in the coordinator, which wakes for every batch of answers, every heartbeat and
+every tick, that was a third of its CPU (py-spy over bench/distributed_throughput.py),
+taken from the workers on the same cores. The events executor (C++, in rclpy
+since 7.1.4 for Jazzy, still under `rclpy.experimental`) dispatches callbacks
+from middleware events instead.
+"""
+
+from __future__ import annotations
+
+import os
+
+from rclpy.executors import SingleThreadedExecutor
+
+# Set to "single" to spin with rclpy's SingleThreadedExecutor (for comparison or a workaround).
+EXECUTOR_ENV = "NPC_GA_EXECUTOR"
+
+
+def make_executor(context):
+    """Return an executor for `context`: the events executor, unless unavailable or NPC_GA_EXECUTOR=single."""
+    choice = os.environ.get(EXECUTOR_ENV, "events")
+    if choice not in ("events", "single"):
+        raise ValueError(f"{EXECUTOR_ENV}={choice!r}: expected 'events' or 'single'")
+    if choice == "events":
+        try:
+            from rclpy.experimental import EventsExecutor
+        except ImportError:  # an rclpy older than 7.1.4
+            pass
+        else:
+            return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def spin_until_done(executor, future, context) -> None:
+    """Spin `executor` until `future` is done or `context` shuts down.
+
+    In slices of a second: the events executor of rclpy 7.1.6 spins at 100 % CPU
+    without dispatching anything when spin_until_future_complete has no timeout.
+    """
+    while not future.done() and context.ok():
+        executor.spin_until_future_complete(future, timeout_sec=1.0)
+
+
+def spin_forever(executor, context) -> None:
+    """Spin `executor` until `context` shuts down (the events executor's spin() never returns then)."""
+    while context.ok():
+        executor.spin_once(timeout_sec=1.0)
