@@ -107,24 +107,29 @@ def mode_by_sorting(padded: np.ndarray, k: int, rng: np.random.Generator) -> np.
         (positions,) int64 levels.
     """
     s = np.sort(padded.T, axis=1)  # (positions, values)
-    n = s.shape[1]
-    idx = np.arange(n)
-    start = np.ones(s.shape, dtype=bool)
-    start[:, 1:] = s[:, 1:] != s[:, :-1]
-    end = np.ones(s.shape, dtype=bool)
-    end[:, :-1] = start[:, 1:]
-    run_start = np.maximum.accumulate(np.where(start, idx, 0), axis=1)
-    run_end = np.minimum.accumulate(np.where(end, idx, n)[:, ::-1], axis=1)[:, ::-1]
-    run = np.where(s < k, run_end - run_start + 1, 0)
-    top = run.max(axis=1)
-    is_top = start & (run == top[:, None])
-    mode = s[np.arange(s.shape[0]), is_top.argmax(axis=1)].astype(np.int64)
-    ties = np.count_nonzero(is_top, axis=1)
+    rows, n = s.shape
+    flat = s.reshape(-1)
+    # Work on the runs of equal levels (a few per position), not on every value.
+    start = np.empty(flat.size, dtype=bool)
+    start[0] = True
+    np.not_equal(flat[1:], flat[:-1], out=start[1:])
+    start[::n] = True  # every position starts a run
+    first = np.flatnonzero(start)  # run starts: positions in order, levels ascending within each
+    length = np.diff(first, append=flat.size)
+    level = flat[first]
+    length[level >= k] = 0  # missing values never count
+    row_start = np.searchsorted(first, np.arange(rows) * n)  # each position's first run
+    top = np.maximum.reduceat(length, row_start)
+    run_row = np.repeat(np.arange(rows), np.diff(row_start, append=first.size))
+    is_top = length == top[run_row]
+    ties = np.add.reduceat(is_top.astype(np.int64), row_start)
+    top_runs = np.flatnonzero(is_top)
+    top_first = np.searchsorted(top_runs, row_start)  # each position's first longest run
+    mode = level[top_runs[top_first]].astype(np.int64)
     tied = np.flatnonzero(ties > 1)
     if tied.size:
-        r = (rng.random(tied.size) * ties[tied]).astype(np.int64)
-        rank = np.cumsum(is_top[tied], axis=1, dtype=np.int32)
-        mode[tied] = s[tied, np.argmax(rank > r[:, None], axis=1)]
+        r = (rng.random(tied.size) * ties[tied]).astype(np.int64)  # which of the tied runs, 0..t-1
+        mode[tied] = level[top_runs[top_first[tied] + r]]
     return mode
 
 
