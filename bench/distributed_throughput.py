@@ -107,15 +107,21 @@ def run_bound(bag: Path, processes: int) -> tuple[float, int]:
     return max(times), len(jobs)
 
 
-def measure(config: dict, workers: int, tmp: Path) -> tuple[float, float, int]:
-    """Return (system evals/s, bound evals/s, generations) of one workload."""
-    seconds, evals, bag = run_system(tmp, config, workers)
-    # The bound twice, around a second system run: on a shared machine the load
-    # drifts, so each side keeps its best of two (the strictest bound).
-    bound_seconds, bound_evals = run_bound(bag, workers)
-    seconds = min(seconds, run_system(tmp / "again", config, workers)[0])
-    bound_seconds = min(bound_seconds, run_bound(bag, workers)[0])
-    return evals / seconds, bound_evals / bound_seconds, evals // config["ga"]["population_size"]
+def measure(config: dict, workers: int, tmp: Path, rounds: int = 3) -> tuple[float, float, int]:
+    """Return (system evals/s, bound evals/s, generations) of one workload.
+
+    System and bound alternate, `rounds` times each: on a shared machine the load
+    drifts (the same run varies by 5-10 % from minute to minute here), so each side
+    keeps its best round (for the bound, the strictest).
+    """
+    system, bound = [], []
+    for i in range(rounds):
+        seconds, evals, bag = run_system(tmp / f"round{i}", config, workers)
+        system.append(seconds)
+        bound_seconds, bound_evals = run_bound(bag, workers)
+        bound.append(bound_seconds)
+    print(f"  rounds: system {', '.join(f'{s:.2f}' for s in system)} s; bound {', '.join(f'{b:.2f}' for b in bound)} s")
+    return evals / min(system), bound_evals / min(bound), evals // config["ga"]["population_size"]
 
 
 def main() -> None:
@@ -123,13 +129,14 @@ def main() -> None:
     parser.add_argument("--long", action="store_true",
                         help="also measure at the paper's 0.02 s physics step (cheaper episodes)")
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--rounds", type=int, default=3, help="system and bound runs each, alternating (best kept)")
     args = parser.parse_args()
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
         config = workload(paper_dt)
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-            system_rate, bound_rate, generations = measure(config, args.workers, Path(tmp))
+            system_rate, bound_rate, generations = measure(config, args.workers, Path(tmp), args.rounds)
         print(f"{name}: paper series 2, seed {config['seed']}, population "
               f"{config['ga']['population_size']}, {generations} generations")
         print(f"  system: {system_rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers over ROS 2)")

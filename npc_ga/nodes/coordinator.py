@@ -8,6 +8,7 @@ the summary is published and the whole generation is written to the bag.
 
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
 import uuid
@@ -286,7 +287,7 @@ class CoordinatorNode(Node):
         evals = self.evaluations
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)
         appended = [int(e.genes_appended) for e in evals]
-        stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
+        stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed, defer_diversity=True)
         self.stop_reason = self.engine.stop_reason or ""
         best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
         best_genome = None
@@ -303,6 +304,7 @@ class CoordinatorNode(Node):
             # the generation in progress.
             self._begin_generation()
             self.dispatch()
+        stats = dataclasses.replace(stats, diversity=self.engine.deferred_diversity())
         summary = summary_msg(
             self.run_id, stats, best_eval, resent=resent, dropped=dropped,
             workers_alive=alive, wall_time=wall, evaluations=len(evals), stop_reason=self.stop_reason)
