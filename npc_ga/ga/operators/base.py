@@ -240,12 +240,11 @@ def base_levels(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.rando
     n_genes = base_length(pop.lengths[pool], length)
     cols = n_genes * size
     uniform = pop.uniform_length
-    if pool.size < k and uniform is None:
-        # Genomes of different lengths and fewer parents than levels (the paper's 40
-        # of 100, once genomes grow): sorting each position's few values is cheaper
-        # than counting over every level (measured: 8.0 against 8.7 ms for 50 parents
-        # of 100-200 genes; with equal lengths the counting path is faster). Same
-        # result, same draws.
+    if pool.size < k:
+        # Fewer parents than levels (the paper's 50 of 100): sorting each position's
+        # few values is cheaper than counting over every level (measured, 50 parents:
+        # 1.4 against 2.3 ms at 60 genes, 4.8 against 7.6 ms at 200). Same result,
+        # same draws.
         return mode_by_sorting(padded_levels(pop, pool, values, spec, bins, n_genes), k, rng), n_genes
     if uniform is not None and uniform >= n_genes:
         counts = count_levels(values.reshape(pop.count, uniform * size), pool, cols, spec, bins)
