@@ -4,6 +4,7 @@ Workload: a fixed, seeded evolution (the paper's series 2 GA, seed 1, 30 generat
 system runs it as real processes over DDS and records it; the bound is the same
 episodes (the genomes read back from the bag, with their growth seeds) simulated
 by bare Simulator loops in 2 processes on the same 2 cores, in the same run.
+On both sides each simulating process is pinned to a core of its own.
 
     .venv/bin/python bench/distributed_throughput.py [--long]
 
@@ -26,6 +27,7 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 
+from npc_ga.affinity import cpu_for, pin_process  # noqa: E402
 from npc_ga.config import RunConfig, load_yaml  # noqa: E402
 from npc_ga.sim import SimConfig  # noqa: E402
 from npc_ga.launcher import RunProcesses, ros_env  # noqa: E402
@@ -66,7 +68,7 @@ def run_system(tmp: Path, config: dict, workers: int) -> tuple[float, int, Path]
     with RunProcesses(env=env, log_dir=tmp / "logs") as procs:
         procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
         for i in range(workers):
-            procs.start_worker(f"w{i + 1}")
+            procs.start_worker(f"w{i + 1}", cpu=cpu_for(i))  # as `npc-ga evolve --pin-workers`
         code = procs.coordinator.wait(timeout=600)
     if code != 0:
         raise SystemExit((tmp / "logs" / "coordinator.log").read_text()[-2000:])
@@ -78,8 +80,10 @@ def run_system(tmp: Path, config: dict, workers: int) -> tuple[float, int, Path]
 
 
 def _simulate(args):
-    config_json, jobs = args
+    config_json, jobs, index = args
     from npc_ga.sim import Simulator
+
+    pin_process(cpu_for(index))  # pinned like the system's workers
 
     config = RunConfig.from_json(config_json)
     sim = Simulator(config.sim, config.genome)
@@ -102,7 +106,7 @@ def run_bound(bag: Path, processes: int) -> tuple[float, int]:
             jobs.append((np.asarray(genome["forces"]), int(genome["growth_seed"])))
     shards = [jobs[i::processes] for i in range(processes)]
     with mp.get_context("spawn").Pool(processes) as pool:
-        times = pool.map(_simulate, [(config_json, shard) for shard in shards])
+        times = pool.map(_simulate, [(config_json, shard, i) for i, shard in enumerate(shards)], chunksize=1)
     # Both cores work at once; the slower shard bounds the wall time.
     return max(times), len(jobs)
 

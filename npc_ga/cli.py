@@ -37,6 +37,7 @@ def domain_id(text: str) -> int:
 def cmd_evolve(args) -> int:
     """Start a coordinator and N workers, show progress, stop them all at the end."""
     from npc_ga.config import RunConfig, load_yaml
+    from npc_ga.affinity import cpu_for
     from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env
 
     overrides = {}
@@ -89,7 +90,7 @@ def cmd_evolve(args) -> int:
     try:
         procs.start_coordinator(params_file, overrides)
         for i in range(args.workers):
-            procs.start_worker(f"w{i + 1}")
+            procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None)
         shown = 0
         while procs.coordinator.poll() is None:
             rclpy.spin_once(node, timeout_sec=0.2)
@@ -242,6 +243,8 @@ def build_parser() -> argparse.ArgumentParser:
     ev = sub.add_parser("evolve", help="run an evolution: a coordinator and N workers")
     ev.add_argument("--config", help="run config (a ROS 2 parameter YAML, e.g. config/demo.yaml)")
     ev.add_argument("--workers", type=positive_int, default=2, help="worker processes on this machine")
+    ev.add_argument("--pin-workers", action="store_true",
+                    help="pin worker i to the i-th CPU this process may use (in turn)")
     ev.add_argument("--seed", type=int, help="override the config's seed")
     ev.add_argument("--resume", metavar="BAG", help="continue the run recorded in BAG")
     ev.add_argument("--bag", metavar="PATH", help="where to write the bag (default runs/<run id>)")

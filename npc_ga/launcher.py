@@ -48,11 +48,13 @@ def coordinator_command(config_path, overrides: dict | None = None) -> list[str]
     return cmd
 
 
-def worker_command(name: str, capacity: int | None = None) -> list[str]:
-    """Return the argv that starts one worker named `name`."""
+def worker_command(name: str, capacity: int | None = None, cpu: int | None = None) -> list[str]:
+    """Return the argv that starts one worker named `name` (pinned to `cpu` if given)."""
     cmd = [sys.executable, "-m", "npc_ga.nodes.worker", "--ros-args", "-p", f"worker_name:={name}"]
     if capacity is not None:
         cmd += ["-p", f"capacity:={int(capacity)}"]
+    if cpu is not None:
+        cmd += ["-p", f"cpu:={int(cpu)}"]
     return cmd
 
 
@@ -80,9 +82,9 @@ class RunProcesses:
         self.coordinator = self._spawn("coordinator", coordinator_command(config_path, overrides), wrap)
         return self.coordinator
 
-    def start_worker(self, name: str, capacity: int | None = None, wrap=None) -> subprocess.Popen:
-        """Start one worker; its output goes to log_dir/<name>.log."""
-        proc = self._spawn(name, worker_command(name, capacity), wrap)
+    def start_worker(self, name: str, capacity: int | None = None, wrap=None, cpu: int | None = None) -> subprocess.Popen:
+        """Start one worker (pinned to `cpu` if given); its output goes to log_dir/<name>.log."""
+        proc = self._spawn(name, worker_command(name, capacity, cpu), wrap)
         self.workers[name] = proc
         return proc
 

@@ -21,6 +21,7 @@ from npc_ga_msgs.msg import (EvaluationBatch, Genome, GenomeBatch,
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 
+from npc_ga.affinity import pin_process
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.executor import make_executor, spin_forever
@@ -53,6 +54,10 @@ class WorkerNode(Node):
         self.capacity = int(self.declare_parameter("capacity", 16).value)
         if not 1 <= self.capacity <= 64:
             raise ConfigError("capacity", self.capacity, "an integer in [1, 64]")
+        # -1: the scheduler's choice; else the CPU this worker (all its threads) runs on.
+        self.cpu = self.declare_parameter("cpu", -1).value
+        if self.cpu != -1:
+            pin_process(self.cpu)
         self.run_id = ""
         self.config: RunConfig | None = None
         self.simulator = None

@@ -36,6 +36,33 @@ def test_three_workers_give_the_same_run_as_one(reference, tmp_path):
     assert_same_outcome(reference, outcome(bag))
 
 
+def test_pinned_workers_stay_on_their_cpus_and_change_nothing(reference, tmp_path):
+    from npc_ga.affinity import cpu_for
+
+    cfg = write_config(tmp_path / "run.yaml", SMALL)
+    bag = tmp_path / "bag"
+    procs = RunProcesses(env=ros_env(private_domain()), log_dir=tmp_path / "logs")
+    with procs:
+        procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
+        workers = [procs.start_worker(f"w{i + 1}", cpu=cpu_for(i)) for i in range(2)]
+        assert wait_coordinator(procs) == 0
+        for i, worker in enumerate(workers):  # still waiting for the next run
+            threads = os.listdir(f"/proc/{worker.pid}/task")
+            assert len(threads) > 2  # DDS's threads and the heartbeat's, not only the main one
+            assert all(os.sched_getaffinity(int(t)) == {cpu_for(i)} for t in threads)
+    assert_same_outcome(reference, outcome(bag))
+
+
+def test_worker_refuses_a_cpu_it_may_not_use(tmp_path):
+    procs = RunProcesses(env=ros_env(private_domain()), log_dir=tmp_path / "logs")
+    with procs:
+        worker = procs.start_worker("w1", cpu=os.cpu_count() + 7)
+        code = worker.wait(timeout=30)
+    text = (tmp_path / "logs" / "w1.log").read_text()
+    assert code == 2
+    assert "cpu" in text and str(os.cpu_count() + 7) in text and "Traceback" not in text
+
+
 def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
     from npc_ga.record import BagReader
 
