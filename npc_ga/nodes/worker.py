@@ -143,6 +143,7 @@ class WorkerNode(Node):
             result = self.evaluate(msg)
             if result is not None:
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
+            self._take_waiting()  # a batch that came during the episode counts as queued
             if not self._queue and answers.evaluations:
                 # Nothing else is queued here: at a generation's tail the coordinator
                 # waits for these answers, or gives copies of this worker's genomes to
