@@ -14,15 +14,21 @@ import os
 
 from rclpy.executors import SingleThreadedExecutor
 
+from npc_ga.errors import ConfigError
+
 # Set to "single" to spin with rclpy's SingleThreadedExecutor (for comparison or a workaround).
 EXECUTOR_ENV = "NPC_GA_EXECUTOR"
 
 
 def make_executor(context):
-    """Return an executor for `context`: the events executor, unless unavailable or NPC_GA_EXECUTOR=single."""
+    """Return an executor for `context`: the events executor, unless unavailable or NPC_GA_EXECUTOR=single.
+
+    Raises:
+        ConfigError: NPC_GA_EXECUTOR is neither 'events' nor 'single'.
+    """
     choice = os.environ.get(EXECUTOR_ENV, "events")
     if choice not in ("events", "single"):
-        raise ValueError(f"{EXECUTOR_ENV}={choice!r}: expected 'events' or 'single'")
+        raise ConfigError(EXECUTOR_ENV, choice, "'events' or 'single'")
     if choice == "events":
         try:
             from rclpy.experimental import EventsExecutor

@@ -8,6 +8,7 @@ import rclpy
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.task import Future
 
+from npc_ga.errors import ConfigError
 from npc_ga.nodes.executor import EXECUTOR_ENV, make_executor, spin_until_done
 
 
@@ -36,7 +37,7 @@ def test_single_threaded_on_request(context, monkeypatch):
 
 def test_bad_choice_names_the_variable(context, monkeypatch):
     monkeypatch.setenv(EXECUTOR_ENV, "fast")
-    with pytest.raises(ValueError, match=f"{EXECUTOR_ENV}='fast'"):
+    with pytest.raises(ConfigError, match=f"{EXECUTOR_ENV}='fast'"):
         make_executor(context)
 
 
