@@ -1,4 +1,4 @@
-"""The executor the coordinator spins: rclpy's events executor where it exists.
+"""The executor the coordinator and the workers spin: rclpy's events executor where it exists.
 
 rclpy's SingleThreadedExecutor rebuilds its wait set in Python at every wake-up;
 in the coordinator, which wakes for every batch of answers, every heartbeat and
