@@ -133,8 +133,8 @@ class WorkerNode(Node):
     def _work(self, genomes) -> None:
         answers = EvaluationBatch()
         self._busy = True
+        self._take_waiting()
         for msg in genomes:
-            self._take_waiting()
             if msg.run_id == self.run_id and msg.generation < self._newest:
                 # The coordinator has moved on (another worker answered it first):
                 # its answer would be dropped as stale.
@@ -143,7 +143,9 @@ class WorkerNode(Node):
             result = self.evaluate(msg)
             if result is not None:
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
-            self._take_waiting()  # a batch that came during the episode counts as queued
+            # A batch that came during the episode: it may tell of a newer generation
+            # (the rest of this batch is then stale), and it counts as queued below.
+            self._take_waiting()
             if not self._queue and answers.evaluations:
                 # Nothing else is queued here: at a generation's tail the coordinator
                 # waits for these answers, or gives copies of this worker's genomes to
