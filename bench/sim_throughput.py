@@ -3,7 +3,12 @@
 Prints episodes/s, control steps/s, simulated NPC-seconds per wall second, mean
 episode length, and the ratio of simulator to bare-loop speed (the bound), then,
 as its last line:
-    RESULT ratio=... episodes_per_s=... steps_per_s=... npc_seconds_per_s=... mean_steps=...
+    RESULT ratio=... episodes_per_s=... steps_per_s=... npc_seconds_per_s=... mean_steps=... ratio_kept_detector=...
+
+The bound computes the simulator's very episodes (checked bit for bit before the
+timing): a state reset and a fresh FCL detector per episode, the same forces
+before every World.step. ratio_kept_detector compares with the same loop keeping
+one detector, which is cheaper but steps other episodes (FCL remembers).
 
 Both sides run interleaved in rounds in this process; each side's figure is its
 fastest round, so a busy neighbour on the machine slows both rather than one.
