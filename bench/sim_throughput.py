@@ -110,7 +110,7 @@ def main(argv=None) -> None:
 
     # The bound must compute the simulator's very episodes: check it, bit for bit, unmeasured.
     expected = final_states(sim, genomes, seeds)
-    for fresh, name in ((True, "same"), (False, "kept")):
+    for fresh in (True, False):
         got = []
         run_bare(sim, force_rows, lengths, fresh_detector=fresh, finals=got)
         same = sum(np.array_equal(a, b) for a, b in zip(got, expected))

@@ -187,7 +187,7 @@ class CoordinatorNode(Node):
         self.dispatch()
 
     def dispatch(self) -> None:
-        """Send genomes to free worker slots, one batch message per worker."""
+        """Send genomes to free worker slots, in batches of coordinator.batch_size, in turns over the workers."""
         if self.finished.done():
             return
         now = time.monotonic()

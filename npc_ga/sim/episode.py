@@ -69,11 +69,10 @@ class Simulator:
         self._v0 = np.zeros(self._skel.getNumDofs())
         self._nodes = [self._skel.getBodyNode(name) for name in model.BODY_NAMES]
         self._feet = [self._skel.getBodyNode(n) for n in model.FOOT_BODIES]
-        self._fall_nodes = [self._skel.getBodyNode(n) for n in model.FALL_BODIES]
         # Contacts come back as a set of BodyNode wrappers, compared by identity:
         # dartpy hands out the same wrapper object for a BodyNode while one is alive,
         # so these references (the ground's too, or it gets a new one every step) matter.
-        self._fall_set = frozenset(self._fall_nodes)
+        self._fall_set = frozenset(self._skel.getBodyNode(n) for n in model.FALL_BODIES)
         self._ground_nodes = [self._ground.getBodyNode(i) for i in range(self._ground.getNumBodyNodes())]
         self._dof_names = tuple(self._skel.getDof(i).getName() for i in range(self._skel.getNumDofs()))
         self._torque_map = self._build_torque_map()
@@ -190,8 +189,8 @@ class Simulator:
                 yield gene.astype(np.float64).reshape(shape)
 
     def _run(self, genes: np.ndarray, growth_seed: int, record: bool, start: float) -> EpisodeResult:
-        # This loop runs once per control step of every episode of a run: each line
-        # in it costs about 1 % of the simulator's speed (bench/sim_throughput.py).
+        # This loop runs once per control step of every episode of a run: a line in
+        # it costs 0.1-1 % of the simulator's speed (bench/sim_throughput.py).
         # Hence locals for everything, numbers as Python floats, and the steps
         # survived and distance read off the loop index and the last q afterwards.
         cfg = self.cfg
