@@ -81,11 +81,16 @@ def cmd_evolve(args) -> int:
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from npc_ga.nodes.executor import make_executor
     from npc_ga.nodes.monitor import ProgressNode, progress_line
 
     procs = RunProcesses(env=env, log_dir=log_dir)
     rclpy.init()
     node = ProgressNode()
+    # The nodes' executor: rclpy's Python one could be hit by Ctrl-C halfway through
+    # building a Task and then print an ignored-exception traceback at exit.
+    executor = make_executor(node.context)
+    executor.add_node(node)
     code = 0
     try:
         procs.start_coordinator(params_file, overrides)
@@ -93,14 +98,14 @@ def cmd_evolve(args) -> int:
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None)
         shown = 0
         while procs.coordinator.poll() is None:
-            rclpy.spin_once(node, timeout_sec=0.2)
+            executor.spin_once(timeout_sec=0.2)
             if len(node.summaries) > shown and not args.quiet:
                 shown = len(node.summaries)
                 line = progress_line(node.summaries[-1], total, node.workers_alive())
                 print("\r" + line, end="", file=sys.stderr, flush=True)
         # Summaries still in flight when the coordinator exits.
         for _ in range(5):
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         if not args.quiet and node.summaries:
             print(file=sys.stderr)
         code = procs.coordinator.returncode
