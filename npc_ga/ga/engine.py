@@ -16,7 +16,7 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from npc_ga.errors import ConfigError
-from npc_ga.genes import GENE_DTYPE, GeneSpec
+from npc_ga.genes import GeneSpec
 from npc_ga.ga import rng as keys
 from npc_ga.ga.config import GAConfig
 from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION, rank, sel_pool
@@ -36,7 +36,7 @@ class Candidate(NamedTuple):
 
     generation: int
     index: int
-    genome: np.ndarray  # (n_genes, size) float32, read-only
+    genome: np.ndarray  # (n_genes, size), read-only: int8 (int16) values for the int encoding, else float32
     parents: tuple[int, ...]
     operator: str
     growth_seed: int
@@ -119,7 +119,7 @@ class Engine:
                                       or not wall_time >= 0):
             raise ConfigError("tell.wall_time", wall_time, "a number of seconds >= 0 or None")
         pop = self._grow(genes_appended, n)
-        codes = self._codes if pop is self._pop else self._to_codes(pop.genes)
+        codes = pop.genes
         best, mean, median, worst, best_index = fitness_summary(fit)
         improved = best_index >= 0 and not (best <= self.best_fitness)  # NaN best_fitness: first finite wins
         if improved:
@@ -199,26 +199,26 @@ class Engine:
         self._sel = SELECTION[config.selection.name]
         self._op_names = ("random", "initial", f"initial+{config.mutation.name}", "elite",
                           config.mutation.name, f"{config.crossover.name}+{config.mutation.name}")
-        # Breeding works on a compact copy of the genes ("codes": int8/int16 for the int encoding,
-        # else the float32 genes themselves); the float32 genes handed out are cast from it.
+        # The genes are kept, bred and handed out in one compact dtype ("codes": int8/int16
+        # for the int encoding, else float32). A float32 copy of a 10,000-genome generation
+        # would cost a sixth of a generation's time, and evaluators cast per genome anyway.
         self._code_dtype = code_dtype(spec)
         self._pop = None
         self._codes = None
-        self._spare_codes = None  # last generation's codes: the next children are written there
         self._spare_genes = None  # last generation's genes: reused once no candidate views it
 
     def _to_codes(self, genes: np.ndarray) -> np.ndarray:
-        return genes if self._code_dtype is GENE_DTYPE else genes.astype(self._code_dtype)
+        return genes.astype(self._code_dtype, copy=False)
 
     def _set_population(self, pop: Population, parent_a: np.ndarray, parent_b: np.ndarray, ops: np.ndarray,
-                        codes: np.ndarray | None = None, lineage=None):
-        old_pop, old_codes = self._pop, self._codes
+                        lineage=None):
+        old_pop = self._pop
+        if pop.genes.dtype != self._code_dtype:
+            pop = Population(self._to_codes(pop.genes), pop.lengths)
         self._pop = pop.frozen()
-        self._codes = self._to_codes(pop.genes) if codes is None else codes
+        self._codes = pop.genes
         if old_pop is not None and old_pop.genes is not pop.genes:
             self._spare_genes = old_pop.genes
-        if old_codes is not None and self._code_dtype is not GENE_DTYPE and old_codes is not self._codes:
-            self._spare_codes = old_codes
         self._parent_a = parent_a
         self._parent_b = parent_b
         self._ops = ops
@@ -226,31 +226,15 @@ class Engine:
         self._seeds = keys.growth_seeds(self.seed, self.generation, pop.count)
         self._candidates = None
 
-    def _fresh_genes(self, shape) -> np.ndarray:
-        """Return a writable float32 array of this shape: last generation's if nothing else holds it."""
+    def _fresh_codes(self, shape) -> np.ndarray:
+        """Return a writable array of the gene dtype: last generation's if nothing else holds it."""
         buf, self._spare_genes = self._spare_genes, None
         # Views (candidate genomes, population, user slices) all reference their owner array, so
         # a reference count of 2 (this local and the call's argument) means nobody can see it.
         if buf is not None and buf.shape == shape and buf.base is None and sys.getrefcount(buf) <= 2:
             buf.flags.writeable = True
             return buf
-        return np.empty(shape, GENE_DTYPE)
-
-    def _fresh_codes(self, shape) -> np.ndarray:
-        """Return a writable array of the code dtype (never handed out, so always reusable)."""
-        if self._code_dtype is GENE_DTYPE:
-            return self._fresh_genes(shape)
-        buf, self._spare_codes = self._spare_codes, None
-        if buf is not None and buf.shape == shape:
-            return buf
         return np.empty(shape, self._code_dtype)
-
-    def _codes_to_genes(self, codes: np.ndarray, lengths: np.ndarray) -> Population:
-        if self._code_dtype is GENE_DTYPE:
-            return Population(codes, lengths)
-        genes = self._fresh_genes(codes.shape)
-        np.copyto(genes, codes, casting="unsafe")
-        return Population(genes, lengths)
 
     def _lineage_lists(self, parent_a=None, parent_b=None, ops=None) -> tuple[list, list]:
         """Return (parents tuples, operator names) of the current population, or of the arrays given."""
@@ -285,7 +269,7 @@ class Engine:
         ops = np.full(n, SEEDED_MUTATED, np.int8)
         ops[:len(given)] = SEEDED
         genomes = [given[i % len(given)] for i in range(n)]
-        pop = Population.from_genomes(genomes, spec.size)
+        pop = Population.from_genomes(genomes, spec.size, self._code_dtype)
         start = int(pop.lengths[:len(given)].sum())
         if start < pop.genes.shape[0]:
             # Fill the population with mutated copies so that generation 0 is not n clones.
@@ -325,7 +309,7 @@ class Engine:
         seeds = self._seeds.tolist()
         grown = [np.concatenate((g, self.spec.growth_genes(seeds[i], int(k)))) if k else g
                  for i, (g, k) in enumerate(zip(genomes, counts.tolist()))]
-        return Population.from_genomes(grown, self.spec.size).frozen()
+        return Population.from_genomes(grown, self.spec.size, self._code_dtype).frozen()
 
     def _breed(self, pop: Population, codes: np.ndarray, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
         cfg, spec, g = self.config, self.spec, self.generation + 1
@@ -383,7 +367,7 @@ class Engine:
         ops[:n_elite] = ELITE
         ops[n_elite:][cross] = CROSSED
         lengths = np.asarray(lengths, dtype=np.int64)
-        return self._codes_to_genes(child, lengths), all_a.astype(np.int64), parent_b, ops, child
+        return Population(child, lengths), all_a.astype(np.int64), parent_b, ops
 
     def _genome_codes(self, pop: Population, codes: np.ndarray, i: int) -> np.ndarray:
         start = int(pop.starts[i])

@@ -18,7 +18,7 @@ from npc_ga.genes import GENE_DTYPE, GeneSpec
 class Population:
     """Genomes stored back to back: genome i is genes[starts[i]:starts[i] + lengths[i]]."""
 
-    genes: np.ndarray  # (total_genes, size) float32
+    genes: np.ndarray  # (total_genes, size): float32, or the engine's int8/int16 codes
     lengths: np.ndarray  # (count,) int64
 
     @property
@@ -59,10 +59,10 @@ class Population:
         return self
 
     @staticmethod
-    def from_genomes(genomes: list[np.ndarray], size: int) -> "Population":
-        """Stack a list of (n_i, size) genomes into one population (copies)."""
+    def from_genomes(genomes: list[np.ndarray], size: int, dtype=GENE_DTYPE) -> "Population":
+        """Stack a list of (n_i, size) genomes into one population of `dtype` values (copies)."""
         lengths = np.array([g.shape[0] for g in genomes], dtype=np.int64)
-        genes = np.concatenate(genomes, axis=0).astype(GENE_DTYPE, copy=False) if genomes else np.zeros((0, size), GENE_DTYPE)
+        genes = np.concatenate(genomes, axis=0).astype(dtype, copy=False) if genomes else np.zeros((0, size), dtype)
         return Population(np.ascontiguousarray(genes), lengths)
 
 

@@ -87,7 +87,7 @@ def load(cls, data: bytes):
     engine.last_stats = None
     best = arrays["best"]
     if best.shape[0]:
-        best = best.copy()
+        best = engine._to_codes(best).copy()  # older states hold float32 genes
         best.flags.writeable = False
         engine.best_genome = best
     else:

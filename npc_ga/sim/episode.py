@@ -17,6 +17,7 @@ from npc_ga.sim.trajectory import Trajectory, rotations_to_quaternions
 # |q| above this (metres / radians) is a blown-up state, like a huge velocity.
 MAX_POSITION_NORM = 1e4
 _F32, _F64 = np.dtype(np.float32), np.dtype(np.float64)
+_FAST_DTYPES = frozenset((_F32, _F64, np.dtype(np.int8), np.dtype(np.int16)))  # the GA's genome dtypes
 
 
 def _new_detector():
@@ -136,18 +137,18 @@ class Simulator:
     def _prepare(self, genome) -> np.ndarray:
         """Return the genome as (n, 36) float64 rows for DART, or raise ConfigError.
 
-        Fast path for the common case, a float32 or float64 array of the right shape:
-        cast to float32 as GeneSpec.validate does, then one min and one max (NaN makes
-        both range tests fail). Anything else, or any doubt, goes through
-        GeneSpec.validate, which names the fault.
+        Fast path for the common case, an array of the right shape in a dtype the GA
+        hands out (float32, or int8/int16 for the int encoding) or float64: cast to
+        float32 as GeneSpec.validate does (a no-op but for float64), then one min and
+        one max (NaN makes both range tests fail). Anything else, or any doubt, goes
+        through GeneSpec.validate, which names the fault.
         """
         spec = self.gene_spec
-        if self._fast_validate and type(genome) is np.ndarray \
-                and (genome.dtype == _F32 or genome.dtype == _F64) \
+        if self._fast_validate and type(genome) is np.ndarray and genome.dtype in _FAST_DTYPES \
                 and (genome.ndim == 2 or genome.ndim == 3) and 1 <= len(genome) <= self.cfg.max_genes \
                 and genome.size == len(genome) * spec.size \
                 and (genome.ndim == 2 or genome.shape[1:] == (spec.bodies, 3)):
-            arr = genome.astype(_F32, copy=False)
+            arr = genome.astype(_F32, copy=False) if genome.dtype == _F64 else genome
             if spec.low <= arr.min() and arr.max() <= spec.high:
                 return arr.astype(_F64)
         genes = spec.validate(genome)

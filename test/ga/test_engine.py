@@ -1,3 +1,4 @@
+import io
 import math
 
 import numpy as np
@@ -32,11 +33,44 @@ def test_ask_shape_and_is_stable():
     cands = eng.ask()
     assert len(cands) == 40 and eng.ask() is cands and eng.generation == 0
     c = cands[3]
-    assert c.index == 3 and c.generation == 0 and c.genome.shape == (8, 36) and c.genome.dtype == np.float32
+    # the int encoding hands out its compact codes; they are the gene values themselves
+    assert c.index == 3 and c.generation == 0 and c.genome.shape == (8, 36) and c.genome.dtype == np.int8
     assert not c.genome.flags.writeable and c.parents == () and c.operator == "random"
     assert isinstance(c.growth_seed, int) and 0 <= c.growth_seed < 2**64
     with pytest.raises(ValueError):
         c.genome[0, 0] = 1
+
+
+@pytest.mark.parametrize("low, high, encoding, dtype", [
+    (-100, 100, "int", np.int8), (-1000, 1000, "int", np.int16), (-100, 100, "float", np.float32)])
+def test_genomes_keep_one_dtype_through_breeding_growth_and_resume(low, high, encoding, dtype):
+    spec = GeneSpec(low=low, high=high, encoding=encoding)
+    eng = Engine(small(), spec, seed=3)
+    for _ in range(3):
+        cands = eng.ask()
+        assert {c.genome.dtype for c in cands} == {np.dtype(dtype)}
+        assert all(low <= c.genome.min() and c.genome.max() <= high for c in cands)
+        eng.tell([float(i % 7) for i in range(len(cands))], genes_appended=[i % 3 for i in range(len(cands))])
+    assert eng.best_genome.dtype == dtype and all(g.dtype == dtype for g in eng.population)
+    again = Engine.from_bytes(eng.to_bytes())
+    assert {c.genome.dtype for c in again.ask()} == {np.dtype(dtype)} and again.best_genome.dtype == dtype
+
+
+def test_state_of_float32_genes_still_loads_into_int_codes():
+    eng = Engine(small(), GeneSpec(), seed=4)
+    eng.tell([float(i) for i in range(40)])
+    expected = [c.genome.copy() for c in eng.ask()]
+    data = np.load(io.BytesIO(eng.to_bytes()))
+    arrays = {k: data[k] for k in data.files}
+    arrays["genes"] = arrays["genes"].astype(np.float32)  # what earlier versions saved
+    arrays["best"] = arrays["best"].astype(np.float32)
+    buf = io.BytesIO()
+    np.savez(buf, **arrays)
+    restored = Engine.from_bytes(buf.getvalue())
+    got = restored.ask()
+    assert all(c.genome.dtype == np.int8 for c in got) and restored.best_genome.dtype == np.int8
+    for c, e in zip(got, expected):
+        np.testing.assert_array_equal(c.genome, e)
 
 
 def test_same_seed_same_run_and_different_seed_differs():
