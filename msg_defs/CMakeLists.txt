@@ -20,6 +20,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/Evaluation.msg"
   "msg/GenerationSummary.msg"
   "msg/WorkerStatus.msg"
+  "msg/GenomeRef.msg"
   "msg/GenomeBatch.msg"
   "msg/EvaluationBatch.msg"
   DEPENDENCIES builtin_interfaces

@@ -18,7 +18,8 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from npc_ga_msgs.msg import (Evaluation, EvaluationBatch, GenerationSummary,
-                             Genome, GenomeBatch, RunDescription, WorkerStatus)
+                             Genome, GenomeBatch, GenomeRef, RunDescription,
+                             WorkerStatus)
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -197,6 +198,14 @@ class CoordinatorNode(Node):
             assigned.setdefault(a.worker, []).append(a)
         if not assigned:
             return
+        # Genomes moved to an idle worker at the tail: tell their first worker first,
+        # while it is still busy with the genome before them.
+        for worker, pairs in self.dispatcher.take_revocations().items():
+            pub = self.genome_pubs.get(worker)
+            if pub is not None:
+                pub.publish(GenomeBatch(revoked=[
+                    GenomeRef(run_id=self.run_id, generation=self.generation, individual=i, attempt=a)
+                    for i, a in pairs]))
         if self.gen_started is None:
             self.gen_started = now
         # Several batches per worker, not one: a worker answers a batch as a whole,

@@ -60,6 +60,7 @@ class Dispatcher:
         self.dropped = 0
         self.stolen = 0
         self._stolen: set[int] = set()
+        self._revoked: dict[str, list[tuple[int, int]]] = {}
 
     def start_generation(self, generation: int, count: int, order=None) -> None:
         """Forget the last generation and queue individuals 0..count-1.
@@ -83,6 +84,7 @@ class Dispatcher:
         self.dropped = 0
         self.stolen = 0
         self._stolen = set()
+        self._revoked = {}
         for slot in self.workers.values():
             slot.in_flight.clear()
 
@@ -171,12 +173,13 @@ class Dispatcher:
         return [a for batch in given.values() for a in batch]
 
     def _steal(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
-        """At a generation's tail, give an idle worker copies of a busy worker's queue.
+        """At a generation's tail, move part of a busy worker's queue to an idle worker.
 
-        The copies are the genomes sent last, the least likely to have started; the
-        first answer of either worker counts and the other is a duplicate, so the
-        run does not change, but the generation ends when the work does, not when
-        the unluckiest queue does.
+        The moved genomes are the ones sent last, the least likely to have started,
+        and each is revoked at the busy worker (see `take_revocations`). A revocation
+        that comes too late costs only a duplicate: both answers are issued ones, the
+        first counts and the other is dropped, so the run does not change. Either
+        way the generation ends when the work does, not when the unluckiest queue does.
         """
         out = []
         for thief in (s for s in live if not s.in_flight):
@@ -186,6 +189,8 @@ class Dispatcher:
             queued = [i for i in reversed(victim.in_flight) if i not in self._stolen]
             take = queued[:min(len(victim.in_flight) // 2, self.batch_size, thief.capacity)]
             for individual in take:
+                victim_attempt, _sent_at = victim.in_flight.pop(individual)
+                self._revoked.setdefault(victim.name, []).append((individual, victim_attempt))
                 attempt = self._attempts.get(individual, -1) + 1
                 self._attempts[individual] = attempt
                 self._issued.add((individual, thief.name, attempt))
@@ -194,6 +199,15 @@ class Dispatcher:
                 out.append(Assignment(individual, thief.name, attempt))
             self.stolen += len(take)
         return out
+
+    def take_revocations(self) -> dict[str, list[tuple[int, int]]]:
+        """Return, and forget, the (individual, attempt) pairs moved away from each worker since the last call.
+
+        The coordinator tells each of these workers to skip them: they were moved to
+        an idle worker at the generation's tail.
+        """
+        revoked, self._revoked = self._revoked, {}
+        return revoked
 
     def accept(self, generation: int, individual: int, worker: str, attempt: int) -> str:
         """Judge one result: ACCEPTED, or why it is dropped."""

@@ -33,6 +33,7 @@ from npc_ga.nodes.qos import (GENOME_QOS, HOT_PUBLISHER, HOT_SUBSCRIPTION,
 
 
 MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
+MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a few genomes at a tail
 
 
 def default_worker_name() -> str:
@@ -74,6 +75,7 @@ class WorkerNode(Node):
             GenomeBatch, worker_genome_topic(name), self.on_batch, GENOME_QOS, event_callbacks=HOT_SUBSCRIPTION)
         self._queue: deque = deque()  # genome batches received, in arrival order
         self._newest = -1  # newest generation of the current run seen in a genome
+        self._revoked: set = set()  # (generation, individual, attempt) taken back by the coordinator
         self.skipped = 0
         # Heartbeats come from a thread of their own: an episode paced at real time
         # (coordinator.time_scale) takes seconds, and a worker busy that long must
@@ -99,6 +101,7 @@ class WorkerNode(Node):
             return
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
         self._newest = -1
+        self._revoked = set()
         # The coordinator's liveness timeout is set against the run's heartbeat period.
         self.heartbeat_period = config.coordinator.heartbeat_period
         self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
@@ -111,15 +114,35 @@ class WorkerNode(Node):
             self._work(self._queue.popleft())
 
     def _enqueue(self, batch: GenomeBatch) -> None:
-        if not 1 <= len(batch.genomes) <= MAX_BATCH:
+        genomes, revoked = batch.genomes, batch.revoked
+        if len(genomes) > MAX_BATCH or len(revoked) > MAX_BATCH or not (genomes or revoked):
             self.rejected += 1
-            self.get_logger().warning(f"rejected genome batch of {len(batch.genomes)} genomes: "
-                                      f"must hold 1 to {MAX_BATCH}")
+            self.get_logger().warning(f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} "
+                                      f"revocations: must hold 1 to {MAX_BATCH} genomes or revocations")
             return
-        for msg in batch.genomes:
+        newest = self._newest
+        for msg in genomes:
             if msg.run_id == self.run_id and msg.worker == self.worker_name:
-                self._newest = max(self._newest, msg.generation)
-        self._queue.append(batch.genomes)
+                newest = max(newest, msg.generation)
+        if newest != self._newest:
+            self._newest = newest
+            self._revoked = set()  # they named genomes of an older generation, skipped anyway
+        for ref in revoked:
+            # A revocation follows its genome on the same topic: it names a genome of the
+            # newest generation sent here. Anything else names nothing this worker holds.
+            if ref.run_id != self.run_id:
+                fault = f"run {ref.run_id!r} is not the current run {self.run_id!r}"
+            elif ref.generation != self._newest:
+                fault = f"generation {ref.generation} is not the newest one sent here ({self._newest})"
+            elif len(self._revoked) >= MAX_REVOKED:
+                fault = f"{MAX_REVOKED} genomes of this generation are revoked already"
+            else:
+                self._revoked.add((ref.generation, ref.individual, ref.attempt))
+                continue
+            self.rejected += 1
+            self.get_logger().warning(f"rejected revocation of gen {ref.generation} ind {ref.individual}: {fault}")
+        if genomes:
+            self._queue.append(genomes)
 
     def _take_waiting(self) -> None:
         """Queue the batches that arrived meanwhile, to learn of a newer generation."""
@@ -140,6 +163,10 @@ class WorkerNode(Node):
                 # its answer would be dropped as stale.
                 self.skipped += 1
                 continue
+            if (msg.generation, msg.individual, msg.attempt) in self._revoked and msg.run_id == self.run_id:
+                # Moved to an idle worker at the generation's tail: its answer comes from there.
+                self.skipped += 1
+                continue
             result = self.evaluate(msg)
             if result is not None:
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
@@ -148,9 +175,9 @@ class WorkerNode(Node):
             self._take_waiting()
             if not self._queue and answers.evaluations:
                 # Nothing else is queued here: at a generation's tail the coordinator
-                # waits for these answers, or gives copies of this worker's genomes to
+                # waits for these answers, or moves part of this worker's queue to
                 # idle workers. Answering each at once ends the generation sooner and
-                # tells it which genomes are done, so that fewer copies are simulated twice.
+                # tells it which genomes are done, so that fewer of them are moved.
                 self.eval_pub.publish(answers)
                 answers = EvaluationBatch()
         self._busy = False

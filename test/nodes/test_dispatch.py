@@ -160,7 +160,7 @@ def test_tail_of_a_generation_is_shared_not_batched():
     assert [x.worker for x in tail] == ["a"] and len(tail) == 1
 
 
-def test_idle_worker_steals_copies_of_the_last_sent_genomes_and_first_answer_wins():
+def test_idle_worker_takes_over_the_last_sent_genomes_and_first_answer_wins():
     d = Dispatcher(8, 3.0, 60.0, batch_size=4)
     d.start_generation(0, 10)
     ready(d, "a")
@@ -170,14 +170,39 @@ def test_idle_worker_steals_copies_of_the_last_sent_genomes_and_first_answer_win
     for x in mine:
         d.accept(0, x.individual, "a", x.attempt)
     b_order = [x.individual for x in sent if x.worker == "b"]
+    assert d.take_revocations() == {}
     stolen = d.assign(0.0)
     assert [x.worker for x in stolen] == ["a", "a"]  # half of b's 5
     assert [x.individual for x in stolen] == b_order[::-1][:2]  # b's last sent first
     assert all(x.attempt == 1 for x in stolen) and d.stolen == 2
+    # moved, not copied: b is told to skip them, and no longer owes them
+    assert d.take_revocations() == {"b": [(x.individual, 0) for x in stolen]}
+    assert d.take_revocations() == {}
+    assert sorted(d.workers["b"].in_flight) == sorted(b_order[:3])
     assert d.assign(0.0) == []  # a is busy again, and nothing is stolen twice
-    first = stolen[0]
+    first, second = stolen
     assert d.accept(0, first.individual, "a", first.attempt) == ACCEPTED
     assert d.accept(0, first.individual, "b", 0) == DUPLICATE
+    # b began one before its revocation came: its answer is an issued one, and may come first
+    assert d.accept(0, second.individual, "b", 0) == ACCEPTED
+    assert d.accept(0, second.individual, "a", second.attempt) == DUPLICATE
+
+
+def test_a_moved_genome_goes_elsewhere_again_when_its_new_worker_falls_silent():
+    d = Dispatcher(8, 3.0, 60.0, batch_size=4)
+    d.start_generation(0, 4)
+    ready(d, "a")
+    ready(d, "b")
+    sent = d.assign(0.0)
+    for x in sent:
+        if x.worker == "a":
+            d.accept(0, x.individual, "a", x.attempt)
+    (moved,) = d.assign(0.0)
+    assert moved.worker == "a"
+    d.heartbeat("b", 8, 2.5)
+    assert d.expire(3.5) == [moved.individual]  # a went silent
+    again = d.assign(3.5)
+    assert [(x.individual, x.worker, x.attempt) for x in again] == [(moved.individual, "b", 2)]
 
 
 def test_no_stealing_while_genomes_are_queued():

@@ -139,6 +139,12 @@ class Injector:
             genome(worker="someone_else"),
         ]
 
+    def bad_revocations(self):
+        from npc_ga_msgs.msg import GenomeRef
+        # A foreign run's, and one of a generation far ahead (it names no genome ever sent)
+        return [GenomeRef(run_id="foreign", generation=0, individual=0, attempt=0),
+                GenomeRef(run_id=self.run_id, generation=10**6, individual=0, attempt=0)]
+
     def bad_evaluations(self):
         E = self.Evaluation
         return [
@@ -160,6 +166,8 @@ class Injector:
                 self.genome_pub.publish(self.GenomeBatch(genomes=bad))  # all bad, in one batch
                 self.genome_pub.publish(self.GenomeBatch())  # empty
                 self.genome_pub.publish(self.GenomeBatch(genomes=bad * 10))  # over the batch limit
+                self.genome_pub.publish(self.GenomeBatch(revoked=self.bad_revocations()))
+                self.genome_pub.publish(self.GenomeBatch(revoked=self.bad_revocations()[:1] * 65))  # over
                 self.eval_pub.publish(self.EvaluationBatch(evaluations=self.bad_evaluations()))
                 self.sent += 1
 
@@ -308,3 +316,96 @@ def test_ctrl_c_stops_the_whole_run_cleanly(tmp_path):
     assert len(pids) == 2
     for pid in pids:
         assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z"
+
+
+class StandInCoordinator:
+    """A node in this test process that announces a run and sends one worker genome batches."""
+
+    def __init__(self, domain: int, run_id: str, config: dict):
+        import rclpy
+        import rclpy.executors
+        from npc_ga_msgs.msg import (EvaluationBatch, GenomeBatch, RunDescription,
+                                     WorkerStatus)
+
+        from npc_ga.config import RunConfig
+        from npc_ga.nodes.qos import (GENOME_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
+                                      TOPIC_EVALUATION_BATCHES, TOPIC_RUN,
+                                      TOPIC_WORKERS, worker_genome_topic)
+
+        self.rclpy, self.GenomeBatch = rclpy, GenomeBatch
+        self.config = RunConfig.from_dict(config)
+        self.run_id = run_id
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("stand_in", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.answers: list[tuple[int, int, int]] = []  # (generation, individual, attempt)
+        self.status = None
+        self.node.create_subscription(
+            EvaluationBatch, TOPIC_EVALUATION_BATCHES,
+            lambda b: self.answers.extend((e.generation, e.individual, e.attempt) for e in b.evaluations),
+            RESULTS_QOS)
+        self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
+        self.genome_pub = self.node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
+        run = RunDescription(run_id=run_id, seed=self.config.seed, config_json=self.config.to_json(),
+                             body_count=self.config.genome.bodies, gene_size=self.config.genome.size)
+        self.node.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS).publish(run)
+
+    def _on_status(self, msg):
+        if msg.run_id == self.run_id:
+            self.status = msg
+
+    def genome(self, individual: int, attempt: int):
+        import numpy as np
+
+        from npc_ga.ga.engine import Candidate
+        from npc_ga.nodes.messages import genome_msg
+        genes = np.random.default_rng(individual).integers(-100, 101, size=(5, self.config.genome.size))
+        cand = Candidate(0, individual, genes.astype(np.int8), (), "random", individual)
+        return genome_msg(self.run_id, 0, cand, "w1", attempt)
+
+    def ref(self, individual: int, attempt: int, run_id: str | None = None):
+        from npc_ga_msgs.msg import GenomeRef
+        return GenomeRef(run_id=self.run_id if run_id is None else run_id, generation=0,
+                         individual=individual, attempt=attempt)
+
+    def spin_until(self, predicate, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
+    def close(self):
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.context)
+
+
+def test_worker_skips_a_revoked_genome_but_not_its_resend_nor_a_foreign_revocation(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = private_domain()
+    coordinator = StandInCoordinator(domain, "revoketest01", SMALL)
+    try:
+        with RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs") as procs:
+            procs.start_worker("w1")
+            assert coordinator.spin_until(
+                lambda: coordinator.status is not None and coordinator.genome_pub.get_subscription_count() > 0, 60), \
+                "the worker never took up the run"
+            # In order on one reliable topic: the worker takes the revocations before it
+            # gets to the second batch, whatever the timing.
+            coordinator.genome_pub.publish(coordinator.GenomeBatch(genomes=[coordinator.genome(0, 0)]))
+            coordinator.genome_pub.publish(coordinator.GenomeBatch(revoked=[
+                coordinator.ref(1, 0), coordinator.ref(2, 0, run_id="someotherrun")]))
+            coordinator.genome_pub.publish(coordinator.GenomeBatch(genomes=[
+                coordinator.genome(1, 0), coordinator.genome(1, 1), coordinator.genome(2, 0)]))
+            assert coordinator.spin_until(lambda: len(coordinator.answers) >= 3, 30), coordinator.answers
+            # an answer to the revoked attempt would come in the same batches, before the last one
+            coordinator.spin_until(lambda: coordinator.status.rejected > 0, 5)
+            assert sorted(coordinator.answers) == [(0, 0, 0), (0, 1, 1), (0, 2, 0)]
+            assert coordinator.status.rejected == 1  # the foreign revocation, named in the log
+            assert procs.workers["w1"].poll() is None
+        log = (tmp_path / "logs" / "w1.log").read_text()
+        assert "rejected revocation of gen 0 ind 2" in log and "someotherrun" in log
+    finally:
+        coordinator.close()
