@@ -32,3 +32,17 @@ def test_sorted_mode_equals_pick_mode_of_counts(encoding, low, high, ragged):
             assert fast_rng.random() == slow_rng.random()  # the same draws were made
             ties += int((counts == counts.max(axis=1, keepdims=True)).sum(axis=1).max() > 1)
     assert ties > 0  # tie-breaking was exercised
+
+
+@pytest.mark.parametrize("n_genes", [30, 60, 90])
+def test_padded_levels_of_integer_codes_equal_the_general_path(n_genes):
+    spec = GeneSpec()
+    rng = np.random.default_rng(11)
+    lengths = rng.integers(20, 80, size=40).astype(np.int64)
+    codes = rng.integers(-100, 101, size=(int(lengths.sum()), spec.size)).astype(np.int8)
+    pop = Population(codes, lengths)
+    pool = rng.permutation(40)[:25]
+    fast = base.padded_levels(pop, pool, codes, spec, 201, n_genes)
+    general = base.padded_levels(pop, pool, codes.astype(np.float32), spec, 201, n_genes)
+    np.testing.assert_array_equal(fast, general)
+    assert (fast == 201).any() and (fast < 201).any()  # both missing and real values were compared

@@ -84,6 +84,14 @@ def padded_levels(pop: Population, pool: np.ndarray, values: np.ndarray, spec: G
     k = levels(spec, bins)
     out = np.full((pool.size, n_genes * size), k, dtype=np.int16)
     lengths = np.minimum(pop.lengths[pool], n_genes)
+    if spec.encoding == "int" and np.issubdtype(values.dtype, np.integer) and pool.size <= 1024:
+        # The engine's integer codes are whole values in range: level = value - low, one
+        # slice per parent (a few dozen), instead of a gather, a cast and a clip of every value.
+        low = np.int16(spec.low)
+        grid = out.reshape(pool.size, n_genes, size)
+        for j, (start, length) in enumerate(zip(pop.starts[pool].tolist(), lengths.tolist())):
+            np.subtract(values[start:start + length], low, out=grid[j, :length], dtype=np.int16)
+        return out
     t, owner = positions(lengths)
     rows = pop.starts[pool][owner] + t
     out.reshape(pool.size, n_genes, size)[owner, t] = quantize(values[rows], spec, bins)
