@@ -1,14 +1,19 @@
 """Evaluations/s of the whole system (coordinator + 2 workers over ROS 2) vs. bare DART.
 
 Workload: a fixed, seeded evolution (the paper's series 2 GA, seed 1, 30 generations). The
-system runs it as real processes over DDS and records it; the bound is the same
-episodes (the genomes read back from the bag, with their growth seeds) simulated
-by bare Simulator loops in 2 processes on the same 2 cores, in the same run.
-On both sides each simulating process is pinned to a core of its own.
+system runs it as real processes over DDS and records it. The bound is the bare-DART
+bound of bench/sim_throughput.py for the same episodes (the genomes read back from
+the bag, with their growth genes and lengths): per episode a state reset and a fresh
+FCL detector, per physics step the forces and World.step, in 2 processes on the same
+2 cores, in the same run. Each bound process also simulates its episodes with the
+Simulator itself, which checks that the bare loop ends every episode in the
+Simulator's state, bit for bit, and gives `ratio_simulator`: the system against
+Simulator loops, i.e. what the distribution alone costs. On both sides each
+simulating process is pinned to a core of its own.
 
     .venv/bin/python bench/distributed_throughput.py [--long]
 
-Prints `RESULT ratio=... system_evals_per_s=... bound_evals_per_s=...` last.
+Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last.
 """
 
 from __future__ import annotations
@@ -26,6 +31,7 @@ import yaml
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
+sys.path.insert(0, str(REPO / "bench"))
 
 from npc_ga.affinity import cpu_for, pin_process  # noqa: E402
 from npc_ga.config import RunConfig, load_yaml  # noqa: E402
@@ -80,52 +86,84 @@ def run_system(tmp: Path, config: dict, workers: int) -> tuple[float, int, Path]
 
 
 def _simulate(args):
+    """In one pinned process: time the bare-DART loop and the Simulator over one shard of episodes.
+
+    Returns (bare seconds, Simulator seconds, episodes whose final states differ).
+    """
     config_json, jobs, index = args
     from npc_ga.sim import Simulator
+    from sim_throughput import run_bare
 
     pin_process(cpu_for(index))  # pinned like the system's workers
 
     config = RunConfig.from_json(config_json)
     sim = Simulator(config.sim, config.genome)
-    sim.evaluate(jobs[0][0], growth_seed=jobs[0][1])  # warm-up outside the timing
+    genomes, seeds, force_rows, lengths = zip(*jobs)
+    sim.evaluate(genomes[0], growth_seed=seeds[0])  # warm-up outside the timing
+    bare_finals: list = []
+    bare = run_bare(sim, force_rows, lengths, finals=bare_finals)
     start = time.perf_counter()
-    for genome, seed in jobs:
+    sim_finals = []
+    for genome, seed in zip(genomes, seeds):
         sim.evaluate(genome, growth_seed=seed)
-    return time.perf_counter() - start
+        sim_finals.append(sim.skeleton.getPositions().copy())
+    simulated = time.perf_counter() - start
+    differ = sum(not np.array_equal(a, b) for a, b in zip(bare_finals, sim_finals))
+    return bare, simulated, differ
 
 
-def run_bound(bag: Path, processes: int) -> tuple[float, int]:
-    """Simulate the bag's episodes with bare Simulators in `processes` processes."""
+def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
+    """Simulate the bag's episodes in `processes` pinned processes.
+
+    Returns (bare-DART seconds, Simulator seconds, episodes): each the slower shard,
+    since both cores work at once.
+    """
     from npc_ga.record import BagReader
 
     reader = BagReader(bag)
     config_json = reader.run_description()["config_json"]
+    config = RunConfig.from_json(config_json)
+    spec, control_dt = config.genome, config.sim.control_dt
+    bodies = spec.bodies
     jobs = []
     for g in reader.complete_generations():
-        for genome in reader.generation(g).genomes:
-            jobs.append((np.asarray(genome["forces"]), int(genome["growth_seed"])))
+        gen = reader.generation(g)
+        answers = {e["individual"]: e for e in gen.evaluations}
+        for genome in gen.genomes:
+            forces = np.asarray(genome["forces"])
+            seed = int(genome["growth_seed"])
+            answer = answers[genome["individual"]]
+            appended = int(answer["genes_appended"])
+            rows = np.concatenate([forces, spec.growth_genes(seed, appended)]) if appended else forces
+            jobs.append((forces, seed, rows.astype(np.float64).reshape(len(rows), bodies, 3),
+                         round(answer["sim_time"] / control_dt)))
     shards = [jobs[i::processes] for i in range(processes)]
     with mp.get_context("spawn").Pool(processes) as pool:
-        times = pool.map(_simulate, [(config_json, shard, i) for i, shard in enumerate(shards)], chunksize=1)
-    # Both cores work at once; the slower shard bounds the wall time.
-    return max(times), len(jobs)
+        out = pool.map(_simulate, [(config_json, shard, i) for i, shard in enumerate(shards)], chunksize=1)
+    differ = sum(d for _, _, d in out)
+    if differ:
+        raise SystemExit(f"the bare loop does not reproduce {differ} of {len(jobs)} episodes")
+    return max(b for b, _, _ in out), max(s for _, s, _ in out), len(jobs)
 
 
-def measure(config: dict, workers: int, tmp: Path, rounds: int = 3) -> tuple[float, float, int]:
-    """Return (system evals/s, bound evals/s, generations) of one workload.
+def measure(config: dict, workers: int, tmp: Path, rounds: int = 3) -> tuple[float, float, float, int]:
+    """Return (system evals/s, bare-DART evals/s, Simulator evals/s, generations) of one workload.
 
     System and bound alternate, `rounds` times each: on a shared machine the load
     drifts (the same run varies by 5-10 % from minute to minute here), so each side
     keeps its best round (for the bound, the strictest).
     """
-    system, bound = [], []
+    system, bare, simulated = [], [], []
     for i in range(rounds):
         seconds, evals, bag = run_system(tmp / f"round{i}", config, workers)
         system.append(seconds)
-        bound_seconds, bound_evals = run_bound(bag, workers)
-        bound.append(bound_seconds)
-    print(f"  rounds: system {', '.join(f'{s:.2f}' for s in system)} s; bound {', '.join(f'{b:.2f}' for b in bound)} s")
-    return evals / min(system), bound_evals / min(bound), evals // config["ga"]["population_size"]
+        bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
+        bare.append(bare_seconds)
+        simulated.append(sim_seconds)
+    print(f"  rounds: system {', '.join(f'{s:.2f}' for s in system)} s; bare DART "
+          f"{', '.join(f'{b:.2f}' for b in bare)} s; Simulator {', '.join(f'{b:.2f}' for b in simulated)} s")
+    return (evals / min(system), bound_evals / min(bare), bound_evals / min(simulated),
+            evals // config["ga"]["population_size"])
 
 
 def main() -> None:
@@ -133,25 +171,27 @@ def main() -> None:
     parser.add_argument("--long", action="store_true",
                         help="also measure at the paper's 0.02 s physics step (cheaper episodes)")
     parser.add_argument("--workers", type=int, default=2)
-    parser.add_argument("--rounds", type=int, default=3, help="system and bound runs each, alternating (best kept)")
+    parser.add_argument("--rounds", type=int, default=2, help="system and bound runs each, alternating (best kept)")
     args = parser.parse_args()
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
         config = workload(paper_dt)
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-            system_rate, bound_rate, generations = measure(config, args.workers, Path(tmp), args.rounds)
+            system_rate, bare_rate, sim_rate, generations = measure(config, args.workers, Path(tmp), args.rounds)
         print(f"{name}: paper series 2, seed {config['seed']}, population "
               f"{config['ga']['population_size']}, {generations} generations")
-        print(f"  system: {system_rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers over ROS 2)")
-        print(f"  bound:  {bound_rate:.1f} episodes/s of bare DART in {args.workers} processes")
-        figures[paper_dt] = (system_rate, bound_rate)
-    system_rate, bound_rate = figures[False]
+        print(f"  system:    {system_rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers over ROS 2)")
+        print(f"  bound:     {bare_rate:.1f} episodes/s of bare DART in {args.workers} processes "
+              f"(checked bit for bit against the Simulator)")
+        print(f"  Simulator: {sim_rate:.1f} episodes/s in {args.workers} processes")
+        figures[paper_dt] = (system_rate, bare_rate, sim_rate)
+    system_rate, bare_rate, sim_rate = figures[False]
     extra = ""
     if True in figures:
         extra = f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
-    print(f"RESULT ratio={system_rate / bound_rate:.3f} system_evals_per_s={system_rate:.1f} "
-          f"bound_evals_per_s={bound_rate:.1f}{extra}")
+    print(f"RESULT ratio={system_rate / bare_rate:.3f} ratio_simulator={system_rate / sim_rate:.3f} "
+          f"system_evals_per_s={system_rate:.1f} bound_evals_per_s={bare_rate:.1f}{extra}")
 
 
 if __name__ == "__main__":
