@@ -96,6 +96,22 @@ def diversity(pop: Population, spec: GeneSpec, sample: int, values: np.ndarray |
         vals = vals.astype(np.float64)
         return float(vals.std(axis=0).mean() / span)
     lengths = pop.lengths[idx]
+    if np.issubdtype(genes.dtype, np.integer) and idx.size <= 1024:
+        # The engine's integer codes: exact integer sums, one slice per genome (a few
+        # hundred), instead of a gather and a float64 block padded to the longest genome.
+        longest = int(lengths.max())
+        s1 = np.zeros((longest, spec.size), np.int64)
+        s2 = np.zeros((longest, spec.size), np.int64)
+        for start, length in zip(pop.starts[idx].tolist(), lengths.tolist()):
+            g = genes[start:start + length].astype(np.int64)
+            s1[:length] += g
+            g *= g
+            s2[:length] += g
+        count = np.bincount(lengths, minlength=longest + 1)[::-1].cumsum()[::-1][1:].astype(np.float64)
+        ok = count >= 2
+        c = count[ok][:, None]
+        var = np.maximum(s2[ok] / c - (s1[ok] / c) ** 2, 0.0)
+        return float(np.sqrt(var).mean() / span)
     t, owner = positions(lengths)
     rows = pop.starts[idx][owner] + t
     vals = genes[rows].astype(np.float64)

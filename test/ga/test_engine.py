@@ -309,3 +309,18 @@ def test_deferred_diversity_equals_the_immediate_one():
     now.tell(rng.uniform(0, 10, 30))
     with pytest.raises(ValueError, match="no deferred diversity"):
         now.deferred_diversity()  # never deferred
+
+
+def test_diversity_of_ragged_integer_codes_equals_the_float_path():
+    from npc_ga.ga.population import Population
+    from npc_ga.ga.stats import diversity
+    spec = GeneSpec()
+    rng = np.random.default_rng(5)
+    lengths = rng.integers(1, 90, size=60).astype(np.int64)
+    codes = rng.integers(-100, 101, size=(int(lengths.sum()), spec.size)).astype(np.int8)
+    pop = Population(codes, lengths)
+    exact = diversity(pop, spec, 256, values=codes)
+    assert exact == diversity(pop, spec, 256, values=codes.astype(np.float32))
+    assert 0.25 < exact < 0.32  # uniform random values: about 0.29
+    same = Population(np.repeat(codes[:1], int(lengths.sum()), axis=0), lengths)
+    assert diversity(same, spec, 256, values=same.genes) == 0.0
