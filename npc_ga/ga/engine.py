@@ -204,8 +204,7 @@ class Engine:
         # would cost a sixth of a generation's time, and evaluators cast per genome anyway.
         self._code_dtype = code_dtype(spec)
         self._pop = None
-        self._codes = None
-        self._spare_genes = None  # last generation's genes: reused once no candidate views it
+        self._spare_codes = None  # last generation's genes: reused once no candidate views it
 
     def _to_codes(self, genes: np.ndarray) -> np.ndarray:
         return genes.astype(self._code_dtype, copy=False)
@@ -216,9 +215,8 @@ class Engine:
         if pop.genes.dtype != self._code_dtype:
             pop = Population(self._to_codes(pop.genes), pop.lengths)
         self._pop = pop.frozen()
-        self._codes = pop.genes
         if old_pop is not None and old_pop.genes is not pop.genes:
-            self._spare_genes = old_pop.genes
+            self._spare_codes = old_pop.genes
         self._parent_a = parent_a
         self._parent_b = parent_b
         self._ops = ops
@@ -228,7 +226,7 @@ class Engine:
 
     def _fresh_codes(self, shape) -> np.ndarray:
         """Return a writable array of the gene dtype: last generation's if nothing else holds it."""
-        buf, self._spare_genes = self._spare_genes, None
+        buf, self._spare_codes = self._spare_codes, None
         # Views (candidate genomes, population, user slices) all reference their owner array, so
         # a reference count of 2 (this local and the call's argument) means nobody can see it.
         if buf is not None and buf.shape == shape and buf.base is None and sys.getrefcount(buf) <= 2:

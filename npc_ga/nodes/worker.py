@@ -127,6 +127,12 @@ class WorkerNode(Node):
         if newest != self._newest:
             self._newest = newest
             self._revoked = set()  # they named genomes of an older generation, skipped anyway
+        self._note_revocations(revoked)
+        if genomes:
+            self._queue.append(genomes)
+
+    def _note_revocations(self, revoked) -> None:
+        """Remember the genomes the coordinator took back; refuse, and count, any that name nothing held here."""
         for ref in revoked:
             # A revocation follows its genome on the same topic: it names a genome of the
             # newest generation sent here. Anything else names nothing this worker holds.
@@ -141,8 +147,6 @@ class WorkerNode(Node):
                 continue
             self.rejected += 1
             self.get_logger().warning(f"rejected revocation of gen {ref.generation} ind {ref.individual}: {fault}")
-        if genomes:
-            self._queue.append(genomes)
 
     def _take_waiting(self) -> None:
         """Queue the batches that arrived meanwhile, to learn of a newer generation."""
