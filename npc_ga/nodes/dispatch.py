@@ -8,6 +8,8 @@ drop duplicates and stale answers) testable without a ROS graph.
 
 from __future__ import annotations
 
+import heapq
+from collections import deque
 from dataclasses import dataclass, field
 
 ACCEPTED = "accepted"
@@ -50,7 +52,8 @@ class Dispatcher:
         self.eval_deadline = eval_deadline
         self.workers: dict[str, WorkerSlot] = {}
         self.generation = -1
-        self._pending: list[int] = []
+        self._pending: deque[int] = deque()  # queued individuals, in send order
+        self._queued: set[int] = set()  # the same, for membership tests in O(1)
         self._done: set[int] = set()
         self._count = 0
         self._rank: dict[int, int] = {}
@@ -73,10 +76,12 @@ class Dispatcher:
         """
         self.generation = generation
         self._count = count
-        self._pending = list(range(count)) if order is None else [int(i) for i in order]
-        if sorted(self._pending) != list(range(count)):
+        pending = list(range(count)) if order is None else [int(i) for i in order]
+        if sorted(pending) != list(range(count)):
             raise ValueError(f"order must be a permutation of 0..{count - 1}")
-        self._rank = {individual: rank for rank, individual in enumerate(self._pending)}
+        self._pending = deque(pending)
+        self._queued = set(pending)
+        self._rank = {individual: rank for rank, individual in enumerate(pending)}
         self._done = set()
         self._attempts = {}
         self._issued = set()
@@ -132,7 +137,8 @@ class Dispatcher:
         if requeued:
             self.resent += len(requeued)
             # The generation's own order, so that the send order does not depend on timing.
-            self._pending = sorted(set(self._pending) | set(requeued), key=self._rank.__getitem__)
+            self._queued |= set(requeued)
+            self._pending = deque(sorted(self._queued, key=self._rank.__getitem__))
         return requeued
 
     def assign(self, now: float) -> list[Assignment]:
@@ -161,7 +167,8 @@ class Dispatcher:
                     break
                 if len(slot.in_flight) >= limit[slot.name]:
                     continue
-                individual = self._pending.pop(0)
+                individual = self._pending.popleft()
+                self._queued.discard(individual)
                 attempt = self._attempts.get(individual, -1) + 1
                 self._attempts[individual] = attempt
                 self._issued.add((individual, slot.name, attempt))
@@ -182,8 +189,24 @@ class Dispatcher:
         way the generation ends when the work does, not when the unluckiest queue does.
         """
         out = []
-        for thief in (s for s in live if not s.in_flight):
-            victim = max((s for s in live if s is not thief), key=lambda s: len(s.in_flight), default=None)
+        # The busiest worker gives first (the first of equals in `live` order): a heap of
+        # (-in flight, position), refreshed lazily, so that a tail costs O(W log W), not O(W^2).
+        heap = [(-len(s.in_flight), k) for k, s in enumerate(live) if len(s.in_flight) >= 2]
+        if not heap:
+            return out  # nobody holds two or more: nothing to give
+        heapq.heapify(heap)
+        for thief_at, thief in enumerate(live):
+            if thief.in_flight:
+                continue
+            victim = None
+            while heap:
+                size, k = heapq.heappop(heap)
+                if -size != len(live[k].in_flight):
+                    if len(live[k].in_flight) >= 2:
+                        heapq.heappush(heap, (-len(live[k].in_flight), k))
+                    continue
+                victim, victim_at = live[k], k
+                break
             if victim is None:
                 break
             queued = [i for i in reversed(victim.in_flight) if i not in self._stolen]
@@ -198,6 +221,9 @@ class Dispatcher:
                 self._stolen.add(individual)
                 out.append(Assignment(individual, thief.name, attempt))
             self.stolen += len(take)
+            for k, slot in ((victim_at, victim), (thief_at, thief)):
+                if len(slot.in_flight) >= 2:
+                    heapq.heappush(heap, (-len(slot.in_flight), k))
         return out
 
     def take_revocations(self) -> dict[str, list[tuple[int, int]]]:
@@ -219,10 +245,13 @@ class Dispatcher:
         slot = self.workers.get(worker)
         if slot is not None:
             slot.in_flight.pop(individual, None)
-        # The same individual may still be in flight elsewhere after a re-send.
-        for other in self.workers.values():
-            other.in_flight.pop(individual, None)
-        if individual in self._pending:
+        if self._attempts.get(individual, 0) > 0:
+            # Re-sent or moved: it may still be in flight elsewhere, or queued again.
+            # Only then, so that an answer costs the same with 2 workers or 300.
+            for other in self.workers.values():
+                other.in_flight.pop(individual, None)
+        if individual in self._queued:
+            self._queued.discard(individual)
             self._pending.remove(individual)
         return ACCEPTED
 

@@ -215,3 +215,26 @@ def test_no_stealing_while_genomes_are_queued():
         d.accept(0, individual, "a", 0)
     assert {x.worker for x in d.assign(0.0)} == {"a"}
     assert d.stolen == 0
+
+
+def test_each_idle_worker_takes_from_the_then_busiest_and_answers_cost_no_scan():
+    d = Dispatcher(8, 3.0, 60.0, batch_size=2)
+    d.start_generation(0, 14)
+    for name in ("a", "b", "c", "d"):
+        ready(d, name)
+    d.assign(0.0)  # round robin: a, b get 4 each; c, d get 3 each
+    sizes = {n: len(s.in_flight) for n, s in d.workers.items()}
+    assert sizes == {"a": 4, "b": 4, "c": 3, "d": 3}
+    for name in ("c", "d"):  # c and d finish: both idle
+        for individual, (attempt, _) in list(d.workers[name].in_flight.items()):
+            assert d.accept(0, individual, name, attempt) == ACCEPTED
+    moved = d.assign(0.0)
+    # c takes 2 of a's (the first of the busiest), then d takes 2 of b's (now the busiest)
+    assert [(x.worker, x.attempt) for x in moved] == [("c", 1), ("c", 1), ("d", 1), ("d", 1)]
+    revoked = d.take_revocations()
+    assert sorted(revoked) == ["a", "b"] and all(len(v) == 2 for v in revoked.values())
+    assert {n: len(s.in_flight) for n, s in d.workers.items()} == {"a": 2, "b": 2, "c": 2, "d": 2}
+    # a moved genome answered by its new worker leaves no copy in flight anywhere
+    first = moved[0]
+    assert d.accept(0, first.individual, "c", 1) == ACCEPTED
+    assert all(first.individual not in s.in_flight for s in d.workers.values())
