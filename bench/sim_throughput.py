@@ -3,20 +3,27 @@
 Prints episodes/s, control steps/s, simulated NPC-seconds per wall second, mean
 episode length, and the ratio of simulator to bare-loop speed (the bound), then,
 as its last line:
-    RESULT ratio=... episodes_per_s=... steps_per_s=... npc_seconds_per_s=... mean_steps=... ratio_kept_detector=...
+    RESULT ratio=... episodes_per_s=... steps_per_s=... npc_seconds_per_s=... mean_steps=...
+           ratio_kept_detector=... ratio_min=... ratio_max=...
 
 The bound computes the simulator's very episodes (checked bit for bit before the
 timing): a state reset and a fresh FCL detector per episode, the same forces
 before every World.step. ratio_kept_detector compares with the same loop keeping
 one detector, which is cheaper but steps other episodes (FCL remembers).
 
-Both sides run interleaved in rounds in this process; each side's figure is its
+Both sides run interleaved in rounds in one process; each side's figure is its
 fastest round, so a busy neighbour on the machine slows both rather than one.
+That is done in 3 fresh processes, one after the other, and the figures are their
+medians: on this shared machine one process's ratio moves by +-3 % from the next.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import statistics
+import subprocess
+import sys
 import time
 
 import dartpy as dart
@@ -79,18 +86,10 @@ def run_bare(sim: Simulator, force_rows, lengths, fresh_detector: bool = True, f
     return time.perf_counter() - start
 
 
-def main(argv=None) -> None:
-    """Run the benchmark and print its figures."""
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--long", action="store_true", help="more genomes and rounds (about 3 min)")
-    parser.add_argument("--genomes", type=int, default=None, help="genomes per round")
-    parser.add_argument("--genes", type=int, default=100, help="genes per genome (growth continues after)")
-    parser.add_argument("--rounds", type=int, default=None)
-    parser.add_argument("--seed", type=int, default=2021)
-    parser.add_argument("--physics-dt", type=float, default=None)
-    args = parser.parse_args(argv)
+def measure_one(args) -> dict:
+    """Measure in this process: check the bound, then interleaved rounds; return the figures."""
     n_genomes = args.genomes or (1500 if args.long else 300)
-    rounds = args.rounds or (7 if args.long else 5)
+    rounds = args.rounds or (7 if args.long else 4)
 
     cfg = SimConfig() if args.physics_dt is None else SimConfig(physics_dt=args.physics_dt)
     spec = GeneSpec()
@@ -110,14 +109,13 @@ def main(argv=None) -> None:
 
     # The bound must compute the simulator's very episodes: check it, bit for bit, unmeasured.
     expected = final_states(sim, genomes, seeds)
+    same = {}
     for fresh in (True, False):
         got = []
         run_bare(sim, force_rows, lengths, fresh_detector=fresh, finals=got)
-        same = sum(np.array_equal(a, b) for a, b in zip(got, expected))
-        print(f"bare loop, {'fresh' if fresh else 'kept'} detector: {same} of {n_genomes} episodes end in "
-              f"the simulator's state, bit for bit")
-        if fresh and same != n_genomes:
-            raise SystemExit("the bare loop does not reproduce the simulator's episodes")
+        same[fresh] = sum(np.array_equal(a, b) for a, b in zip(got, expected))
+    if same[True] != n_genomes:
+        raise SystemExit(f"the bare loop reproduces only {same[True]} of {n_genomes} of the simulator's episodes")
 
     sim_times, bare_times, kept_times = [], [], []
     for _ in range(rounds):
@@ -127,27 +125,66 @@ def main(argv=None) -> None:
         sim_times.append(wall)
         if [r.fitness for r in again] != [r.fitness for r in results]:
             raise SystemExit("non-deterministic: a round differs from the first pass")
-    wall, bare = min(sim_times), min(bare_times)
-
+    wall, bare, kept = min(sim_times), min(bare_times), min(kept_times)
     steps = sum(lengths)
-    npc_seconds = sum(r.sim_time for r in results)
-    ratio = bare / wall
-    print(f"config: physics_dt={cfg.physics_dt} substeps={cfg.substeps} actuation={cfg.actuation} "
-          f"max_genes={cfg.max_genes}")
-    print(f"genomes: {n_genomes} x {args.genes} genes, seed {args.seed}, {rounds} rounds (fastest kept)")
-    ends = {}
+    ends: dict = {}
     for r in results:
         ends[r.end_reason.value] = ends.get(r.end_reason.value, 0) + 1
-    print(f"endings: {ends}; mean steps survived {np.mean([r.steps for r in results]):.1f}")
-    print(f"simulator: {wall:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in sim_times)})")
-    print(f"bare DART loop: {bare:.3f} s per round (rounds: {', '.join(f'{t:.3f}' for t in bare_times)})")
-    print(f"bare DART loop: {steps / bare:.0f} control steps/s")
-    kept = min(kept_times)
-    print(f"bare loop keeping one detector (other episodes, for comparison): {kept:.3f} s, "
-          f"ratio {kept / wall:.3f}")
-    print(f"RESULT ratio={ratio:.3f} episodes_per_s={n_genomes / wall:.1f} steps_per_s={steps / wall:.0f} "
-          f"npc_seconds_per_s={npc_seconds / wall:.1f} mean_steps={steps / n_genomes:.1f} "
-          f"ratio_kept_detector={kept / wall:.3f}")
+    return {
+        "ratio": bare / wall, "episodes_per_s": n_genomes / wall, "steps_per_s": steps / wall,
+        "npc_seconds_per_s": sum(r.sim_time for r in results) / wall, "mean_steps": steps / n_genomes,
+        "ratio_kept_detector": kept / wall, "bare_steps_per_s": steps / bare,
+        "same_fresh": same[True], "same_kept": same[False], "genomes": n_genomes, "rounds": rounds,
+        "sim_s": wall, "bare_s": bare, "ends": ends,
+        "mean_survived": float(np.mean([r.steps for r in results])),
+        "config": f"physics_dt={cfg.physics_dt} substeps={cfg.substeps} actuation={cfg.actuation} "
+                  f"max_genes={cfg.max_genes}",
+    }
+
+
+def main(argv=None) -> None:
+    """Measure in `--processes` fresh processes, one after the other, and print the median figures."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--long", action="store_true", help="more genomes, rounds and processes (about 4 min)")
+    parser.add_argument("--genomes", type=int, default=None, help="genomes per round")
+    parser.add_argument("--genes", type=int, default=100, help="genes per genome (growth continues after)")
+    parser.add_argument("--rounds", type=int, default=None, help="interleaved rounds per process (fastest kept)")
+    parser.add_argument("--processes", type=int, default=None,
+                        help="fresh processes to measure in (the median is reported; default 3, --long 5)")
+    parser.add_argument("--seed", type=int, default=2021)
+    parser.add_argument("--physics-dt", type=float, default=None)
+    parser.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # measure here, print JSON
+    args = parser.parse_args(argv)
+    if args.one:
+        print(json.dumps(measure_one(args)))
+        return
+    processes = args.processes or (5 if args.long else 3)
+    child = [sys.executable, __file__, "--one"] + (argv if argv is not None else sys.argv[1:])
+    runs = []
+    for i in range(processes):
+        out = subprocess.run(child, capture_output=True, text=True)
+        if out.returncode != 0:
+            raise SystemExit(f"measuring process {i + 1} failed:\n{out.stdout}{out.stderr}")
+        run = json.loads(out.stdout.strip().splitlines()[-1])
+        runs.append(run)
+        print(f"process {i + 1}: ratio {run['ratio']:.3f} ({run['episodes_per_s']:.1f} episodes/s; "
+              f"simulator {run['sim_s']:.3f} s, bare loop {run['bare_s']:.3f} s per round, fastest of "
+              f"{run['rounds']}); bit for bit: {run['same_fresh']} of {run['genomes']} episodes with a fresh "
+              f"detector, {run['same_kept']} keeping one", flush=True)
+    first = runs[0]
+    med = {k: statistics.median(r[k] for r in runs) for k in
+           ("ratio", "episodes_per_s", "steps_per_s", "npc_seconds_per_s", "ratio_kept_detector", "bare_steps_per_s")}
+    print(f"config: {first['config']}")
+    print(f"genomes: {first['genomes']} x {args.genes} genes, seed {args.seed}; endings {first['ends']}; "
+          f"mean steps survived {first['mean_survived']:.1f}")
+    print(f"bare DART loop: {med['bare_steps_per_s']:.0f} control steps/s (median of {processes} processes)")
+    print(f"ratio over {processes} processes: median {med['ratio']:.3f}, "
+          f"{min(r['ratio'] for r in runs):.3f}-{max(r['ratio'] for r in runs):.3f}; keeping one detector "
+          f"(other episodes, for comparison): median {med['ratio_kept_detector']:.3f}")
+    print(f"RESULT ratio={med['ratio']:.3f} episodes_per_s={med['episodes_per_s']:.1f} "
+          f"steps_per_s={med['steps_per_s']:.0f} npc_seconds_per_s={med['npc_seconds_per_s']:.1f} "
+          f"mean_steps={first['mean_steps']:.1f} ratio_kept_detector={med['ratio_kept_detector']:.3f} "
+          f"ratio_min={min(r['ratio'] for r in runs):.3f} ratio_max={max(r['ratio'] for r in runs):.3f}")
 
 
 if __name__ == "__main__":
