@@ -11,6 +11,7 @@ from npc_ga_msgs.msg import (EvaluationBatch, GenerationSummary, Genome,
                              RunDescription, WorkerStatus)
 from rclpy.node import Node
 
+from npc_ga.nodes.executor import make_executor
 from npc_ga.nodes.qos import (BEST_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
                               TOPIC_BEST, TOPIC_EVALUATION_BATCHES,
                               TOPIC_GENERATIONS, TOPIC_RUN, TOPIC_WORKERS)
@@ -108,10 +109,16 @@ def echo(topic: str, count: int, timeout: float, out=sys.stdout) -> int:
 
     node.create_subscription(msg_type, topic, on_msg, qos)
     deadline = time.monotonic() + timeout if timeout > 0 else math.inf
+    # The nodes' executor, as `npc-ga evolve` spins: echo runs until Ctrl-C, and
+    # rclpy's Python executor hit by it halfway through building a Task prints an
+    # ignored-exception traceback at exit.
+    executor = make_executor(node.context)
+    executor.add_node(node)
     try:
         while (count == 0 or len(seen) < count) and time.monotonic() < deadline:
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
     finally:
+        executor.remove_node(node)
         node.destroy_node()
     return len(seen)
 
@@ -124,14 +131,17 @@ def graph(wait: float = 2.0) -> tuple[list, list]:
         return sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
                       if name != "npc_ga_graph")
 
+    executor = make_executor(node.context)
+    executor.add_node(node)
     try:
         start = time.monotonic()
         # Node names arrive by their own discovery messages, sometimes seconds after
         # the topics: an empty graph gets up to twice the wait again.
         while time.monotonic() - start < wait or (not others() and time.monotonic() - start < 3 * wait):
-            rclpy.spin_once(node, timeout_sec=0.1)
+            executor.spin_once(timeout_sec=0.1)
         nodes = others()
         topics = sorted((name, ",".join(types)) for name, types in node.get_topic_names_and_types())
     finally:
+        executor.remove_node(node)
         node.destroy_node()
     return nodes, topics

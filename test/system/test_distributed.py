@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -281,17 +282,29 @@ def test_live_run_can_be_inspected_without_ros2cli(tmp_path):
                 break
         summary = cli("echo", "/npc_ga/generations", "--count", "1", "--timeout", "30")
         heartbeat = cli("echo", "/npc_ga/workers", "--count", "1", "--timeout", "30")
+        # Until Ctrl-C: what it printed stands, and it stops without a traceback.
+        endless = subprocess.Popen([sys.executable, "-m", "npc_ga.cli", "echo", "/npc_ga/workers",
+                                    "--count", "0", "--timeout", "0", "--domain-id", str(domain)],
+                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        try:
+            first = endless.stdout.readline()  # blocks until the first heartbeat is printed
+            endless.send_signal(signal.SIGINT)
+            rest, endless_err = endless.communicate(timeout=30)
+        finally:
+            if endless.poll() is None:
+                endless.kill()
         assert procs.coordinator.poll() is None, "the run ended before it was inspected"
     assert "/npc_ga/generations [npc_ga_msgs/msg/GenerationSummary]" in topics.stdout
     assert "/npc_ga/worker/w1/genomes [npc_ga_msgs/msg/GenomeBatch]" in topics.stdout
     assert "/npc_ga_coordinator" in nodes.stdout
     assert summary.returncode == 0 and "best_fitness: " in summary.stdout
     assert heartbeat.returncode == 0 and "name: w1" in heartbeat.stdout
+    assert "name: w1" in first + rest and endless.returncode == 130
+    assert "Traceback" not in endless_err and "Exception ignored" not in endless_err, endless_err
 
 
 def test_ctrl_c_stops_the_whole_run_cleanly(tmp_path):
     import re
-    import signal
 
     config = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 500}}
     path = write_config(tmp_path / "long.yaml", config)
