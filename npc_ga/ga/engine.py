@@ -119,7 +119,6 @@ class Engine:
                                       or not wall_time >= 0):
             raise ConfigError("tell.wall_time", wall_time, "a number of seconds >= 0 or None")
         pop = self._grow(genes_appended, n)
-        codes = pop.genes
         best, mean, median, worst, best_index = fitness_summary(fit)
         improved = best_index >= 0 and not (best <= self.best_fitness)  # NaN best_fitness: first finite wins
         if improved:
@@ -134,14 +133,13 @@ class Engine:
         self.evaluations += n
         order = rank(fit)
         pool = sel_pool(fit, self.config.n_best, self.config.n_random, keys.keyed(self.seed, self.generation + 1, keys.SELECT))
-        child = self._breed(pop, codes, fit, order, pool)
+        child = self._breed(pop, fit, order, pool)
         parents, operators = self._lineage_lists(*child[1:4])
         lineage = tuple(zip(parents, operators))
         lengths = pop.lengths
         stats = GenerationStats(
             generation=self.generation, best=best, mean=mean, median=median, worst=worst, best_index=best_index,
-            diversity=math.nan if defer_diversity else diversity(pop, self.spec, self.config.diversity_sample,
-                                                                  values=codes),
+            diversity=math.nan if defer_diversity else diversity(pop, self.spec, self.config.diversity_sample),
             genes_min=int(lengths.min()), genes_mean=float(lengths.mean()), genes_max=int(lengths.max()),
             evaluations=self.evaluations, lineage=lineage, failed=int(np.isnan(fit).sum()),
             best_ever=self.best_fitness, selected=tuple(pool.tolist()))
@@ -150,7 +148,7 @@ class Engine:
         self._set_population(*child, lineage=(parents, operators))
         self.last_stats = stats
         if defer_diversity:
-            self._deferred = (pop, codes)
+            self._deferred = pop
         return stats
 
     def deferred_diversity(self) -> float:
@@ -164,9 +162,8 @@ class Engine:
         """
         if self._deferred is None:
             raise ValueError("no deferred diversity: call tell(..., defer_diversity=True) first, once per tell")
-        pop, codes = self._deferred
-        self._deferred = None
-        value = diversity(pop, self.spec, self.config.diversity_sample, values=codes)
+        pop, self._deferred = self._deferred, None
+        value = diversity(pop, self.spec, self.config.diversity_sample)
         self.last_stats = dataclasses.replace(self.last_stats, diversity=value)
         return value
 
@@ -190,7 +187,7 @@ class Engine:
     # ----- internals ------------------------------------------------------------------------
 
     def _configure(self, config: GAConfig, spec: GeneSpec, seed: int):
-        self._deferred = None  # (population, codes) of a tell whose diversity is still to be computed
+        self._deferred = None  # the population of a tell whose diversity is still to be computed
         self.config = config
         self.spec = spec
         self.seed = seed
@@ -309,7 +306,7 @@ class Engine:
                  for i, (g, k) in enumerate(zip(genomes, counts.tolist()))]
         return Population.from_genomes(grown, self.spec.size, self._code_dtype).frozen()
 
-    def _breed(self, pop: Population, codes: np.ndarray, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
+    def _breed(self, pop: Population, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
         cfg, spec, g = self.config, self.spec, self.generation + 1
         n = cfg.population_size
         n_elite = cfg.elitism
@@ -324,17 +321,16 @@ class Engine:
         if with_base:
             if cross.any():
                 mode, n_base = base_levels(pop, pool, spec, keys.keyed(self.seed, g, keys.BASE),
-                                           length=cx_kw["length"], bins=cx_kw["bins"], codes=codes)
+                                           length=cx_kw["length"], bins=cx_kw["bins"])
                 base = self._levels_to_codes(mode, cx_kw["bins"]).reshape(n_base, spec.size)
             else:
-                base = self._genome_codes(pop, codes, int(pool[0]))  # unused: no pair crosses
+                base = pop.genome(int(pool[0]))  # unused: no pair crosses
             partner = Population(base, np.array([base.shape[0]], np.int64))
-            partner_codes = base
             ib = np.zeros(n_kids, np.int64)
             plan_kw = {"cut": cx_kw["cut"], "indpb": cx_kw["indpb"]}
             segments = SEGMENTS.get(cx_kw["cut"])
         else:
-            partner, partner_codes = pop, codes
+            partner = pop
             ib = pool[draw(fit[pool], n_kids, parents_rng, **sel_kw)]
             plan_kw = cx_kw
             segments = SEGMENTS.get(self._cx.name)
@@ -348,12 +344,11 @@ class Engine:
         if segments is not None and length is not None and partner.uniform_length == length:
             # Equal lengths and a one-segment plan: copy whole parents, then patch the segments.
             lengths, can, lo, hi, b_inside = segments(len_a, len_b, all_cross, plan_rng)
-            child = self._splice_segments(codes, partner_codes, all_a, all_b, can, lo, hi, b_inside, length)
+            child = self._splice_segments(pop.genes, partner.genes, all_a, all_b, can, lo, hi, b_inside, length)
             first = n_elite * length
         else:
             lengths, from_b = self._cx.func(len_a, len_b, all_cross, plan_rng, **plan_kw)
-            child = splice(Population(codes, pop.lengths), all_a, Population(partner_codes, partner.lengths),
-                           all_b, lengths, from_b).genes
+            child = splice(pop, all_a, partner, all_b, lengths, from_b).genes
             first = int(lengths[:n_elite].sum())
         tail = child[first:]
         self._mut.func(tail, cfg.mutation.rate, keys.keyed(self.seed, g, keys.MUTATE), spec,
@@ -366,10 +361,6 @@ class Engine:
         ops[n_elite:][cross] = CROSSED
         lengths = np.asarray(lengths, dtype=np.int64)
         return Population(child, lengths), all_a.astype(np.int64), parent_b, ops
-
-    def _genome_codes(self, pop: Population, codes: np.ndarray, i: int) -> np.ndarray:
-        start = int(pop.starts[i])
-        return codes[start:start + int(pop.lengths[i])]
 
     def _levels_to_codes(self, mode: np.ndarray, bins: int) -> np.ndarray:
         spec = self.spec

@@ -59,7 +59,7 @@ def fitness_summary(fitness: np.ndarray) -> tuple[float, float, float, float, in
     return float(vals.max()), float(vals.mean()), float(np.median(vals)), float(vals.min()), best_index
 
 
-def diversity(pop: Population, spec: GeneSpec, sample: int, values: np.ndarray | None = None) -> float:
+def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
     """Return the mean per-value standard deviation across genomes, as a fraction of the value range.
 
     Values are aligned by time step; a position counts when at least two genomes
@@ -70,8 +70,6 @@ def diversity(pop: Population, spec: GeneSpec, sample: int, values: np.ndarray |
         pop: the population.
         spec: value range.
         sample: most individuals to look at.
-        values: optional array of the same values as pop.genes in another dtype (the
-            engine's compact integer copy), read instead of pop.genes.
 
     Returns:
         0 for identical genomes; about 0.29 for uniform random ones.
@@ -81,7 +79,7 @@ def diversity(pop: Population, spec: GeneSpec, sample: int, values: np.ndarray |
     if idx.size < 2:
         return 0.0
     span = spec.high - spec.low
-    genes = pop.genes if values is None else values
+    genes = pop.genes  # float32 genes, or the engine's int8/int16 codes
     uniform = pop.uniform_length
     if uniform is not None:
         vals = genes.reshape(n, -1)[idx]

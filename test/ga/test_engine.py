@@ -319,8 +319,8 @@ def test_diversity_of_ragged_integer_codes_equals_the_float_path():
     lengths = rng.integers(1, 90, size=60).astype(np.int64)
     codes = rng.integers(-100, 101, size=(int(lengths.sum()), spec.size)).astype(np.int8)
     pop = Population(codes, lengths)
-    exact = diversity(pop, spec, 256, values=codes)
-    assert exact == diversity(pop, spec, 256, values=codes.astype(np.float32))
+    exact = diversity(pop, spec, 256)
+    assert exact == diversity(Population(codes.astype(np.float32), lengths), spec, 256)
     assert 0.25 < exact < 0.32  # uniform random values: about 0.29
     same = Population(np.repeat(codes[:1], int(lengths.sum()), axis=0), lengths)
-    assert diversity(same, spec, 256, values=same.genes) == 0.0
+    assert diversity(same, spec, 256) == 0.0

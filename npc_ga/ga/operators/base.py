@@ -213,7 +213,7 @@ def _count_bytes(picked: np.ndarray, n_cols: int, k: int, low: int) -> np.ndarra
 
 
 def base_chromosome(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator,
-                    length: str = "max", bins: int = 201, *, codes: np.ndarray | None = None) -> np.ndarray:
+                    length: str = "max", bins: int = 201) -> np.ndarray:
     """Return the per-position mode of the pool's genomes, aligned from their first gene.
 
     Position (t, j) counts only the parents that have a gene t. Ties between
@@ -228,23 +228,21 @@ def base_chromosome(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.r
         rng: the generator for tie-breaking.
         length: 'max', 'median', 'min' or 'best' (the best parent's length).
         bins: float-encoding levels.
-        codes: optional array of the same values as pop.genes in another dtype (the
-            engine's compact integer copy); counted instead of pop.genes when given.
 
     Returns:
         (length, spec.size) float32 genome.
     """
-    mode, n_genes = base_levels(pop, pool, spec, rng, length, bins, codes=codes)
+    mode, n_genes = base_levels(pop, pool, spec, rng, length, bins)
     return dequantize(mode, spec, bins).reshape(n_genes, spec.size)
 
 
 def base_levels(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator,
-                length: str = "max", bins: int = 201, *, codes: np.ndarray | None = None) -> tuple[np.ndarray, int]:
+                length: str = "max", bins: int = 201) -> tuple[np.ndarray, int]:
     """Return (mode levels, n_genes): the base chromosome as level numbers (see base_chromosome)."""
     pool = np.asarray(pool, dtype=np.int64)
     size = spec.size
     k = levels(spec, bins)
-    values = pop.genes if codes is None else codes
+    values = pop.genes  # float32 genes, or the engine's int8/int16 codes
     n_genes = base_length(pop.lengths[pool], length)
     cols = n_genes * size
     uniform = pop.uniform_length
