@@ -30,7 +30,7 @@ def rebuild_engine(bag_path, config: RunConfig):
     description = reader.run_description()
     recorded = RunConfig.from_json(description["config_json"])
     if recorded.to_dict() | {"coordinator": {}} != config.to_dict() | {"coordinator": {}}:
-        raise BagError(f"{bag_path}: the run recorded there has another config or seed than the one given")
+        raise BagError(bag_path, "the run recorded there has another config or seed than the one given")
     initial = None
     if config.coordinator.initial_genome:
         from npc_ga.record.genome_file import load_genome
@@ -40,20 +40,20 @@ def rebuild_engine(bag_path, config: RunConfig):
     summaries = reader.summaries()
     complete = reader.complete_generations()
     if not complete:
-        raise BagError(f"{bag_path}: holds no complete generation to resume from")
+        raise BagError(bag_path, "holds no complete generation to resume from")
     elapsed = 0.0
     by_generation = {s["generation"]: s for s in summaries}
     for generation in complete:
         if generation != engine.generation:
-            raise BagError(f"{bag_path}: generation {engine.generation} is missing (found {generation})")
+            raise BagError(bag_path, f"generation {engine.generation} is missing (found {generation})")
         record = reader.generation(generation)
         candidates = engine.ask()
         if len(record.genomes) != len(candidates) or len(record.evaluations) != len(candidates):
-            raise BagError(f"{bag_path}: generation {generation} has {len(record.genomes)} genomes and "
+            raise BagError(bag_path, f"generation {generation} has {len(record.genomes)} genomes and "
                            f"{len(record.evaluations)} evaluations, expected {len(candidates)}")
         for cand, genome in zip(candidates, record.genomes):
             if not np.array_equal(cand.genome, genome["forces"]):
-                raise BagError(f"{bag_path}: generation {generation} individual {cand.index} differs from "
+                raise BagError(bag_path, f"generation {generation} individual {cand.index} differs from "
                                "what this engine regenerates (another npc_ga version?)")
         fitness = np.array([e["fitness"] for e in record.evaluations], dtype=np.float64)
         appended = [int(e["genes_appended"]) for e in record.evaluations]
