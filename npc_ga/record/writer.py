@@ -55,7 +55,6 @@ class BagWriter:
         self.storage = storage
         self.compression = compression
         self.fsync = fsync
-        self.generations_ended = 0
         self.last_commit_s = 0.0  # duration of the last end_generation
         self._counts = {name: 0 for name in TOPICS}
         self._committed_counts = dict(self._counts)
@@ -110,7 +109,6 @@ class BagWriter:
             raise BagError(self.path, "end_generation() after close()")
         t0 = time.perf_counter()
         self._commit()
-        self.generations_ended += 1
         self.last_commit_s = time.perf_counter() - t0
 
     def _commit(self) -> None:
@@ -151,7 +149,8 @@ class BagWriter:
             end=self._committed_span[1],
             compression_mode=mode,
             compression_format="zstd" if mode else "",
-            custom={"generations": self.generations_ended, **custom},
+            # the complete generations, as readers and repair count them: one summary each
+            custom={"generations": self._committed_counts[TOPIC_GENERATIONS], **custom},
         )
         metadata.write(self.path, info, fsync=self.fsync)
 

@@ -108,3 +108,26 @@ def test_rosbags_cdr_equals_rclpy_serialization():
         assert len(differ) <= 3 * len(store.fielddefs[TYPES[topic]][1])
         if topic == TOPIC_GENOMES:
             np.testing.assert_array_equal(np.asarray(msg.forces, np.float32), f["forces"].ravel())
+
+
+def test_custom_data_counts_the_generation_summaries(tmp_path, storage):
+    """The run description is committed on its own, as the coordinator does; it is no generation."""
+    import yaml
+
+    from npc_ga.record import repair_bag
+
+    path = tmp_path / "bag"
+
+    def recorded():
+        return int(yaml.safe_load((path / "metadata.yaml").read_text())
+                   ["rosbag2_bagfile_information"]["custom_data"]["generations"])
+
+    with BagWriter(path, storage=storage) as w:
+        w.write(TOPIC_RUN, encode(run_description(), TYPES[TOPIC_RUN]), 1)
+        w.end_generation()
+        assert recorded() == 0
+        write_run(w, 3, start=1)
+        assert recorded() == 3
+    assert recorded() == 3
+    repair_bag(path)
+    assert recorded() == 3
