@@ -9,7 +9,7 @@
       encoding: int          # (ours) whole-number forces, so "the most frequent value" is defined
       low: -100.0            # [NPC behaviour model] "a random force in [-100, 100]" for each of x, y, z
       high: 100.0
-      bodies: 12             # 12 rigid bodies (the paper's Fig. 2 model; SUMMARY.md); one gene =
+      bodies: 12             # 12 rigid bodies (the paper's Fig. 2 model; docs/paper.md); one gene =
                              # the forces of all bodies at one time step, 12 x 3 values
     sim:
       actuation: joint_torque    # (ours) torques at the joints instead of the paper's forces on

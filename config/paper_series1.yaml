@@ -9,7 +9,7 @@
 #   Vynogradov V.V., Shumova L.O., Biloborodova T.O., "Behavior model of an
 #   intelligent agent based on a genetic algorithm", Herald of NTU "KhPI",
 #   Informatics and Modeling, 2021, No. 2 (6), pp. 70-88 (Ukrainian;
-#   summary in /work/shared/paper/SUMMARY.md). Sections are named as in the paper:
+#   summary: docs/paper.md). Sections are named as in the paper:
 #   [NPC behaviour model] "Модель поведінки NPC"
 #   [NPC parameters]      "Експеримент. Параметри моделі NPC"
 #   [GA parameters]       "Параметри роботи генетичного алгоритму"
@@ -24,7 +24,7 @@
       encoding: int          # (ours) whole-number forces, so "the most frequent value" is defined
       low: -100.0            # [NPC behaviour model] "a random force in [-100, 100]" for each of x, y, z
       high: 100.0
-      bodies: 12             # 12 rigid bodies (the paper's Fig. 2 model; SUMMARY.md); one gene =
+      bodies: 12             # 12 rigid bodies (the paper's Fig. 2 model; docs/paper.md); one gene =
                              # the forces of all bodies at one time step, 12 x 3 values
     sim:
       actuation: external_force  # [NPC behaviour model] forces on every rigid body along x, y, z
