@@ -1,4 +1,4 @@
-"""`npc-ga`: one command over the whole tool (evolve, inspect, report, export, replay)."""
+"""`npc-ga`: one command over the whole tool: evolve, inspect a live run, report, export, replay and watch."""
 
 from __future__ import annotations
 
@@ -8,71 +8,80 @@ import sys
 import tempfile
 from pathlib import Path
 
+from npc_ga.argtypes import domain_id, positive_int
 from npc_ga.errors import ConfigError
 
 
-def positive_int(text: str) -> int:
-    """Parse a positive integer for argparse, refusing anything else by name."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: value must be a positive integer") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"{text!r}: value must be a positive integer")
-    return value
-
-
-def domain_id(text: str) -> int:
-    """Parse a ROS domain id (0..232)."""
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r}: domain id must be an integer in [0, 232]") from None
-    if not 0 <= value <= 232:
-        raise argparse.ArgumentTypeError(f"{text!r}: domain id must be an integer in [0, 232]")
-    return value
-
-
 # -- evolve -----------------------------------------------------------------
-def cmd_evolve(args) -> int:
-    """Start a coordinator and N workers, show progress, stop them all at the end."""
+def _evolve_config(args):
+    """Return (config, parameter file or None, coordinator overrides) of `npc-ga evolve`'s arguments.
+
+    Raises:
+        ConfigError, BagError: a bad config, or a bag that cannot be resumed.
+    """
     from npc_ga.config import RunConfig, load_yaml
-    from npc_ga.affinity import cpu_for
-    from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env
 
     overrides = {}
     if args.resume:
         # The coordinator takes the run's config from the bag itself.
-        from npc_ga.record import BagReader
+        from npc_ga.record import BagError, BagReader
 
-        reader = BagReader(args.resume)
-        config = RunConfig.from_json(reader.run_description()["config_json"])
+        with BagReader(args.resume) as reader:
+            config = RunConfig.from_json(reader.run_description()["config_json"])
+            summaries = reader.summaries()
+        if summaries and summaries[-1]["stop_reason"]:
+            last = summaries[-1]
+            raise BagError(args.resume, f"run {last['run_id']} already stopped ({last['stop_reason']}) at "
+                                        f"generation {last['generation']}: nothing to resume")
         if args.config or args.seed is not None or args.initial_genome:
             print("npc-ga evolve: --config, --seed and --initial-genome are ignored with --resume "
                   "(the bag holds the run's config)", file=sys.stderr)
             args.seed = args.initial_genome = None
-        params_file = None
         overrides["coordinator.resume_bag"] = str(args.resume)
+        # A resumed run records to a bag of its own, never to the recorded run's.
+        config = RunConfig.from_dict({**config.to_dict(), "coordinator": {
+            **config.to_dict()["coordinator"], "bag_path": ""}})
+        params_file = None
     else:
         if not args.config:
-            print("npc-ga evolve: give --config FILE (or --resume BAG)", file=sys.stderr)
-            return 2
+            raise ConfigError("--config", None, "a run config file (or --resume BAG)")
         config = load_yaml(args.config)
         params_file = args.config
     if args.seed is not None:
         overrides["seed"] = args.seed
         config = RunConfig.from_dict({**config.to_dict(), "seed": args.seed})
-    if args.bag:
-        overrides["coordinator.bag_path"] = str(args.bag)
     if args.no_record:
         overrides["coordinator.record"] = False
     if args.initial_genome:
         overrides["coordinator.initial_genome"] = str(args.initial_genome)
+    return config, params_file, overrides
+
+
+def cmd_evolve(args) -> int:
+    """Start a coordinator and N workers, show progress, stop them all at the end."""
+    import uuid
+
+    from npc_ga.affinity import cpu_for
+    from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env
+
+    config, params_file, overrides = _evolve_config(args)
+    # The run id and its bag are chosen here, so that this process knows where the
+    # run is recorded without asking the coordinator.
+    run_id = uuid.uuid4().hex[:12]
+    overrides["run_id"] = run_id
+    bag = None
+    if config.coordinator.record and not args.no_record:
+        coord = config.coordinator
+        bag = Path(args.bag or coord.bag_path or os.path.join(coord.bag_dir, run_id))
+        if bag.exists():
+            print(f"npc-ga evolve: {bag} exists (a bag is never overwritten)", file=sys.stderr)
+            return 2
+        overrides["coordinator.bag_path"] = str(bag)
     domain = args.domain_id if args.domain_id is not None else pick_domain_id()
     env = ros_env(domain, localhost_only=not args.network)
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="npc_ga_logs_"))
     total = config.ga.max_generations or 0
-    print(f"npc-ga: ROS_DOMAIN_ID={domain} ({'network' if args.network else 'this machine only'}), "
+    print(f"npc-ga: run {run_id}, ROS_DOMAIN_ID={domain} ({'network' if args.network else 'this machine only'}), "
           f"logs in {log_dir}", file=sys.stderr)
 
     # This process's own node (the progress bar) joins the run's domain as well.
@@ -97,12 +106,15 @@ def cmd_evolve(args) -> int:
         for i in range(args.workers):
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None)
         shown = 0
+        run_best = None
         while procs.coordinator.poll() is None:
             executor.spin_once(timeout_sec=0.2)
+            for summary in node.summaries[shown:]:
+                run_best = summary.best_fitness if run_best is None else max(run_best, summary.best_fitness)
             if len(node.summaries) > shown and not args.quiet:
-                shown = len(node.summaries)
-                line = progress_line(node.summaries[-1], total, node.workers_alive())
+                line = progress_line(node.summaries[-1], total, node.workers_alive(), run_best)
                 print("\r" + line, end="", file=sys.stderr, flush=True)
+            shown = len(node.summaries)
         # Summaries still in flight when the coordinator exits.
         for _ in range(5):
             executor.spin_once(timeout_sec=0.1)
@@ -114,12 +126,11 @@ def cmd_evolve(args) -> int:
             print(_tail(log_dir / "coordinator.log"), file=sys.stderr)
         elif node.summaries:
             last = node.summaries[-1]
+            best = max(node.summaries, key=lambda s: s.best_fitness)
             print(f"done: {last.stop_reason or 'stopped'} after generation {last.generation}, "
-                  f"best fitness {max(s.best_fitness for s in node.summaries):.3f}")
-        coord_log = (log_dir / "coordinator.log").read_text(errors="replace")
-        for line in coord_log.splitlines():
-            if "recording to" in line:
-                print("bag: " + line.split("recording to", 1)[1].strip())
+                  f"best fitness {best.best_fitness:.3f} (generation {best.generation})")
+        if bag is not None and bag.exists():
+            print(f"bag: {bag}")
     except (KeyboardInterrupt, ExternalShutdownException):
         # rclpy turns Ctrl-C into a shutdown of this process's context.
         print("\nnpc-ga evolve: interrupted, stopping the run", file=sys.stderr)
@@ -214,13 +225,11 @@ def cmd_export(args) -> int:
     from npc_ga.record import BagReader
     from npc_ga.record.genome_file import export_genome
 
-    reader = BagReader(args.bag)
-    if not args.best and (args.generation is None or args.individual is None):
-        print("npc-ga export: give --best, or both --generation and --individual", file=sys.stderr)
-        return 2
-    export_genome(reader, args.output, generation=args.generation, individual=args.individual,
-                  best=args.best)
-    print(f"genome written to {args.output}")
+    with BagReader(args.bag) as reader:
+        doc = export_genome(reader, args.output, generation=args.generation, individual=args.individual,
+                            best=args.best)
+    print(f"genome written to {args.output}: generation {doc['generation']} individual {doc['individual']}, "
+          f"fitness {doc['fitness']}, {doc['gene_count']} genes")
     return 0
 
 
@@ -232,80 +241,113 @@ def cmd_repair(args) -> int:
     return 0
 
 
+def _say_where(command: str, topics) -> None:
+    """Tell the user which domain and topics a publishing command uses (RViz and ros2 topic need both)."""
+    domain = os.environ.get("ROS_DOMAIN_ID", "0")
+    reach = "this machine only" if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST" else "network"
+    print(f"npc-ga {command}: publishing {', '.join(topics)} on ROS_DOMAIN_ID={domain} ({reach})",
+          file=sys.stderr)
+
+
 def cmd_replay(args) -> int:
     """Republish a bag's topics (see `npc_ga.nodes.replay`, which starts rclpy itself)."""
     _set_domain(args)
     from npc_ga.nodes.replay import run_replay
+    from npc_ga.record.topics import TOPICS
 
+    _say_where("replay", args.topics or list(TOPICS))
     return run_replay(args) or 0
+
+
+def cmd_play(args) -> int:
+    """Publish an individual's walk for RViz (see `npc_ga.nodes.play`)."""
+    _set_domain(args)
+    from npc_ga.nodes.play import TOPIC_JOINTS, TOPIC_MARKERS, TOPIC_TF, run_play
+
+    _say_where("play", [TOPIC_JOINTS, TOPIC_TF, TOPIC_MARKERS])
+    return run_play(args) or 0
+
+
+def _command(sub, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:
+    """Add subcommand `name`: `summary` in the list of commands, summary and details in its own --help."""
+    return sub.add_parser(name, help=summary, description=summary[0].upper() + summary[1:] + "." +
+                          (f" {details}" if details else ""))
 
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the parser of every subcommand."""
     parser = argparse.ArgumentParser(prog="npc-ga", description=__doc__)
-    sub = parser.add_subparsers(dest="command", required=True)
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    ev = sub.add_parser("evolve", help="run an evolution: a coordinator and N workers")
-    ev.add_argument("--config", help="run config (a ROS 2 parameter YAML, e.g. config/demo.yaml)")
-    ev.add_argument("--workers", type=positive_int, default=2, help="worker processes on this machine")
+    ev = _command(sub, "evolve", "run an evolution: a coordinator and N workers as ROS 2 processes",
+                  "Shows a progress bar, records every generation to a bag and stops every node it "
+                  "started at the end, on Ctrl-C or when it is killed.")
+    ev.add_argument("--config", metavar="FILE", help="run config (a ROS 2 parameter YAML, e.g. config/demo.yaml)")
+    ev.add_argument("--workers", type=positive_int, default=2, help="worker processes on this machine (default 2)")
     ev.add_argument("--pin-workers", action="store_true",
                     help="pin worker i to the i-th CPU this process may use (in turn)")
     ev.add_argument("--seed", type=int, help="override the config's seed")
-    ev.add_argument("--resume", metavar="BAG", help="continue the run recorded in BAG")
-    ev.add_argument("--bag", metavar="PATH", help="where to write the bag (default runs/<run id>)")
+    ev.add_argument("--resume", metavar="BAG", help="continue the run recorded in BAG (its config is used)")
+    ev.add_argument("--bag", metavar="PATH", help="where to write the bag (default: <coordinator.bag_dir>/<run id>)")
     ev.add_argument("--no-record", action="store_true", help="do not write a bag")
-    ev.add_argument("--initial-genome", metavar="FILE", help="seed the population from an exported genome")
+    ev.add_argument("--initial-genome", metavar="FILE", help="seed the population from a genome file (npc-ga export)")
     ev.add_argument("--network", action="store_true",
                     help="let workers on other machines join (discovery beyond localhost)")
     ev.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID of the run (default: random)")
-    ev.add_argument("--log-dir", help="where the nodes' logs go (default: a temporary folder)")
+    ev.add_argument("--log-dir", metavar="DIR", help="where the nodes' logs go (default: a temporary folder)")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evolve)
 
-    for name, helptext in (("nodes", "list the nodes of a live run"), ("topics", "list its topics")):
-        p = sub.add_parser(name, help=helptext)
+    for name, summary in (("nodes", "list the nodes of a live run"), ("topics", "list the topics of a live run")):
+        p = _command(sub, name, summary, "Give the run's --domain-id (npc-ga evolve prints it).")
         _live_options(p)
-        p.add_argument("--wait", type=float, default=2.0, help="seconds of discovery")
+        p.add_argument("--wait", type=float, default=2.0, metavar="S", help="seconds of discovery (default 2)")
         p.set_defaults(func=cmd_graph)
 
-    ec = sub.add_parser("echo", help="print messages of an npc_ga topic in readable form")
-    ec.add_argument("topic")
-    ec.add_argument("--count", type=int, default=1, help="messages to print (0 = until Ctrl-C)")
-    ec.add_argument("--timeout", type=float, default=30.0, help="give up after this many seconds")
+    ec = _command(sub, "echo", "print messages of an npc_ga topic of a live run in readable form")
+    ec.add_argument("topic", help="e.g. /npc_ga/generations, /npc_ga/workers, /npc_ga/run, /npc_ga/best")
+    ec.add_argument("--count", type=int, default=1, help="messages to print (0: until Ctrl-C; default 1)")
+    ec.add_argument("--timeout", type=float, default=30.0, metavar="S", help="give up after S seconds (default 30)")
     _live_options(ec)
     ec.set_defaults(func=cmd_echo)
 
-    rp = sub.add_parser("report", help="key generations, summary, fitness PNG and CSV of a bag")
-    rp.add_argument("bag")
-    rp.add_argument("--csv", help="write the per-generation table here")
-    rp.add_argument("--png", help="fitness plot path (default BAG_fitness.png)")
+    rp = _command(sub, "report", "print a bag's key generations and summary; write a fitness PNG and a CSV")
+    rp.add_argument("bag", help="bag directory (or its .mcap / .db3 file)")
+    rp.add_argument("--csv", metavar="FILE", help="write the per-generation table here")
+    rp.add_argument("--png", metavar="FILE", help="fitness plot (default: BAG_fitness.png)")
     rp.set_defaults(func=cmd_report)
 
-    ex = sub.add_parser("export", help="write a recorded genome to a genome file")
-    ex.add_argument("bag")
-    ex.add_argument("--best", action="store_true", help="the best individual of the run")
-    ex.add_argument("--generation", type=int)
-    ex.add_argument("--individual", type=int)
-    ex.add_argument("-o", "--output", default="best_genome.json")
+    ex = _command(sub, "export", "write a recorded genome to a genome file",
+                  "Without --generation and --individual, the best individual of the run.")
+    ex.add_argument("bag", help="bag directory (or its .mcap / .db3 file)")
+    ex.add_argument("--best", action="store_true", help="the best individual (of --generation, or of the run)")
+    ex.add_argument("--generation", type=int, help="generation of the individual")
+    ex.add_argument("--individual", type=int, help="index of the individual in --generation")
+    ex.add_argument("-o", "--output", default="best_genome.json", metavar="FILE",
+                    help="genome file to write (never overwritten; default best_genome.json)")
     ex.set_defaults(func=cmd_export)
 
-    rep = sub.add_parser("repair", help="make a bag left by a killed run readable")
-    rep.add_argument("bag")
+    rep = _command(sub, "repair", "make a bag left by a killed run readable by every rosbag2 tool")
+    rep.add_argument("bag", help="bag directory (or its .mcap / .db3 file)")
     rep.set_defaults(func=cmd_repair)
 
+    from npc_ga.watch.commands import add_watch_commands  # render, export-motion
+
+    add_watch_commands(sub)
     try:
+        from npc_ga.nodes.play import add_play_arguments
         from npc_ga.nodes.replay import add_replay_arguments
-    except ImportError:  # replay needs rclpy; the rest of the CLI does not
-        add_replay_arguments = None
-    if add_replay_arguments is not None:
-        pl = sub.add_parser("replay", help="republish the topics recorded in a bag")
-        add_replay_arguments(pl)
-        _live_options(pl)
-        pl.set_defaults(func=cmd_replay)
-
-    from npc_ga.watch.commands import add_watch_commands  # render, export-motion, play
-
-    add_watch_commands(sub, _live_options)
+    except ImportError:  # replay and play need rclpy; the rest of the CLI does not
+        return parser
+    pl = _command(sub, "replay", "republish the topics recorded in a bag, at the recorded pace or faster")
+    add_replay_arguments(pl)
+    _live_options(pl)
+    pl.set_defaults(func=cmd_replay)
+    pp = _command(sub, "play", "re-simulate an individual and publish its walk for RViz",
+                  "Publishes /joint_states, /tf and /npc_ga/markers.")
+    add_play_arguments(pp)
+    _live_options(pp)
+    pp.set_defaults(func=cmd_play)
     return parser
 
 

@@ -10,15 +10,16 @@ names (`ga.population_size`). Whatever the source, the values go through
 from __future__ import annotations
 
 import json
+import re
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
-import re
-
 import yaml
 
-from npc_ga.errors import ConfigError
+from npc_ga.errors import ConfigError, raise_all
+from npc_ga.ga.config import GAConfig
 from npc_ga.genes import ENCODINGS, GeneSpec
+from npc_ga.sim.config import SimConfig
 
 STORAGES = ("mcap", "sqlite3")
 SECTIONS = ("seed", "genome", "sim", "ga", "coordinator")
@@ -88,8 +89,8 @@ class RunConfig:
 
     seed: int = 0
     genome: GeneSpec = field(default_factory=GeneSpec)
-    sim: object = None  # npc_ga.sim.SimConfig; imported lazily so that ga-only users need no DART
-    ga: object = None  # npc_ga.ga.GAConfig
+    sim: SimConfig = field(default_factory=SimConfig)
+    ga: GAConfig = field(default_factory=GAConfig)
     coordinator: CoordinatorConfig = field(default_factory=CoordinatorConfig)
 
     @classmethod
@@ -97,24 +98,28 @@ class RunConfig:
         """Build and validate a config from nested dicts (missing keys take defaults).
 
         Raises:
-            ConfigError: naming the first unknown or invalid key.
+            ConfigError: naming the unknown or invalid key; ConfigErrors (a
+                ConfigError) naming each of them when there are several.
         """
-        from npc_ga.ga import GAConfig
-        from npc_ga.sim import SimConfig
-
         if not isinstance(data, dict):
             raise ConfigError("config", type(data).__name__, "a mapping of sections")
-        for key in data:
-            if key not in SECTIONS:
-                raise ConfigError(str(key), data[key], f"a known section, one of {SECTIONS}")
+        errors = [ConfigError(str(key), data[key], f"a known section, one of {SECTIONS}")
+                  for key in data if key not in SECTIONS]
         seed = data.get("seed", 0)
         if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
-            raise ConfigError("seed", seed, "an integer in [0, 2**63)")
-        genome = _section(data, "genome", GeneSpec)
-        sim = SimConfig.from_dict(_mapping(data, "sim"))
-        ga = GAConfig.from_dict(_mapping(data, "ga"))
-        coordinator = _section(data, "coordinator", CoordinatorConfig)
-        return cls(seed=seed, genome=genome, sim=sim, ga=ga, coordinator=coordinator)
+            errors.append(ConfigError("seed", seed, "an integer in [0, 2**63)"))
+        builders = {"genome": lambda v: _section(v, "genome", GeneSpec), "sim": SimConfig.from_dict,
+                    "ga": GAConfig.from_dict, "coordinator": lambda v: _section(v, "coordinator", CoordinatorConfig)}
+        sections = {}
+        for name, build in builders.items():
+            try:
+                values = _mapping(data, name)
+            except ConfigError as exc:
+                errors.append(exc)
+                continue
+            sections[name] = _build_reporting_all(name, values, build, errors)
+        raise_all(errors)
+        return cls(seed=seed, **sections)
 
     def to_dict(self) -> dict:
         """Return the config as plain nested dicts (JSON- and YAML-safe)."""
@@ -200,8 +205,27 @@ def _mapping(data: dict, name: str) -> dict:
     return value
 
 
-def _section(data: dict, name: str, cls):
-    values = _mapping(data, name)
+def _build_reporting_all(name: str, values: dict, build, errors: list):
+    """Return build(values), or None after adding every bad value of the section to `errors`.
+
+    A section's check stops at its first fault; the key it names is dropped and
+    the rest checked again, until the rest passes, so that one run of the config
+    check names every bad key. A fault that names no key of `values` (a default
+    that clashes with a given value) ends the search.
+    """
+    values = dict(values)
+    while True:
+        try:
+            return build(values)
+        except ConfigError as exc:
+            errors.append(exc)
+            key = re.split(r"[.+/\[]", exc.field.removeprefix(f"{name}."), maxsplit=1)[0]
+            if key not in values:
+                return None
+            del values[key]
+
+
+def _section(values: dict, name: str, cls):
     known = {f.name for f in fields(cls)}
     for key in values:
         if key not in known:

@@ -9,3 +9,22 @@ class ConfigError(ValueError):
         self.value = value
         self.allowed = allowed
         super().__init__(f"{field}={value!r} is invalid: must be {allowed}")
+
+
+class ConfigErrors(ConfigError):
+    """Several invalid values found at once; `errors` holds each as a ConfigError, the first is this one's own."""
+
+    def __init__(self, errors):
+        self.errors = tuple(errors)
+        first = self.errors[0]
+        self.field, self.value, self.allowed = first.field, first.value, first.allowed
+        ValueError.__init__(self, f"{len(self.errors)} values are invalid:\n"
+                                  + "\n".join(f"  {e}" for e in self.errors))
+
+
+def raise_all(errors) -> None:
+    """Raise the one ConfigError of `errors`, or a ConfigErrors of them all; nothing if it is empty."""
+    if len(errors) == 1:
+        raise errors[0]
+    if errors:
+        raise ConfigErrors(errors)

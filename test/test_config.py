@@ -68,3 +68,26 @@ def test_exponent_floats_read_as_ros_reads_them(tmp_path):
     path.write_text("/**:\n  ros__parameters:\n    ga: {target_fitness: 1.0e9, population_size: 10}\n")
     config = load_yaml(path)
     assert config.ga.target_fitness == 1.0e9 and config.ga.population_size == 10
+
+
+def test_every_bad_value_is_named_at_once():
+    from npc_ga.errors import ConfigErrors
+
+    data = {"seed": -1, "sim": {"friction": -1.0, "max_genes": 0}, "ga": {"population_size": 1},
+            "coordinator": {"storage": "tape"}, "genome": {"encoding": "q"}}
+    with pytest.raises(ConfigErrors) as err:
+        RunConfig.from_dict(data)
+    fields = [e.field for e in err.value.errors]
+    assert sorted(fields) == sorted(["seed", "sim.friction", "sim.max_genes", "ga.population_size",
+                                     "coordinator.storage", "genome.encoding"])
+    assert all(f"{f}=" in str(err.value) for f in fields)
+    assert isinstance(err.value, ConfigError) and err.value.field == fields[0]
+
+
+def test_a_value_valid_with_the_others_given_is_not_named():
+    # physics_dt 0.03 is wrong beside the default control_dt but right beside the one given
+    from npc_ga.errors import ConfigErrors
+
+    with pytest.raises(ConfigError) as err:
+        RunConfig.from_dict({"sim": {"control_dt": 0.06, "physics_dt": 0.03, "friction": -1.0}})
+    assert not isinstance(err.value, ConfigErrors) and err.value.field == "sim.friction"

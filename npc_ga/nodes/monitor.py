@@ -47,13 +47,22 @@ class ProgressNode(Node):
         return sum(1 for t in self.workers.values() if now - t <= timeout)
 
 
-def progress_line(summary, total_generations: int, workers_alive: int, width: int = 24) -> str:
-    """Return one progress-bar line for the latest generation summary."""
+def progress_line(summary, total_generations: int, workers_alive: int, run_best: float | None = None,
+                  width: int = 24) -> str:
+    """Return one progress-bar line for the latest generation summary.
+
+    Generations are numbered from 0, as in the summaries, the bag and the report;
+    the bar counts how many of `total_generations` are done. Both the
+    generation's best and the run's best so far are shown: the paper's GA keeps
+    no elite, so the two differ.
+    """
     done = summary.generation + 1
     frac = min(1.0, done / total_generations) if total_generations else 0.0
     bar = "#" * int(frac * width) + "." * (width - int(frac * width))
-    return (f"gen {done}/{total_generations} [{bar}] best {summary.best_fitness:.3f} "
-            f"mean {summary.mean_fitness:.3f} evals/s {summary.evaluations_per_s:.1f} "
+    of = f"/{total_generations}" if total_generations else ""
+    best = summary.best_fitness if run_best is None else max(run_best, summary.best_fitness)
+    return (f"gen {summary.generation} [{bar}] {done}{of} done, best {summary.best_fitness:.3f} "
+            f"(run {best:.3f}) mean {summary.mean_fitness:.3f} evals/s {summary.evaluations_per_s:.1f} "
             f"workers {workers_alive}")
 
 

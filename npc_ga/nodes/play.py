@@ -41,7 +41,7 @@ from npc_ga_msgs.msg import Genome, RunDescription
 
 from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_RUN
 from npc_ga.watch.bvh import local_rotations
-from npc_ga.watch.commands import positive_float
+from npc_ga.argtypes import positive_float
 from npc_ga.watch.render import body_colour, quaternion_matrices
 
 try:  # not in the ROS PyPI wheels: msg_defs/tf2_msgs builds it for the venv
@@ -235,7 +235,7 @@ class LiveNode(PlayNode):
             self._on_best(pending)
 
     def _on_best(self, msg) -> None:
-        from npc_ga.watch.resimulate import Individual, _config, resimulate
+        from npc_ga.watch.resimulate import Individual, config_from_json, resimulate
 
         key = (msg.run_id, int(msg.generation), int(msg.individual))
         if self.shown and self.shown[-1] == key:
@@ -243,7 +243,7 @@ class LiveNode(PlayNode):
         if msg.run_id not in self.runs:
             self._pending = msg  # the run description is latched too: it will come
             return
-        config = _config(self.runs[msg.run_id], TOPIC_RUN)
+        config = config_from_json(self.runs[msg.run_id], TOPIC_RUN)
         genes = np.asarray(msg.forces, dtype=np.float32).reshape(int(msg.gene_count), int(msg.body_count) * 3)
         ind = Individual(genes=genes, growth_seed=int(msg.growth_seed), config=config, run_id=msg.run_id,
                          generation=int(msg.generation), individual=int(msg.individual), recorded=None,

@@ -52,19 +52,6 @@ def gene_spec_of(run: dict) -> dict:
     return spec
 
 
-def _pick(reader, generation, individual, best) -> tuple[int, int]:
-    gens = reader.complete_generations()
-    if not gens:
-        raise BagError(reader.path, "no complete generation to export from")
-    if best or individual is None:
-        pool = reader.summaries() if generation is None else [reader.generation(generation).summary]
-        top = max(pool, key=lambda s: s["best_fitness"])
-        return top["generation"], top["best_individual"]
-    if generation is None:
-        raise BagError(reader.path, f"individual={individual} needs a generation")
-    return generation, individual
-
-
 def export_genome(reader, path, generation: int | None = None, individual: int | None = None,
                   best: bool = False) -> dict:
     """Write one genome of `reader`'s bag to a new JSON file at `path`; return what was written.
@@ -76,17 +63,13 @@ def export_genome(reader, path, generation: int | None = None, individual: int |
         BagError: the generation or individual is not in the bag.
         FileExistsError: `path` exists (never overwritten).
     """
-    g, i = _pick(reader, generation, individual, best)
-    gen = reader.generation(g)
-    genome = next((x for x in gen.genomes if x["individual"] == i), None)
-    if genome is None:
-        have = [x["individual"] for x in gen.genomes]
-        raise BagError(reader.path, f"individual {i} is not in generation {g} (it has {len(have)} genomes)")
-    ev = next((x for x in gen.evaluations if x["individual"] == i), None)
+    if Path(path).exists():
+        raise FileExistsError(f"{path} exists (never overwritten)")
+    found = reader.individual(generation, individual, best)
+    g, i, genome, ev = found.generation, found.individual, found.genome, found.evaluation
     genes = np.asarray(genome["forces"], dtype=np.float32)
     appended = 0 if ev is None else int(ev["genes_appended"])
-    run = reader.run_description(genome["run_id"]) if reader.runs() else {"body_count": genome["body_count"],
-                                                                            "config_json": "{}", "seed": 0}
+    run = found.run or {"body_count": genome["body_count"], "config_json": "{}", "seed": 0}
     doc = {
         "format": FORMAT,
         "version": VERSION,
@@ -108,7 +91,11 @@ def export_genome(reader, path, generation: int | None = None, individual: int |
         "seed": int(run["seed"]),
         "config_json": run["config_json"],
     }
-    with open(Path(path), "x", encoding="utf8") as f:
+    try:
+        f = open(Path(path), "x", encoding="utf8")
+    except FileExistsError:  # created since the check above
+        raise FileExistsError(f"{path} exists (never overwritten)") from None
+    with f:
         json.dump(doc, f, indent=1)
         f.write("\n")
     return doc

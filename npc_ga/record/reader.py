@@ -32,7 +32,18 @@ class Generation:
     evaluations: list[dict] = field(default_factory=list)
 
 
-def _find_storage(path: Path) -> tuple[Path, dict | None]:
+@dataclass(frozen=True)
+class RecordedIndividual:
+    """One recorded individual: its genome, its evaluation (None if none was recorded) and its run."""
+
+    generation: int
+    individual: int
+    genome: dict
+    evaluation: dict | None
+    run: dict | None  # the RunDescription of its run; None in a bag that holds none
+
+
+def find_storage(path: Path) -> tuple[Path, dict | None]:
     """Return (storage file, rosbag2 metadata or None) of the bag at `path`."""
     if not path.exists():
         raise BagError(path, "does not exist")
@@ -89,7 +100,7 @@ class BagReader:
 
     def __init__(self, path):
         self.path = Path(path)
-        file, self.metadata = _find_storage(self.path)
+        file, self.metadata = find_storage(self.path)
         mode = ((self.metadata or {}).get("compression_mode") or "").lower()
         if file.suffix == ".mcap" or (self.metadata or {}).get("storage_identifier") == "mcap":
             self._store = McapStore(file, self.path)
@@ -211,6 +222,36 @@ class BagReader:
         if not genomes and start is not None:  # stamped outside the expected window: look everywhere
             genomes, evaluations = self._collect(g, summary["run_id"], None, None)
         return Generation(g, summary, genomes, evaluations)
+
+    def individual(self, generation: int | None = None, individual: int | None = None,
+                   best: bool = False) -> RecordedIndividual:
+        """Return one recorded individual: the one named, or a best one.
+
+        Args:
+            generation: its generation; with best=True or without `individual`, the
+                generation whose best is taken (None: the best of the whole run).
+            individual: its index in `generation`.
+            best: take the best individual (of `generation`, or of the run).
+
+        Raises:
+            BagError: the bag has no complete generation, or the one named is not there.
+        """
+        if not self._summaries:
+            raise BagError(self.path, "holds no complete generation")
+        if best or individual is None:
+            pool = self.summaries() if generation is None else [self.generation(generation).summary]
+            top = max(pool, key=lambda s: s["best_fitness"])
+            generation, individual = top["generation"], top["best_individual"]
+        elif generation is None:
+            raise BagError(self.path, f"individual={individual} needs a generation")
+        gen = self.generation(generation)
+        genome = next((x for x in gen.genomes if x["individual"] == individual), None)
+        if genome is None:
+            raise BagError(self.path, f"individual {individual} is not in generation {generation} "
+                                      f"(it has {len(gen.genomes)} genomes)")
+        evaluation = next((x for x in gen.evaluations if x["individual"] == individual), None)
+        run = next((r for r in self._runs if r["run_id"] == genome["run_id"]), None)
+        return RecordedIndividual(generation, individual, genome, evaluation, run)
 
     def _collect(self, g, run_id, start, stop):
         genomes, evaluations = {}, {}

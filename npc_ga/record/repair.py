@@ -9,7 +9,7 @@ from npc_ga.record import mcap_io
 from npc_ga.record import metadata as bagmeta
 from npc_ga.record.errors import BagError
 from npc_ga.record.msgtypes import get_npc_typestore
-from npc_ga.record.reader import _find_storage
+from npc_ga.record.reader import find_storage
 from npc_ga.record.storage import SQLITE_MAGIC
 from npc_ga.record.topics import TOPIC_GENERATIONS, TOPICS
 
@@ -27,7 +27,7 @@ def _digest(msgtype: str, stored: str) -> str:
 
 def _locate(path: Path) -> tuple[Path, Path, dict | None]:
     try:
-        file, info = _find_storage(path)
+        file, info = find_storage(path)
     except BagError:
         if not path.is_dir():
             raise

@@ -7,6 +7,7 @@ import math
 from dataclasses import dataclass
 
 from npc_ga.errors import ConfigError
+from npc_ga.sim.body import STANDING_PELVIS_HEIGHT
 
 ACTUATIONS = ("external_force", "joint_torque")
 
@@ -107,8 +108,6 @@ class SimConfig:
     @property
     def standing_pelvis_height(self) -> float:
         """Height of the pelvis centre in the standing pose, in metres."""
-        from npc_ga.sim.model import STANDING_PELVIS_HEIGHT  # model imports config; avoid a cycle
-
         return STANDING_PELVIS_HEIGHT
 
     def torque_limit(self, group: str) -> float:

@@ -1,10 +1,11 @@
-"""The `npc-ga render`, `npc-ga export-motion` and `npc-ga play` subcommands (argparse and wiring)."""
+"""The `npc-ga render` and `npc-ga export-motion` subcommands (argparse and wiring); no ROS here."""
 
 from __future__ import annotations
 
 import argparse
-import os
 import sys
+
+from npc_ga.argtypes import positive_float
 
 
 def _source_options(p: argparse.ArgumentParser) -> None:
@@ -12,17 +13,6 @@ def _source_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--best", action="store_true", help="the best individual (of --generation, or the run)")
     p.add_argument("--generation", type=int, help="generation of the individual (bag only)")
     p.add_argument("--individual", type=int, help="index of the individual in --generation (bag only)")
-
-
-def positive_float(text: str) -> float:
-    """Parse a number > 0 for argparse, refusing anything else by value."""
-    try:
-        value = float(text)
-    except ValueError:
-        value = float("nan")
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"{text!r}: value must be a number > 0")
-    return value
 
 
 def _load(args):
@@ -71,25 +61,12 @@ def cmd_export_motion(args) -> int:
     return 0
 
 
-def cmd_play(args) -> int:
-    """Publish an individual's walk for RViz (see npc_ga.nodes.play)."""
-    if args.domain_id is not None:
-        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-    if not args.network:
-        os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-    from npc_ga.nodes.play import run_play
-
-    return run_play(args)
-
-
-def add_watch_commands(sub, live_options) -> None:
-    """Add `render`, `export-motion` and `play` to the `npc-ga` subparsers `sub`.
-
-    Args:
-        sub: the subparsers action of the npc-ga parser.
-        live_options: adds --domain-id and --network to a parser (npc_ga.cli's).
-    """
-    rd = sub.add_parser("render", help="render an individual's walk to a GIF or MP4 and a PNG strip")
+def add_watch_commands(sub) -> None:
+    """Add `render` and `export-motion` to the `npc-ga` subparsers `sub`."""
+    rd = sub.add_parser("render", help="render an individual's walk to a GIF or MP4 and a PNG strip",
+                        description="Render an individual's walk headless, re-simulated from a bag or a "
+                                    "genome file: a GIF or MP4 and/or a PNG strip of key frames. "
+                                    "Without --generation and --individual, the best of the run.")
     _source_options(rd)
     rd.add_argument("-o", "--output", help="animation: FILE.gif or FILE.mp4 (never overwritten)")
     rd.add_argument("--strip", metavar="FILE.png", help="also write a PNG strip of key frames")
@@ -104,7 +81,10 @@ def add_watch_commands(sub, live_options) -> None:
                     help="playback speed of the animation: 1.0 real time, 2.0 twice as fast")
     rd.set_defaults(func=cmd_render)
 
-    ex = sub.add_parser("export-motion", help="export an individual's motion as BVH")
+    ex = sub.add_parser("export-motion", help="export an individual's motion as BVH",
+                        description="Export an individual's motion as a BVH file for animation tools "
+                                    "(Blender, MotionBuilder). Without --generation and --individual, "
+                                    "the best of the run.")
     _source_options(ex)
     ex.add_argument("-o", "--output", default="walk.bvh", help="BVH file (never overwritten)")
     ex.add_argument("--scale", type=positive_float, default=1.0,
@@ -112,12 +92,3 @@ def add_watch_commands(sub, live_options) -> None:
     ex.add_argument("--up", choices=("y", "z"), default="y",
                     help="up axis: y (BVH convention, default) or z (the simulator's axes)")
     ex.set_defaults(func=cmd_export_motion)
-
-    try:
-        from npc_ga.nodes.play import add_play_arguments
-    except ImportError:  # play needs rclpy; render and export-motion do not
-        return
-    pl = sub.add_parser("play", help="re-simulate an individual and publish it for RViz")
-    add_play_arguments(pl)
-    live_options(pl)
-    pl.set_defaults(func=cmd_play)

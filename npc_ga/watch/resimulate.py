@@ -82,7 +82,8 @@ class Replay:
         return self.result.trajectory
 
 
-def _config(config_json: str, where: str):
+def config_from_json(config_json: str, where: str):
+    """Return the RunConfig of a run's config JSON; ConfigError naming `where` if it is not one."""
     from npc_ga.config import RunConfig
 
     try:
@@ -109,22 +110,16 @@ def from_bag(path, generation: int | None = None, individual: int | None = None,
         BagError: the bag, generation or individual is not there.
     """
     from npc_ga.record import BagReader
-    from npc_ga.record.errors import BagError
-    from npc_ga.record.genome_file import _pick
 
     with BagReader(path) as reader:
-        g, i = _pick(reader, generation, individual, best)
-        gen = reader.generation(g)
-        genome = next((x for x in gen.genomes if x["individual"] == i), None)
-        if genome is None:
-            raise BagError(reader.path, f"individual {i} is not in generation {g} "
-                                        f"(it has {len(gen.genomes)} genomes)")
-        ev = next((x for x in gen.evaluations if x["individual"] == i), None)
-        run = reader.run_description(genome["run_id"])
+        found = reader.individual(generation, individual, best)
+        if found.run is None:
+            reader.run_description(found.genome["run_id"])  # raises the BagError that names what is missing
+    g, i, genome, ev, run = found.generation, found.individual, found.genome, found.evaluation, found.run
     recorded = None if ev is None else {k: ev[k] for k in CHECKED + ("genes_appended",)}
     return Individual(
         genes=np.asarray(genome["forces"], dtype=np.float32), growth_seed=int(genome["growth_seed"]),
-        config=_config(run["config_json"], str(path)), run_id=genome["run_id"], generation=g,
+        config=config_from_json(run["config_json"], str(path)), run_id=genome["run_id"], generation=g,
         individual=i, recorded=recorded, source=f"{path} generation {g} individual {i}")
 
 
@@ -144,7 +139,7 @@ def from_genome_file(path) -> Individual:
         recorded["genes_appended"] = 0
     return Individual(
         genes=genes.astype(np.float32), growth_seed=int(meta["growth_seed"]),
-        config=_config(meta["config_json"], str(path)), run_id=meta["run_id"],
+        config=config_from_json(meta["config_json"], str(path)), run_id=meta["run_id"],
         generation=meta["generation"], individual=meta["individual"], recorded=recorded,
         source=f"{path} (run {meta['run_id']} generation {meta['generation']} "
                f"individual {meta['individual']})")

@@ -88,3 +88,33 @@ def test_load_genome_names_the_bad_field(small_bag, tmp_path, change, field):
     with pytest.raises(GenomeFileError) as info:
         load_genome(tmp_path / "g.json")
     assert info.value.field == field and "g.json" in str(info.value)
+
+
+def test_npc_ga_export_takes_the_best_by_default_and_never_overwrites(small_bag, tmp_path, capsys):
+    from npc_ga.cli import main
+
+    path, _ = small_bag
+    out = tmp_path / "best.json"
+    assert main(["export", str(path), "-o", str(out)]) == 0
+    with BagReader(path) as r:
+        best = max(r.summaries(), key=lambda s: s["best_fitness"])
+    _genes, meta = load_genome(out)
+    assert (meta["generation"], meta["individual"]) == (best["generation"], best["best_individual"])
+    assert f"generation {best['generation']} individual {best['best_individual']}" in capsys.readouterr().out
+    before = out.read_bytes()
+    assert main(["export", str(path), "--generation", "1", "--individual", "0", "-o", str(out)]) == 2
+    assert capsys.readouterr().err.strip() == f"npc-ga export: {out} exists (never overwritten)"
+    assert out.read_bytes() == before
+
+
+def test_report_names_the_repair_command(tmp_path):
+    from bagdata import write_run
+
+    path = tmp_path / "bag"
+    w = BagWriter(path)
+    write_run(w, 2)
+    w.end_generation()  # left open, as by a killed coordinator
+    with BagReader(path) as r:
+        assert r.needs_repair
+        assert "`npc-ga repair`" in format_report(r).splitlines()[0]
+    w.close()

@@ -135,7 +135,8 @@ def test_repair_and_replay_commands_on_a_real_bag(finished_bag, tmp_path):
 
 def test_resuming_a_finished_run_is_refused(finished_bag, tmp_path):
     proc = npc_ga("evolve", "--resume", str(finished_bag), "--bag", str(tmp_path / "again"),
-                  "--workers", "1", "--quiet", domain=private_domain())
+                  "--workers", "1", "--quiet", "--log-dir", str(tmp_path / "logs"), domain=private_domain())
     assert proc.returncode == 2
     assert "already stopped (max_generations)" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "again").exists()
+    assert not (tmp_path / "logs").exists()  # refused before any node was started

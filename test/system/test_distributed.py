@@ -310,7 +310,8 @@ def test_ctrl_c_stops_the_whole_run_cleanly(tmp_path):
     path = write_config(tmp_path / "long.yaml", config)
     logs = tmp_path / "logs"
     proc = subprocess.Popen([sys.executable, "-m", "npc_ga.cli", "evolve", "--config", str(path), "--workers", "2",
-                             "--quiet", "--log-dir", str(logs), "--domain-id", str(private_domain())],
+                             "--quiet", "--log-dir", str(logs), "--bag", str(tmp_path / "bag"),
+                             "--domain-id", str(private_domain())],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
     try:

@@ -1,0 +1,69 @@
+"""The npc-ga command line: help for every command and option, and the refusals that start nothing."""
+
+from __future__ import annotations
+
+import argparse
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import pytest
+
+from npc_ga.cli import build_parser, main
+
+
+def _subcommands():
+    parser = build_parser()
+    action = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    return action.choices
+
+
+def test_every_subcommand_has_a_description_and_every_option_a_help():
+    commands = _subcommands()
+    assert {"evolve", "report", "export", "repair", "render", "export-motion", "replay", "play",
+            "echo", "nodes", "topics"} <= set(commands)
+    for name, parser in commands.items():
+        assert parser.description, f"npc-ga {name} has no description"
+        for action in parser._actions:
+            if not isinstance(action, argparse._HelpAction):
+                assert action.help, f"npc-ga {name}: {action.option_strings or action.dest} has no help"
+
+
+def test_a_bad_config_names_every_bad_value_and_starts_nothing(tmp_path, capsys):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("/**:\n  ros__parameters:\n    sim: {friction: -1.0}\n    ga: {population_size: 1}\n")
+    logs = tmp_path / "logs"
+    assert main(["evolve", "--config", str(bad), "--log-dir", str(logs), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert "sim.friction=-1.0" in err and "ga.population_size=1" in err
+    assert not logs.exists()
+
+
+def test_evolve_without_a_config_says_what_to_give(capsys):
+    assert main(["evolve", "--quiet"]) == 2
+    assert "--config" in capsys.readouterr().err
+
+
+def test_progress_line_counts_generations_from_zero_and_shows_both_bests():
+    from npc_ga.nodes.monitor import progress_line
+
+    summary = SimpleNamespace(generation=0, best_fitness=3.5, mean_fitness=1.0, evaluations_per_s=10.0)
+    line = progress_line(summary, 30, 2, run_best=7.25)
+    assert line.startswith("gen 0 ") and "1/30 done" in line
+    assert "best 3.500" in line and "(run 7.250)" in line
+
+
+def test_cli_module_runs_as_a_script():
+    out = subprocess.run([sys.executable, "-m", "npc_ga.cli", "--help"], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0 and "evolve" in out.stdout
+
+
+@pytest.mark.parametrize("command", ["report", "export", "repair", "render"])
+def test_bag_commands_refuse_a_missing_bag_in_one_line(command, tmp_path, capsys):
+    argv = [command, str(tmp_path / "missing")]
+    if command == "render":
+        argv += ["-o", str(tmp_path / "x.gif")]
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"npc-ga {command}: ") and "does not exist" in err and "\n" not in err
