@@ -10,9 +10,12 @@ bag and this version of the engine agree.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from npc_ga.config import RunConfig
+from npc_ga.local import evolve_local
 from npc_ga.record.errors import BagError
 
 
@@ -23,7 +26,6 @@ def rebuild_engine(bag_path, config: RunConfig):
         BagError: the bag is unreadable, belongs to another config, or disagrees
             with the regenerated genomes.
     """
-    from npc_ga.ga import Engine
     from npc_ga.record import BagReader
 
     reader = BagReader(bag_path)
@@ -31,33 +33,28 @@ def rebuild_engine(bag_path, config: RunConfig):
     recorded = RunConfig.from_json(description["config_json"])
     if recorded.to_dict() | {"coordinator": {}} != config.to_dict() | {"coordinator": {}}:
         raise BagError(bag_path, "the run recorded there has another config or seed than the one given")
-    initial = None
-    if config.coordinator.initial_genome:
-        from npc_ga.record.genome_file import load_genome
-
-        initial, _meta = load_genome(config.coordinator.initial_genome)
-    engine = Engine(config.ga, config.genome, seed=config.seed, initial=initial)
     summaries = reader.summaries()
     complete = reader.complete_generations()
     if not complete:
         raise BagError(bag_path, "holds no complete generation to resume from")
-    elapsed = 0.0
-    by_generation = {s["generation"]: s for s in summaries}
-    for generation in complete:
-        if generation != engine.generation:
-            raise BagError(bag_path, f"generation {engine.generation} is missing (found {generation})")
+    if complete != list(range(len(complete))):
+        gap = next(g for g, have in enumerate(complete) if g != have)
+        raise BagError(bag_path, f"generation {gap} is missing (found {complete[gap]})")
+    # The wall-time budget counts the recorded generations' own wall times.
+    elapsed = np.cumsum([float(s.get("wall_time", 0.0)) for s in summaries]).tolist()
+
+    def recorded_evaluations(generation: int, candidates) -> list:
+        """Return the bag's evaluations of `generation`, once its genomes are shown to be the engine's."""
         record = reader.generation(generation)
-        candidates = engine.ask()
         if len(record.genomes) != len(candidates) or len(record.evaluations) != len(candidates):
             raise BagError(bag_path, f"generation {generation} has {len(record.genomes)} genomes and "
-                           f"{len(record.evaluations)} evaluations, expected {len(candidates)}")
+                                     f"{len(record.evaluations)} evaluations, expected {len(candidates)}")
         for cand, genome in zip(candidates, record.genomes):
             if not np.array_equal(cand.genome, genome["forces"]):
                 raise BagError(bag_path, f"generation {generation} individual {cand.index} differs from "
-                               "what this engine regenerates (another npc_ga version?)")
-        fitness = np.array([e["fitness"] for e in record.evaluations], dtype=np.float64)
-        appended = [int(e["genes_appended"]) for e in record.evaluations]
-        elapsed += float(by_generation.get(generation, {}).get("wall_time", 0.0))
-        engine.tell(fitness, genes_appended=appended, wall_time=elapsed)
-    kept = [s for s in summaries if s["generation"] in set(complete)]
-    return engine, kept, description["run_id"]
+                                         "what this engine regenerates (another npc_ga version?)")
+        return [SimpleNamespace(**e) for e in record.evaluations]
+
+    engine = evolve_local(config, evaluate=recorded_evaluations, generations=len(complete),
+                          elapsed=elapsed.__getitem__)
+    return engine, summaries, description["run_id"]

@@ -32,6 +32,30 @@ def test_short_run_completes_with_every_generation(reference):
     assert all(len(reference["genomes"][g]) == SMALL["ga"]["population_size"] for g in reference["genomes"])
 
 
+def test_the_run_over_ros_is_the_in_process_reference_loop(reference):
+    import numpy as np
+
+    from npc_ga.config import RunConfig
+    from npc_ga.local import evolve_local
+
+    local = {"genomes": {}, "fitness": {}, "summaries": []}
+
+    def keep(gen):
+        g = gen.stats.generation
+        local["genomes"][g] = [np.asarray(c.genome, dtype=np.float32) for c in gen.candidates]
+        local["fitness"][g] = [(r.fitness, r.steps, r.genes_appended, r.end_reason.value) for r in gen.results]
+        local["summaries"].append((g, gen.stats.best, gen.stats.mean, gen.stats.best_index, gen.stats.diversity))
+
+    engine = evolve_local(RunConfig.from_dict(SMALL), on_generation=keep)
+    assert engine.stop_reason == "max_generations"
+    assert local["fitness"] == reference["fitness"]
+    assert local["genomes"].keys() == reference["genomes"].keys()
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, reference["genomes"][g], strict=True))
+    assert local["summaries"] == [(s["generation"], s["best_fitness"], s["mean_fitness"], s["best_individual"],
+                                   s["diversity"]) for s in reference["summaries"]]
+
+
 def test_three_workers_give_the_same_run_as_one(reference, tmp_path):
     bag = run_evolution(tmp_path, workers=3)
     assert_same_outcome(reference, outcome(bag))
