@@ -232,6 +232,11 @@ def _section(values: dict, name: str, cls):
             raise ConfigError(f"{name}.{key}", values[key], f"a known key, one of {sorted(known)}")
     if cls is GeneSpec:
         values = dict(values)
+        if values.get("kind") == "controller":
+            # A controller's genes are fractions of its parameters' ranges: these are the only valid values.
+            values.setdefault("encoding", "float")
+            values.setdefault("low", 0.0)
+            values.setdefault("high", 1.0)
         if "encoding" in values and values["encoding"] not in ENCODINGS:
             raise ConfigError("genome.encoding", values["encoding"], f"one of {ENCODINGS}")
         for key in ("low", "high"):

@@ -39,7 +39,8 @@ def dump(engine) -> bytes:
     header = {
         "format": FORMAT, "version": VERSION,
         "config": engine.config.to_dict(),
-        "spec": {"bodies": spec.bodies, "low": spec.low, "high": spec.high, "encoding": spec.encoding},
+        "spec": {"bodies": spec.bodies, "low": spec.low, "high": spec.high, "encoding": spec.encoding,
+                 "kind": spec.kind},
         "seed": str(engine.seed),  # a string: seeds may exceed what JSON readers keep exact
         "generation": engine.generation, "evaluations": engine.evaluations,
         "best_fitness": _num(engine.best_fitness), "best_generation": engine.best_generation,

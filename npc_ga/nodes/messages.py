@@ -29,7 +29,7 @@ def genome_msg(run_id: str, generation: int, candidate, worker: str, attempt: in
     msg.worker = worker
     msg.attempt = int(attempt)
     msg.gene_count = int(genome.shape[0])
-    msg.body_count = int(genome.shape[1] // 3)
+    msg.body_count = int(genome.shape[1] // 3)  # 0 for a controller: one parameter per gene
     msg.growth_seed = int(candidate.growth_seed) & UINT64_MAX
     # array.array from raw bytes costs microseconds; assigning an ndarray costs ~0.5 ms.
     msg.forces = array.array("f", genome.tobytes())
@@ -47,15 +47,16 @@ def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
     Raises:
         ConfigError: naming the field whose size is inconsistent.
     """
-    if msg.body_count != spec.bodies:
-        raise ConfigError("Genome.body_count", msg.body_count, f"{spec.bodies} (the run's body count)")
+    if msg.body_count != spec.message_bodies:
+        raise ConfigError("Genome.body_count", msg.body_count,
+                          f"{spec.message_bodies} (the run's body count; 0 for a controller genome)")
     if not 1 <= msg.gene_count <= max_genes:
         raise ConfigError("Genome.gene_count", msg.gene_count, f"in [1, {max_genes}]")
     expected = msg.gene_count * spec.size
     forces = np.frombuffer(msg.forces, dtype=np.float32) if len(msg.forces) else np.zeros(0, np.float32)
     if forces.size != expected:
         raise ConfigError("Genome.forces", f"{forces.size} values",
-                          f"gene_count*body_count*3 = {expected} values")
+                          f"gene_count x {spec.size} = {expected} values")
     return forces.reshape(msg.gene_count, spec.size)
 
 

@@ -40,8 +40,9 @@ VERSION = 1
 
 def gene_spec_of(run: dict) -> dict:
     """Return the gene spec of a run description (its config's 'genome' section, else defaults)."""
-    spec = {"bodies": int(run["body_count"]) or GeneSpec().bodies, "low": GeneSpec().low,
-            "high": GeneSpec().high, "encoding": GeneSpec().encoding}
+    default = GeneSpec()
+    spec = {"bodies": int(run["body_count"]) or default.bodies, "low": default.low, "high": default.high,
+            "encoding": default.encoding, "kind": default.kind}
     try:
         genome = json.loads(run["config_json"]).get("genome", {})
     except (ValueError, AttributeError):
@@ -142,7 +143,9 @@ def load_genome(path) -> tuple[np.ndarray, dict]:
         raise GenomeFileError(path, "version", f"is {doc['version']}, this npc_ga reads 1..{VERSION}")
     gs = doc["gene_spec"]
     try:
-        spec = GeneSpec(bodies=gs["bodies"], low=float(gs["low"]), high=float(gs["high"]), encoding=gs["encoding"])
+        # files written before controller genomes existed hold forces, and no kind
+        spec = GeneSpec(bodies=gs["bodies"], low=float(gs["low"]), high=float(gs["high"]), encoding=gs["encoding"],
+                        kind=gs.get("kind", "forces"))
     except KeyError as exc:
         raise GenomeFileError(path, f"gene_spec.{exc.args[0]}", "is missing") from None
     except (TypeError, ValueError) as exc:

@@ -258,7 +258,7 @@ class BagReader:
         for _, data in self._iter(TOPIC_GENOMES, start, stop):
             m = self._decode(data, TOPIC_GENOMES)
             if m["generation"] == g and m["run_id"] == run_id:
-                width = m["body_count"] * 3
+                width = m["body_count"] * 3 or 1  # body_count 0: a controller, one parameter per gene
                 if m["forces"].size != m["gene_count"] * width:
                     raise BagError(
                         self.path,

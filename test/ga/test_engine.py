@@ -324,3 +324,27 @@ def test_diversity_of_ragged_integer_codes_equals_the_float_path():
     assert 0.25 < exact < 0.32  # uniform random values: about 0.29
     same = Population(np.repeat(codes[:1], int(lengths.sum()), axis=0), lengths)
     assert diversity(same, spec, 256) == 0.0
+
+
+@pytest.mark.parametrize("crossover", ["uniform", "one_point", "base"])
+def test_controller_genomes_keep_their_length_range_and_dtype(crossover):
+    """A controller genome is P parameters of one value each in [0, 1]: breeding never changes P."""
+    spec = GeneSpec(kind="controller", encoding="float", low=0.0, high=1.0)
+    config = GAConfig(population_size=20, initial_genes=23, elitism=1, target_fitness=None,
+                      crossover={"name": crossover, "rate": 0.9},
+                      mutation={"name": "gaussian", "rate": 0.2, "sigma": 0.1})
+    eng = Engine(config, spec, seed=3)
+    target = np.linspace(0.0, 1.0, 23)
+    first = None
+    for _ in range(8):
+        cands = eng.ask()
+        assert {c.genome.shape for c in cands} == {(23, 1)} and {c.genome.dtype for c in cands} == {np.dtype(np.float32)}
+        assert all(c.genome.min() >= 0.0 and c.genome.max() <= 1.0 for c in cands)
+        fitness = [-float(np.sum((c.genome[:, 0] - target) ** 2)) for c in cands]
+        first = first if first is not None else max(fitness)
+        eng.tell(fitness)
+    assert eng.best_fitness > first  # it searches: the parameters move toward the target
+    with pytest.raises(ConfigError, match="genome.kind"):
+        GeneSpec(kind="policy")
+    with pytest.raises(ConfigError, match="'float' for genome.kind 'controller'"):
+        GeneSpec(kind="controller", encoding="int", low=0.0, high=1.0)

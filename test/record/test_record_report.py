@@ -55,7 +55,7 @@ def test_export_then_load_genome(small_bag, tmp_path):
         assert genes.dtype == np.float32 and genes.shape[1] == 36
         assert meta["fitness"] == best["best_fitness"]
         assert json.loads(meta["config_json"])["genome"]["bodies"] == 12
-        assert meta["gene_spec"] == {"bodies": 12, "low": -100.0, "high": 100.0, "encoding": "int"}
+        assert meta["gene_spec"] == {"bodies": 12, "low": -100.0, "high": 100.0, "encoding": "int", "kind": "forces"}
         export_genome(r, tmp_path / "g2i3.json", generation=2, individual=3)
         genes, meta = load_genome(tmp_path / "g2i3.json")
         np.testing.assert_array_equal(genes, r.generation(2).genomes[3]["forces"])
