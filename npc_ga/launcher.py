@@ -3,7 +3,8 @@
 Used by `npc-ga evolve` and by the system tests. Each node is its own Python
 process talking over DDS, exactly as under `ros2 run`; the launcher only sets the
 environment (a domain of the run's own, discovery kept on this machine unless
-asked otherwise) and owns the process ids it started.
+asked otherwise) and owns the process ids it started. The nodes end when the
+process that started them ends, even if it is killed.
 """
 
 from __future__ import annotations
@@ -16,6 +17,9 @@ import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+
+# The variable by which a node learns the process whose end must end it (npc_ga.nodes.lifecycle).
+PARENT_PID_ENV = "NPC_GA_PARENT_PID"
 
 # Fast DDS maps a domain id to UDP ports; ids above 232 overflow the port range.
 DOMAIN_ID_RANGE = (100, 232)
@@ -48,13 +52,16 @@ def coordinator_command(config_path, overrides: dict | None = None) -> list[str]
     return cmd
 
 
-def worker_command(name: str, capacity: int | None = None, cpu: int | None = None) -> list[str]:
+def worker_command(name: str, capacity: int | None = None, cpu: int | None = None,
+                   exit_when_run_ends: bool = False) -> list[str]:
     """Return the argv that starts one worker named `name` (pinned to `cpu` if given)."""
     cmd = [sys.executable, "-m", "npc_ga.nodes.worker", "--ros-args", "-p", f"worker_name:={name}"]
     if capacity is not None:
         cmd += ["-p", f"capacity:={int(capacity)}"]
     if cpu is not None:
         cmd += ["-p", f"cpu:={int(cpu)}"]
+    if exit_when_run_ends:
+        cmd += ["-p", "exit_when_run_ends:=true"]
     return cmd
 
 
@@ -82,9 +89,13 @@ class RunProcesses:
         self.coordinator = self._spawn("coordinator", coordinator_command(config_path, overrides), wrap)
         return self.coordinator
 
-    def start_worker(self, name: str, capacity: int | None = None, wrap=None, cpu: int | None = None) -> subprocess.Popen:
-        """Start one worker (pinned to `cpu` if given); its output goes to log_dir/<name>.log."""
-        proc = self._spawn(name, worker_command(name, capacity, cpu), wrap)
+    def start_worker(self, name: str, capacity: int | None = None, wrap=None, cpu: int | None = None,
+                     exit_when_run_ends: bool = False) -> subprocess.Popen:
+        """Start one worker (pinned to `cpu` if given); its output goes to log_dir/<name>.log.
+
+        With `exit_when_run_ends` it serves one run and exits 0 when that run ends.
+        """
+        proc = self._spawn(name, worker_command(name, capacity, cpu, exit_when_run_ends), wrap)
         self.workers[name] = proc
         return proc
 
@@ -92,8 +103,12 @@ class RunProcesses:
         self.log_dir.mkdir(parents=True, exist_ok=True)
         log = open(self.log_dir / f"{name}.log", "ab")
         prefix = list(self.wrap if wrap is None else wrap)
+        # A session of its own keeps the terminal's Ctrl-C and SIGHUP off the node
+        # (this process stops it); the parent pid makes it stop when this process
+        # ends, however it ends (npc_ga.nodes.lifecycle watches it).
+        env = {**self.env, PARENT_PID_ENV: str(os.getpid())}
         try:
-            return subprocess.Popen(prefix + cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+            return subprocess.Popen(prefix + cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
                                     stdin=subprocess.DEVNULL, start_new_session=True)
         finally:
             log.close()

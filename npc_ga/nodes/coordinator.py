@@ -15,12 +15,11 @@ import uuid
 from pathlib import Path
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from npc_ga_msgs.msg import (Evaluation, EvaluationBatch, GenerationSummary,
                              Genome, GenomeBatch, GenomeRef, RunDescription,
                              WorkerStatus)
-from rclpy.executors import ExternalShutdownException
+from rcl_interfaces.srv import ListParameters
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.task import Future
@@ -29,7 +28,7 @@ import npc_ga
 from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
-from npc_ga.nodes.executor import make_executor, spin_until_done
+from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import (check_evaluation, genome_msg,
                                    summary_msg)
 from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, HOT_PUBLISHER,
@@ -72,13 +71,16 @@ def run_config(params: dict) -> RunConfig:
 class CoordinatorNode(Node):
     """Runs one evolution over whatever workers announce themselves."""
 
-    def __init__(self):
-        # No parameter services: the config is read once here and published, whole,
-        # in the run description; services would only add to every spin's wait set.
-        super().__init__("npc_ga_coordinator", automatically_declare_parameters_from_overrides=True,
-                         start_parameter_services=False)
-        params = {name: from_ros_value(self.get_parameter(name).value) for name in self._parameters
-                  if name not in NON_CONFIG_PARAMETERS}
+    def __init__(self, context=None):
+        # The config is read once, here; the parameter services only let tools
+        # (`ros2 param`) see what this run was started with.
+        super().__init__("npc_ga_coordinator", context=context,
+                         automatically_declare_parameters_from_overrides=True,
+                         start_parameter_services=parameter_services())
+        names = self.list_parameters([], ListParameters.Request.DEPTH_RECURSIVE).names
+        params = {p.name: from_ros_value(p.value) for p in self.get_parameters(names)
+                  if p.name not in NON_CONFIG_PARAMETERS}
+        refuse_parameter_changes(self)
         self.config = run_config(unflatten(params))
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])
@@ -362,33 +364,16 @@ class CoordinatorNode(Node):
             self.bag.close()
             self.bag = None
 
+    def destroy_node(self) -> None:
+        """Close the bag, then the node: a run stopped by a signal leaves a complete bag."""
+        self.close()
+        super().destroy_node()
+
 
 def main(args=None) -> int:
-    """Run the coordinator until the run stops, Ctrl-C or shutdown."""
-    rclpy.init(args=args)  # rclpy 7 (Jazzy): init is not a context manager yet
-    node = None
-    try:
-        node = CoordinatorNode()
-        executor = make_executor(node.context)
-        executor.add_node(node)
-        spin_until_done(executor, node.finished, node.context)
-        # Let reliable DDS deliver the last summary before the process goes.
-        deadline = time.monotonic() + 0.5
-        while time.monotonic() < deadline:
-            executor.spin_once(timeout_sec=0.05)
-    except ConfigError as exc:
-        print(f"npc_ga coordinator: bad parameter: {exc}", flush=True)
-        return 2
-    except ValueError as exc:  # BagError: a bag to resume from, or a genome file, is unusable
-        print(f"npc_ga coordinator: {exc}", flush=True)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.close()
-        rclpy.try_shutdown()
-    return 0
+    """Run the coordinator until the run stops or a signal comes."""
+    # The linger lets reliable DDS deliver the last summary before the process goes.
+    return run_node(lambda context: CoordinatorNode(context=context), "npc_ga coordinator", args=args, linger=0.5)
 
 
 if __name__ == "__main__":

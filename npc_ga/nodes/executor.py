@@ -37,19 +37,3 @@ def make_executor(context):
         else:
             return EventsExecutor(context=context)
     return SingleThreadedExecutor(context=context)
-
-
-def spin_until_done(executor, future, context) -> None:
-    """Spin `executor` until `future` is done or `context` shuts down.
-
-    In slices of a second: the events executor of rclpy 7.1.6 spins at 100 % CPU
-    without dispatching anything when spin_until_future_complete has no timeout.
-    """
-    while not future.done() and context.ok():
-        executor.spin_until_future_complete(future, timeout_sec=1.0)
-
-
-def spin_forever(executor, context) -> None:
-    """Spin `executor` until `context` shuts down (the events executor's spin() never returns then)."""
-    while context.ok():
-        executor.spin_once(timeout_sec=1.0)

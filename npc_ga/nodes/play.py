@@ -29,7 +29,6 @@ import numpy as np
 import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, TransformStamped
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
@@ -39,6 +38,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from npc_ga_msgs.msg import Genome, RunDescription
 
+from npc_ga.nodes.lifecycle import run_node
 from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_RUN
 from npc_ga.watch.bvh import local_rotations
 from npc_ga.argtypes import positive_float
@@ -295,28 +295,15 @@ def run_play(args, context=None) -> int:
             return 2
         if replay is not None:
             print(f"play: {replay.individual.source}: {replay.check.describe()}", file=sys.stderr)
-    own = context is None
-    if own:
-        rclpy.init()
-    node = None
-    try:
+
+    def build(context):
         if args.live:
-            node = LiveNode(time_scale=args.time_scale, frame_id=args.frame_id, context=context)
-        else:
-            node = PlayNode(trajectory, time_scale=args.time_scale, loop=args.loop, frame_id=args.frame_id,
-                            wait_subscribers=args.wait_subscribers, context=context)
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-        executor.spin_until_future_complete(node.finished)
-        time.sleep(0.3)  # let reliable DDS deliver the last samples
-        return 0
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
-    finally:
-        if node is not None:
-            node.destroy_node()
-        if own and rclpy.ok():
-            rclpy.shutdown()
+            return LiveNode(time_scale=args.time_scale, frame_id=args.frame_id, context=context)
+        return PlayNode(trajectory, time_scale=args.time_scale, loop=args.loop, frame_id=args.frame_id,
+                        wait_subscribers=args.wait_subscribers, context=context)
+
+    # The linger lets reliable DDS deliver the last samples.
+    return run_node(build, "play", context=context, linger=0.3)
 
 
 def main(args=None) -> int:

@@ -14,12 +14,12 @@ import sys
 import time
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.task import Future
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from npc_ga.record import BagError, BagReader
+from npc_ga.nodes.lifecycle import run_node
 from npc_ga.nodes.qos import profile
 from npc_ga.record.topics import TOPICS
 
@@ -141,30 +141,14 @@ def run_replay(args, context=None) -> int:
     except BagError as exc:
         print(f"replay: {exc}", file=sys.stderr)
         return 2
-    own = context is None
-    if own:
-        rclpy.init()
-    node = None
     try:
-        node = ReplayNode(reader, rate=args.rate, fast=args.fast, topics=args.topics, loop=args.loop,
-                          wait_subscribers=args.wait_subscribers, context=context)
-        executor = SingleThreadedExecutor(context=node.context)
-        executor.add_node(node)
-        executor.spin_until_future_complete(node.finished)
-        # give reliable DDS a moment to deliver the last samples before the publishers go
-        time.sleep(0.3)
-        return 0
-    except BagError as exc:
-        print(f"replay: {exc}", file=sys.stderr)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        return 0
+        # The linger gives reliable DDS a moment to deliver the last samples before the publishers go.
+        return run_node(lambda ctx: ReplayNode(reader, rate=args.rate, fast=args.fast, topics=args.topics,
+                                               loop=args.loop, wait_subscribers=args.wait_subscribers,
+                                               context=ctx),
+                        "replay", context=context, linger=0.3)
     finally:
-        if node is not None:
-            node.destroy_node()
         reader.close()
-        if own and rclpy.ok():
-            rclpy.shutdown()
 
 
 def main(args=None) -> int:

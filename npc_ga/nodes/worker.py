@@ -14,21 +14,21 @@ import threading
 import time
 from collections import deque
 
-import rclpy
 from builtin_interfaces.msg import Time
-from npc_ga_msgs.msg import (EvaluationBatch, Genome, GenomeBatch,
-                             RunDescription, WorkerStatus)
-from rclpy.executors import ExternalShutdownException
+from npc_ga_msgs.msg import (EvaluationBatch, GenerationSummary, Genome,
+                             GenomeBatch, RunDescription, WorkerStatus)
 from rclpy.node import Node
+from rclpy.task import Future
 
 from npc_ga.affinity import pin_process
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
-from npc_ga.nodes.executor import make_executor, spin_forever
+from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
 from npc_ga.nodes.qos import (GENOME_QOS, HOT_PUBLISHER, HOT_SUBSCRIPTION,
                               RESULTS_QOS, RUN_QOS, STATUS_QOS,
-                              TOPIC_EVALUATION_BATCHES, TOPIC_RUN, TOPIC_WORKERS,
+                              TOPIC_EVALUATION_BATCHES, TOPIC_GENERATIONS,
+                              TOPIC_RUN, TOPIC_WORKERS,
                               valid_worker_name, worker_genome_topic)
 
 
@@ -45,9 +45,9 @@ def default_worker_name() -> str:
 class WorkerNode(Node):
     """Evaluates genomes of the current run, one at a time, in arrival order."""
 
-    def __init__(self):
-        # No parameter services: they would only add to every spin's wait set.
-        super().__init__("npc_ga_worker_" + str(os.getpid()), start_parameter_services=False)
+    def __init__(self, context=None):
+        super().__init__("npc_ga_worker_" + str(os.getpid()), context=context,
+                         start_parameter_services=parameter_services())
         name = self.declare_parameter("worker_name", "").value or default_worker_name()
         if not valid_worker_name(name):
             raise ConfigError("worker_name", name, "letters, digits and '_', starting with a letter")
@@ -59,6 +59,11 @@ class WorkerNode(Node):
         self.cpu = self.declare_parameter("cpu", -1).value
         if self.cpu != -1:
             pin_process(self.cpu)
+        # Serve one run only: under a launcher that ends when the coordinator does.
+        self.exit_when_run_ends = bool(self.declare_parameter("exit_when_run_ends", False).value)
+        self.finished = Future()  # done once the run served has ended (exit_when_run_ends only)
+        self._coordinator_seen = False  # the current run's publisher was seen in the graph
+        refuse_parameter_changes(self)
         self.run_id = ""
         self.config: RunConfig | None = None
         self.simulator = None
@@ -81,9 +86,12 @@ class WorkerNode(Node):
         # (coordinator.time_scale) takes seconds, and a worker busy that long must
         # not look dead to the coordinator.
         self.heartbeat_period = 0.5
-        self._stop = threading.Event()
+        self._stopping = threading.Event()  # set when the node is to stop: ends episodes and heartbeats
         self._heartbeat = threading.Thread(target=self._heartbeat_loop, name="heartbeat", daemon=True)
         self._heartbeat.start()
+        if self.exit_when_run_ends:
+            self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self.on_summary, RESULTS_QOS)
+            self.create_timer(1.0, self.check_coordinator)
         self.get_logger().info(f"worker {name} waiting for a run on {TOPIC_RUN}")
 
     def on_run(self, msg: RunDescription) -> None:
@@ -100,6 +108,7 @@ class WorkerNode(Node):
             self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
             return
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
+        self._coordinator_seen = False
         self._newest = -1
         self._revoked = set()
         # The coordinator's liveness timeout is set against the run's heartbeat period.
@@ -107,10 +116,34 @@ class WorkerNode(Node):
         self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
         self.publish_status()
 
+    def on_summary(self, msg: GenerationSummary) -> None:
+        """Finish once the coordinator reports the current run stopped."""
+        if self.run_id and msg.run_id == self.run_id and msg.stop_reason:
+            self._end_run(f"run {self.run_id} stopped: {msg.stop_reason}")
+
+    def check_coordinator(self) -> None:
+        """Finish once the current run's coordinator has left the graph (its last summary may be lost)."""
+        if not self.run_id:
+            return
+        present = self.count_publishers(TOPIC_RUN) > 0
+        if present:
+            self._coordinator_seen = True
+        elif self._coordinator_seen:
+            self._end_run(f"the coordinator of run {self.run_id} is gone")
+
+    def _end_run(self, why: str) -> None:
+        if not self.finished.done():
+            self.get_logger().info(f"{why}: exiting (exit_when_run_ends)")
+            self.finished.set_result(why)
+
+    def request_stop(self) -> None:
+        """Stop between two episodes and stop the heartbeats (thread-safe: called on a signal)."""
+        self._stopping.set()
+
     def on_batch(self, batch: GenomeBatch) -> None:
         """Queue a batch of genomes, then simulate everything queued, batch by batch."""
         self._enqueue(batch)
-        while self._queue:
+        while self._queue and not self._stopping.is_set():
             self._work(self._queue.popleft())
 
     def _enqueue(self, batch: GenomeBatch) -> None:
@@ -162,6 +195,8 @@ class WorkerNode(Node):
         self._busy = True
         self._take_waiting()
         for msg in genomes:
+            if self._stopping.is_set():
+                break  # leaving: the coordinator re-sends what is unanswered
             if msg.run_id == self.run_id and msg.generation < self._newest:
                 # The coordinator has moved on (another worker answered it first):
                 # its answer would be dropped as stale.
@@ -204,22 +239,22 @@ class WorkerNode(Node):
         scale = self.config.coordinator.time_scale
         if scale > 0:
             # Pacing only delays the answer; the episode was computed as always.
-            time.sleep(max(0.0, result.sim_time / scale - result.wall_time))
+            self._stopping.wait(max(0.0, result.sim_time / scale - result.wall_time))
         self.evaluated += 1
         self._recent.append(time.monotonic())
         return result
 
     def _heartbeat_loop(self) -> None:
-        while not self._stop.is_set():
+        while not self._stopping.is_set():
             try:
                 self.publish_status()
             except Exception:  # noqa: BLE001 - the context is shutting down
                 return
-            self._stop.wait(self.heartbeat_period)
+            self._stopping.wait(self.heartbeat_period)
 
     def destroy_node(self) -> None:
         """Stop the heartbeat thread, then the node."""
-        self._stop.set()
+        self._stopping.set()
         self._heartbeat.join(timeout=2)
         super().destroy_node()
 
@@ -247,24 +282,8 @@ class WorkerNode(Node):
 
 
 def main(args=None) -> int:
-    """Run one worker until Ctrl-C or shutdown."""
-    rclpy.init(args=args)  # rclpy 7 (Jazzy): init is not a context manager yet
-    node = None
-    try:
-        node = WorkerNode()
-        executor = make_executor(node.context)
-        executor.add_node(node)
-        spin_forever(executor, node.context)
-    except ConfigError as exc:
-        print(f"npc_ga worker: {exc}", flush=True)
-        return 2
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Run one worker until a signal comes (or its run ends, with exit_when_run_ends)."""
+    return run_node(lambda context: WorkerNode(context=context), "npc_ga worker", args=args)
 
 
 if __name__ == "__main__":
