@@ -1,13 +1,18 @@
-"""Start a coordinator and N workers (a full ROS 2 Jazzy install with launch_ros).
+"""Start a coordinator and N workers (a full ROS 2 Jazzy install with launch_ros); end when the run ends.
 
     ros2 launch npc_ga evolve.launch.py workers:=4 config:=/path/to/config.yaml
+
+The coordinator exits when its run stops; the launch then shuts down, and the
+workers, which serve this one run (exit_when_run_ends), exit with it.
 """
 
 import os
 
 from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
-from launch.actions import DeclareLaunchArgument, OpaqueFunction
+from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
+from launch.event_handlers import OnProcessExit
+from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 
@@ -17,12 +22,18 @@ def _nodes(context):
     workers = int(LaunchConfiguration("workers").perform(context))
     if workers < 1:
         raise ValueError(f"workers={workers} is invalid: must be an integer >= 1")
-    nodes = [Node(package="npc_ga", executable="coordinator", name="npc_ga_coordinator",
-                  parameters=[config], output="screen")]
+    coordinator = Node(package="npc_ga", executable="coordinator", name="npc_ga_coordinator",
+                       parameters=[config], output="screen")
+    actions = [coordinator]
     for i in range(workers):
-        nodes.append(Node(package="npc_ga", executable="worker", name=f"npc_ga_worker_{i + 1}",
-                          parameters=[{"worker_name": f"w{i + 1}"}], output="screen"))
-    return nodes
+        actions.append(Node(package="npc_ga", executable="worker", name=f"npc_ga_worker_{i + 1}",
+                            parameters=[{"worker_name": f"w{i + 1}", "exit_when_run_ends": True}],
+                            output="screen"))
+    # Without this the launch would wait for the workers, which wait for the next run.
+    actions.append(RegisterEventHandler(OnProcessExit(
+        target_action=coordinator,
+        on_exit=[EmitEvent(event=Shutdown(reason="the coordinator exited: the run is over"))])))
+    return actions
 
 
 def generate_launch_description():
