@@ -84,12 +84,12 @@ def evolve_local(config: RunConfig, *, evaluate: Callable | None = None,
 
 
 def new_engine(config: RunConfig):
-    """Return a fresh engine of `config`, seeded from its coordinator.initial_genome if it names one."""
-    from npc_ga.ga import Engine
+    """Return a fresh engine of `config` (its ga.optimizer), seeded from coordinator.initial_genome if it names one."""
+    from npc_ga.ga import make_engine
 
     initial = None
     if config.coordinator.initial_genome:
         from npc_ga.record.genome_file import load_genome
 
         initial, _meta = load_genome(config.coordinator.initial_genome)
-    return Engine(config.ga, config.genome, seed=config.seed, initial=initial)
+    return make_engine(config.ga, config.genome, seed=config.seed, initial=initial)

@@ -11,6 +11,7 @@ from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION
 from npc_ga.ga.operators.registry import is_int, is_number, lookup
 
 PREFIX = "ga"
+OPTIMIZERS = ("ga", "cmaes")
 
 
 @dataclass(frozen=True)
@@ -81,6 +82,10 @@ class GAConfig:
     wall_time: float | None = None  # seconds, as passed to Engine.tell
     stagnation: int | None = None  # generations without a new best
     diversity_sample: int = 256
+    # 'ga': the paper's operators (above); 'cmaes': CMA-ES (the cma package) over
+    # controller genomes, population_size its lambda, cma_sigma its initial step size.
+    optimizer: str = "ga"
+    cma_sigma: float = 0.2
 
     def __post_init__(self):
         # Normalise operator choices (so that GAConfig(crossover='uniform') works) and check them.
@@ -106,6 +111,10 @@ class GAConfig:
         _check_optional(self.max_evaluations, "max_evaluations", lambda v: is_int(v) and v >= 1, "an integer >= 1")
         _check_optional(self.wall_time, "wall_time", lambda v: is_number(v) and v > 0, "a number of seconds > 0")
         _check_optional(self.stagnation, "stagnation", lambda v: is_int(v) and v >= 1, "an integer >= 1")
+        if self.optimizer not in OPTIMIZERS:
+            raise ConfigError(f"{PREFIX}.optimizer", self.optimizer, f"one of {OPTIMIZERS}")
+        if not is_number(self.cma_sigma) or not 0.0 < self.cma_sigma <= 1.0:
+            raise ConfigError(f"{PREFIX}.cma_sigma", self.cma_sigma, "a number in (0, 1] (genes span [0, 1])")
         if not is_int(self.diversity_sample) or self.diversity_sample < 2:
             raise ConfigError(f"{PREFIX}.diversity_sample", self.diversity_sample, "an integer >= 2")
 

@@ -114,7 +114,7 @@ class Engine:
         """
         n = self.config.population_size
         self._deferred = None  # breeding below reuses the buffers that a deferred diversity would read
-        fit = self._check_fitness(fitness, n)
+        fit = check_fitness(fitness, n)
         if wall_time is not None and (not isinstance(wall_time, (int, float)) or isinstance(wall_time, bool)
                                       or not wall_time >= 0):
             raise ConfigError("tell.wall_time", wall_time, "a number of seconds >= 0 or None")
@@ -143,7 +143,7 @@ class Engine:
             genes_min=int(lengths.min()), genes_mean=float(lengths.mean()), genes_max=int(lengths.max()),
             evaluations=self.evaluations, lineage=lineage, failed=int(np.isnan(fit).sum()),
             best_ever=self.best_fitness, selected=tuple(pool.tolist()))
-        self.stop_reason = self._stop_reason(wall_time)
+        self.stop_reason = stop_reason(self, wall_time)
         self.generation += 1
         self._set_population(*child, lineage=(parents, operators))
         self.last_stats = stats
@@ -272,19 +272,6 @@ class Engine:
             self._mut.func(tail, cfg.mutation.rate, rng, spec, **cfg.mutation.kwargs, out=tail)
         return pop, none, none.copy(), ops
 
-    def _check_fitness(self, fitness, n):
-        try:
-            fit = np.array(fitness, dtype=np.float64)
-        except (TypeError, ValueError):
-            raise ConfigError("tell.fitness", fitness, f"a sequence of {n} numbers (NaN for a failed evaluation)") from None
-        if fit.ndim != 1 or fit.shape[0] != n:
-            raise ConfigError("tell.fitness", f"shape {fit.shape}", f"a sequence of population_size = {n} values")
-        bad = np.isinf(fit)
-        if bad.any():
-            i = int(np.flatnonzero(bad)[0])
-            raise ConfigError(f"tell.fitness[{i}]", float(fit[i]), "finite, or NaN for a failed evaluation")
-        return fit
-
     def _grow(self, genes_appended, n) -> Population:
         pop = self._pop
         if genes_appended is None:
@@ -389,21 +376,41 @@ class Engine:
                     row[b:] = partner[b:]
         return child
 
-    def _stop_reason(self, wall_time) -> str | None:
-        cfg = self.config
-        if cfg.target_fitness is not None and self.best_fitness >= cfg.target_fitness:
-            return "target_fitness"
-        if cfg.max_generations is not None and self.generation + 1 >= cfg.max_generations:
-            return "max_generations"
-        if cfg.max_evaluations is not None and self.evaluations >= cfg.max_evaluations:
-            return "max_evaluations"
-        if cfg.wall_time is not None and wall_time is not None and wall_time >= cfg.wall_time:
-            return "wall_time"
-        if cfg.stagnation is not None and self.since_improvement >= cfg.stagnation:
-            return "stagnation"
-        return None
-
     @property
     def population(self) -> list[np.ndarray]:
         """Return the current genomes (read-only views), e.g. to save a population."""
         return self._pop.genomes()
+
+
+def check_fitness(fitness, n: int) -> np.ndarray:
+    """Return `fitness` as (n,) float64, or raise ConfigError: wrong length, not numbers, or infinite."""
+    try:
+        fit = np.array(fitness, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ConfigError("tell.fitness", fitness, f"a sequence of {n} numbers (NaN for a failed evaluation)") from None
+    if fit.ndim != 1 or fit.shape[0] != n:
+        raise ConfigError("tell.fitness", f"shape {fit.shape}", f"a sequence of population_size = {n} values")
+    bad = np.isinf(fit)
+    if bad.any():
+        i = int(np.flatnonzero(bad)[0])
+        raise ConfigError(f"tell.fitness[{i}]", float(fit[i]), "finite, or NaN for a failed evaluation")
+    return fit
+
+
+def stop_reason(engine, wall_time) -> str | None:
+    """Return why `engine` (this module's Engine, or any engine with its counters) stops after its generation.
+
+    Read after the generation's counters are updated and before `generation` moves on.
+    """
+    cfg = engine.config
+    if cfg.target_fitness is not None and engine.best_fitness >= cfg.target_fitness:
+        return "target_fitness"
+    if cfg.max_generations is not None and engine.generation + 1 >= cfg.max_generations:
+        return "max_generations"
+    if cfg.max_evaluations is not None and engine.evaluations >= cfg.max_evaluations:
+        return "max_evaluations"
+    if cfg.wall_time is not None and wall_time is not None and wall_time >= cfg.wall_time:
+        return "wall_time"
+    if cfg.stagnation is not None and engine.since_improvement >= cfg.stagnation:
+        return "stagnation"
+    return None

@@ -1,0 +1,76 @@
+"""CMA-ES behind the engine interface: seeded, bounded, maximizing, and blind to numpy's global state."""
+
+import math
+
+import numpy as np
+import pytest
+
+from npc_ga.errors import ConfigError
+from npc_ga.ga import GAConfig, make_engine
+from npc_ga.ga.cmaes import CMAEngine
+from npc_ga.genes import GeneSpec
+
+SPEC = GeneSpec(kind="controller", encoding="float", low=0.0, high=1.0)
+TARGET = np.linspace(0.1, 0.9, 8)
+
+
+def config(**kw):
+    return GAConfig(**{"population_size": 10, "initial_genes": 8, "target_fitness": None, "optimizer": "cmaes",
+                       **kw})
+
+
+def fitness(cands):
+    return [-float(np.sum((c.genome[:, 0] - TARGET) ** 2)) for c in cands]
+
+
+def run(seed, generations=15):
+    eng = make_engine(config(), SPEC, seed=seed)
+    asked = []
+    for _ in range(generations):
+        cands = eng.ask()
+        asked.append(np.concatenate([c.genome for c in cands]))
+        eng.tell(fitness(cands))
+    return eng, asked
+
+
+def test_it_maximizes_within_the_bounds():
+    eng, asked = run(1, 60)
+    assert isinstance(eng, CMAEngine)
+    assert all(a.dtype == np.float32 and a.min() >= 0.0 and a.max() <= 1.0 for a in asked)
+    assert eng.best_fitness > -5e-3  # from about -1 at a random start
+    assert eng.best_genome.shape == (8, 1)
+
+
+def test_the_same_seed_gives_the_same_run_and_numpy_global_state_is_untouched():
+    np.random.seed(5)
+    before = np.random.get_state()[1].copy()
+    _, a = run(3)
+    assert np.array_equal(np.random.get_state()[1], before)
+    np.random.seed(99)  # another global state changes nothing
+    _, b = run(3)
+    _, c = run(4)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_failed_evaluations_rank_last_and_stats_are_reported():
+    eng = make_engine(config(max_generations=3), SPEC, seed=2)
+    cands = eng.ask()
+    fit = fitness(cands)
+    fit[0] = math.nan
+    stats = eng.tell(fit)
+    assert stats.failed == 1 and stats.best_index != 0 and stats.genes_min == stats.genes_max == 8
+    assert 0.0 < stats.diversity < 1.0
+    eng.tell(fitness(eng.ask()))
+    eng.tell(fitness(eng.ask()))
+    assert eng.stop_reason == "max_generations" and eng.generation == 3
+
+
+def test_it_refuses_forces_genomes_and_grown_genes():
+    with pytest.raises(ConfigError, match="genome.kind 'controller'"):
+        make_engine(config(), GeneSpec(), seed=0)
+    eng = make_engine(config(), SPEC, seed=0)
+    with pytest.raises(ConfigError, match="genes_appended"):
+        eng.tell(fitness(eng.ask()), genes_appended=[1] + [0] * 9)
+    with pytest.raises(ConfigError, match="ga.optimizer"):
+        GAConfig(optimizer="pso")
