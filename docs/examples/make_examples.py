@@ -12,9 +12,9 @@ checks that the docs hold exactly that.
   the recorded run of the same config. test/test_results_reproduce.py re-runs that
   config in-process at every test run and checks the CSV to the last bit, so the
   block is what the code computes. Takes milliseconds.
-- `demo_output` (README.md) and `demo_best` (docs/watch.md): the command of
-  `make demo` (coordinator and 2 workers over ROS 2, into a temporary bag), then
-  `npc-ga export --best` and the re-simulation that `npc-ga render` and `play`
+- `demo_output` (README.md), `demo_export` (docs/genome.md) and `demo_best`
+  (docs/watch.md): the command of `make demo` (coordinator and 2 workers over
+  ROS 2, into a temporary bag), then `npc-ga export` of its best and the re-simulation that `npc-ga render` and `play`
   report first. Takes 10 to 40 s, with the machine's load. What differs from one
   run to the next (run id, domain id, log folder, evaluations/s) is replaced by
   fixed placeholders.
@@ -34,11 +34,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 MARKER = re.compile(r"<!-- BEGIN example (\w+) -->\n(.*?)<!-- END example \1 -->", re.S)
 # Where each example is shown.
-DOCS = {"paper_report": "docs/record.md", "demo_output": "README.md", "demo_best": "docs/watch.md"}
-SLOW = ("demo_output", "demo_best")
+DOCS = {"paper_report": "docs/record.md", "demo_output": "README.md", "demo_export": "docs/genome.md",
+        "demo_best": "docs/watch.md"}
+SLOW = ("demo_output", "demo_export", "demo_best")
 
 # Placeholders for what differs from one run to the next.
-DEMO_DOMAIN, DEMO_LOGS, DEMO_RUN_ID, DEMO_EVALS_PER_S = 183, "/tmp/npc_ga_logs_x1y2", "147d0209a6aa", 354.8
+DEMO_DOMAIN, DEMO_RUN_ID, DEMO_EVALS_PER_S = 183, "147d0209a6aa", 354.8
+DEMO_LOGS = "/tmp/npc_ga_logs_x1y2"  # noqa: S108 - the text of an example, never opened
 DEMO_WORKERS = 2
 
 
@@ -110,7 +112,7 @@ def paper_report() -> str:
 
 # -- demo -----------------------------------------------------------------------
 def _run(*args: str, cwd: Path) -> tuple[int, str, str]:
-    """Run `npc-ga ARGS`; return its code, stdout and stderr (with the \r of the progress bar kept)."""
+    """Run `npc-ga ARGS`; return its code, stdout and stderr (with the progress bar's carriage returns kept)."""
     proc = subprocess.run([sys.executable, "-m", "npc_ga.cli", *args], cwd=cwd, capture_output=True,
                           timeout=600)
     return proc.returncode, proc.stdout.decode("utf8", "replace"), proc.stderr.decode("utf8", "replace")
@@ -120,19 +122,20 @@ def _run(*args: str, cwd: Path) -> tuple[int, str, str]:
 def demo_run() -> dict:
     """Run `make demo`'s command into a temporary bag; return its output and its best's verdict."""
     from npc_ga.record import BagReader
-    from npc_ga.record.genome_file import export_genome
     from npc_ga.watch.resimulate import load_individual, resimulate
 
     tmp = Path(tempfile.mkdtemp(prefix="npc_ga_examples_"))
     try:
         bag = tmp / "bag"
-        code, stdout, stderr = _run("evolve", "--config", str(ROOT / "config" / "demo.yaml"), "--workers", str(DEMO_WORKERS),
-                    "--bag", str(bag), cwd=tmp)
+        code, stdout, stderr = _run("evolve", "--config", str(ROOT / "config" / "demo.yaml"),
+                                    "--workers", str(DEMO_WORKERS), "--bag", str(bag), cwd=tmp)
         if code != 0:
             raise RuntimeError(f"npc-ga evolve failed ({code}):\n{stderr[-2000:]}")
         with BagReader(bag) as reader:
             run_id = reader.runs()[0]["run_id"]
-            export_genome(reader, tmp / "best.json", best=True)
+        code, exported, export_errors = _run("export", str(bag), "-o", str(tmp / "best.json"), cwd=tmp)
+        if code != 0:
+            raise RuntimeError(f"npc-ga export failed ({code}):\n{export_errors[-2000:]}")
         replay = resimulate(load_individual(tmp / "best.json"))
         verdict = f"{replay.individual.source}: {replay.check.describe()}"
     finally:
@@ -149,6 +152,7 @@ def demo_run() -> dict:
     # The progress bar redraws one line with \r: keep what is left on the screen.
     screen = [line.split("\r")[-1] for line in stderr.split("\n")]
     return {"output": [placeholders(line) for line in screen + stdout.split("\n") if line.strip()],
+            "export": [placeholders(line) for line in exported.split("\n") if line.strip()],
             "verdict": placeholders(verdict)}
 
 
@@ -157,12 +161,18 @@ def demo_output() -> str:
     return indent(["$ make demo", *demo_run()["output"]])
 
 
+def demo_export() -> str:
+    """Return what `npc-ga export runs/<run id> -o best.json` prints for the demo's run."""
+    return indent([f"$ npc-ga export runs/{DEMO_RUN_ID} -o best.json", *demo_run()["export"]])
+
+
 def demo_best() -> str:
     """Return what `npc-ga render best.json ...` prints first for the demo's best."""
     return indent([demo_run()["verdict"]])
 
 
-MAKERS = {"paper_report": paper_report, "demo_output": demo_output, "demo_best": demo_best}
+MAKERS = {"paper_report": paper_report, "demo_output": demo_output, "demo_export": demo_export,
+          "demo_best": demo_best}
 
 
 # -- the docs -------------------------------------------------------------------
