@@ -11,9 +11,14 @@ Simulator's state, bit for bit, and gives `ratio_simulator`: the system against
 Simulator loops, i.e. what the distribution alone costs. On both sides each
 simulating process is pinned to a core of its own.
 
-    .venv/bin/python bench/distributed_throughput.py [--long]
+    .venv/bin/python bench/distributed_throughput.py [--long] [--parameter-services on|off|compare]
 
-Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last.
+The nodes run with rclpy's parameter services (their default); `off` runs them
+without, and `compare` runs the system both ways in every round, alternating
+which goes first (about 1.5 times as long as the default).
+
+Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
+(with compare also `system_evals_per_s_services_off=... services_cost=...`).
 """
 
 from __future__ import annotations
@@ -37,6 +42,7 @@ from npc_ga.affinity import cpu_for, pin_process  # noqa: E402
 from npc_ga.config import RunConfig, load_yaml  # noqa: E402
 from npc_ga.sim import SimConfig  # noqa: E402
 from npc_ga.launcher import RunProcesses, ros_env  # noqa: E402
+from npc_ga.nodes.lifecycle import PARAMETER_SERVICES_ENV  # noqa: E402
 
 
 PAPER_RUN = REPO / "config" / "paper_series2.yaml"
@@ -62,15 +68,15 @@ def workload(paper_dt: bool = False) -> dict:
     return config
 
 
-def run_system(tmp: Path, config: dict, workers: int) -> tuple[float, int, Path]:
-    """Run the evolution over ROS; return (seconds of evolution, evaluations, bag)."""
+def run_system(tmp: Path, config: dict, workers: int, services: str = "on") -> tuple[float, int, Path]:
+    """Run the evolution over ROS, parameter services `services` ('on' or 'off'); return (seconds, evaluations, bag)."""
     from npc_ga.record import BagReader
 
     tmp.mkdir(parents=True, exist_ok=True)
     cfg = tmp / "bench.yaml"
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     bag = tmp / "bag"
-    env = ros_env(random.SystemRandom().randint(150, 230))
+    env = {**ros_env(random.SystemRandom().randint(150, 230)), PARAMETER_SERVICES_ENV: services}
     with RunProcesses(env=env, log_dir=tmp / "logs") as procs:
         procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
         for i in range(workers):
@@ -146,24 +152,30 @@ def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
     return max(b for b, _, _ in out), max(s for _, s, _ in out), len(jobs)
 
 
-def measure(config: dict, workers: int, tmp: Path, rounds: int = 3) -> tuple[float, float, float, int]:
-    """Return (system evals/s, bare-DART evals/s, Simulator evals/s, generations) of one workload.
+def measure(config: dict, workers: int, tmp: Path, rounds: int = 3,
+            sides: tuple = ("on",)) -> tuple[dict, float, float, int]:
+    """Return ({side: system evals/s}, bare-DART evals/s, Simulator evals/s, generations) of one workload.
 
-    System and bound alternate, `rounds` times each: on a shared machine the load
-    drifts (the same run varies by 5-10 % from minute to minute here), so each side
-    keeps its best round (for the bound, the strictest).
+    A side is the parameter services' setting, 'on' or 'off'. System and bound
+    alternate, `rounds` times each (and the sides swap their order every round):
+    on a shared machine the load drifts (the same run varies by 5-10 % from
+    minute to minute here), so each keeps its best round (for the bound, the strictest).
     """
-    system, bare, simulated = [], [], []
+    system: dict = {side: [] for side in sides}
+    bare, simulated = [], []
     for i in range(rounds):
-        seconds, evals, bag = run_system(tmp / f"round{i}", config, workers)
-        system.append(seconds)
+        for side in (sides if i % 2 == 0 else sides[::-1]):
+            seconds, evals, bag = run_system(tmp / f"round{i}_{side}", config, workers, side)
+            system[side].append(seconds)
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
-    print(f"  rounds: system {', '.join(f'{s:.2f}' for s in system)} s; bare DART "
-          f"{', '.join(f'{b:.2f}' for b in bare)} s; Simulator {', '.join(f'{b:.2f}' for b in simulated)} s")
-    return (evals / min(system), bound_evals / min(bare), bound_evals / min(simulated),
-            evals // config["ga"]["population_size"])
+    runs = "; ".join(f"system (services {side}) {', '.join(f'{t:.2f}' for t in times)} s"
+                     for side, times in system.items())
+    print(f"  rounds: {runs}; bare DART {', '.join(f'{b:.2f}' for b in bare)} s; "
+          f"Simulator {', '.join(f'{b:.2f}' for b in simulated)} s")
+    return ({side: evals / min(times) for side, times in system.items()}, bound_evals / min(bare),
+            bound_evals / min(simulated), evals // config["ga"]["population_size"])
 
 
 def main() -> None:
@@ -172,24 +184,33 @@ def main() -> None:
                         help="also measure at the paper's 0.02 s physics step (cheaper episodes)")
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--rounds", type=int, default=2, help="system and bound runs each, alternating (best kept)")
+    parser.add_argument("--parameter-services", choices=("on", "off", "compare"), default="on",
+                        help="the nodes' parameter services (default on, as the nodes start); compare: both")
     args = parser.parse_args()
+    sides = ("off", "on") if args.parameter_services == "compare" else (args.parameter_services,)
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
         config = workload(paper_dt)
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-            system_rate, bare_rate, sim_rate, generations = measure(config, args.workers, Path(tmp), args.rounds)
+            rates, bare_rate, sim_rate, generations = measure(config, args.workers, Path(tmp), args.rounds, sides)
         print(f"{name}: paper series 2, seed {config['seed']}, population "
               f"{config['ga']['population_size']}, {generations} generations")
-        print(f"  system:    {system_rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers over ROS 2)")
+        for side, rate in rates.items():
+            print(f"  system:    {rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers "
+                  f"over ROS 2, parameter services {side})")
+        system_rate = rates[sides[-1]]
         print(f"  bound:     {bare_rate:.1f} episodes/s of bare DART in {args.workers} processes "
               f"(checked bit for bit against the Simulator)")
         print(f"  Simulator: {sim_rate:.1f} episodes/s in {args.workers} processes")
-        figures[paper_dt] = (system_rate, bare_rate, sim_rate)
-    system_rate, bare_rate, sim_rate = figures[False]
+        figures[paper_dt] = (system_rate, bare_rate, sim_rate, rates)
+    system_rate, bare_rate, sim_rate, rates = figures[False]
     extra = ""
+    if "off" in rates and "on" in rates:
+        extra += (f" system_evals_per_s_services_off={rates['off']:.1f}"
+                  f" services_cost={1 - rates['on'] / rates['off']:+.3f}")
     if True in figures:
-        extra = f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
+        extra += f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
     print(f"RESULT ratio={system_rate / bare_rate:.3f} ratio_simulator={system_rate / sim_rate:.3f} "
           f"system_evals_per_s={system_rate:.1f} bound_evals_per_s={bare_rate:.1f}{extra}")
 
