@@ -1,0 +1,281 @@
+"""SIMBICON-style walking policy: a two-state machine with PD servos and balance feedback.
+
+After Yin, Loken and van de Panne, "SIMBICON: simple biped locomotion control"
+(SIGGRAPH 2007). Angles are in radians. The sagittal convention of the biped:
+a positive flexion DoF (waist, hip, knee, ankle pitch) turns its child about +y,
+which bends the trunk forward but swings a limb backward and lifts the toe
+down; so a thigh's forward angle from vertical is -(pelvis pitch + hip flexion).
+
+What it observes, once per control step: the generalized positions and
+velocities, the whole body's centre of mass and its velocity, both feet's
+centres and which feet touch the ground. All feedback is taken in the heading
+frame (the pelvis yaw), so a turned NPC balances the same way.
+
+Torques: every actuated DoF gets an explicit PD torque computed here and held
+for the control step, clamped to the SimConfig torque limit of its joint group.
+The torso (the pelvis, world frame) is held upright through the stance hip,
+which also cancels the swing hip's reaction (SIMBICON's
+tau_stance = -tau_torso - tau_swing), and the swing hip's own torque is capped
+below the hip limit so that the stance hip keeps authority.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from npc_ga.sim.controller.params import Param
+
+PARAMETERS = (
+    Param("step_time", 0.25, 0.60, "s; nominal step period T; a step ends at swing-foot touchdown "
+          "once the foot has lifted and min_phase*T has passed, or at 2T"),
+    Param("min_phase", 0.3, 0.8, "fraction of T before a touchdown may end the step"),
+    Param("swing_hip_base", 0.0, 0.7, "rad; swing thigh's world forward angle at d = v = 0"),
+    Param("swing_hip_cd", -0.5, 1.5, "rad/m; swing thigh angle per metre of CoM ahead of the stance foot"),
+    Param("swing_hip_cv", -0.2, 1.0, "rad s/m; swing thigh angle per m/s of forward CoM velocity"),
+    Param("lateral_base", -0.1, 0.3, "rad; swing thigh's outward world angle at d = v = 0"),
+    Param("lateral_cd", -0.5, 2.0, "rad/m; outward angle per metre of CoM toward the swing side"),
+    Param("lateral_cv", -0.2, 1.0, "rad s/m; outward angle per m/s of CoM velocity toward the swing side"),
+    Param("swing_knee_early", 0.2, 1.4, "rad; swing knee flexion target before knee_switch"),
+    Param("swing_knee_late", 0.0, 0.6, "rad; swing knee flexion target after knee_switch"),
+    Param("knee_switch", 0.2, 0.8, "fraction of T where the swing knee target changes"),
+    Param("stance_knee", 0.0, 0.4, "rad; stance knee flexion target"),
+    Param("stance_ankle", -0.35, 0.3, "rad; stance ankle pitch target before knee_switch (+ toe down)"),
+    Param("stance_ankle_late", -0.35, 0.6, "rad; stance ankle pitch target after knee_switch (push-off)"),
+    Param("swing_foot_pitch", -0.3, 0.3, "rad; swing foot's world pitch target (+ toe down); 0 is flat"),
+    Param("pelvis_pitch", -0.1, 0.3, "rad; pelvis world pitch target held through the stance hip (+ forward)"),
+    Param("waist_flex", -0.1, 0.3, "rad; waist flexion target (torso lean on the pelvis)"),
+    Param("torso_kp", 200.0, 1500.0, "N m/rad; stance-hip gain on pelvis pitch and roll"),
+    Param("torso_kd", 20.0, 150.0, "N m s/rad; stance-hip gain on pelvis pitch and roll rates"),
+    Param("swing_hip_kp", 100.0, 600.0, "N m/rad; swing hip gain (its kd is 0.1 of it)"),
+    Param("swing_hip_cap", 0.2, 0.9, "fraction of torque_hip the swing hip may use"),
+    Param("stance_ankle_kp", 50.0, 400.0, "N m/rad; stance ankle pitch gain (its kd is 0.1 of it)"),
+    Param("arm_swing", 0.0, 0.6, "rad; shoulder flexion amplitude, opposite to the legs"),
+)
+PARAMETER_NAMES = tuple(p.name for p in PARAMETERS)
+
+# Gains of the DoFs the genome does not tune: (kp N m/rad, kd N m s/rad). The P
+# part is an explicit torque held for the control step; the D part is DART's
+# implicit joint damping (set by `damping`), which stays stable where an explicit
+# one does not: the pelvis (I ~ 0.04 kg m^2) and the swing foot (~0.005) would
+# need kd * control_dt / I < 2.
+GAINS = {
+    "swing_hip_twist": (30.0, 3.0),
+    "stance_hip_twist": (150.0, 15.0),
+    "swing_knee": (150.0, 10.0),
+    "stance_knee": (300.0, 20.0),
+    "swing_ankle_pitch": (30.0, 2.0),
+    "swing_ankle_roll": (10.0, 0.5),
+    "stance_ankle_roll": (60.0, 3.0),
+    "waist": (300.0, 30.0),
+    "waist_twist": (100.0, 10.0),
+    "shoulder": (60.0, 5.0),
+    "shoulder_twist": (5.0, 0.5),
+    "elbow": (20.0, 2.0),
+}
+ELBOW_TARGET = -0.3  # rad, a slight bend (the elbow flexes to negative angles)
+SHOULDER_ABD = 0.1   # rad outward, keeps the arms off the thighs
+
+LEFT, RIGHT = 0, 1
+
+
+def _servo(p_torque: float, kd: float, velocity: float, limit: float) -> float:
+    """Return the explicit torque of a P term whose D part, -kd * velocity, DART adds implicitly.
+
+    The sum P - kd * velocity is clamped to the joint's limit, so that the torque
+    applied (explicit plus the joint's damping) stays within it.
+    """
+    d = kd * velocity
+    total = p_torque - d
+    if total > limit:
+        return limit + d
+    if total < -limit:
+        return -limit + d
+    return p_torque
+
+
+class SimbiconPolicy:
+    """The controller of one parameter vector; `act` fills the torques of one control step.
+
+    Args:
+        params: the PARAMETERS values in their physical units (see params.decode).
+        dof_names: the skeleton's DoF names, in its order.
+        torque_limits: (D,) N m per DoF, 0 for the unactuated root.
+        control_dt: seconds between calls of `act`.
+    """
+
+    family = "simbicon"
+
+    def __init__(self, params, dof_names, torque_limits, control_dt: float):
+        p = dict(zip(PARAMETER_NAMES, (float(x) for x in params)))
+        self.p = p
+        self.dt = float(control_dt)
+        idx = {n: i for i, n in enumerate(dof_names)}
+        self.limits = [float(x) for x in torque_limits]
+        # per side: hip flex, abd, twist, knee, ankle pitch, roll, shoulder flex, abd, twist, elbow
+        self.legs = []
+        for s in ("l", "r"):
+            self.legs.append(tuple(idx[n] for n in (
+                f"hip_{s}_flex", f"hip_{s}_abd", f"hip_{s}_twist", f"knee_{s}_flex",
+                f"ankle_{s}_pitch", f"ankle_{s}_roll", f"shoulder_{s}_flex", f"shoulder_{s}_abd",
+                f"shoulder_{s}_twist", f"elbow_{s}_flex")))
+        self.waist = (idx["waist_flex"], idx["waist_side"], idx["waist_twist"])
+        self._damping = [self._damping_of(len(dof_names), stance) for stance in (LEFT, RIGHT)]
+        self.reset()
+
+    def _damping_of(self, dofs: int, stance: int) -> np.ndarray:
+        p = self.p
+        kd = np.zeros(dofs)
+        st, sw = self.legs[stance], self.legs[1 - stance]
+        kd[st[0]] = kd[st[1]] = p["torso_kd"]
+        kd[st[2]] = GAINS["stance_hip_twist"][1]
+        kd[sw[0]] = kd[sw[1]] = 0.1 * p["swing_hip_kp"]
+        kd[sw[2]] = GAINS["swing_hip_twist"][1]
+        kd[sw[3]] = GAINS["swing_knee"][1]
+        kd[st[3]] = GAINS["stance_knee"][1]
+        kd[sw[4]] = GAINS["swing_ankle_pitch"][1]
+        kd[sw[5]] = GAINS["swing_ankle_roll"][1]
+        kd[st[4]] = 0.1 * p["stance_ankle_kp"]
+        kd[st[5]] = GAINS["stance_ankle_roll"][1]
+        w0, w1, w2 = self.waist
+        kd[w0] = kd[w1] = GAINS["waist"][1]
+        kd[w2] = GAINS["waist_twist"][1]
+        for leg in self.legs:
+            kd[leg[6]] = kd[leg[7]] = GAINS["shoulder"][1]
+            kd[leg[8]] = GAINS["shoulder_twist"][1]
+            kd[leg[9]] = GAINS["elbow"][1]
+        return kd
+
+    def damping(self) -> np.ndarray:
+        """Return the (D,) joint damping, N m s/rad, DART must apply in the current stance."""
+        return self._damping[self.stance]
+
+    def reset(self) -> None:
+        """Start a new episode: the left leg swings first, phase 0."""
+        self.stance = RIGHT
+        self.phase = 0.0
+        self.lifted = False
+        self.steps = 0
+
+    def act(self, q, v, com, com_vel, feet, contact, tau: np.ndarray) -> bool:
+        """Compute the explicit torques of one control step into `tau`.
+
+        Args:
+            q: generalized positions (a sequence of floats, DART order).
+            v: generalized velocities; the root's angular and linear velocity are world-aligned.
+            com: centre of mass (x, y, z) in world.
+            com_vel: its velocity.
+            feet: (left foot centre, right foot centre), world.
+            contact: (left touches, right touches), booleans.
+            tau: (D,) float64 array written in place, N m per DoF (the root's stay 0).
+
+        Returns:
+            True if the stance changed (the caller then applies `damping()`).
+        """
+        p = self.p
+        T = p["step_time"]
+        # ---- state machine
+        self.phase += self.dt
+        swing = 1 - self.stance
+        switched = False
+        if not contact[swing]:
+            self.lifted = True
+        if (self.lifted and contact[swing] and self.phase >= p["min_phase"] * T) or self.phase >= 2.0 * T:
+            self.stance, swing = swing, self.stance
+            self.phase = 0.0
+            self.lifted = False
+            self.steps += 1
+            switched = True
+        early = self.phase < p["knee_switch"] * T
+        st, sw = self.legs[self.stance], self.legs[swing]
+        kd_now = self._damping[self.stance]
+        side = 1.0 if swing == LEFT else -1.0   # +1: the swing foot's outward direction is +y
+
+        # ---- pelvis orientation from its rotation vector (Rodrigues), in the heading frame
+        rx, ry, rz = q[0], q[1], q[2]
+        th = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if th > 1e-12:
+            kx, ky, kz = rx / th, ry / th, rz / th
+            c, s = math.cos(th), math.sin(th)
+            C = 1.0 - c
+            r00 = c + kx * kx * C
+            r10 = ky * kx * C + kz * s
+            r02 = kx * kz * C + ky * s
+            r12 = ky * kz * C - kx * s
+            r22 = c + kz * kz * C
+        else:
+            r00, r10, r02, r12, r22 = 1.0, 0.0, 0.0, 0.0, 1.0
+        yaw = math.atan2(r10, r00)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        pitch = math.atan2(cy * r02 + sy * r12, r22)
+        roll = math.atan2(sy * r02 - cy * r12, r22)
+
+        # ---- centre of mass against the stance foot, heading frame
+        foot = feet[self.stance]
+        dx, dy = com[0] - foot[0], com[1] - foot[1]
+        d_fwd = cy * dx + sy * dy
+        d_lat = (-sy * dx + cy * dy) * side
+        v_fwd = cy * com_vel[0] + sy * com_vel[1]
+        v_lat = (-sy * com_vel[0] + cy * com_vel[1]) * side
+
+        lim = self.limits
+        # ---- swing hip: world-frame thigh angles with SIMBICON's balance feedback
+        hip_kp = p["swing_hip_kp"]
+        hip_cap = p["swing_hip_cap"] * lim[sw[0]]
+        fwd = p["swing_hip_base"] + p["swing_hip_cd"] * d_fwd + p["swing_hip_cv"] * v_fwd
+        out = p["lateral_base"] + p["lateral_cd"] * d_lat + p["lateral_cv"] * v_lat
+        i, j, k = sw[0], sw[1], sw[2]
+        t_flex = tau[i] = _servo(hip_kp * (-fwd - pitch - q[i]), kd_now[i], v[i], hip_cap)
+        t_abd = tau[j] = _servo(hip_kp * (roll - side * out - q[j]), kd_now[j], v[j], hip_cap)
+        t_tw = tau[k] = _servo(-GAINS["swing_hip_twist"][0] * q[k], kd_now[k], v[k], hip_cap)
+        # the swing hip's whole torque on the pelvis includes its implicit damping
+        t_flex -= kd_now[i] * v[i]
+        t_abd -= kd_now[j] * v[j]
+        t_tw -= kd_now[k] * v[k]
+
+        # ---- stance hip: pelvis pitch, roll and yaw in world, minus the swing hip's reaction.
+        # The hip applies +tau to the thigh and -tau to the pelvis; the abduction axis is -x.
+        tkp = p["torso_kp"]
+        i, j, k = st[0], st[1], st[2]
+        tau[i] = _servo(tkp * (pitch - p["pelvis_pitch"]) - t_flex, kd_now[i], v[i], lim[i])
+        tau[j] = _servo(-tkp * roll - t_abd, kd_now[j], v[j], lim[j])
+        tau[k] = _servo(GAINS["stance_hip_twist"][0] * yaw - t_tw, kd_now[k], v[k], lim[k])
+
+        # ---- knees
+        i = sw[3]
+        target = p["swing_knee_early"] if early else p["swing_knee_late"]
+        tau[i] = _servo(GAINS["swing_knee"][0] * (target - q[i]), kd_now[i], v[i], lim[i])
+        i = st[3]
+        tau[i] = _servo(GAINS["stance_knee"][0] * (p["stance_knee"] - q[i]), kd_now[i], v[i], lim[i])
+
+        # ---- ankles: the swing foot world-flat (toe up if swing_foot_pitch < 0)
+        i, j = sw[4], sw[5]
+        target = p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]]
+        tau[i] = _servo(GAINS["swing_ankle_pitch"][0] * (target - q[i]), kd_now[i], v[i], lim[i])
+        tau[j] = _servo(GAINS["swing_ankle_roll"][0] * (q[sw[1]] - roll - q[j]), kd_now[j], v[j], lim[j])
+        i, j = st[4], st[5]
+        target = p["stance_ankle"] if early else p["stance_ankle_late"]
+        tau[i] = _servo(p["stance_ankle_kp"] * (target - q[i]), kd_now[i], v[i], lim[i])
+        tau[j] = _servo(GAINS["stance_ankle_roll"][0] * (q[st[1]] - roll - q[j]), kd_now[j], v[j], lim[j])
+
+        # ---- waist: hold the torso on the pelvis
+        i, j, k = self.waist
+        kp = GAINS["waist"][0]
+        tau[i] = _servo(kp * (p["waist_flex"] - q[i]), kd_now[i], v[i], lim[i])
+        tau[j] = _servo(-kp * q[j], kd_now[j], v[j], lim[j])
+        tau[k] = _servo(-GAINS["waist_twist"][0] * q[k], kd_now[k], v[k], lim[k])
+
+        # ---- arms swing against the legs: the stance side's arm forward (negative flexion)
+        arm = p["arm_swing"]
+        kp = GAINS["shoulder"][0]
+        kp_tw = GAINS["shoulder_twist"][0]
+        kp_el = GAINS["elbow"][0]
+        for leg, flex in ((st, -arm), (sw, arm)):
+            outward = -SHOULDER_ABD if leg is self.legs[LEFT] else SHOULDER_ABD  # left abduction is negative
+            i, j, k, e = leg[6], leg[7], leg[8], leg[9]
+            tau[i] = _servo(kp * (flex - q[i]), kd_now[i], v[i], lim[i])
+            tau[j] = _servo(kp * (outward - q[j]), kd_now[j], v[j], lim[j])
+            tau[k] = _servo(-kp_tw * q[k], kd_now[k], v[k], lim[k])
+            tau[e] = _servo(kp_el * (ELBOW_TARGET - q[e]), kd_now[e], v[e], lim[e])
+        return switched

@@ -1,0 +1,65 @@
+"""Episode conditions: common random numbers within a generation, new ones across generations."""
+
+import numpy as np
+import pytest
+
+from npc_ga.errors import ConfigError
+from npc_ga.sim.controller import conditions
+from npc_ga.sim.controller.config import ControllerConfig
+
+DOFS = 29
+
+
+def same(a, b):
+    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in
+               ("pose_noise", "velocity_noise", "push_force")) and \
+        (a.push_start, a.push_duration, a.friction) == (b.push_start, b.push_duration, b.friction)
+
+
+def test_same_keys_give_identical_conditions():
+    cfg = ControllerConfig()
+    assert same(conditions.draw(cfg, 5, 3, 1, DOFS), conditions.draw(cfg, 5, 3, 1, DOFS))
+
+
+def test_generations_episodes_seeds_and_purposes_differ():
+    cfg = ControllerConfig()
+    base = conditions.draw(cfg, 5, 3, 1, DOFS)
+    for other in (conditions.draw(cfg, 5, 4, 1, DOFS), conditions.draw(cfg, 5, 3, 2, DOFS),
+                  conditions.draw(cfg, 6, 3, 1, DOFS), conditions.draw(cfg, 5, 3, 1, DOFS, conditions.TEST)):
+        assert not same(base, other)
+
+
+def test_ranges_follow_the_config():
+    cfg = ControllerConfig(push_impulse=30.0, push_duration=0.1, push_start_min=2.0, push_start_max=3.0,
+                           friction_low=0.5, friction_high=2.0, pose_noise=0.01)
+    for e in range(50):
+        c = conditions.draw(cfg, 1, 0, e, DOFS)
+        assert np.linalg.norm(c.push_force) == pytest.approx(300.0)
+        assert c.push_force[2] == 0.0
+        assert 2.0 <= c.push_start <= 3.0
+        assert 0.5 <= c.friction <= 2.0
+        assert np.all(c.pose_noise[:6] == 0.0)
+        assert np.abs(c.pose_noise).max() < 0.1
+        assert c.pushed
+
+
+def test_changing_the_push_leaves_the_other_draws():
+    a = conditions.draw(ControllerConfig(), 1, 2, 0, DOFS)
+    b = conditions.draw(ControllerConfig(push_impulse=0.0), 1, 2, 0, DOFS)
+    assert np.array_equal(a.pose_noise, b.pose_noise) and a.friction == b.friction
+    assert not b.pushed
+
+
+def test_nominal_has_nothing_random():
+    c = conditions.nominal(DOFS)
+    assert not c.pushed and c.friction is None
+    assert not c.pose_noise.any() and not c.velocity_noise.any()
+
+
+@pytest.mark.parametrize("key", ["seed", "generation", "episode"])
+def test_bad_keys_are_refused(key):
+    kwargs = {"seed": 1, "generation": 0, "episode": 0}
+    kwargs[key] = -1
+    with pytest.raises(ConfigError) as err:
+        conditions.draw(ControllerConfig(), dofs=DOFS, **kwargs)
+    assert err.value.field == f"conditions.{key}" and err.value.value == -1
