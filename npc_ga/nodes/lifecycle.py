@@ -25,6 +25,7 @@ What run_node asks of a node, both optional:
 
 from __future__ import annotations
 
+import argparse
 import os
 import select
 import signal
@@ -246,6 +247,13 @@ def run_node(build: Callable, prog: str, *, args=None, context=None, linger: flo
         if own:
             rclpy.try_shutdown()
             stop.close()
+
+
+def run_script(prog: str, description: str, add_arguments: Callable, run: Callable, args=None) -> int:
+    """Run a console script that takes options of its own: parse them (ROS arguments set apart), then `run`."""
+    argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
+    parser = add_arguments(argparse.ArgumentParser(prog=prog, description=description))
+    return run(parser.parse_args(argv))
 
 
 def spin(executor, node, stop: threading.Event, linger: float = 0.0) -> None:

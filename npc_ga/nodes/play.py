@@ -26,7 +26,6 @@ import sys
 import time
 
 import numpy as np
-import rclpy
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, TransformStamped
 from rclpy.node import Node
@@ -38,7 +37,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from npc_ga_msgs.msg import Genome, RunDescription
 
-from npc_ga.nodes.lifecycle import run_node
+from npc_ga.nodes.lifecycle import run_node, run_script
 from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_RUN
 from npc_ga.watch.bvh import local_rotations
 from npc_ga.argtypes import positive_float
@@ -308,9 +307,7 @@ def run_play(args, context=None) -> int:
 
 def main(args=None) -> int:
     """Console script `play` (`ros2 run npc_ga play ...`)."""
-    argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
-    parser = add_play_arguments(argparse.ArgumentParser(prog="play", description=__doc__.splitlines()[0]))
-    return run_play(parser.parse_args(argv))
+    return run_script("play", __doc__.splitlines()[0], add_play_arguments, run_play, args)
 
 
 if __name__ == "__main__":

@@ -13,13 +13,12 @@ import importlib
 import sys
 import time
 
-import rclpy
 from rclpy.task import Future
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
 
 from npc_ga.record import BagError, BagReader
-from npc_ga.nodes.lifecycle import run_node
+from npc_ga.nodes.lifecycle import run_node, run_script
 from npc_ga.nodes.qos import profile
 from npc_ga.record.topics import TOPICS
 
@@ -153,9 +152,7 @@ def run_replay(args, context=None) -> int:
 
 def main(args=None) -> int:
     """Console script `replay`."""
-    argv = rclpy.utilities.remove_ros_args(args if args is not None else sys.argv)[1:]
-    parser = add_replay_arguments(argparse.ArgumentParser(prog="replay", description=__doc__.splitlines()[0]))
-    return run_replay(parser.parse_args(argv))
+    return run_script("replay", __doc__.splitlines()[0], add_replay_arguments, run_replay, args)
 
 
 if __name__ == "__main__":

@@ -1,24 +1,10 @@
 """The nodes' executor: the events executor by default, the single-threaded one on request."""
 
-import random
-
 import pytest
-import rclpy
 from rclpy.executors import SingleThreadedExecutor
 
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.executor import EXECUTOR_ENV, make_executor
-
-
-@pytest.fixture
-def context(monkeypatch):
-    """A private rclpy context on a private domain, shut down afterwards."""
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(random.SystemRandom().randint(150, 230)))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 def test_events_executor_by_default(context, monkeypatch):

@@ -1,7 +1,6 @@
 """The one start/stop path of every node: spinning until done or told, exit codes, the parent watch."""
 
 import os
-import random
 import subprocess
 import sys
 import threading
@@ -15,17 +14,6 @@ from npc_ga.errors import ConfigError
 from npc_ga.nodes.executor import EXECUTOR_ENV, make_executor
 from npc_ga.nodes.lifecycle import (PARAMETER_SERVICES_ENV, PARENT_PID_ENV, ParentWatch,
                                     parameter_services, parent_from_env, run_node, spin)
-
-
-@pytest.fixture
-def context(monkeypatch):
-    """A private rclpy context on a private domain, shut down afterwards."""
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(random.SystemRandom().randint(150, 230)))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    ctx = rclpy.Context()
-    rclpy.init(context=ctx)
-    yield ctx
-    rclpy.try_shutdown(context=ctx)
 
 
 class Ticker(Node):
