@@ -89,6 +89,12 @@ def test_nodes_end_when_evolve_dies(tmp_path, sig):
             evolve.kill()
         evolve.wait(timeout=30)
         end_by_pid(nodes)
+    # The coordinator stopped as on SIGTERM: the bag it closed holds what it told.
+    log = (logs / "coordinator.log").read_text()
+    assert "stopping: the parent process" in log and "Traceback" not in log, log[-2000:]
+    from npc_ga.record import BagReader
+
+    assert len(BagReader(tmp_path / "bag").summaries()) >= 1
 
 
 # Waits until the worker it started is up, prints its pid, exits.
