@@ -46,7 +46,6 @@ def _init_worker(cfg_dict: dict) -> None:
     global _SIM
     from npc_ga.sim.controller.runner import ControllerSimulator
 
-    os.nice(10) if os.getenv("WALK_NICE") else None
     _SIM = ControllerSimulator(ControllerConfig.from_dict(cfg_dict))
 
 
@@ -198,6 +197,8 @@ def main(argv=None):
     ap.add_argument("--config", default="{}", help="JSON overrides of ControllerConfig")
     ap.add_argument("--push-after", type=int, default=0,
                     help="generation from which the training episodes carry pushes (before: none)")
+    ap.add_argument("--push-ramp", type=int, default=0,
+                    help="generations over which the push grows from 0 to its impulse (0: at once)")
     ap.add_argument("--nominal-episode", action="store_true",
                     help="add the nominal (no noise, no push) episode to every evaluation")
     ap.add_argument("--csv", default=None)
@@ -227,12 +228,18 @@ def main(argv=None):
                 break
             cands = opt.ask()
             pushed = gen >= args.push_after
-            overrides = {} if pushed else {"push_impulse": 0.0}
+            # curriculum: the push grows linearly to its full impulse over push_ramp generations
+            ramp = 1.0 if args.push_ramp <= 0 else min(1.0, (gen - args.push_after + 1) / args.push_ramp)
+            overrides = {"push_impulse": cfg.push_impulse * ramp} if pushed else {"push_impulse": 0.0}
+            if pushed and ramp == 1.0:
+                overrides = {}
             keys = [(args.seed, gen, e, cond_mod.TRAIN) for e in range(cfg.episodes)]
             if args.nominal_episode:
                 keys = [None] + keys
             res = pool.map(_evaluate, [(c, keys, overrides) for c in cands])
             fit = [r[0] for r in res]
+            if args.optimizer == "cma" and max(r[2] for r in res) >= cfg.episode_time - 1e-9:
+                opt.stall = 10**9  # a candidate walked a whole episode: refine it, restart no more
             opt.tell(fit)
             b = int(np.argmax(fit))
             hall.append((fit[b], gen, cands[b]))
@@ -242,7 +249,7 @@ def main(argv=None):
             row = {"generation": gen, "best": round(fit[b], 4), "mean": round(float(np.mean(fit)), 4),
                    "best_distance": round(res[b][1], 3), "best_survival_s": round(res[b][2], 2),
                    "sim_s": round(sum(r[3] for r in res), 1), "wall_s": round(wall, 1),
-                   "sigma": round(opt.sigma, 4), "pushed": int(pushed),
+                   "sigma": round(opt.sigma, 4), "push_ns": round(overrides.get("push_impulse", cfg.push_impulse), 2),
                    "restarts": getattr(opt, "restarts", 0)}
             rows.append(row)
             print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)

@@ -69,6 +69,28 @@ class Evaluation:
     episodes: tuple
 
 
+def torso_cos_tilt(q) -> float:
+    """Return the cosine of the torso's angle from vertical, from the generalized positions.
+
+    The torso hangs on the pelvis (root rotation vector q[0:3]) by the waist's Euler
+    XYZ joint (q[6:9]) in a frame turned 90 deg about z: its z axis in the pelvis
+    frame is (cos b sin a, sin b, cos b cos a). A dozen floats instead of two dartpy
+    calls and a 3x3 array per control step.
+    """
+    rx, ry, rz = q[0], q[1], q[2]
+    th = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if th > 1e-12:
+        kx, ky, kz = rx / th, ry / th, rz / th
+        c, s = math.cos(th), math.sin(th)
+        C = 1.0 - c
+        r20, r21, r22 = kz * kx * C - ky * s, kz * ky * C + kx * s, c + kz * kz * C
+    else:
+        r20, r21, r22 = 0.0, 0.0, 1.0
+    a, b = q[6], q[7]
+    cb = math.cos(b)
+    return r20 * cb * math.sin(a) + r21 * math.sin(b) + r22 * cb * math.cos(a)
+
+
 def _new_detector():
     """Return a fresh FCL detector: a kept one carries state and breaks bit-identical resets (dart.md)."""
     return dart.collision.FCLCollisionDetector()
@@ -243,7 +265,6 @@ class ControllerSimulator:
         foot_l, foot_r = self._feet
         foot_l_com, foot_r_com = foot_l.getCOM, foot_r.getCOM
         torso = self._torso
-        torso_tf = torso.getWorldTransform
         last_collisions = world.getLastCollisionResult
         fall_set = self._fall_set
         act = policy.act
@@ -253,7 +274,6 @@ class ControllerSimulator:
         reward_step = self._reward.step
         tau = np.zeros(self.dofs)
         inv_limits = self._inv_limits
-        inv_actuated = 1.0 / self._actuated
         set_forces = skel.setForces
         max_v2 = sim.max_speed ** 2
         max_q2 = MAX_POSITION_NORM ** 2
@@ -285,8 +305,9 @@ class ControllerSimulator:
             if not (v.dot(v) < max_v2 and q.dot(q) < max_q2):
                 end = EndReason.UNSTABLE
                 break
-            z = q.item(5)
-            cos_tilt = torso_tf().rotation().item(8)
+            ql = q.tolist()
+            z = ql[5]
+            cos_tilt = torso_cos_tilt(ql)
             if t > 0:
                 touching = last_collisions().getCollidingBodyNodes()
                 contact = (foot_l in touching, foot_r in touching)
@@ -309,22 +330,20 @@ class ControllerSimulator:
                     break
             if cos_tilt < min_cos:
                 min_cos = cos_tilt
-            last_x = q.item(3)
+            last_x = ql[3]
             com_v = get_com_v()
-            if act(q.tolist(), v.tolist(), get_com(), com_v, (foot_l_com(), foot_r_com()), contact, tau):
+            if act(ql, v.tolist(), get_com(), com_v, (foot_l_com(), foot_r_com()), contact, tau):
                 apply_damping(damping())
                 kd = damping()
                 if record_torques:
                     switches.append((t, kd.copy()))
-            # the torque applied is the explicit one plus the policy's implicit damping
-            scaled = (tau - kd * v) * inv_limits
-            effort = scaled.dot(scaled) * inv_actuated
             tilt = math.acos(cos_tilt if cos_tilt < 1.0 else 1.0)
-            total += reward_step(com_v.item(0), tilt, effort, grounded)
+            total += reward_step(com_v.item(0), tilt, policy.effort, grounded)
             set_forces(tau)
             if record_torques:
                 torques.append(tau.copy())
-                m = float(np.max(np.abs(scaled)))
+                # the torque applied is the explicit one plus the policy's implicit damping
+                m = float(np.max(np.abs((tau - kd * v) * inv_limits)))
                 if m > max_ratio:
                     max_ratio = m
             if push_first <= t < push_last:

@@ -32,11 +32,11 @@ PARAMETERS = (
           "once the foot has lifted and min_phase*T has passed, or at 2T"),
     Param("min_phase", 0.3, 0.8, "fraction of T before a touchdown may end the step"),
     Param("swing_hip_base", 0.0, 0.7, "rad; swing thigh's world forward angle at d = v = 0"),
-    Param("swing_hip_cd", -0.5, 1.5, "rad/m; swing thigh angle per metre of CoM ahead of the stance foot"),
-    Param("swing_hip_cv", -0.2, 1.0, "rad s/m; swing thigh angle per m/s of forward CoM velocity"),
+    Param("swing_hip_cd", 0.0, 1.5, "rad/m; swing thigh angle per metre of CoM ahead of the stance foot"),
+    Param("swing_hip_cv", 0.0, 1.0, "rad s/m; swing thigh angle per m/s of forward CoM velocity"),
     Param("lateral_base", -0.1, 0.3, "rad; swing thigh's outward world angle at d = v = 0"),
-    Param("lateral_cd", -0.5, 2.0, "rad/m; outward angle per metre of CoM toward the swing side"),
-    Param("lateral_cv", -0.2, 1.0, "rad s/m; outward angle per m/s of CoM velocity toward the swing side"),
+    Param("lateral_cd", 0.0, 2.0, "rad/m; outward angle per metre of CoM toward the swing side"),
+    Param("lateral_cv", 0.0, 1.0, "rad s/m; outward angle per m/s of CoM velocity toward the swing side"),
     Param("swing_knee_early", 0.2, 1.4, "rad; swing knee flexion target before knee_switch"),
     Param("swing_knee_late", 0.0, 0.6, "rad; swing knee flexion target after knee_switch"),
     Param("knee_switch", 0.2, 0.8, "fraction of T where the swing knee target changes"),
@@ -122,7 +122,32 @@ class SimbiconPolicy:
                 f"shoulder_{s}_twist", f"elbow_{s}_flex")))
         self.waist = (idx["waist_flex"], idx["waist_side"], idx["waist_twist"])
         self._damping = [self._damping_of(len(dof_names), stance) for stance in (LEFT, RIGHT)]
+        self._actuated = sum(1 for x in self.limits if x > 0)
+        # Servos whose target depends only on the stance and the phase half, as
+        # (dof, kp, kd, target, limit, 1 / limit) per (stance, early): one plain loop per step.
+        self._fixed = {(stance, early): self._fixed_servos(stance, early)
+                       for stance in (LEFT, RIGHT) for early in (True, False)}
         self.reset()
+
+    def _fixed_servos(self, stance: int, early: bool) -> tuple:
+        p = self.p
+        st, sw = self.legs[stance], self.legs[1 - stance]
+        kd = self._damping[stance]
+        rows = [
+            (sw[3], GAINS["swing_knee"][0], p["swing_knee_early"] if early else p["swing_knee_late"]),
+            (st[3], GAINS["stance_knee"][0], p["stance_knee"]),
+            (st[4], p["stance_ankle_kp"], p["stance_ankle"] if early else p["stance_ankle_late"]),
+            (self.waist[0], GAINS["waist"][0], p["waist_flex"]),
+            (self.waist[1], GAINS["waist"][0], 0.0),
+            (self.waist[2], GAINS["waist_twist"][0], 0.0),
+        ]
+        # the arms swing against the legs: the stance side's arm forward (negative flexion)
+        for leg, flex in ((st, -p["arm_swing"]), (sw, p["arm_swing"])):
+            outward = -SHOULDER_ABD if leg is self.legs[LEFT] else SHOULDER_ABD  # left abduction is negative
+            rows += [(leg[6], GAINS["shoulder"][0], flex), (leg[7], GAINS["shoulder"][0], outward),
+                     (leg[8], GAINS["shoulder_twist"][0], 0.0), (leg[9], GAINS["elbow"][0], ELBOW_TARGET)]
+        lim = self.limits
+        return tuple((i, kp, float(kd[i]), target, lim[i], 1.0 / lim[i]) for i, kp, target in rows)
 
     def _damping_of(self, dofs: int, stance: int) -> np.ndarray:
         p = self.p
@@ -157,6 +182,7 @@ class SimbiconPolicy:
         self.phase = 0.0
         self.lifted = False
         self.steps = 0
+        self.effort = 0.0
 
     def act(self, q, v, com, com_vel, feet, contact, tau: np.ndarray) -> bool:
         """Compute the explicit torques of one control step into `tau`.
@@ -171,7 +197,9 @@ class SimbiconPolicy:
             tau: (D,) float64 array written in place, N m per DoF (the root's stay 0).
 
         Returns:
-            True if the stance changed (the caller then applies `damping()`).
+            True if the stance changed (the caller then applies `damping()`). The
+            step's effort, the mean over actuated DoFs of (applied torque / limit)^2,
+            is left in `self.effort`.
         """
         p = self.p
         T = p["step_time"]
@@ -220,62 +248,58 @@ class SimbiconPolicy:
         v_lat = (-sy * com_vel[0] + cy * com_vel[1]) * side
 
         lim = self.limits
+        effort = 0.0
         # ---- swing hip: world-frame thigh angles with SIMBICON's balance feedback
         hip_kp = p["swing_hip_kp"]
         hip_cap = p["swing_hip_cap"] * lim[sw[0]]
         fwd = p["swing_hip_base"] + p["swing_hip_cd"] * d_fwd + p["swing_hip_cv"] * v_fwd
         out = p["lateral_base"] + p["lateral_cd"] * d_lat + p["lateral_cv"] * v_lat
         i, j, k = sw[0], sw[1], sw[2]
-        t_flex = tau[i] = _servo(hip_kp * (-fwd - pitch - q[i]), kd_now[i], v[i], hip_cap)
-        t_abd = tau[j] = _servo(hip_kp * (roll - side * out - q[j]), kd_now[j], v[j], hip_cap)
-        t_tw = tau[k] = _servo(-GAINS["swing_hip_twist"][0] * q[k], kd_now[k], v[k], hip_cap)
+        tau[i] = _servo(hip_kp * (-fwd - pitch - q[i]), kd_now[i], v[i], hip_cap)
+        tau[j] = _servo(hip_kp * (roll - side * out - q[j]), kd_now[j], v[j], hip_cap)
+        tau[k] = _servo(-GAINS["swing_hip_twist"][0] * q[k], kd_now[k], v[k], hip_cap)
         # the swing hip's whole torque on the pelvis includes its implicit damping
-        t_flex -= kd_now[i] * v[i]
-        t_abd -= kd_now[j] * v[j]
-        t_tw -= kd_now[k] * v[k]
+        t_flex = tau[i] - kd_now[i] * v[i]
+        t_abd = tau[j] - kd_now[j] * v[j]
+        t_tw = tau[k] - kd_now[k] * v[k]
+        inv_hip = 1.0 / lim[i]
+        effort += (t_flex * t_flex + t_abd * t_abd + t_tw * t_tw) * inv_hip * inv_hip
 
         # ---- stance hip: pelvis pitch, roll and yaw in world, minus the swing hip's reaction.
         # The hip applies +tau to the thigh and -tau to the pelvis; the abduction axis is -x.
         tkp = p["torso_kp"]
         i, j, k = st[0], st[1], st[2]
-        tau[i] = _servo(tkp * (pitch - p["pelvis_pitch"]) - t_flex, kd_now[i], v[i], lim[i])
-        tau[j] = _servo(-tkp * roll - t_abd, kd_now[j], v[j], lim[j])
-        tau[k] = _servo(GAINS["stance_hip_twist"][0] * yaw - t_tw, kd_now[k], v[k], lim[k])
+        tau[i] = a = _servo(tkp * (pitch - p["pelvis_pitch"]) - t_flex, kd_now[i], v[i], lim[i])
+        tau[j] = b = _servo(-tkp * roll - t_abd, kd_now[j], v[j], lim[j])
+        tau[k] = c = _servo(GAINS["stance_hip_twist"][0] * yaw - t_tw, kd_now[k], v[k], lim[k])
+        a -= kd_now[i] * v[i]
+        b -= kd_now[j] * v[j]
+        c -= kd_now[k] * v[k]
+        effort += (a * a + b * b + c * c) * inv_hip * inv_hip
 
-        # ---- knees
-        i = sw[3]
-        target = p["swing_knee_early"] if early else p["swing_knee_late"]
-        tau[i] = _servo(GAINS["swing_knee"][0] * (target - q[i]), kd_now[i], v[i], lim[i])
-        i = st[3]
-        tau[i] = _servo(GAINS["stance_knee"][0] * (p["stance_knee"] - q[i]), kd_now[i], v[i], lim[i])
+        # ---- ankles whose targets follow the body: the swing foot world-flat
+        # (toe up if swing_foot_pitch < 0), the stance foot's roll flat
+        for i, kp, target in (
+                (sw[4], GAINS["swing_ankle_pitch"][0], p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]]),
+                (sw[5], GAINS["swing_ankle_roll"][0], q[sw[1]] - roll),
+                (st[5], GAINS["stance_ankle_roll"][0], q[st[1]] - roll)):
+            tau[i] = a = _servo(kp * (target - q[i]), kd_now[i], v[i], lim[i])
+            a = (a - kd_now[i] * v[i]) / lim[i]
+            effort += a * a
 
-        # ---- ankles: the swing foot world-flat (toe up if swing_foot_pitch < 0)
-        i, j = sw[4], sw[5]
-        target = p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]]
-        tau[i] = _servo(GAINS["swing_ankle_pitch"][0] * (target - q[i]), kd_now[i], v[i], lim[i])
-        tau[j] = _servo(GAINS["swing_ankle_roll"][0] * (q[sw[1]] - roll - q[j]), kd_now[j], v[j], lim[j])
-        i, j = st[4], st[5]
-        target = p["stance_ankle"] if early else p["stance_ankle_late"]
-        tau[i] = _servo(p["stance_ankle_kp"] * (target - q[i]), kd_now[i], v[i], lim[i])
-        tau[j] = _servo(GAINS["stance_ankle_roll"][0] * (q[st[1]] - roll - q[j]), kd_now[j], v[j], lim[j])
-
-        # ---- waist: hold the torso on the pelvis
-        i, j, k = self.waist
-        kp = GAINS["waist"][0]
-        tau[i] = _servo(kp * (p["waist_flex"] - q[i]), kd_now[i], v[i], lim[i])
-        tau[j] = _servo(-kp * q[j], kd_now[j], v[j], lim[j])
-        tau[k] = _servo(-GAINS["waist_twist"][0] * q[k], kd_now[k], v[k], lim[k])
-
-        # ---- arms swing against the legs: the stance side's arm forward (negative flexion)
-        arm = p["arm_swing"]
-        kp = GAINS["shoulder"][0]
-        kp_tw = GAINS["shoulder_twist"][0]
-        kp_el = GAINS["elbow"][0]
-        for leg, flex in ((st, -arm), (sw, arm)):
-            outward = -SHOULDER_ABD if leg is self.legs[LEFT] else SHOULDER_ABD  # left abduction is negative
-            i, j, k, e = leg[6], leg[7], leg[8], leg[9]
-            tau[i] = _servo(kp * (flex - q[i]), kd_now[i], v[i], lim[i])
-            tau[j] = _servo(kp * (outward - q[j]), kd_now[j], v[j], lim[j])
-            tau[k] = _servo(-kp_tw * q[k], kd_now[k], v[k], lim[k])
-            tau[e] = _servo(kp_el * (ELBOW_TARGET - q[e]), kd_now[e], v[e], lim[e])
+        # ---- knees, stance ankle pitch, waist and arms: fixed targets of this stance and phase
+        for i, kp, kd, target, limit, inv in self._fixed[(self.stance, early)]:
+            d = kd * v[i]
+            a = kp * (target - q[i])
+            total = a - d
+            if total > limit:
+                total = limit
+                a = limit + d
+            elif total < -limit:
+                total = -limit
+                a = -limit + d
+            tau[i] = a
+            total *= inv
+            effort += total * total
+        self.effort = effort / self._actuated
         return switched
