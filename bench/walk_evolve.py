@@ -64,21 +64,11 @@ def _evaluate(job):
 
 
 def _final(job):
-    """Run the nominal 20 s episode with a trajectory, or the unseen pushed episodes."""
-    genes, what, seed, n, seconds = job
+    """Run the nominal episode of `seconds` with a trajectory; return its facts and gait facts."""
+    genes, seconds = job
     sim = _SIM
-    policy = sim.policy(genes)
-    steps = int(round(seconds / sim.cfg.control_dt))
-    if what == "nominal":
-        f = sim.run(policy, sim.nominal(), steps, record=True)
-        return {"facts": f, "gait": gait_facts(f.trajectory)}
-    out = []
-    for e in range(n):
-        c = cond_mod.draw(sim.cfg, seed, 0, e, sim.dofs, cond_mod.TEST)
-        f = sim.run(policy, c, steps)
-        out.append({"survived_s": f.steps * sim.cfg.control_dt, "end": f.end_reason.value,
-                    "distance": f.distance, **c.describe()})
-    return out
+    f = sim.run(sim.policy(genes), sim.nominal(), int(round(seconds / sim.cfg.control_dt)), record=True)
+    return {"facts": f, "gait": gait_facts(f.trajectory)}
 
 
 class CMA:
@@ -189,18 +179,21 @@ def main(argv=None):
     ap.add_argument("--popsize", type=int, default=16)
     ap.add_argument("--generations", type=int, default=150)
     ap.add_argument("--wall", type=float, default=900.0, help="s of wall time in all, final tests included")
-    ap.add_argument("--final-reserve", type=float, default=60.0, help="s kept for the final tests")
+    ap.add_argument("--final-reserve", type=float, default=90.0, help="s kept for the final tests")
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--sigma0", type=float, default=0.25)
-    ap.add_argument("--batch", type=int, default=48, help="CMA-ES: random genomes before each (re)start")
+    ap.add_argument("--batch", type=int, default=64, help="CMA-ES: random genomes before each (re)start")
     ap.add_argument("--stall", type=int, default=25, help="CMA-ES: generations without progress before a restart")
     ap.add_argument("--config", default="{}", help="JSON overrides of ControllerConfig")
-    ap.add_argument("--push-after", type=int, default=0,
-                    help="generation from which the training episodes carry pushes (before: none)")
-    ap.add_argument("--push-ramp", type=int, default=0,
+    ap.add_argument("--push-after", type=int, default=-1,
+                    help="generation from which the training episodes carry pushes; -1: from the "
+                         "generation after a candidate first walked whole episodes")
+    ap.add_argument("--push-ramp", type=int, default=15,
                     help="generations over which the push grows from 0 to its impulse (0: at once)")
     ap.add_argument("--nominal-episode", action="store_true",
                     help="add the nominal (no noise, no push) episode to every evaluation")
+    ap.add_argument("--finalists", type=int, default=5, help="generation bests considered at the end")
+    ap.add_argument("--validate", type=int, default=3, help="pushed selection episodes per finalist")
     ap.add_argument("--csv", default=None)
     ap.add_argument("--genes-out", default=None)
     ap.add_argument("--x0", default=None, help="start genes (JSON list) instead of random; for validation only")
@@ -221,15 +214,16 @@ def main(argv=None):
     rows = []
     best_ever = (-math.inf, None, -1)
     hall = []  # (fitness, generation, genes) of every generation's best
+    push_from = args.push_after if args.push_after >= 0 else None
     ctx = mp.get_context("fork")
     with ctx.Pool(args.workers, initializer=_init_worker, initargs=(cfg.to_dict(),)) as pool:
         for gen in range(args.generations):
             if time.perf_counter() - t_start > args.wall - args.final_reserve:
                 break
             cands = opt.ask()
-            pushed = gen >= args.push_after
+            pushed = push_from is not None and gen >= push_from
             # curriculum: the push grows linearly to its full impulse over push_ramp generations
-            ramp = 1.0 if args.push_ramp <= 0 else min(1.0, (gen - args.push_after + 1) / args.push_ramp)
+            ramp = 1.0 if args.push_ramp <= 0 else min(1.0, (gen - (push_from or 0) + 1) / args.push_ramp)
             overrides = {"push_impulse": cfg.push_impulse * ramp} if pushed else {"push_impulse": 0.0}
             if pushed and ramp == 1.0:
                 overrides = {}
@@ -238,8 +232,11 @@ def main(argv=None):
                 keys = [None] + keys
             res = pool.map(_evaluate, [(c, keys, overrides) for c in cands])
             fit = [r[0] for r in res]
-            if args.optimizer == "cma" and max(r[2] for r in res) >= cfg.episode_time - 1e-9:
-                opt.stall = 10**9  # a candidate walked a whole episode: refine it, restart no more
+            if max(r[2] for r in res) >= cfg.episode_time - 1e-9:
+                # a candidate walked whole episodes: refine it, restart no more, and push from now on
+                opt.stall = 10**9
+                if push_from is None:
+                    push_from = gen + 1
             opt.tell(fit)
             b = int(np.argmax(fit))
             hall.append((fit[b], gen, cands[b]))
@@ -254,15 +251,17 @@ def main(argv=None):
             rows.append(row)
             print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
-        # Pick the final controller among the best of the latest generations by the
-        # nominal 20 s episode (training-side data; the unseen test episodes decide nothing).
+        # Pick the final controller among the best of each generation by its nominal 20 s
+        # reward plus its mean reward over pushed VALIDATE episodes (not the TEST ones).
         hall.sort(key=lambda h: -h[0])
-        picks = [h[2] for h in hall[:6]]
-        nominal = pool.map(_final, [(g, "nominal", 0, 0, 20.0) for g in picks])
-        scores = [nm["facts"].reward for nm in nominal]
+        picks = [h[2] for h in hall[:args.finalists]]
+        nominal = pool.map(_final, [(g, 20.0) for g in picks])
+        valid = pool.map(_validate, [(g, args.seed, e) for g in picks for e in range(args.validate)])
+        scores = [nm["facts"].reward + float(np.mean(valid[i * args.validate:(i + 1) * args.validate]))
+                  for i, nm in enumerate(nominal)]
         k = int(np.argmax(scores))
         best, nom = picks[k], nominal[k]
-        # the 10 test episodes, 5 per worker, keyed by their episode index
+        # the 10 test episodes, keyed by their episode index
         tests = pool.map(_final_one, [(best, args.seed + 1000, e) for e in range(10)])
     wall = time.perf_counter() - t_start
     g = nom["gait"]
@@ -280,6 +279,14 @@ def main(argv=None):
                        "nominal_end": nom["facts"].end_reason.value, "gait": g.to_dict(),
                        "robust_walked_10s": walked, "tests": tests, "wall_s": wall, "generations": len(rows)},
                       fh, indent=1)
+
+
+def _validate(job):
+    """Return the reward of one pushed model-selection episode (purpose VALIDATE), 10 s."""
+    genes, seed, e = job
+    sim = _SIM
+    c = cond_mod.draw(sim.cfg, seed, 0, e, sim.dofs, cond_mod.VALIDATE)
+    return sim.run(sim.policy(genes), c, int(round(10.0 / sim.cfg.control_dt))).reward
 
 
 def _final_one(job):

@@ -10,8 +10,8 @@ import numpy as np
 from npc_ga.errors import ConfigError
 from npc_ga.sim.controller.config import ControllerConfig
 
-# First spawn key: training episodes and held-out test episodes never share a stream.
-TRAIN, TEST = 0, 1
+# First spawn key: training, model-selection and held-out test episodes never share a stream.
+TRAIN, TEST, VALIDATE = 0, 1, 2
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +67,7 @@ def draw(cfg: ControllerConfig, seed: int, generation: int, episode: int, dofs: 
         generation: an integer >= 0.
         episode: index of the episode within the evaluation, an integer >= 0.
         dofs: the skeleton's number of DoFs (the first 6 are the root's).
-        purpose: TRAIN or TEST (held-out episodes use their own streams).
+        purpose: TRAIN, VALIDATE or TEST (held-out episodes use their own streams).
 
     Returns:
         The conditions.

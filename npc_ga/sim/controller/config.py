@@ -72,7 +72,7 @@ class ControllerConfig:
 
     family: str = "simbicon"
     episodes: int = 2
-    episode_time: float = 10.0
+    episode_time: float = 6.0
     control_dt: float = 0.02
     physics_dt: float = 0.005
     fitness: str = "reward"
@@ -89,7 +89,7 @@ class ControllerConfig:
     push_impulse: float = 40.0
     push_duration: float = 0.2
     push_start_min: float = 1.0
-    push_start_max: float = 6.0
+    push_start_max: float = 4.0
     friction_low: float = 0.8
     friction_high: float = 10.0
 
