@@ -20,9 +20,10 @@ from npc_ga.errors import ConfigError, raise_all
 from npc_ga.ga.config import GAConfig
 from npc_ga.genes import ENCODINGS, GeneSpec
 from npc_ga.sim.config import SimConfig
+from npc_ga.sim.controller.config import ControllerConfig
 
 STORAGES = ("mcap", "sqlite3")
-SECTIONS = ("seed", "genome", "sim", "ga", "coordinator")
+SECTIONS = ("seed", "genome", "sim", "ga", "coordinator", "controller")
 
 
 @dataclass(frozen=True)
@@ -92,6 +93,8 @@ class RunConfig:
     sim: SimConfig = field(default_factory=SimConfig)
     ga: GAConfig = field(default_factory=GAConfig)
     coordinator: CoordinatorConfig = field(default_factory=CoordinatorConfig)
+    # How a controller genome is scored (genome.kind 'controller'); forces runs ignore it.
+    controller: ControllerConfig = field(default_factory=ControllerConfig)
 
     @classmethod
     def from_dict(cls, data: dict) -> "RunConfig":
@@ -109,7 +112,8 @@ class RunConfig:
         if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
             errors.append(ConfigError("seed", seed, "an integer in [0, 2**63)"))
         builders = {"genome": lambda v: _section(v, "genome", GeneSpec), "sim": SimConfig.from_dict,
-                    "ga": GAConfig.from_dict, "coordinator": lambda v: _section(v, "coordinator", CoordinatorConfig)}
+                    "ga": GAConfig.from_dict, "coordinator": lambda v: _section(v, "coordinator", CoordinatorConfig),
+                    "controller": ControllerConfig.from_dict}
         sections = {}
         for name, build in builders.items():
             try:
@@ -118,6 +122,8 @@ class RunConfig:
                 errors.append(exc)
                 continue
             sections[name] = _build_reporting_all(name, values, build, errors)
+        if not errors:
+            errors += _cross_checks(sections)
         raise_all(errors)
         return cls(seed=seed, **sections)
 
@@ -129,6 +135,7 @@ class RunConfig:
             "sim": self.sim.to_dict(),
             "ga": self.ga.to_dict(),
             "coordinator": asdict(self.coordinator),
+            "controller": self.controller.to_dict(),
         }
 
     def to_json(self) -> str:
@@ -203,6 +210,24 @@ def _mapping(data: dict, name: str) -> dict:
     if not isinstance(value, dict):
         raise ConfigError(name, value, "a mapping of keys to values")
     return value
+
+
+def _cross_checks(sections: dict) -> list:
+    """Return the errors of values that are valid alone but not together."""
+    errors = []
+    genome, ga = sections["genome"], sections["ga"]
+    if genome.kind == "controller":
+        from npc_ga.sim.controller.policies import family
+
+        table, _policy = family(sections["controller"].family)
+        if ga.initial_genes != len(table):
+            errors.append(ConfigError("ga.initial_genes", ga.initial_genes,
+                                      f"{len(table)}, the parameter count of controller family "
+                                      f"{sections['controller'].family!r} (genome.kind 'controller')"))
+    elif ga.optimizer == "cmaes":
+        errors.append(ConfigError("ga.optimizer", ga.optimizer, "'ga' for genome.kind 'forces' (CMA-ES searches "
+                                                                "fixed-length controller genomes)"))
+    return errors
 
 
 def _build_reporting_all(name: str, values: dict, build, errors: list):

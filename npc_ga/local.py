@@ -31,13 +31,13 @@ class LocalGeneration:
 
 
 def simulate_with(config: RunConfig) -> Callable:
-    """Return the default evaluation of `config`: one episode per candidate, in a Simulator of this process."""
-    from npc_ga.sim import Simulator
+    """Return the default evaluation of `config`: each candidate simulated in this process, as a worker would."""
+    from npc_ga.sim.behaviour import make_simulator
 
-    sim = Simulator(config.sim, config.genome)
+    sim = make_simulator(config)
 
-    def evaluate(_generation: int, candidates) -> list:
-        return [sim.evaluate(c.genome, growth_seed=c.growth_seed) for c in candidates]
+    def evaluate(generation: int, candidates) -> list:
+        return [sim.evaluate(c.genome, growth_seed=c.growth_seed, generation=generation) for c in candidates]
 
     return evaluate
 

@@ -93,7 +93,7 @@ class Engine:
         return self._candidates
 
     def tell(self, fitness: Sequence[float], genes_appended: Sequence[int] | None = None,
-             wall_time: float | None = None, *, defer_diversity: bool = False) -> GenerationStats:
+             wall_time: float | None = None) -> GenerationStats:
         """Take the fitness of the current generation and breed the next.
 
         Args:
@@ -102,9 +102,6 @@ class Engine:
             genes_appended: per candidate, how many genes the simulator appended (drawn from
                 the candidate's growth_seed); the engine appends the same genes and keeps them.
             wall_time: seconds elapsed in the run so far, for the wall-time budget.
-            defer_diversity: leave the statistics' diversity NaN for now, to be computed
-                by `deferred_diversity()` before the next tell: a coordinator sends the
-                next generation out first, since its workers wait on every step of tell.
 
         Returns:
             Statistics of the generation just evaluated (lineage: of the children bred).
@@ -113,7 +110,6 @@ class Engine:
             ConfigError: for a fitness or genes_appended of the wrong length or with bad values.
         """
         n = self.config.population_size
-        self._deferred = None  # breeding below reuses the buffers that a deferred diversity would read
         fit = check_fitness(fitness, n)
         if wall_time is not None and (not isinstance(wall_time, (int, float)) or isinstance(wall_time, bool)
                                       or not wall_time >= 0):
@@ -139,7 +135,7 @@ class Engine:
         lengths = pop.lengths
         stats = GenerationStats(
             generation=self.generation, best=best, mean=mean, median=median, worst=worst, best_index=best_index,
-            diversity=math.nan if defer_diversity else diversity(pop, self.spec, self.config.diversity_sample),
+            diversity=diversity(pop, self.spec, self.config.diversity_sample),
             genes_min=int(lengths.min()), genes_mean=float(lengths.mean()), genes_max=int(lengths.max()),
             evaluations=self.evaluations, lineage=lineage, failed=int(np.isnan(fit).sum()),
             best_ever=self.best_fitness, selected=tuple(pool.tolist()))
@@ -147,25 +143,7 @@ class Engine:
         self.generation += 1
         self._set_population(*child, lineage=(parents, operators))
         self.last_stats = stats
-        if defer_diversity:
-            self._deferred = pop
         return stats
-
-    def deferred_diversity(self) -> float:
-        """Return the diversity that the last `tell(..., defer_diversity=True)` left out.
-
-        Also fills it into `last_stats`. Valid until the next tell, which reuses the
-        evaluated generation's buffers.
-
-        Raises:
-            ValueError: the last tell did not defer it, or it was already taken.
-        """
-        if self._deferred is None:
-            raise ValueError("no deferred diversity: call tell(..., defer_diversity=True) first, once per tell")
-        pop, self._deferred = self._deferred, None
-        value = diversity(pop, self.spec, self.config.diversity_sample)
-        self.last_stats = dataclasses.replace(self.last_stats, diversity=value)
-        return value
 
     # ----- serialization --------------------------------------------------------------------
 
@@ -187,7 +165,6 @@ class Engine:
     # ----- internals ------------------------------------------------------------------------
 
     def _configure(self, config: GAConfig, spec: GeneSpec, seed: int):
-        self._deferred = None  # the population of a tell whose diversity is still to be computed
         self.config = config
         self.spec = spec
         self.seed = seed

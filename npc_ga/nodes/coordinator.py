@@ -8,7 +8,6 @@ the summary is published and the whole generation is written to the bag.
 
 from __future__ import annotations
 
-import dataclasses
 import os
 import time
 import uuid
@@ -84,6 +83,9 @@ class CoordinatorNode(Node):
         self.config = run_config(unflatten(params))
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])
+        # A controller's summed reward can be below 0; the paper's R = L x T cannot.
+        self.negative_fitness = (self.config.genome.kind == "controller"
+                                 and self.config.controller.fitness == "reward")
         coord = self.config.coordinator
         self.dispatcher = Dispatcher(coord.in_flight_per_worker, coord.worker_timeout, coord.eval_deadline,
                                      batch_size=coord.batch)
@@ -115,7 +117,7 @@ class CoordinatorNode(Node):
 
     # -- set-up -----------------------------------------------------------
     def _make_engine(self):
-        from npc_ga.ga import Engine
+        from npc_ga.local import new_engine
 
         coord = self.config.coordinator
         if coord.resume_bag:
@@ -129,12 +131,7 @@ class CoordinatorNode(Node):
             self.get_logger().info(
                 f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
             return engine, history
-        initial = None
-        if coord.initial_genome:
-            from npc_ga.record.genome_file import load_genome
-
-            initial, _meta = load_genome(coord.initial_genome)
-        return Engine(self.config.ga, self.config.genome, seed=self.config.seed, initial=initial), []
+        return new_engine(self.config), []
 
     def _open_bag(self):
         coord = self.config.coordinator
@@ -259,7 +256,7 @@ class CoordinatorNode(Node):
         if msg.run_id != self.run_id:
             return  # another run shares the domain: not ours to count
         try:
-            check_evaluation(msg)
+            check_evaluation(msg, negative_fitness=self.negative_fitness)
         except ConfigError as exc:
             self.dispatcher.dropped += 1
             self.get_logger().warning(f"dropped malformed evaluation: {exc}")
@@ -298,7 +295,7 @@ class CoordinatorNode(Node):
         evals = self.evaluations
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)
         appended = [int(e.genes_appended) for e in evals]
-        stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed, defer_diversity=True)
+        stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
         self.stop_reason = self.engine.stop_reason or ""
         best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
         best_genome = None
@@ -315,7 +312,6 @@ class CoordinatorNode(Node):
             # the generation in progress.
             self._begin_generation()
             self.dispatch()
-        stats = dataclasses.replace(stats, diversity=self.engine.deferred_diversity())
         summary = summary_msg(
             self.run_id, stats, best_eval, resent=resent, dropped=dropped,
             workers_alive=alive, wall_time=wall, evaluations=len(evals), stop_reason=self.stop_reason)

@@ -78,18 +78,25 @@ def evaluation_msg(genome: Genome, worker: str, result) -> Evaluation:
     return msg
 
 
-def check_evaluation(msg: Evaluation) -> None:
+def check_evaluation(msg: Evaluation, negative_fitness: bool = False) -> None:
     """Refuse an Evaluation whose numbers cannot come from a real episode.
 
     A NaN fitness is allowed: a failed episode is data and ranks last.
+
+    Args:
+        msg: the evaluation.
+        negative_fitness: whether the run's fitness can be below 0 (a controller's
+            reward can; the paper's R = L x T cannot).
 
     Raises:
         ConfigError: naming the bad field.
     """
     for name in ("fitness", "distance"):
         value = getattr(msg, name)
-        if math.isinf(value) or (not math.isnan(value) and value < 0):
-            raise ConfigError(f"Evaluation.{name}", value, "finite and >= 0, or NaN for a failed episode")
+        below = not math.isnan(value) and value < 0 and not (name == "fitness" and negative_fitness)
+        if math.isinf(value) or below:
+            allowed = "finite" if name == "fitness" and negative_fitness else "finite and >= 0"
+            raise ConfigError(f"Evaluation.{name}", value, f"{allowed}, or NaN for a failed episode")
     for name in ("sim_time", "wall_time"):
         value = getattr(msg, name)
         if not math.isfinite(value) or value < 0:

@@ -100,9 +100,9 @@ class WorkerNode(Node):
             return
         try:
             config = RunConfig.from_json(msg.config_json)
-            from npc_ga.sim import Simulator  # DART loads only in processes that simulate
+            from npc_ga.sim.behaviour import make_simulator  # DART loads only in processes that simulate
 
-            simulator = Simulator(config.sim, config.genome)
+            simulator = make_simulator(config)
         except ConfigError as exc:
             self.rejected += 1
             self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
@@ -231,7 +231,7 @@ class WorkerNode(Node):
             if msg.worker != self.worker_name:
                 raise ConfigError("Genome.worker", msg.worker, f"this worker's name {self.worker_name!r}")
             genome = genome_from_msg(msg, self.config.genome, self.simulator.max_genes)
-            result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed)
+            result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed, generation=msg.generation)
         except ConfigError as exc:  # sizes above, or values (NaN, out of range) in evaluate
             self.rejected += 1
             self.get_logger().warning(f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}")

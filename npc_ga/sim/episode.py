@@ -157,7 +157,7 @@ class Simulator:
                               f"at most sim.max_genes={self.cfg.max_genes} genes")
         return genes.astype(_F64)
 
-    def evaluate(self, genome, growth_seed: int = 0, record: bool = False) -> EpisodeResult:
+    def evaluate(self, genome, growth_seed: int = 0, record: bool = False, generation: int = 0) -> EpisodeResult:
         """Simulate one episode of `genome` from the standing pose.
 
         Args:
@@ -166,6 +166,8 @@ class Simulator:
             growth_seed: seed of the genes appended once the genome runs out
                 (GeneSpec.growth_stream); an integer >= 0.
             record: also return the trajectory of every body.
+            generation: unused: an episode of forces has no randomized conditions
+                (the controller kind's BehaviourSimulator draws them per generation).
 
         Returns:
             The episode's result.

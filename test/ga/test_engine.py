@@ -289,28 +289,6 @@ def test_unreferenced_generation_buffers_are_reused():
     assert len(set(owners[1:])) == 2  # two buffers alternate once nothing else holds them
 
 
-def test_deferred_diversity_equals_the_immediate_one():
-    """tell(defer_diversity=True) breeds the same children; the diversity comes after, the same."""
-    cfg = GAConfig(population_size=30, initial_genes=6, target_fitness=None)
-    spec = GeneSpec()
-    now, later = Engine(cfg, spec, seed=5), Engine(cfg, spec, seed=5)
-    rng = np.random.default_rng(3)
-    for _ in range(4):
-        fit = rng.uniform(0, 10, 30)
-        grown = rng.integers(0, 3, 30)
-        a = now.tell(fit, genes_appended=grown)
-        b = later.tell(fit, genes_appended=grown, defer_diversity=True)
-        assert np.isnan(b.diversity)
-        assert later.deferred_diversity() == a.diversity
-        assert later.last_stats == a
-        assert [c.genome.tobytes() for c in now.ask()] == [c.genome.tobytes() for c in later.ask()]
-    with pytest.raises(ValueError, match="no deferred diversity"):
-        later.deferred_diversity()  # taken already
-    now.tell(rng.uniform(0, 10, 30))
-    with pytest.raises(ValueError, match="no deferred diversity"):
-        now.deferred_diversity()  # never deferred
-
-
 def test_diversity_of_ragged_integer_codes_equals_the_float_path():
     from npc_ga.ga.population import Population
     from npc_ga.ga.stats import diversity

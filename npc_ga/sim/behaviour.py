@@ -1,0 +1,117 @@
+"""A controller genome as the paper's behaviour b, scored by E(b): the mean over the run's N episodes.
+
+The episodes of generation g are drawn from (run seed, g, episode) and are the
+same for every individual of that generation (common random numbers), so an
+evaluation is a pure function of (config, genome, generation), whoever
+simulates it. `BehaviourSimulator` gives it the same interface as the paper's
+`Simulator`, so that workers, resume checks and viewers do not care which
+genome kind a run evolves.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from npc_ga.errors import ConfigError
+from npc_ga.sim.controller import conditions as episode_conditions
+from npc_ga.sim.result import EndReason, EpisodeResult
+
+# Which ending an evaluation reports: the gravest of its episodes'.
+_GRAVITY = {EndReason.UNSTABLE: 0, EndReason.FALL: 1, EndReason.FLIGHT: 2, EndReason.MAX_LENGTH: 3}
+
+
+class BehaviourSimulator:
+    """Evaluate controller genomes of one run (genome.kind 'controller'); build one per process.
+
+    Args:
+        config: the run config (its seed, sim, genome and controller sections).
+
+    Raises:
+        ConfigError: the config is not of a controller run.
+    """
+
+    def __init__(self, config):
+        from npc_ga.sim.controller.runner import ControllerSimulator
+
+        if config.genome.kind != "controller":
+            raise ConfigError("genome.kind", config.genome.kind, "'controller' for a BehaviourSimulator")
+        self.config = config
+        self.cfg = config.controller
+        self.seed = config.seed
+        self.simulator = ControllerSimulator(config.controller, config.sim)
+        self.parameters = len(self.simulator.table)
+
+    @property
+    def max_genes(self) -> int:
+        """A controller genome's length: one gene per policy parameter."""
+        return self.parameters
+
+    def conditions(self, generation: int, purpose: int = episode_conditions.TRAIN) -> list:
+        """Return the N episodes' conditions of `generation` (the same for every individual)."""
+        dofs = self.simulator.dofs
+        return [episode_conditions.draw(self.cfg, self.seed, generation, e, dofs, purpose)
+                for e in range(self.cfg.episodes)]
+
+    def genes(self, genome) -> np.ndarray:
+        """Return a (P,) or (P, 1) genome as the policy's (P,) genes, or raise ConfigError naming the fault."""
+        arr = np.asarray(genome)
+        if arr.ndim == 2 and arr.shape[1] == 1:
+            arr = arr[:, 0]
+        if arr.shape != (self.parameters,):
+            raise ConfigError("genome.shape", tuple(np.shape(genome)),
+                              f"({self.parameters}, 1): one gene per parameter of {self.cfg.family!r}")
+        return arr.astype(np.float64)
+
+    def evaluate(self, genome, growth_seed: int = 0, record: bool = False, generation: int = 0) -> EpisodeResult:
+        """Score a controller genome over generation `generation`'s episodes: E(b), their mean fitness.
+
+        Args:
+            genome: (P, 1) or (P,) genes in [0, 1].
+            growth_seed: unused (a controller never grows); kept for the Simulator's interface.
+            record: also return the trajectory of the nominal episode (no noise, no push).
+            generation: whose episodes to use.
+
+        Returns:
+            The evaluation as an EpisodeResult: fitness the mean over the episodes,
+            distance and steps their means, end_reason the gravest ending among
+            them, sim_time their sum.
+
+        Raises:
+            ConfigError: a bad genome or generation; nothing was simulated.
+        """
+        start = time.perf_counter()
+        evaluation = self.simulator.evaluate(self.genes(genome), self.conditions(generation))
+        facts = evaluation.episodes
+        trajectory = self.nominal(genome).trajectory if record else None
+        return EpisodeResult(
+            fitness=evaluation.fitness,
+            distance=max(0.0, float(np.mean([f.distance for f in facts]))),
+            steps=int(round(float(np.mean([f.steps for f in facts])))),
+            end_reason=min((f.end_reason for f in facts), key=_GRAVITY.__getitem__),
+            genes_appended=0, sim_time=float(sum(f.sim_time for f in facts)),
+            wall_time=time.perf_counter() - start, trajectory=trajectory)
+
+    def nominal(self, genome, seconds: float | None = None, record: bool = True):
+        """Run the nominal episode (no noise, no push) of `genome` for `seconds` (the episode time if None).
+
+        Returns:
+            The episode's facts (npc_ga.sim.controller.runner.EpisodeFacts), with its trajectory.
+        """
+        return self.episode(genome, self.simulator.nominal(), seconds, record)
+
+    def episode(self, genome, conditions, seconds: float | None = None, record: bool = True):
+        """Run one episode of `genome` under `conditions`; return its facts."""
+        steps = None if seconds is None else max(1, int(round(seconds / self.cfg.control_dt)))
+        policy = self.simulator.policy(self.genes(genome))
+        return self.simulator.run(policy, conditions, steps, record=record)
+
+
+def make_simulator(config):
+    """Return the simulator of `config`'s genome kind: the paper's Simulator, or a BehaviourSimulator."""
+    if config.genome.kind == "controller":
+        return BehaviourSimulator(config)
+    from npc_ga.sim.episode import Simulator
+
+    return Simulator(config.sim, config.genome)

@@ -1,0 +1,41 @@
+"""A controller evolution over ROS (coordinator and 2 workers over DDS) is the in-process one, bit for bit."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from npc_ga.config import RunConfig
+from npc_ga.local import evolve_local
+
+from .runs import outcome, run_evolution
+
+CONTROLLER = {
+    "seed": 11,
+    "genome": {"kind": "controller"},
+    "ga": {"population_size": 6, "initial_genes": 23, "max_generations": 3, "target_fitness": None,
+           "elitism": 1, "selection": {"name": "tournament"}, "crossover": {"name": "uniform", "rate": 0.5},
+           "mutation": {"name": "gaussian", "rate": 0.2, "sigma": 0.1}},
+    "controller": {"episodes": 2, "episode_time": 0.6, "physics_dt": 0.005, "control_dt": 0.02},
+    "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 1.0, "in_flight_per_worker": 2, "batch_size": 1},
+}
+
+
+@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
+def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer):
+    config = {**CONTROLLER, "ga": {**CONTROLLER["ga"], "optimizer": optimizer}}
+    over_ros = outcome(run_evolution(tmp_path, workers=2, config=config))
+    local = {"fitness": {}, "genomes": {}}
+
+    def keep(gen):
+        g = gen.stats.generation
+        local["genomes"][g] = [np.asarray(c.genome, dtype=np.float32) for c in gen.candidates]
+        local["fitness"][g] = [(r.fitness, r.steps, r.genes_appended, r.end_reason.value) for r in gen.results]
+
+    evolve_local(RunConfig.from_dict(config), on_generation=keep)
+    assert over_ros["fitness"] == local["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(a.shape == (23, 1) for a in over_ros["genomes"][g])
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, over_ros["genomes"][g], strict=True))
+    # the episodes of a generation differ from the next one's, so the same genome scores differently
+    assert len({f for gen in local["fitness"].values() for f, *_ in gen}) > len(local["fitness"][0])
