@@ -243,15 +243,16 @@ class LiveNode(PlayNode):
             self._pending = msg  # the run description is latched too: it will come
             return
         config = config_from_json(self.runs[msg.run_id], TOPIC_RUN)
-        genes = np.asarray(msg.forces, dtype=np.float32).reshape(int(msg.gene_count), int(msg.body_count) * 3)
+        # body_count 0: a controller genome, one parameter per gene
+        genes = np.asarray(msg.forces, dtype=np.float32).reshape(int(msg.gene_count), int(msg.body_count) * 3 or 1)
         ind = Individual(genes=genes, growth_seed=int(msg.growth_seed), config=config, run_id=msg.run_id,
                          generation=int(msg.generation), individual=int(msg.individual), recorded=None,
                          source=f"{TOPIC_BEST}")
         sim = self._sims.get(msg.run_id)
         if sim is None:
-            from npc_ga.sim import Simulator
+            from npc_ga.sim.behaviour import make_simulator
 
-            sim = self._sims[msg.run_id] = Simulator(config.sim, config.genome)
+            sim = self._sims[msg.run_id] = make_simulator(config)
         replay = resimulate(ind, sim)
         r = replay.result
         self.get_logger().info(f"generation {msg.generation}: best individual {msg.individual}, "

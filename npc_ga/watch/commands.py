@@ -61,8 +61,19 @@ def cmd_export_motion(args) -> int:
     return 0
 
 
+def cmd_gait(args) -> int:
+    """Re-simulate an individual and print its gait facts, and one JSON line."""
+    from npc_ga.watch.gait import gait_report
+    from npc_ga.watch.resimulate import load_individual
+
+    ind = load_individual(args.source, args.generation, args.individual, args.best)
+    for line in gait_report(ind, seconds=args.seconds, trials=args.trials).lines():
+        print(line)
+    return 0
+
+
 def add_watch_commands(sub) -> None:
-    """Add `render` and `export-motion` to the `npc-ga` subparsers `sub`."""
+    """Add `render`, `export-motion` and `gait` to the `npc-ga` subparsers `sub`."""
     rd = sub.add_parser("render", help="render an individual's walk to a GIF or MP4 and a PNG strip",
                         description="Render an individual's walk headless, re-simulated from a bag or a "
                                     "genome file: a GIF or MP4 and/or a PNG strip of key frames. "
@@ -92,3 +103,17 @@ def add_watch_commands(sub) -> None:
     ex.add_argument("--up", choices=("y", "z"), default="y",
                     help="up axis: y (BVH convention, default) or z (the simulator's axes)")
     ex.set_defaults(func=cmd_export_motion)
+
+    gt = sub.add_parser("gait", help="re-simulate an individual and print its gait (and a controller's robustness)",
+                        description="Re-simulate an individual from a bag or a genome file and print its gait: "
+                                    "survival time, forward distance and mean speed, alternating left/right "
+                                    "touchdowns, the largest torso tilt, the highest pelvis and the time in flight; "
+                                    "then the same as one JSON line. Without --generation and --individual, the "
+                                    "best of the run.")
+    _source_options(gt)
+    gt.add_argument("--seconds", type=positive_float, default=20.0,
+                    help="length of a controller's nominal episode (default 20; a force tape runs its own episode)")
+    gt.add_argument("--trials", type=int, default=0, metavar="K",
+                    help="also run a controller on K unseen randomized episodes with pushes and count those that "
+                         "walk 10 s (default 0)")
+    gt.set_defaults(func=cmd_gait)

@@ -174,16 +174,17 @@ def resimulate(ind: Individual, simulator=None) -> Replay:
 
     Args:
         ind: the individual.
-        simulator: a Simulator built with ind.config's sim and genome sections, to
-            reuse; None builds one.
+        simulator: the simulator of ind.config (npc_ga.sim.behaviour.make_simulator),
+            to reuse; None builds one.
 
     Returns:
         The replay: result with trajectory, and the check against the record.
     """
-    from npc_ga.sim import Simulator
+    from npc_ga.sim.behaviour import make_simulator
 
-    sim = simulator or Simulator(ind.config.sim, ind.config.genome)
-    result = sim.evaluate(ind.genes, growth_seed=ind.growth_seed, record=True)
+    sim = simulator or make_simulator(ind.config)
+    # A controller's evaluation is over its generation's episodes; its trajectory is the nominal episode's.
+    result = sim.evaluate(ind.genes, growth_seed=ind.growth_seed, record=True, generation=ind.generation)
     return Replay(ind, result, compare(ind.recorded, result))
 
 
