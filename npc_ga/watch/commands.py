@@ -55,9 +55,18 @@ def cmd_export_motion(args) -> int:
     from npc_ga.watch.bvh import write_bvh
 
     traj, _ = _load(args)
+    cycle = None
+    if args.cycle:
+        from npc_ga.watch.cycle import walk_cycle
+
+        cycle = walk_cycle(traj)
+        traj = cycle.trajectory
     info = write_bvh(traj, args.output, scale=args.scale, up=args.up)
     print(f"motion: {args.output} ({info['joints']} joints, {info['channels']} channels, "
           f"{info['frames']} frames, rotation order {info['order']})")
+    if cycle is not None:
+        print(f"walk cycle: the stride from {cycle.start:.2f} s, {cycle.duration:.2f} s long, {cycle.stride:.3f} m "
+              f"forward per loop; its ends differ by {cycle.mismatch:.3f} rad RMS")
     return 0
 
 
@@ -102,6 +111,9 @@ def add_watch_commands(sub) -> None:
                     help="length unit factor: 1 metres (default), 100 centimetres")
     ex.add_argument("--up", choices=("y", "z"), default="y",
                     help="up axis: y (BVH convention, default) or z (the simulator's axes)")
+    ex.add_argument("--cycle", action="store_true",
+                    help="export one loopable walk cycle (a stride, left touchdown to left touchdown) "
+                         "instead of the whole episode")
     ex.set_defaults(func=cmd_export_motion)
 
     gt = sub.add_parser("gait", help="re-simulate an individual and print its gait (and a controller's robustness)",

@@ -79,3 +79,52 @@ def test_bad_options_and_existing_files(trajectory, tmp_path):
                                     "Frames: 2 Frame Time: 0.1 1")
     with pytest.raises(ConfigError, match="2 frames x 1 channels"):
         parse_bvh(tmp_path / "c.bvh")
+
+
+def _stepping(times, left_down):
+    """A constructed trajectory: the left foot lifted where left_down is False, the pelvis walking at 1 m/s."""
+    from npc_ga.sim.trajectory import Trajectory
+    from npc_ga.sim.body import BODY_NAMES, PARENTS, box_table
+
+    frames = len(times)
+    box_body, box_sizes, box_offsets = box_table()
+    positions = np.zeros((frames, len(BODY_NAMES), 3))
+    positions[:, :, 2] = 0.5
+    foot_l = BODY_NAMES.index("foot_l")
+    positions[:, foot_l, 2] = np.where(left_down, 0.03, 0.2)  # the foot box is 0.06 high: down at its centre 0.03
+    positions[:, BODY_NAMES.index("foot_r"), 2] = 0.03
+    positions[:, :, 0] += np.asarray(times)[:, None]
+    joints = np.zeros((frames, 29))
+    joints[:, 3] = times
+    joints[:, 6:] = np.sin(2 * np.pi * np.asarray(times))[:, None] * 0.3  # a 1 s period
+    quats = np.zeros((frames, len(BODY_NAMES), 4))
+    quats[..., 0] = 1.0
+    return Trajectory(times=np.asarray(times, float), positions=positions, orientations=quats,
+                      joint_positions=joints, body_names=BODY_NAMES, dof_names=tuple(f"d{i}" for i in range(29)),
+                      parents=np.array(PARENTS, np.int32), box_body=box_body, box_sizes=box_sizes,
+                      box_offsets=box_offsets)
+
+
+def test_walk_cycle_cuts_one_stride_between_left_touchdowns(tmp_path):
+    from npc_ga.watch.cycle import left_touchdowns, walk_cycle
+
+    times = np.round(np.arange(0, 6.0001, 0.02), 6)
+    left_down = (times % 1.0) < 0.5  # the left foot lands at every whole second
+    traj = _stepping(times, left_down)
+    assert [float(traj.times[f]) for f in left_touchdowns(traj)] == [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+    cycle = walk_cycle(traj)
+    assert cycle.start >= 2.0 and cycle.duration == pytest.approx(1.0) and cycle.stride == pytest.approx(1.0)
+    assert cycle.mismatch == pytest.approx(0.0, abs=1e-9)
+    assert cycle.trajectory.frames == 50 and cycle.trajectory.times[0] == 0.0
+    assert cycle.trajectory.positions[0, 0, :2] == pytest.approx([0.0, 0.0])
+    info = write_bvh(cycle.trajectory, tmp_path / "cycle.bvh")
+    assert info["frames"] == 50
+
+
+def test_walk_cycle_refuses_a_motion_without_a_stride():
+    from npc_ga.errors import ConfigError
+    from npc_ga.watch.cycle import walk_cycle
+
+    times = np.round(np.arange(0, 3.0001, 0.02), 6)
+    with pytest.raises(ConfigError, match="two left touchdowns"):
+        walk_cycle(_stepping(times, np.ones(len(times), bool)))
