@@ -149,8 +149,14 @@ class Engine:
 
     def to_bytes(self) -> bytes:
         """Return the whole engine state (config, spec, seed, population, counters, best) as bytes."""
-        from npc_ga.ga.state import dump
-        return dump(self)
+        from npc_ga.ga.state import EngineState, dump
+
+        return dump(EngineState(
+            config=self.config, spec=self.spec, seed=self.seed, generation=self.generation,
+            evaluations=self.evaluations, best_fitness=self.best_fitness, best_generation=self.best_generation,
+            since_improvement=self.since_improvement, stop_reason=self.stop_reason, genes=self._pop.genes,
+            lengths=self._pop.lengths, parent_a=self._parent_a, parent_b=self._parent_b, ops=self._ops,
+            best=self.best_genome))
 
     @classmethod
     def from_bytes(cls, data: bytes) -> "Engine":
@@ -160,7 +166,21 @@ class Engine:
             ConfigError: if the bytes are not an npc_ga engine state.
         """
         from npc_ga.ga.state import load
-        return load(cls, data)
+
+        state = load(data)
+        engine = cls.__new__(cls)
+        engine._configure(state.config, state.spec, state.seed)
+        engine.generation, engine.evaluations = state.generation, state.evaluations
+        engine.best_fitness, engine.best_generation = state.best_fitness, state.best_generation
+        engine.since_improvement, engine.stop_reason = state.since_improvement, state.stop_reason
+        engine.last_stats = None
+        engine.best_genome = None
+        if state.best is not None:
+            best = engine._to_codes(state.best).copy()  # older states hold float32 genes
+            best.flags.writeable = False
+            engine.best_genome = best
+        engine._set_population(Population(state.genes, state.lengths), state.parent_a, state.parent_b, state.ops)
+        return engine
 
     # ----- internals ------------------------------------------------------------------------
 
