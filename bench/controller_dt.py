@@ -6,7 +6,7 @@ non-finite state) and the largest joint speed seen, with the simulated seconds
 per wall second. A hand-set controller of the family also runs the nominal
 episode at each dt.
 
-    python bench/controller_dt.py --dts 0.001,0.002,0.0025,0.005,0.01 --genomes 30
+    python bench/controller_dt.py --dts 0.001,0.002,0.0025,0.005,0.01 --genomes 30 --control-dt 0.01
 """
 
 from __future__ import annotations
@@ -27,10 +27,11 @@ def main(argv=None):
     ap.add_argument("--dts", default="0.001,0.002,0.0025,0.005,0.01")
     ap.add_argument("--genomes", type=int, default=30)
     ap.add_argument("--seconds", type=float, default=5.0)
+    ap.add_argument("--control-dt", type=float, default=0.02)
     ap.add_argument("--genes", default=None, help="a JSON file with 'genes' to run on the nominal episode too")
     args = ap.parse_args(argv)
     for dt in (float(x) for x in args.dts.split(",")):
-        cfg = ControllerConfig(physics_dt=dt, episode_time=args.seconds)
+        cfg = ControllerConfig(physics_dt=dt, control_dt=args.control_dt, episode_time=args.seconds)
         sim = ControllerSimulator(cfg)
         rng = np.random.default_rng(12345)
         ends, sim_s, wall = {}, 0.0, 0.0

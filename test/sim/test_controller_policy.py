@@ -176,3 +176,13 @@ def test_reward_ranks_walking_above_standing_and_pays_nothing_in_flight():
     assert r.step(3.0, 0.0, 0.0, True) < walk           # running past the target does not pay
     assert r.step(1.0, 0.5, 0.5, True) < walk           # tilt and effort cost
     assert math.isfinite(r.step(1.0, math.pi, 1.0, True))
+
+
+def test_torso_tilt_from_positions_matches_dart(csim, rng):
+    from npc_ga.sim.controller.runner import torso_cos_tilt
+
+    torso = csim.skeleton.getBodyNode("torso")
+    for _ in range(10):
+        q = csim._q0 + rng.normal(0.0, 0.5, csim.dofs)
+        csim.skeleton.setPositions(q)
+        assert torso_cos_tilt(q.tolist()) == pytest.approx(torso.getWorldTransform().rotation()[2, 2], abs=1e-12)

@@ -86,7 +86,7 @@ class ControllerConfig:
     fall_tilt_deg: float = 45.0
     pose_noise: float = 0.02
     velocity_noise: float = 0.05
-    push_impulse: float = 40.0
+    push_impulse: float = 20.0
     push_duration: float = 0.2
     push_start_min: float = 1.0
     push_start_max: float = 4.0
