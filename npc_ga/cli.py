@@ -88,18 +88,21 @@ def cmd_evolve(args) -> int:
     os.environ.clear()
     os.environ.update(env)
     import rclpy
-    from rclpy.executors import ExternalShutdownException
+    from rclpy.signals import SignalHandlerOptions
 
     from npc_ga.nodes.executor import make_executor
+    from npc_ga.nodes.lifecycle import StopRequests
     from npc_ga.nodes.monitor import ProgressNode, progress_line
 
     procs = RunProcesses(env=env, log_dir=log_dir)
-    rclpy.init()
+    # Ctrl-C, SIGTERM and SIGHUP (a closed terminal) stop the run as the nodes stop:
+    # by a flag, never by an exception raised inside the progress node's callbacks.
+    stop = StopRequests()
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     node = ProgressNode()
-    # The nodes' executor: rclpy's Python one could be hit by Ctrl-C halfway through
-    # building a Task and then print an ignored-exception traceback at exit.
     executor = make_executor(node.context)
     executor.add_node(node)
+    stop.listen(executor.wake)
     code = 0
     try:
         procs.start_coordinator(params_file, overrides)
@@ -107,7 +110,7 @@ def cmd_evolve(args) -> int:
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None)
         shown = 0
         run_best = None
-        while procs.coordinator.poll() is None:
+        while procs.coordinator.poll() is None and not stop.requested.is_set():
             executor.spin_once(timeout_sec=0.2)
             for summary in node.summaries[shown:]:
                 run_best = summary.best_fitness if run_best is None else max(run_best, summary.best_fitness)
@@ -115,6 +118,9 @@ def cmd_evolve(args) -> int:
                 line = progress_line(node.summaries[-1], total, node.workers_alive(), run_best)
                 print("\r" + line, end="", file=sys.stderr, flush=True)
             shown = len(node.summaries)
+        if stop.requested.is_set():
+            print(f"\nnpc-ga evolve: interrupted ({stop.reason}), stopping the run", file=sys.stderr)
+            return 130
         # Summaries still in flight when the coordinator exits.
         for _ in range(5):
             executor.spin_once(timeout_sec=0.1)
@@ -131,14 +137,12 @@ def cmd_evolve(args) -> int:
                   f"best fitness {best.best_fitness:.3f} (generation {best.generation})")
         if bag is not None and bag.exists():
             print(f"bag: {bag}")
-    except (KeyboardInterrupt, ExternalShutdownException):
-        # rclpy turns Ctrl-C into a shutdown of this process's context.
-        print("\nnpc-ga evolve: interrupted, stopping the run", file=sys.stderr)
-        code = 130
     finally:
+        stop.forget()
         procs.stop()
         node.destroy_node()
         rclpy.try_shutdown()
+        stop.close()
     return code
 
 

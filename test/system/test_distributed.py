@@ -348,7 +348,7 @@ def test_ctrl_c_stops_the_whole_run_cleanly(tmp_path):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode == 130
-    assert "interrupted, stopping the run" in err and "Traceback" not in err
+    assert "interrupted (SIGINT), stopping the run" in err and "Traceback" not in err
     # Every node it started is gone (worker node names carry their pids).
     pids = {int(p) for w in ("w1", "w2") for p in re.findall(r"npc_ga_worker_(\d+)", (logs / f"{w}.log").read_text())}
     assert len(pids) == 2

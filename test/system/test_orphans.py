@@ -85,13 +85,19 @@ def test_nodes_end_when_evolve_dies(tmp_path, sig):
         left = wait_gone(nodes, timeout=10)
         assert not left, f"nodes still running after {signal.Signals(sig).name} of evolve: {left}"
     finally:
-        if evolve.poll() is None:
+        try:
+            evolve.wait(timeout=20)  # after SIGHUP it stops its nodes, then exits by itself
+        except subprocess.TimeoutExpired:
             evolve.kill()
-        evolve.wait(timeout=30)
+            evolve.wait(timeout=30)
         end_by_pid(nodes)
-    # The coordinator stopped as on SIGTERM: the bag it closed holds what it told.
+    # SIGKILL: the nodes saw their parent go; SIGHUP: evolve stopped them as on Ctrl-C, and said so.
+    if sig == signal.SIGHUP:
+        assert evolve.returncode == 130
+    # Either way the coordinator stopped as on SIGTERM: the bag it closed holds what it told.
     log = (logs / "coordinator.log").read_text()
-    assert "stopping: the parent process" in log and "Traceback" not in log, log[-2000:]
+    why = "stopping: the parent process" if sig == signal.SIGKILL else "stopping: SIGINT"
+    assert why in log and "Traceback" not in log, log[-2000:]
     from npc_ga.record import BagReader
 
     assert len(BagReader(tmp_path / "bag").summaries()) >= 1
