@@ -260,7 +260,7 @@ def cmd_replay(args) -> int:
     from npc_ga.record.topics import TOPICS
 
     _say_where("replay", args.topics or list(TOPICS))
-    return run_replay(args) or 0
+    return run_replay(args, prog="npc-ga replay") or 0
 
 
 def cmd_play(args) -> int:
@@ -269,7 +269,7 @@ def cmd_play(args) -> int:
     from npc_ga.nodes.play import TOPIC_JOINTS, TOPIC_MARKERS, TOPIC_TF, run_play
 
     _say_where("play", [TOPIC_JOINTS, TOPIC_TF, TOPIC_MARKERS])
-    return run_play(args) or 0
+    return run_play(args, prog="npc-ga play") or 0
 
 
 def _command(sub, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:

@@ -67,3 +67,14 @@ def test_bag_commands_refuse_a_missing_bag_in_one_line(command, tmp_path, capsys
     assert main(argv) == 2
     err = capsys.readouterr().err.strip()
     assert err.startswith(f"npc-ga {command}: ") and "does not exist" in err and "\n" not in err
+
+
+@pytest.mark.parametrize("command", ["replay", "play"])
+def test_replay_and_play_speak_as_npc_ga_and_name_what_they_publish(command, tmp_path, capsys, monkeypatch):
+    # the commands set the domain in this process's environment: restored after the test
+    monkeypatch.setenv("ROS_DOMAIN_ID", "0")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    assert main([command, str(tmp_path / "missing"), "--domain-id", "7"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith(f"npc-ga {command}: publishing ") and "ROS_DOMAIN_ID=7 (this machine only)" in err[0]
+    assert err[-1].startswith(f"npc-ga {command}: ") and "does not exist" in err[-1]

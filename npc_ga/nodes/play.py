@@ -278,23 +278,26 @@ def add_play_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     return parser
 
 
-def run_play(args, context=None) -> int:
-    """Play as described by parsed `args` (see add_play_arguments); return an exit code."""
+def run_play(args, context=None, prog: str = "play") -> int:
+    """Play as described by parsed `args` (see add_play_arguments); return an exit code.
+
+    `prog` starts every line it prints: 'play' under ros2 run, 'npc-ga play' from the npc-ga command.
+    """
     from npc_ga.errors import ConfigError
     from npc_ga.watch.resimulate import load_trajectory
 
     if args.live == bool(args.source):
-        print("play: give a SOURCE (bag, genome file or .npz) or --live, not both", file=sys.stderr)
+        print(f"{prog}: give a SOURCE (bag, genome file or .npz) or --live, not both", file=sys.stderr)
         return 2
     trajectory = None
     if not args.live:
         try:
             trajectory, replay = load_trajectory(args.source, args.generation, args.individual, args.best)
         except (ConfigError, ValueError, OSError) as exc:
-            print(f"play: {exc}", file=sys.stderr)
+            print(f"{prog}: {exc}", file=sys.stderr)
             return 2
         if replay is not None:
-            print(f"play: {replay.individual.source}: {replay.check.describe()}", file=sys.stderr)
+            print(f"{prog}: {replay.individual.source}: {replay.check.describe()}", file=sys.stderr)
 
     def build(context):
         if args.live:
@@ -303,7 +306,7 @@ def run_play(args, context=None) -> int:
                         wait_subscribers=args.wait_subscribers, context=context)
 
     # The linger lets reliable DDS deliver the last samples.
-    return run_node(build, "play", context=context, linger=0.3)
+    return run_node(build, prog, context=context, linger=0.3)
 
 
 def main(args=None) -> int:

@@ -133,19 +133,22 @@ class ReplayNode(Node):
         self._timer = self.create_timer(delay, self._tick)
 
 
-def run_replay(args, context=None) -> int:
-    """Replay a bag as described by parsed `args` (see add_replay_arguments); return an exit code."""
+def run_replay(args, context=None, prog: str = "replay") -> int:
+    """Replay a bag as described by parsed `args` (see add_replay_arguments); return an exit code.
+
+    `prog` starts every line it prints: 'replay' under ros2 run, 'npc-ga replay' from the npc-ga command.
+    """
     try:
         reader = BagReader(args.bag)
     except BagError as exc:
-        print(f"replay: {exc}", file=sys.stderr)
+        print(f"{prog}: {exc}", file=sys.stderr)
         return 2
     try:
         # The linger gives reliable DDS a moment to deliver the last samples before the publishers go.
         return run_node(lambda ctx: ReplayNode(reader, rate=args.rate, fast=args.fast, topics=args.topics,
                                                loop=args.loop, wait_subscribers=args.wait_subscribers,
                                                context=ctx),
-                        "replay", context=context, linger=0.3)
+                        prog, context=context, linger=0.3)
     finally:
         reader.close()
 
