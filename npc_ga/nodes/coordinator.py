@@ -34,7 +34,7 @@ from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, HOT_PUBLISHER,
                               HOT_SUBSCRIPTION, RESULTS_QOS, RUN_QOS,
                               STATUS_QOS, TOPIC_BEST, TOPIC_EVALUATION_BATCHES, TOPIC_EVALUATIONS,
                               TOPIC_GENERATIONS, TOPIC_GENOMES, TOPIC_RUN,
-                              TOPIC_WORKERS, worker_genome_topic)
+                              TOPIC_WORKERS, valid_worker_name, worker_genome_topic)
 
 NON_CONFIG_PARAMETERS = ("use_sim_time", "run_id", "start_type_description_service")
 
@@ -105,6 +105,7 @@ class CoordinatorNode(Node):
         self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
         self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
         self.genome_pubs: dict = {}
+        self._bad_names: set = set()  # worker names of heartbeats dropped, each warned of once
         self.eval_sub = self.create_subscription(
             EvaluationBatch, TOPIC_EVALUATION_BATCHES, self.on_evaluation, RESULTS_QOS, raw=True,
             event_callbacks=HOT_SUBSCRIPTION)
@@ -177,6 +178,14 @@ class CoordinatorNode(Node):
         """Track a worker; create its genome publisher; send it work when ready."""
         if msg.run_id != self.run_id:
             return  # still configuring, or serving another run
+        if not valid_worker_name(msg.name):
+            # Its genome topic could not even be named: one such heartbeat must not end the run.
+            self.dispatcher.dropped += 1
+            if len(self._bad_names) < 100 and msg.name not in self._bad_names:  # heartbeats repeat: say it once
+                self._bad_names.add(msg.name)
+                self.get_logger().warning(f"dropped the heartbeats of a worker named {msg.name[:80]!r}: not a valid "
+                                          f"worker name (letters, digits and single '_', a letter first, at most 64)")
+            return
         self.dispatcher.heartbeat(msg.name, msg.capacity, time.monotonic())
         pub = self.genome_pubs.get(msg.name)
         if pub is None:

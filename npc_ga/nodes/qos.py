@@ -4,6 +4,8 @@ The QoS of each topic is defined once, as plain data in npc_ga.record.topics (a
 bag's metadata offers the same profiles); this module turns it into rclpy's.
 """
 
+import re
+
 from rclpy.event_handler import (PublisherEventCallbacks,
                                  SubscriptionEventCallbacks)
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
@@ -52,6 +54,11 @@ def worker_genome_topic(worker: str) -> str:
     return f"/npc_ga/worker/{worker}/genomes"
 
 
+# ROS topic tokens: no leading digit, no repeated or trailing underscore
+_WORKER_NAME = re.compile(r"[A-Za-z][A-Za-z0-9]*(?:_[A-Za-z0-9]+)*")
+MAX_WORKER_NAME = 64  # the name is a token of the worker's topic, whose whole name ROS limits
+
+
 def valid_worker_name(name: str) -> bool:
-    """Return whether `name` can be part of a topic name (letters, digits, _)."""
-    return bool(name) and name[0].isalpha() and all(c.isalnum() or c == "_" for c in name)
+    """Return whether `name` can be a token of a topic name: ASCII letters, digits and single '_', a letter first."""
+    return isinstance(name, str) and len(name) <= MAX_WORKER_NAME and _WORKER_NAME.fullmatch(name) is not None

@@ -9,6 +9,7 @@ dropped; the node never dies of one.
 from __future__ import annotations
 
 import os
+import re
 import socket
 import threading
 import time
@@ -38,7 +39,8 @@ MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a f
 
 def default_worker_name() -> str:
     """Return a name unique on the network: host and process id."""
-    host = "".join(c if c.isalnum() else "_" for c in socket.gethostname()) or "host"
+    # ASCII letters and digits only, single underscores between: a valid topic token
+    host = "_".join(part for part in re.split(r"[^A-Za-z0-9]+", socket.gethostname()) if part) or "host"
     return f"w_{host}_{os.getpid()}"
 
 
@@ -50,7 +52,8 @@ class WorkerNode(Node):
                          start_parameter_services=parameter_services())
         name = self.declare_parameter("worker_name", "").value or default_worker_name()
         if not valid_worker_name(name):
-            raise ConfigError("worker_name", name, "letters, digits and '_', starting with a letter")
+            raise ConfigError("worker_name", name, "ASCII letters, digits and single '_', starting with a letter, "
+                                                   "at most 64 characters")
         self.worker_name = name
         self.capacity = int(self.declare_parameter("capacity", 16).value)
         if not 1 <= self.capacity <= 64:

@@ -54,10 +54,10 @@ def wait_coordinator(procs: RunProcesses, timeout: float = 120.0) -> int:
     """Wait for the coordinator to exit; fail loudly with its log if it does not."""
     try:
         return procs.coordinator.wait(timeout=timeout)
-    except Exception:
+    except Exception as exc:
         procs.stop()
         log = (procs.log_dir / "coordinator.log").read_text(errors="replace")
-        raise AssertionError(f"coordinator did not finish in {timeout} s:\n{log[-3000:]}") from None
+        raise AssertionError(f"coordinator did not finish in {timeout} s ({exc!r}):\n{log[-3000:]}") from None
 
 
 def run_evolution(tmp: Path, workers: int, config: dict = SMALL, name: str = "run") -> Path:

@@ -137,13 +137,16 @@ class Injector:
         self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
         self.genome_pub = self.node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
         self.eval_pub = self.node.create_publisher(EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS)
+        self.status_pub = self.node.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
+        self.WorkerStatus = WorkerStatus
         self.sent = 0
 
     def _on_run(self, msg):
         self.run_id = msg.run_id
 
     def _on_status(self, msg):
-        self.max_rejected = max(self.max_rejected, msg.rejected)
+        if msg.name == "w1":  # not this node's own heartbeats
+            self.max_rejected = max(self.max_rejected, msg.rejected)
 
     def bad_genomes(self):
         def genome(**fields):
@@ -194,6 +197,11 @@ class Injector:
                 self.genome_pub.publish(self.GenomeBatch(revoked=self.bad_revocations()))
                 self.genome_pub.publish(self.GenomeBatch(revoked=self.bad_revocations()[:1] * 65))  # over
                 self.eval_pub.publish(self.EvaluationBatch(evaluations=self.bad_evaluations()))
+                # Heartbeats of the live run under names that no topic can carry; now and then,
+                # so that the real worker's heartbeats still reach this node's small queue.
+                if self.sent % 25 == 0:
+                    for name in ("bad name", "", "9x", "a" * 300, "a" * 250, "w__1", "w1_", "\u00e9t\u00e9"):
+                        self.status_pub.publish(self.WorkerStatus(name=name, run_id=self.run_id, capacity=4))
                 self.sent += 1
 
     def close(self):
