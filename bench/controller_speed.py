@@ -54,6 +54,40 @@ def bare_episode(sim: ControllerSimulator, cond, torques: np.ndarray, schedule) 
     return time.perf_counter() - start
 
 
+def applied_torque_ratios(sim: ControllerSimulator, cond, torques: np.ndarray, schedule) -> np.ndarray:
+    """Replay an episode and return |applied torque| / limit after every physics step, (steps, actuated).
+
+    The applied torque is the explicit one held for the control step minus the
+    policy's implicit damping at the velocity DART reached (its damping is implicit:
+    it acts with the velocity at the end of the step).
+    """
+    world, skel = sim.world, sim.skeleton
+    torso = skel.getBodyNode("torso")
+    act = sim.torque_limits > 0
+    inv = 1.0 / sim.torque_limits[act]
+    first = last = -1
+    if cond.pushed:
+        first = int(round(cond.push_start / sim.cfg.control_dt))
+        last = first + max(1, int(round(cond.push_duration / sim.cfg.control_dt)))
+    changes = dict(schedule)
+    kd = changes[0]
+    out = []
+    sim.reset(cond)
+    for t, tau in enumerate(torques):
+        if t in changes:
+            kd = changes[t]
+            sim.apply_damping(kd)
+        skel.setForces(tau)
+        for _ in range(sim.cfg.substeps):
+            if first <= t < last:
+                torso.setExtForce(cond.push_force)
+            world.step(False)
+            out.append(np.abs((tau - kd * skel.getVelocities())[act]) * inv)
+        if t == last - 1:
+            torso.clearExternalForces()
+    return np.array(out)
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--genes", required=True, help="JSON with 'genes' (and 'config', as walk_evolve writes)")
@@ -76,6 +110,7 @@ def main(argv=None):
         bare_episode(sim, c, f.torques, f.damping_schedule)
         same = bool(np.array_equal(q_end, sim.skeleton.getPositions()))
         records.append((c, f, same))
+    ratios = np.concatenate([applied_torque_ratios(sim, c, f.torques, f.damping_schedule) for c, f, _ in records])
     ctrl = np.full((args.rounds, len(conds)), np.inf)
     bare = np.full((args.rounds, len(conds)), np.inf)
     for r in range(args.rounds):
@@ -95,7 +130,11 @@ def main(argv=None):
         "controller_episodes_per_s": round(len(conds) / ctrl_s, 3),
         "controller_sim_s_per_wall_s": round(sim_s / ctrl_s, 2),
         "bare_sim_s_per_wall_s": round(sim_s / bare_s, 2),
-        "ratio": round(bare_s / ctrl_s, 4)}))
+        "ratio": round(bare_s / ctrl_s, 4),
+        "applied_torque_max_ratio": round(float(ratios.max()), 4),
+        "applied_torque_p999_ratio": round(float(np.quantile(ratios.max(axis=1), 0.999)), 4),
+        "physics_steps_over_limit": int(np.sum(ratios.max(axis=1) > 1.0 + 1e-9)),
+        "physics_steps": int(len(ratios))}))
 
 
 if __name__ == "__main__":
