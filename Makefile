@@ -7,7 +7,7 @@ STAMP := $(VENV)/.npc_ga-installed
 MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/cmake/ros_wheels.cmake msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/pyproject.toml \
 	$(wildcard msg_defs/tf2_msgs/msg/*.msg) msg_defs/tf2_msgs/CMakeLists.txt msg_defs/tf2_msgs/pyproject.toml
 
-.PHONY: venv test demo bench colcon clean
+.PHONY: venv test lint demo bench clean
 
 venv: $(STAMP)
 
@@ -29,8 +29,12 @@ $(STAMP): requirements.txt setup.py setup.cfg $(MSG_SOURCES)
 	touch $(STAMP)
 	@echo "npc_ga: $(VENV) is ready"
 
-test: venv
+test: venv lint
 	$(BIN)/python -m pytest -q test
+
+lint: venv
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
 
 demo: venv
 	$(BIN)/npc-ga evolve --config config/demo.yaml --workers 2

@@ -40,10 +40,9 @@ sys.path.insert(0, str(REPO / "bench"))
 
 from npc_ga.affinity import cpu_for, pin_process  # noqa: E402
 from npc_ga.config import RunConfig, load_yaml  # noqa: E402
-from npc_ga.sim import SimConfig  # noqa: E402
 from npc_ga.launcher import RunProcesses, ros_env  # noqa: E402
 from npc_ga.nodes.lifecycle import PARAMETER_SERVICES_ENV  # noqa: E402
-
+from npc_ga.sim import SimConfig  # noqa: E402
 
 PAPER_RUN = REPO / "config" / "paper_series2.yaml"
 GENERATIONS = 30
@@ -97,8 +96,9 @@ def _simulate(args):
     Returns (bare seconds, Simulator seconds, episodes whose final states differ).
     """
     config_json, jobs, index = args
-    from npc_ga.sim import Simulator
     from sim_throughput import run_bare
+
+    from npc_ga.sim import Simulator
 
     pin_process(cpu_for(index))  # pinned like the system's workers
 
@@ -141,8 +141,14 @@ def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
             answer = answers[genome["individual"]]
             appended = int(answer["genes_appended"])
             rows = np.concatenate([forces, spec.growth_genes(seed, appended)]) if appended else forces
-            jobs.append((forces, seed, rows.astype(np.float64).reshape(len(rows), bodies, 3),
-                         round(answer["sim_time"] / control_dt)))
+            jobs.append(
+                (
+                    forces,
+                    seed,
+                    rows.astype(np.float64).reshape(len(rows), bodies, 3),
+                    round(answer["sim_time"] / control_dt),
+                )
+            )
     shards = [jobs[i::processes] for i in range(processes)]
     with mp.get_context("spawn").Pool(processes) as pool:
         out = pool.map(_simulate, [(config_json, shard, i) for i, shard in enumerate(shards)], chunksize=1)
@@ -152,8 +158,9 @@ def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
     return max(b for b, _, _ in out), max(s for _, s, _ in out), len(jobs)
 
 
-def measure(config: dict, workers: int, tmp: Path, rounds: int = 3,
-            sides: tuple = ("on",)) -> tuple[dict, float, float, int]:
+def measure(
+    config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple = ("on",)
+) -> tuple[dict, float, float, int]:
     """Return ({side: system evals/s}, bare-DART evals/s, Simulator evals/s, generations) of one workload.
 
     A side is the parameter services' setting, 'on' or 'off'. System and bound
@@ -164,28 +171,40 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3,
     system: dict = {side: [] for side in sides}
     bare, simulated = [], []
     for i in range(rounds):
-        for side in (sides if i % 2 == 0 else sides[::-1]):
+        for side in sides if i % 2 == 0 else sides[::-1]:
             seconds, evals, bag = run_system(tmp / f"round{i}_{side}", config, workers, side)
             system[side].append(seconds)
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
-    runs = "; ".join(f"system (services {side}) {', '.join(f'{t:.2f}' for t in times)} s"
-                     for side, times in system.items())
-    print(f"  rounds: {runs}; bare DART {', '.join(f'{b:.2f}' for b in bare)} s; "
-          f"Simulator {', '.join(f'{b:.2f}' for b in simulated)} s")
-    return ({side: evals / min(times) for side, times in system.items()}, bound_evals / min(bare),
-            bound_evals / min(simulated), evals // config["ga"]["population_size"])
+    runs = "; ".join(
+        f"system (services {side}) {', '.join(f'{t:.2f}' for t in times)} s" for side, times in system.items()
+    )
+    print(
+        f"  rounds: {runs}; bare DART {', '.join(f'{b:.2f}' for b in bare)} s; "
+        f"Simulator {', '.join(f'{b:.2f}' for b in simulated)} s"
+    )
+    return (
+        {side: evals / min(times) for side, times in system.items()},
+        bound_evals / min(bare),
+        bound_evals / min(simulated),
+        evals // config["ga"]["population_size"],
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--long", action="store_true",
-                        help="also measure at the paper's 0.02 s physics step (cheaper episodes)")
+    parser.add_argument(
+        "--long", action="store_true", help="also measure at the paper's 0.02 s physics step (cheaper episodes)"
+    )
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--rounds", type=int, default=2, help="system and bound runs each, alternating (best kept)")
-    parser.add_argument("--parameter-services", choices=("on", "off", "compare"), default="on",
-                        help="the nodes' parameter services (default on, as the nodes start); compare: both")
+    parser.add_argument(
+        "--parameter-services",
+        choices=("on", "off", "compare"),
+        default="on",
+        help="the nodes' parameter services (default on, as the nodes start); compare: both",
+    )
     args = parser.parse_args()
     sides = ("off", "on") if args.parameter_services == "compare" else (args.parameter_services,)
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
@@ -194,25 +213,34 @@ def main() -> None:
         config = workload(paper_dt)
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
             rates, bare_rate, sim_rate, generations = measure(config, args.workers, Path(tmp), args.rounds, sides)
-        print(f"{name}: paper series 2, seed {config['seed']}, population "
-              f"{config['ga']['population_size']}, {generations} generations")
+        print(
+            f"{name}: paper series 2, seed {config['seed']}, population "
+            f"{config['ga']['population_size']}, {generations} generations"
+        )
         for side, rate in rates.items():
-            print(f"  system:    {rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers "
-                  f"over ROS 2, parameter services {side})")
+            print(
+                f"  system:    {rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers "
+                f"over ROS 2, parameter services {side})"
+            )
         system_rate = rates[sides[-1]]
-        print(f"  bound:     {bare_rate:.1f} episodes/s of bare DART in {args.workers} processes "
-              f"(checked bit for bit against the Simulator)")
+        print(
+            f"  bound:     {bare_rate:.1f} episodes/s of bare DART in {args.workers} processes "
+            f"(checked bit for bit against the Simulator)"
+        )
         print(f"  Simulator: {sim_rate:.1f} episodes/s in {args.workers} processes")
         figures[paper_dt] = (system_rate, bare_rate, sim_rate, rates)
     system_rate, bare_rate, sim_rate, rates = figures[False]
     extra = ""
     if "off" in rates and "on" in rates:
-        extra += (f" system_evals_per_s_services_off={rates['off']:.1f}"
-                  f" services_cost={1 - rates['on'] / rates['off']:+.3f}")
+        extra += (
+            f" system_evals_per_s_services_off={rates['off']:.1f} services_cost={1 - rates['on'] / rates['off']:+.3f}"
+        )
     if True in figures:
         extra += f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
-    print(f"RESULT ratio={system_rate / bare_rate:.3f} ratio_simulator={system_rate / sim_rate:.3f} "
-          f"system_evals_per_s={system_rate:.1f} bound_evals_per_s={bare_rate:.1f}{extra}")
+    print(
+        f"RESULT ratio={system_rate / bare_rate:.3f} ratio_simulator={system_rate / sim_rate:.3f} "
+        f"system_evals_per_s={system_rate:.1f} bound_evals_per_s={bare_rate:.1f}{extra}"
+    )
 
 
 if __name__ == "__main__":

@@ -64,10 +64,14 @@ def main(argv=None) -> None:
     for size in SIZES:
         rate, gens = measure(size, args.genes, args.budget * share[size], spec)
         rates[size] = rate
-        print(f"population {size:>6}  genes {args.genes}: {rate:12,.0f} individuals/s over {gens} generations", flush=True)
+        print(
+            f"population {size:>6}  genes {args.genes}: {rate:12,.0f} individuals/s over {gens} generations", flush=True
+        )
     base = baseline(10000, args.genes, spec)
     print(f"baseline: drawing 10000 random genomes: {base:,.0f} individuals/s")
-    print("RESULT " + " ".join(f"ind_per_s_{s}={rates[s]:.0f}" for s in SIZES) + f" baseline_ind_per_s_10000={base:.0f}")
+    print(
+        "RESULT " + " ".join(f"ind_per_s_{s}={rates[s]:.0f}" for s in SIZES) + f" baseline_ind_per_s_10000={base:.0f}"
+    )
 
 
 if __name__ == "__main__":

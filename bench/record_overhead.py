@@ -86,17 +86,23 @@ def main() -> None:
     on = sum(min(runs) for runs in zip(*with_gens))
     off = sum(min(runs) for runs in zip(*without_gens))
     med_on, med_off = statistics.median(with_bag), statistics.median(without)
-    print(f"with recording:    {', '.join(f'{s:.3f}' for s in with_bag)} s (median {med_on:.3f}); "
-          f"fastest per generation, summed: {on:.3f} s")
-    print(f"without recording: {', '.join(f'{s:.3f}' for s in without)} s (median {med_off:.3f}); "
-          f"fastest per generation, summed: {off:.3f} s")
+    print(
+        f"with recording:    {', '.join(f'{s:.3f}' for s in with_bag)} s (median {med_on:.3f}); "
+        f"fastest per generation, summed: {on:.3f} s"
+    )
+    print(
+        f"without recording: {', '.join(f'{s:.3f}' for s in without)} s (median {med_off:.3f}); "
+        f"fastest per generation, summed: {off:.3f} s"
+    )
     print(f"overhead of the whole-run medians: {100 * (med_on - med_off) / med_off:+.2f} %")
     # The difference of two noisy wall times on a shared machine can even come out
     # negative; the time the coordinator itself spent writing is the steadier figure.
     print(f"time spent writing the bag: {', '.join(f'{s:.2f}' for s in shares)} % of the evolution")
-    print(f"RESULT overhead_pct={100 * (on - off) / off:.2f} recording_share_pct={statistics.median(shares):.2f} "
-          f"bag_bytes_per_generation={statistics.median(sizes):.0f} "
-          f"with_s={on:.3f} without_s={off:.3f}")
+    print(
+        f"RESULT overhead_pct={100 * (on - off) / off:.2f} recording_share_pct={statistics.median(shares):.2f} "
+        f"bag_bytes_per_generation={statistics.median(sizes):.0f} "
+        f"with_s={on:.3f} without_s={off:.3f}"
+    )
 
 
 if __name__ == "__main__":

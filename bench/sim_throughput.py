@@ -131,14 +131,23 @@ def measure_one(args) -> dict:
     for r in results:
         ends[r.end_reason.value] = ends.get(r.end_reason.value, 0) + 1
     return {
-        "ratio": bare / wall, "episodes_per_s": n_genomes / wall, "steps_per_s": steps / wall,
-        "npc_seconds_per_s": sum(r.sim_time for r in results) / wall, "mean_steps": steps / n_genomes,
-        "ratio_kept_detector": kept / wall, "bare_steps_per_s": steps / bare,
-        "same_fresh": same[True], "same_kept": same[False], "genomes": n_genomes, "rounds": rounds,
-        "sim_s": wall, "bare_s": bare, "ends": ends,
+        "ratio": bare / wall,
+        "episodes_per_s": n_genomes / wall,
+        "steps_per_s": steps / wall,
+        "npc_seconds_per_s": sum(r.sim_time for r in results) / wall,
+        "mean_steps": steps / n_genomes,
+        "ratio_kept_detector": kept / wall,
+        "bare_steps_per_s": steps / bare,
+        "same_fresh": same[True],
+        "same_kept": same[False],
+        "genomes": n_genomes,
+        "rounds": rounds,
+        "sim_s": wall,
+        "bare_s": bare,
+        "ends": ends,
         "mean_survived": float(np.mean([r.steps for r in results])),
         "config": f"physics_dt={cfg.physics_dt} substeps={cfg.substeps} actuation={cfg.actuation} "
-                  f"max_genes={cfg.max_genes}",
+        f"max_genes={cfg.max_genes}",
     }
 
 
@@ -149,8 +158,12 @@ def main(argv=None) -> None:
     parser.add_argument("--genomes", type=int, default=None, help="genomes per round")
     parser.add_argument("--genes", type=int, default=100, help="genes per genome (growth continues after)")
     parser.add_argument("--rounds", type=int, default=None, help="interleaved rounds per process (fastest kept)")
-    parser.add_argument("--processes", type=int, default=None,
-                        help="fresh processes to measure in (the median is reported; default 3, --long 5)")
+    parser.add_argument(
+        "--processes",
+        type=int,
+        default=None,
+        help="fresh processes to measure in (the median is reported; default 3, --long 5)",
+    )
     parser.add_argument("--seed", type=int, default=2021)
     parser.add_argument("--physics-dt", type=float, default=None)
     parser.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # measure here, print JSON
@@ -167,24 +180,42 @@ def main(argv=None) -> None:
             raise SystemExit(f"measuring process {i + 1} failed:\n{out.stdout}{out.stderr}")
         run = json.loads(out.stdout.strip().splitlines()[-1])
         runs.append(run)
-        print(f"process {i + 1}: ratio {run['ratio']:.3f} ({run['episodes_per_s']:.1f} episodes/s; "
-              f"simulator {run['sim_s']:.3f} s, bare loop {run['bare_s']:.3f} s per round, fastest of "
-              f"{run['rounds']}); bit for bit: {run['same_fresh']} of {run['genomes']} episodes with a fresh "
-              f"detector, {run['same_kept']} keeping one", flush=True)
+        print(
+            f"process {i + 1}: ratio {run['ratio']:.3f} ({run['episodes_per_s']:.1f} episodes/s; "
+            f"simulator {run['sim_s']:.3f} s, bare loop {run['bare_s']:.3f} s per round, fastest of "
+            f"{run['rounds']}); bit for bit: {run['same_fresh']} of {run['genomes']} episodes with a fresh "
+            f"detector, {run['same_kept']} keeping one",
+            flush=True,
+        )
     first = runs[0]
-    med = {k: statistics.median(r[k] for r in runs) for k in
-           ("ratio", "episodes_per_s", "steps_per_s", "npc_seconds_per_s", "ratio_kept_detector", "bare_steps_per_s")}
+    med = {
+        k: statistics.median(r[k] for r in runs)
+        for k in (
+            "ratio",
+            "episodes_per_s",
+            "steps_per_s",
+            "npc_seconds_per_s",
+            "ratio_kept_detector",
+            "bare_steps_per_s",
+        )
+    }
     print(f"config: {first['config']}")
-    print(f"genomes: {first['genomes']} x {args.genes} genes, seed {args.seed}; endings {first['ends']}; "
-          f"mean steps survived {first['mean_survived']:.1f}")
+    print(
+        f"genomes: {first['genomes']} x {args.genes} genes, seed {args.seed}; endings {first['ends']}; "
+        f"mean steps survived {first['mean_survived']:.1f}"
+    )
     print(f"bare DART loop: {med['bare_steps_per_s']:.0f} control steps/s (median of {processes} processes)")
-    print(f"ratio over {processes} processes: median {med['ratio']:.3f}, "
-          f"{min(r['ratio'] for r in runs):.3f}-{max(r['ratio'] for r in runs):.3f}; keeping one detector "
-          f"(other episodes, for comparison): median {med['ratio_kept_detector']:.3f}")
-    print(f"RESULT ratio={med['ratio']:.3f} episodes_per_s={med['episodes_per_s']:.1f} "
-          f"steps_per_s={med['steps_per_s']:.0f} npc_seconds_per_s={med['npc_seconds_per_s']:.1f} "
-          f"mean_steps={first['mean_steps']:.1f} ratio_kept_detector={med['ratio_kept_detector']:.3f} "
-          f"ratio_min={min(r['ratio'] for r in runs):.3f} ratio_max={max(r['ratio'] for r in runs):.3f}")
+    print(
+        f"ratio over {processes} processes: median {med['ratio']:.3f}, "
+        f"{min(r['ratio'] for r in runs):.3f}-{max(r['ratio'] for r in runs):.3f}; keeping one detector "
+        f"(other episodes, for comparison): median {med['ratio_kept_detector']:.3f}"
+    )
+    print(
+        f"RESULT ratio={med['ratio']:.3f} episodes_per_s={med['episodes_per_s']:.1f} "
+        f"steps_per_s={med['steps_per_s']:.0f} npc_seconds_per_s={med['npc_seconds_per_s']:.1f} "
+        f"mean_steps={first['mean_steps']:.1f} ratio_kept_detector={med['ratio_kept_detector']:.3f} "
+        f"ratio_min={min(r['ratio'] for r in runs):.3f} ratio_max={max(r['ratio'] for r in runs):.3f}"
+    )
 
 
 if __name__ == "__main__":

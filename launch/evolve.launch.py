@@ -9,12 +9,13 @@ workers, which serve this one run (exit_when_run_ends), exit with it.
 import os
 
 from ament_index_python.packages import get_package_share_directory
-from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
 from launch.event_handlers import OnProcessExit
 from launch.events import Shutdown
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
+
+from launch import LaunchDescription
 
 
 def _nodes(context):
@@ -22,24 +23,38 @@ def _nodes(context):
     workers = int(LaunchConfiguration("workers").perform(context))
     if workers < 1:
         raise ValueError(f"workers={workers} is invalid: must be an integer >= 1")
-    coordinator = Node(package="npc_ga", executable="coordinator", name="npc_ga_coordinator",
-                       parameters=[config], output="screen")
+    coordinator = Node(
+        package="npc_ga", executable="coordinator", name="npc_ga_coordinator", parameters=[config], output="screen"
+    )
     actions = [coordinator]
     for i in range(workers):
-        actions.append(Node(package="npc_ga", executable="worker", name=f"npc_ga_worker_{i + 1}",
-                            parameters=[{"worker_name": f"w{i + 1}", "exit_when_run_ends": True}],
-                            output="screen"))
+        actions.append(
+            Node(
+                package="npc_ga",
+                executable="worker",
+                name=f"npc_ga_worker_{i + 1}",
+                parameters=[{"worker_name": f"w{i + 1}", "exit_when_run_ends": True}],
+                output="screen",
+            )
+        )
     # Without this the launch would wait for the workers, which wait for the next run.
-    actions.append(RegisterEventHandler(OnProcessExit(
-        target_action=coordinator,
-        on_exit=[EmitEvent(event=Shutdown(reason="the coordinator exited: the run is over"))])))
+    actions.append(
+        RegisterEventHandler(
+            OnProcessExit(
+                target_action=coordinator,
+                on_exit=[EmitEvent(event=Shutdown(reason="the coordinator exited: the run is over"))],
+            )
+        )
+    )
     return actions
 
 
 def generate_launch_description():
     default_config = os.path.join(get_package_share_directory("npc_ga"), "config", "demo.yaml")
-    return LaunchDescription([
-        DeclareLaunchArgument("config", default_value=default_config, description="run config YAML"),
-        DeclareLaunchArgument("workers", default_value="2", description="number of worker nodes"),
-        OpaqueFunction(function=_nodes),
-    ])
+    return LaunchDescription(
+        [
+            DeclareLaunchArgument("config", default_value=default_config, description="run config YAML"),
+            DeclareLaunchArgument("workers", default_value="2", description="number of worker nodes"),
+            OpaqueFunction(function=_nodes),
+        ]
+    )

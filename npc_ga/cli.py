@@ -31,16 +31,23 @@ def _evolve_config(args):
             summaries = reader.summaries()
         if summaries and summaries[-1]["stop_reason"]:
             last = summaries[-1]
-            raise BagError(args.resume, f"run {last['run_id']} already stopped ({last['stop_reason']}) at "
-                                        f"generation {last['generation']}: nothing to resume")
+            raise BagError(
+                args.resume,
+                f"run {last['run_id']} already stopped ({last['stop_reason']}) at "
+                f"generation {last['generation']}: nothing to resume",
+            )
         if args.config or args.seed is not None or args.initial_genome:
-            print("npc-ga evolve: --config, --seed and --initial-genome are ignored with --resume "
-                  "(the bag holds the run's config)", file=sys.stderr)
+            print(
+                "npc-ga evolve: --config, --seed and --initial-genome are ignored with --resume "
+                "(the bag holds the run's config)",
+                file=sys.stderr,
+            )
             args.seed = args.initial_genome = None
         overrides["coordinator.resume_bag"] = str(args.resume)
         # A resumed run records to a bag of its own, never to the recorded run's.
-        config = RunConfig.from_dict({**config.to_dict(), "coordinator": {
-            **config.to_dict()["coordinator"], "bag_path": ""}})
+        config = RunConfig.from_dict(
+            {**config.to_dict(), "coordinator": {**config.to_dict()["coordinator"], "bag_path": ""}}
+        )
         params_file = None
     else:
         if not args.config:
@@ -81,8 +88,11 @@ def cmd_evolve(args) -> int:
     env = ros_env(domain, localhost_only=not args.network)
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="npc_ga_logs_"))
     total = config.ga.max_generations or 0
-    print(f"npc-ga: run {run_id}, ROS_DOMAIN_ID={domain} ({'network' if args.network else 'this machine only'}), "
-          f"logs in {log_dir}", file=sys.stderr)
+    print(
+        f"npc-ga: run {run_id}, ROS_DOMAIN_ID={domain} ({'network' if args.network else 'this machine only'}), "
+        f"logs in {log_dir}",
+        file=sys.stderr,
+    )
 
     # This process's own node (the progress bar) joins the run's domain as well.
     os.environ.clear()
@@ -133,8 +143,10 @@ def cmd_evolve(args) -> int:
         elif node.summaries:
             last = node.summaries[-1]
             best = max(node.summaries, key=lambda s: s.best_fitness)
-            print(f"done: {last.stop_reason or 'stopped'} after generation {last.generation}, "
-                  f"best fitness {best.best_fitness:.3f} (generation {best.generation})")
+            print(
+                f"done: {last.stop_reason or 'stopped'} after generation {last.generation}, "
+                f"best fitness {best.best_fitness:.3f} (generation {best.generation})"
+            )
         if bag is not None and bag.exists():
             print(f"bag: {bag}")
     finally:
@@ -189,9 +201,9 @@ def cmd_graph(args) -> int:
 def cmd_echo(args) -> int:
     """Print messages of one npc_ga topic in readable form."""
     rclpy = _with_domain(args)
-    from npc_ga.nodes.monitor import echo
-
     from rclpy.executors import ExternalShutdownException
+
+    from npc_ga.nodes.monitor import echo
 
     try:
         got = echo(args.topic, args.count, args.timeout)
@@ -200,8 +212,10 @@ def cmd_echo(args) -> int:
     finally:
         rclpy.try_shutdown()
     if args.count and got < args.count:
-        print(f"npc-ga echo: {got} of {args.count} messages arrived on {args.topic} "
-              f"within {args.timeout} s", file=sys.stderr)
+        print(
+            f"npc-ga echo: {got} of {args.count} messages arrived on {args.topic} within {args.timeout} s",
+            file=sys.stderr,
+        )
         return 1
     return 0
 
@@ -230,10 +244,11 @@ def cmd_export(args) -> int:
     from npc_ga.record.genome_file import export_genome
 
     with BagReader(args.bag) as reader:
-        doc = export_genome(reader, args.output, generation=args.generation, individual=args.individual,
-                            best=args.best)
-    print(f"genome written to {args.output}: generation {doc['generation']} individual {doc['individual']}, "
-          f"fitness {doc['fitness']}, {doc['gene_count']} genes")
+        doc = export_genome(reader, args.output, generation=args.generation, individual=args.individual, best=args.best)
+    print(
+        f"genome written to {args.output}: generation {doc['generation']} individual {doc['individual']}, "
+        f"fitness {doc['fitness']}, {doc['gene_count']} genes"
+    )
     return 0
 
 
@@ -249,8 +264,7 @@ def _say_where(command: str, topics) -> None:
     """Tell the user which domain and topics a publishing command uses (RViz and ros2 topic need both)."""
     domain = os.environ.get("ROS_DOMAIN_ID", "0")
     reach = "this machine only" if os.environ.get("ROS_AUTOMATIC_DISCOVERY_RANGE") == "LOCALHOST" else "network"
-    print(f"npc-ga {command}: publishing {', '.join(topics)} on ROS_DOMAIN_ID={domain} ({reach})",
-          file=sys.stderr)
+    print(f"npc-ga {command}: publishing {', '.join(topics)} on ROS_DOMAIN_ID={domain} ({reach})", file=sys.stderr)
 
 
 def cmd_replay(args) -> int:
@@ -274,8 +288,9 @@ def cmd_play(args) -> int:
 
 def _command(sub, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:
     """Add subcommand `name`: `summary` in the list of commands, summary and details in its own --help."""
-    return sub.add_parser(name, help=summary, description=summary[0].upper() + summary[1:] + "." +
-                          (f" {details}" if details else ""))
+    return sub.add_parser(
+        name, help=summary, description=summary[0].upper() + summary[1:] + "." + (f" {details}" if details else "")
+    )
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -283,20 +298,26 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="npc-ga", description=__doc__)
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
 
-    ev = _command(sub, "evolve", "run an evolution: a coordinator and N workers as ROS 2 processes",
-                  "Shows a progress bar, records every generation to a bag and stops every node it "
-                  "started at the end, on Ctrl-C or when it is killed.")
+    ev = _command(
+        sub,
+        "evolve",
+        "run an evolution: a coordinator and N workers as ROS 2 processes",
+        "Shows a progress bar, records every generation to a bag and stops every node it "
+        "started at the end, on Ctrl-C or when it is killed.",
+    )
     ev.add_argument("--config", metavar="FILE", help="run config (a ROS 2 parameter YAML, e.g. config/demo.yaml)")
     ev.add_argument("--workers", type=positive_int, default=2, help="worker processes on this machine (default 2)")
-    ev.add_argument("--pin-workers", action="store_true",
-                    help="pin worker i to the i-th CPU this process may use (in turn)")
+    ev.add_argument(
+        "--pin-workers", action="store_true", help="pin worker i to the i-th CPU this process may use (in turn)"
+    )
     ev.add_argument("--seed", type=int, help="override the config's seed")
     ev.add_argument("--resume", metavar="BAG", help="continue the run recorded in BAG (its config is used)")
     ev.add_argument("--bag", metavar="PATH", help="where to write the bag (default: <coordinator.bag_dir>/<run id>)")
     ev.add_argument("--no-record", action="store_true", help="do not write a bag")
     ev.add_argument("--initial-genome", metavar="FILE", help="seed the population from a genome file (npc-ga export)")
-    ev.add_argument("--network", action="store_true",
-                    help="let workers on other machines join (discovery beyond localhost)")
+    ev.add_argument(
+        "--network", action="store_true", help="let workers on other machines join (discovery beyond localhost)"
+    )
     ev.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID of the run (default: random)")
     ev.add_argument("--log-dir", metavar="DIR", help="where the nodes' logs go (default: a temporary folder)")
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -321,14 +342,23 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--png", metavar="FILE", help="fitness plot (default: BAG_fitness.png)")
     rp.set_defaults(func=cmd_report)
 
-    ex = _command(sub, "export", "write a recorded genome to a genome file",
-                  "Without --generation and --individual, the best individual of the run.")
+    ex = _command(
+        sub,
+        "export",
+        "write a recorded genome to a genome file",
+        "Without --generation and --individual, the best individual of the run.",
+    )
     ex.add_argument("bag", help="bag directory (or its .mcap / .db3 file)")
     ex.add_argument("--best", action="store_true", help="the best individual (of --generation, or of the run)")
     ex.add_argument("--generation", type=int, help="generation of the individual")
     ex.add_argument("--individual", type=int, help="index of the individual in --generation")
-    ex.add_argument("-o", "--output", default="best_genome.json", metavar="FILE",
-                    help="genome file to write (never overwritten; default best_genome.json)")
+    ex.add_argument(
+        "-o",
+        "--output",
+        default="best_genome.json",
+        metavar="FILE",
+        help="genome file to write (never overwritten; default best_genome.json)",
+    )
     ex.set_defaults(func=cmd_export)
 
     rep = _command(sub, "repair", "make a bag left by a killed run readable by every rosbag2 tool")
@@ -347,8 +377,12 @@ def build_parser() -> argparse.ArgumentParser:
     add_replay_arguments(pl)
     _live_options(pl)
     pl.set_defaults(func=cmd_replay)
-    pp = _command(sub, "play", "re-simulate an individual and publish its walk for RViz",
-                  "Publishes /joint_states, /tf and /npc_ga/markers.")
+    pp = _command(
+        sub,
+        "play",
+        "re-simulate an individual and publish its walk for RViz",
+        "Publishes /joint_states, /tf and /npc_ga/markers.",
+    )
     add_play_arguments(pp)
     _live_options(pp)
     pp.set_defaults(func=cmd_play)

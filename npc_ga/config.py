@@ -54,15 +54,21 @@ class CoordinatorConfig:
         _check_int(self, "in_flight_per_worker", 1, 64)
         _check_int(self, "batch_size", 0, 64)
         if self.batch_size > self.in_flight_per_worker:
-            raise ConfigError("coordinator.batch_size", self.batch_size,
-                              f"at most coordinator.in_flight_per_worker ({self.in_flight_per_worker})")
+            raise ConfigError(
+                "coordinator.batch_size",
+                self.batch_size,
+                f"at most coordinator.in_flight_per_worker ({self.in_flight_per_worker})",
+            )
         for name in ("heartbeat_period", "worker_timeout", "eval_deadline"):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or isinstance(value, bool) or not 0.01 <= value <= 3600:
                 raise ConfigError(f"coordinator.{name}", value, "a number of seconds in [0.01, 3600]")
         if self.worker_timeout <= self.heartbeat_period:
-            raise ConfigError("coordinator.worker_timeout", self.worker_timeout,
-                              f"greater than coordinator.heartbeat_period ({self.heartbeat_period})")
+            raise ConfigError(
+                "coordinator.worker_timeout",
+                self.worker_timeout,
+                f"greater than coordinator.heartbeat_period ({self.heartbeat_period})",
+            )
         ts = self.time_scale
         if not isinstance(ts, (int, float)) or isinstance(ts, bool) or not (ts == 0 or 0.01 <= ts <= 1000):
             raise ConfigError("coordinator.time_scale", ts, "0 (unpaced) or a factor in [0.01, 1000]")
@@ -76,7 +82,6 @@ class CoordinatorConfig:
         for name in ("bag_dir", "bag_path", "initial_genome", "resume_bag"):
             if not isinstance(getattr(self, name), str):
                 raise ConfigError(f"coordinator.{name}", getattr(self, name), "a path string")
-
 
     @property
     def batch(self) -> int:
@@ -97,7 +102,7 @@ class RunConfig:
     controller: ControllerConfig = field(default_factory=ControllerConfig)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "RunConfig":
+    def from_dict(cls, data: dict) -> RunConfig:
         """Build and validate a config from nested dicts (missing keys take defaults).
 
         Raises:
@@ -106,14 +111,21 @@ class RunConfig:
         """
         if not isinstance(data, dict):
             raise ConfigError("config", type(data).__name__, "a mapping of sections")
-        errors = [ConfigError(str(key), data[key], f"a known section, one of {SECTIONS}")
-                  for key in data if key not in SECTIONS]
+        errors = [
+            ConfigError(str(key), data[key], f"a known section, one of {SECTIONS}")
+            for key in data
+            if key not in SECTIONS
+        ]
         seed = data.get("seed", 0)
         if not isinstance(seed, int) or isinstance(seed, bool) or not 0 <= seed < 2**63:
             errors.append(ConfigError("seed", seed, "an integer in [0, 2**63)"))
-        builders = {"genome": lambda v: _section(v, "genome", GeneSpec), "sim": SimConfig.from_dict,
-                    "ga": GAConfig.from_dict, "coordinator": lambda v: _section(v, "coordinator", CoordinatorConfig),
-                    "controller": ControllerConfig.from_dict}
+        builders = {
+            "genome": lambda v: _section(v, "genome", GeneSpec),
+            "sim": SimConfig.from_dict,
+            "ga": GAConfig.from_dict,
+            "coordinator": lambda v: _section(v, "coordinator", CoordinatorConfig),
+            "controller": ControllerConfig.from_dict,
+        }
         sections = {}
         for name, build in builders.items():
             try:
@@ -143,7 +155,7 @@ class RunConfig:
         return json.dumps(self.to_dict(), sort_keys=True)
 
     @classmethod
-    def from_json(cls, text: str) -> "RunConfig":
+    def from_json(cls, text: str) -> RunConfig:
         """Parse the JSON of a RunDescription; ConfigError if it is not valid."""
         try:
             data = json.loads(text)
@@ -159,8 +171,10 @@ class _Loader(yaml.SafeLoader):
 
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
-    re.compile(r"^[-+]?(?:[0-9][0-9_]*)?(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)$|^[-+]?[0-9][0-9_]*\.[0-9_]*$"
-               r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"),
+    re.compile(
+        r"^[-+]?(?:[0-9][0-9_]*)?(?:\.[0-9_]*)?(?:[eE][-+]?[0-9]+)$|^[-+]?[0-9][0-9_]*\.[0-9_]*$"
+        r"|^[-+]?\.(?:inf|Inf|INF)$|^\.(?:nan|NaN|NAN)$"
+    ),
     list("-+0123456789."),
 )
 
@@ -221,12 +235,22 @@ def _cross_checks(sections: dict) -> list:
 
         table, _policy = family(sections["controller"].family)
         if ga.initial_genes != len(table):
-            errors.append(ConfigError("ga.initial_genes", ga.initial_genes,
-                                      f"{len(table)}, the parameter count of controller family "
-                                      f"{sections['controller'].family!r} (genome.kind 'controller')"))
+            errors.append(
+                ConfigError(
+                    "ga.initial_genes",
+                    ga.initial_genes,
+                    f"{len(table)}, the parameter count of controller family "
+                    f"{sections['controller'].family!r} (genome.kind 'controller')",
+                )
+            )
     elif ga.optimizer == "cmaes":
-        errors.append(ConfigError("ga.optimizer", ga.optimizer, "'ga' for genome.kind 'forces' (CMA-ES searches "
-                                                                "fixed-length controller genomes)"))
+        errors.append(
+            ConfigError(
+                "ga.optimizer",
+                ga.optimizer,
+                "'ga' for genome.kind 'forces' (CMA-ES searches fixed-length controller genomes)",
+            )
+        )
     return errors
 
 

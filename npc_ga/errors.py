@@ -18,8 +18,9 @@ class ConfigErrors(ConfigError):
         self.errors = tuple(errors)
         first = self.errors[0]
         self.field, self.value, self.allowed = first.field, first.value, first.allowed
-        ValueError.__init__(self, f"{len(self.errors)} values are invalid:\n"
-                                  + "\n".join(f"  {e}" for e in self.errors))
+        ValueError.__init__(
+            self, f"{len(self.errors)} values are invalid:\n" + "\n".join(f"  {e}" for e in self.errors)
+        )
 
 
 def raise_all(errors) -> None:

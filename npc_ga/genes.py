@@ -8,8 +8,8 @@ the one definition of how a random gene is drawn lives here, in numpy only.
 
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Iterator
 
 import numpy as np
 
@@ -54,8 +54,11 @@ class GeneSpec:
         if self.kind == "controller" and self.encoding != "float":
             raise ConfigError("genome.encoding", self.encoding, "'float' for genome.kind 'controller'")
         if self.kind == "controller" and (self.low, self.high) != (0.0, 1.0):
-            raise ConfigError("genome.low/high", (self.low, self.high),
-                              "(0.0, 1.0) for genome.kind 'controller': genes are fractions of each parameter's range")
+            raise ConfigError(
+                "genome.low/high",
+                (self.low, self.high),
+                "(0.0, 1.0) for genome.kind 'controller': genes are fractions of each parameter's range",
+            )
 
     @property
     def size(self) -> int:
@@ -100,8 +103,11 @@ class GeneSpec:
         if arr.ndim == 3 and self.kind == "forces" and arr.shape[1:] == (self.bodies, 3):
             arr = arr.reshape(arr.shape[0], self.size)
         if arr.ndim != 2 or arr.shape[1] != self.size or arr.shape[0] < 1:
-            raise ConfigError(f"{field}.shape", tuple(arr.shape),
-                              f"(genes >= 1, {self.size})" + (f" or (genes, {self.bodies}, 3)" if self.kind == "forces" else ""))
+            raise ConfigError(
+                f"{field}.shape",
+                tuple(arr.shape),
+                f"(genes >= 1, {self.size})" + (f" or (genes, {self.bodies}, 3)" if self.kind == "forces" else ""),
+            )
         if not np.issubdtype(arr.dtype, np.number):
             raise ConfigError(f"{field}.dtype", str(arr.dtype), "a real number type")
         arr = arr.astype(GENE_DTYPE, copy=False)
@@ -111,5 +117,7 @@ class GeneSpec:
         out = (arr < self.low) | (arr > self.high)
         if out.any():
             bad = np.argwhere(out)[0]
-            raise ConfigError(f"{field}[{bad[0]},{bad[1]}]", float(arr[tuple(bad)]), f"within [{self.low}, {self.high}]")
+            raise ConfigError(
+                f"{field}[{bad[0]},{bad[1]}]", float(arr[tuple(bad)]), f"within [{self.low}, {self.high}]"
+            )
         return arr

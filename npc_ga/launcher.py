@@ -52,8 +52,9 @@ def coordinator_command(config_path, overrides: dict | None = None) -> list[str]
     return cmd
 
 
-def worker_command(name: str, capacity: int | None = None, cpu: int | None = None,
-                   exit_when_run_ends: bool = False) -> list[str]:
+def worker_command(
+    name: str, capacity: int | None = None, cpu: int | None = None, exit_when_run_ends: bool = False
+) -> list[str]:
     """Return the argv that starts one worker named `name` (pinned to `cpu` if given)."""
     cmd = [sys.executable, "-m", "npc_ga.nodes.worker", "--ros-args", "-p", f"worker_name:={name}"]
     if capacity is not None:
@@ -89,8 +90,14 @@ class RunProcesses:
         self.coordinator = self._spawn("coordinator", coordinator_command(config_path, overrides), wrap)
         return self.coordinator
 
-    def start_worker(self, name: str, capacity: int | None = None, wrap=None, cpu: int | None = None,
-                     exit_when_run_ends: bool = False) -> subprocess.Popen:
+    def start_worker(
+        self,
+        name: str,
+        capacity: int | None = None,
+        wrap=None,
+        cpu: int | None = None,
+        exit_when_run_ends: bool = False,
+    ) -> subprocess.Popen:
         """Start one worker (pinned to `cpu` if given); its output goes to log_dir/<name>.log.
 
         With `exit_when_run_ends` it serves one run and exits 0 when that run ends.
@@ -108,8 +115,14 @@ class RunProcesses:
         # ends, however it ends (npc_ga.nodes.lifecycle watches it).
         env = {**self.env, PARENT_PID_ENV: str(os.getpid())}
         try:
-            return subprocess.Popen(prefix + cmd, env=env, stdout=log, stderr=subprocess.STDOUT,
-                                    stdin=subprocess.DEVNULL, start_new_session=True)
+            return subprocess.Popen(
+                prefix + cmd,
+                env=env,
+                stdout=log,
+                stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL,
+                start_new_session=True,
+            )
         finally:
             log.close()
 
@@ -143,7 +156,7 @@ class RunProcesses:
                 except subprocess.TimeoutExpired:
                     pass
 
-    def __enter__(self) -> "RunProcesses":
+    def __enter__(self) -> RunProcesses:
         return self
 
     def __exit__(self, *exc) -> None:

@@ -8,8 +8,8 @@ benches, examples and resume share this loop rather than writing their own.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -20,9 +20,9 @@ from npc_ga.config import RunConfig
 class LocalGeneration:
     """One finished generation of a local run: what was asked, what came back, and the engine's statistics."""
 
-    stats: object        # npc_ga.ga.GenerationStats
-    candidates: list     # npc_ga.ga.Candidate, by individual index
-    results: Sequence    # each with .fitness and .genes_appended (an EpisodeResult by default)
+    stats: object  # npc_ga.ga.GenerationStats
+    candidates: list  # npc_ga.ga.Candidate, by individual index
+    results: Sequence  # each with .fitness and .genes_appended (an EpisodeResult by default)
 
     @property
     def best(self):
@@ -42,9 +42,15 @@ def simulate_with(config: RunConfig) -> Callable:
     return evaluate
 
 
-def evolve_local(config: RunConfig, *, evaluate: Callable | None = None,
-                 on_generation: Callable[[LocalGeneration], None] | None = None,
-                 engine=None, generations: int | None = None, elapsed: Callable[[int], float] | None = None):
+def evolve_local(
+    config: RunConfig,
+    *,
+    evaluate: Callable | None = None,
+    on_generation: Callable[[LocalGeneration], None] | None = None,
+    engine=None,
+    generations: int | None = None,
+    elapsed: Callable[[int], float] | None = None,
+):
     """Run `config`'s evolution in this process until the engine stops; return the engine.
 
     Args:
@@ -74,9 +80,11 @@ def evolve_local(config: RunConfig, *, evaluate: Callable | None = None,
         generation = engine.generation
         candidates = engine.ask()
         results = evaluate(generation, candidates)
-        stats = engine.tell(np.array([r.fitness for r in results], dtype=np.float64),
-                            genes_appended=[int(r.genes_appended) for r in results],
-                            wall_time=elapsed(generation))
+        stats = engine.tell(
+            np.array([r.fitness for r in results], dtype=np.float64),
+            genes_appended=[int(r.genes_appended) for r in results],
+            wall_time=elapsed(generation),
+        )
         done += 1
         if on_generation is not None:
             on_generation(LocalGeneration(stats, candidates, results))

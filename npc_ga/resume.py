@@ -47,14 +47,19 @@ def rebuild_engine(bag_path, config: RunConfig):
         """Return the bag's evaluations of `generation`, once its genomes are shown to be the engine's."""
         record = reader.generation(generation)
         if len(record.genomes) != len(candidates) or len(record.evaluations) != len(candidates):
-            raise BagError(bag_path, f"generation {generation} has {len(record.genomes)} genomes and "
-                                     f"{len(record.evaluations)} evaluations, expected {len(candidates)}")
+            raise BagError(
+                bag_path,
+                f"generation {generation} has {len(record.genomes)} genomes and "
+                f"{len(record.evaluations)} evaluations, expected {len(candidates)}",
+            )
         for cand, genome in zip(candidates, record.genomes):
             if not np.array_equal(cand.genome, genome["forces"]):
-                raise BagError(bag_path, f"generation {generation} individual {cand.index} differs from "
-                                         "what this engine regenerates (another npc_ga version?)")
+                raise BagError(
+                    bag_path,
+                    f"generation {generation} individual {cand.index} differs from "
+                    "what this engine regenerates (another npc_ga version?)",
+                )
         return [SimpleNamespace(**e) for e in record.evaluations]
 
-    engine = evolve_local(config, evaluate=recorded_evaluations, generations=len(complete),
-                          elapsed=elapsed.__getitem__)
+    engine = evolve_local(config, evaluate=recorded_evaluations, generations=len(complete), elapsed=elapsed.__getitem__)
     return engine, summaries, description["run_id"]

@@ -20,8 +20,19 @@ def _subcommands():
 
 def test_every_subcommand_has_a_description_and_every_option_a_help():
     commands = _subcommands()
-    assert {"evolve", "report", "export", "repair", "render", "export-motion", "replay", "play",
-            "echo", "nodes", "topics"} <= set(commands)
+    assert {
+        "evolve",
+        "report",
+        "export",
+        "repair",
+        "render",
+        "export-motion",
+        "replay",
+        "play",
+        "echo",
+        "nodes",
+        "topics",
+    } <= set(commands)
     for name, parser in commands.items():
         assert parser.description, f"npc-ga {name} has no description"
         for action in parser._actions:
@@ -54,8 +65,7 @@ def test_progress_line_counts_generations_from_zero_and_shows_both_bests():
 
 
 def test_cli_module_runs_as_a_script():
-    out = subprocess.run([sys.executable, "-m", "npc_ga.cli", "--help"], capture_output=True, text=True,
-                         timeout=60)
+    out = subprocess.run([sys.executable, "-m", "npc_ga.cli", "--help"], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0 and "evolve" in out.stdout
 
 

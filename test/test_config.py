@@ -24,19 +24,24 @@ def test_json_round_trip_is_exact():
 
 def test_unflatten_turns_ros_names_into_sections():
     assert unflatten({"ga.population_size": 5, "seed": 1, "ga.crossover.rate": 0.2}) == {
-        "ga": {"population_size": 5, "crossover": {"rate": 0.2}}, "seed": 1}
+        "ga": {"population_size": 5, "crossover": {"rate": 0.2}},
+        "seed": 1,
+    }
 
 
-@pytest.mark.parametrize("data,field", [
-    ({"sed": 1}, "sed"),
-    ({"seed": -1}, "seed"),
-    ({"genome": {"encodng": "int"}}, "genome.encodng"),
-    ({"coordinator": {"in_flight_per_worker": 0}}, "coordinator.in_flight_per_worker"),
-    ({"coordinator": {"worker_timeout": 0.1, "heartbeat_period": 0.5}}, "coordinator.worker_timeout"),
-    ({"coordinator": {"storage": "tape"}}, "coordinator.storage"),
-    ({"ga": {"population_size": 1}}, "ga.population_size"),
-    ({"sim": {"friction": -1.0}}, "sim.friction"),
-])
+@pytest.mark.parametrize(
+    "data,field",
+    [
+        ({"sed": 1}, "sed"),
+        ({"seed": -1}, "seed"),
+        ({"genome": {"encodng": "int"}}, "genome.encodng"),
+        ({"coordinator": {"in_flight_per_worker": 0}}, "coordinator.in_flight_per_worker"),
+        ({"coordinator": {"worker_timeout": 0.1, "heartbeat_period": 0.5}}, "coordinator.worker_timeout"),
+        ({"coordinator": {"storage": "tape"}}, "coordinator.storage"),
+        ({"ga": {"population_size": 1}}, "ga.population_size"),
+        ({"sim": {"friction": -1.0}}, "sim.friction"),
+    ],
+)
 def test_bad_values_are_refused_by_name(data, field):
     with pytest.raises(ConfigError) as err:
         RunConfig.from_dict(data)
@@ -73,13 +78,19 @@ def test_exponent_floats_read_as_ros_reads_them(tmp_path):
 def test_every_bad_value_is_named_at_once():
     from npc_ga.errors import ConfigErrors
 
-    data = {"seed": -1, "sim": {"friction": -1.0, "max_genes": 0}, "ga": {"population_size": 1},
-            "coordinator": {"storage": "tape"}, "genome": {"encoding": "q"}}
+    data = {
+        "seed": -1,
+        "sim": {"friction": -1.0, "max_genes": 0},
+        "ga": {"population_size": 1},
+        "coordinator": {"storage": "tape"},
+        "genome": {"encoding": "q"},
+    }
     with pytest.raises(ConfigErrors) as err:
         RunConfig.from_dict(data)
     fields = [e.field for e in err.value.errors]
-    assert sorted(fields) == sorted(["seed", "sim.friction", "sim.max_genes", "ga.population_size",
-                                     "coordinator.storage", "genome.encoding"])
+    assert sorted(fields) == sorted(
+        ["seed", "sim.friction", "sim.max_genes", "ga.population_size", "coordinator.storage", "genome.encoding"]
+    )
     assert all(f"{f}=" in str(err.value) for f in fields)
     assert isinstance(err.value, ConfigError) and err.value.field == fields[0]
 

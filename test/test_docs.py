@@ -65,9 +65,9 @@ def npc_ga_commands():
             line = line.removeprefix("$ ")
             if not line.startswith("npc-ga "):
                 continue
-            line = re.sub(r"\s+#.*$", "", line)            # a trailing comment
+            line = re.sub(r"\s+#.*$", "", line)  # a trailing comment
             line = line.replace("<run id>", "RUN_ID")
-            line = re.sub(r"\$\{?\w+\}?", "1", line)         # shell variables of loops
+            line = re.sub(r"\$\{?\w+\}?", "1", line)  # shell variables of loops
             argv = shlex.split(line)[1:]
             if argv and argv[0].endswith(":"):
                 continue  # the output of a command (`npc-ga evolve: bad config: ...`)
@@ -148,8 +148,11 @@ def test_the_paper_report_example_is_what_the_code_prints(examples):
 
 def test_paper_md_holds_the_papers_tables_as_the_results_use_them():
     tables = _module(ROOT / "docs" / "results" / "make_tables.py", "make_tables")
-    rows = [line for line in (ROOT / "docs" / "paper.md").read_text(encoding="utf8").split("\n")
-            if re.match(r"\| \d+ \|", line)]
+    rows = [
+        line
+        for line in (ROOT / "docs" / "paper.md").read_text(encoding="utf8").split("\n")
+        if re.match(r"\| \d+ \|", line)
+    ]
     cells = [[c.strip() for c in row.strip("|").split("|")] for row in rows]
     table_1 = [(int(c[0]), float(c[1])) for c in cells]
     table_2 = [(int(c[2]), float(c[3])) for c in cells if c[2]]

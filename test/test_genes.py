@@ -40,10 +40,15 @@ def test_validate_names_the_bad_value():
         spec.validate(genome)
 
 
-@pytest.mark.parametrize("kwargs,field", [
-    ({"bodies": 0}, "genome.bodies"), ({"low": 5, "high": 1}, "genome.low/high"),
-    ({"encoding": "bits"}, "genome.encoding"), ({"low": -0.5}, "genome.low/high"),
-])
+@pytest.mark.parametrize(
+    "kwargs,field",
+    [
+        ({"bodies": 0}, "genome.bodies"),
+        ({"low": 5, "high": 1}, "genome.low/high"),
+        ({"encoding": "bits"}, "genome.encoding"),
+        ({"low": -0.5}, "genome.low/high"),
+    ],
+)
 def test_bad_spec_is_refused_by_name(kwargs, field):
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         GeneSpec(**kwargs)

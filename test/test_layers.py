@@ -20,8 +20,9 @@ print(sorted(m for m in sys.modules if m.split(".")[0] == "dartpy"))
 
 
 def test_config_ga_record_and_the_coordinator_do_not_load_dart():
-    out = subprocess.run([sys.executable, "-c", NO_DART], cwd=PACKAGE.parent, capture_output=True,
-                         text=True, timeout=120)
+    out = subprocess.run(
+        [sys.executable, "-c", NO_DART], cwd=PACKAGE.parent, capture_output=True, text=True, timeout=120
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "[]"
 
@@ -68,7 +69,7 @@ def _cycle(graph: dict[str, set[str]]):
         stack.append(node)
         for nxt in sorted(graph[node]):
             if state.get(nxt) == 1:
-                return stack[stack.index(nxt):] + [nxt]
+                return stack[stack.index(nxt) :] + [nxt]
             if nxt not in state:
                 found = visit(nxt)
                 if found:

@@ -24,8 +24,9 @@ def test_tables_in_results_md_equal_their_regeneration_from_the_csvs(make_tables
     assert set(written) == set(regenerated), "RESULTS.md table blocks differ from make_tables.render()"
     for name, text in regenerated.items():
         assert text.strip(), f"table {name} is empty"
-        assert written[name] == text, (f"table {name} of docs/RESULTS.md is stale: run "
-                                       "`python docs/results/make_tables.py --write`")
+        assert written[name] == text, (
+            f"table {name} of docs/RESULTS.md is stale: run `python docs/results/make_tables.py --write`"
+        )
 
 
 def test_every_run_has_its_csv_and_every_figure_exists(make_tables):

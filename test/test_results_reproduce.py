@@ -31,15 +31,26 @@ def test_series2_seed1_is_reproduced_generation_by_generation():
     rows = []
     while engine.stop_reason is None:
         results = [sim.evaluate(c.genome, growth_seed=c.growth_seed) for c in engine.ask()]
-        stats = engine.tell(np.array([r.fitness for r in results]),
-                            genes_appended=[r.genes_appended for r in results])
+        stats = engine.tell(np.array([r.fitness for r in results]), genes_appended=[r.genes_appended for r in results])
         best = results[stats.best_index]
-        rows.append({"generation": stats.generation, "best_individual": stats.best_index,
-                     "best_steps": best.steps, "genes_min": stats.genes_min, "genes_max": stats.genes_max,
-                     "evaluations_total": stats.evaluations, "stop_reason": engine.stop_reason or "",
-                     "best_fitness": stats.best, "mean_fitness": stats.mean, "median_fitness": stats.median,
-                     "worst_fitness": stats.worst, "best_distance": best.distance, "diversity": stats.diversity,
-                     "genes_mean": stats.genes_mean})
+        rows.append(
+            {
+                "generation": stats.generation,
+                "best_individual": stats.best_index,
+                "best_steps": best.steps,
+                "genes_min": stats.genes_min,
+                "genes_max": stats.genes_max,
+                "evaluations_total": stats.evaluations,
+                "stop_reason": engine.stop_reason or "",
+                "best_fitness": stats.best,
+                "mean_fitness": stats.mean,
+                "median_fitness": stats.median,
+                "worst_fitness": stats.worst,
+                "best_distance": best.distance,
+                "diversity": stats.diversity,
+                "genes_mean": stats.genes_mean,
+            }
+        )
     assert len(rows) == len(recorded)
     for ours, theirs in zip(rows, recorded):
         for key in EXACT:

@@ -32,15 +32,17 @@ def _bag(path: Path, config: RunConfig, generations) -> Path:
     return path
 
 
-@pytest.mark.parametrize(("generations", "config", "problem"), [
-    ([0, 1], RunConfig.from_dict({**CONFIG.to_dict(), "seed": 8}), "another config or seed"),
-    ([], CONFIG, "no complete generation"),
-    ([0, 1], CONFIG, "generation 0 individual 0 differs"),
-    ([3], CONFIG, "generation 0 is missing"),
-])
+@pytest.mark.parametrize(
+    ("generations", "config", "problem"),
+    [
+        ([0, 1], RunConfig.from_dict({**CONFIG.to_dict(), "seed": 8}), "another config or seed"),
+        ([], CONFIG, "no complete generation"),
+        ([0, 1], CONFIG, "generation 0 individual 0 differs"),
+        ([3], CONFIG, "generation 0 is missing"),
+    ],
+)
 def test_a_bag_that_cannot_be_resumed_raises_bag_error(tmp_path, generations, config, problem):
     bag = _bag(tmp_path / "bag", CONFIG, generations)
     with pytest.raises(BagError, match=problem) as info:
         rebuild_engine(bag, config)
     assert info.value.path == str(bag)
-

@@ -34,8 +34,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 MARKER = re.compile(r"<!-- BEGIN example (\w+) -->\n(.*?)<!-- END example \1 -->", re.S)
 # Where each example is shown.
-DOCS = {"paper_report": "docs/record.md", "demo_output": "README.md", "demo_export": "docs/genome.md",
-        "demo_best": "docs/watch.md"}
+DOCS = {
+    "paper_report": "docs/record.md",
+    "demo_output": "README.md",
+    "demo_export": "docs/genome.md",
+    "demo_best": "docs/watch.md",
+}
 SLOW = ("demo_output", "demo_export", "demo_best")
 
 # Placeholders for what differs from one run to the next.
@@ -50,8 +54,17 @@ def indent(lines) -> str:
 
 
 # -- paper_report -------------------------------------------------------------
-SUMMARY_INTS = ("generation", "best_individual", "best_steps", "genes_min", "genes_max",
-                "evaluations_total", "resent", "dropped", "workers_alive")
+SUMMARY_INTS = (
+    "generation",
+    "best_individual",
+    "best_steps",
+    "genes_min",
+    "genes_max",
+    "evaluations_total",
+    "resent",
+    "dropped",
+    "workers_alive",
+)
 
 
 def _summaries(name: str) -> list[dict]:
@@ -83,8 +96,16 @@ class _CsvReader:
         self.needs_repair = False
         self.counts = {"/npc_ga/evaluations": summaries[-1]["evaluations_total"]}
         self._summaries = summaries
-        self._runs = [{"run_id": run_id, "seed": seed, "start_generation": 0, "body_count": 12,
-                       "npc_ga_version": npc_ga.__version__, "parent_run_id": ""}]
+        self._runs = [
+            {
+                "run_id": run_id,
+                "seed": seed,
+                "start_generation": 0,
+                "body_count": 12,
+                "npc_ga_version": npc_ga.__version__,
+                "parent_run_id": "",
+            }
+        ]
 
     def summaries(self):
         return self._summaries
@@ -100,8 +121,10 @@ def paper_report() -> str:
 
     paper = load_yaml(ROOT / "config" / "paper.yaml")
     if paper != load_yaml(ROOT / "config" / "paper_series2.yaml"):
-        raise RuntimeError("config/paper.yaml is no longer config/paper_series2.yaml, whose run "
-                           "docs/results/series2_seed1.csv is: the paper_report example needs a new source")
+        raise RuntimeError(
+            "config/paper.yaml is no longer config/paper_series2.yaml, whose run "
+            "docs/results/series2_seed1.csv is: the paper_report example needs a new source"
+        )
     reader = _CsvReader(_summaries("series2_seed1"), paper.seed)
     bag = reader.path
     lines = [f"$ npc-ga report {bag}"]
@@ -113,8 +136,7 @@ def paper_report() -> str:
 # -- demo -----------------------------------------------------------------------
 def _run(*args: str, cwd: Path) -> tuple[int, str, str]:
     """Run `npc-ga ARGS`; return its code, stdout and stderr (with the progress bar's carriage returns kept)."""
-    proc = subprocess.run([sys.executable, "-m", "npc_ga.cli", *args], cwd=cwd, capture_output=True,
-                          timeout=600)
+    proc = subprocess.run([sys.executable, "-m", "npc_ga.cli", *args], cwd=cwd, capture_output=True, timeout=600)
     return proc.returncode, proc.stdout.decode("utf8", "replace"), proc.stderr.decode("utf8", "replace")
 
 
@@ -127,8 +149,16 @@ def demo_run() -> dict:
     tmp = Path(tempfile.mkdtemp(prefix="npc_ga_examples_"))
     try:
         bag = tmp / "bag"
-        code, stdout, stderr = _run("evolve", "--config", str(ROOT / "config" / "demo.yaml"),
-                                    "--workers", str(DEMO_WORKERS), "--bag", str(bag), cwd=tmp)
+        code, stdout, stderr = _run(
+            "evolve",
+            "--config",
+            str(ROOT / "config" / "demo.yaml"),
+            "--workers",
+            str(DEMO_WORKERS),
+            "--bag",
+            str(bag),
+            cwd=tmp,
+        )
         if code != 0:
             raise RuntimeError(f"npc-ga evolve failed ({code}):\n{stderr[-2000:]}")
         with BagReader(bag) as reader:
@@ -151,9 +181,11 @@ def demo_run() -> dict:
 
     # The progress bar redraws one line with \r: keep what is left on the screen.
     screen = [line.split("\r")[-1] for line in stderr.split("\n")]
-    return {"output": [placeholders(line) for line in screen + stdout.split("\n") if line.strip()],
-            "export": [placeholders(line) for line in exported.split("\n") if line.strip()],
-            "verdict": placeholders(verdict)}
+    return {
+        "output": [placeholders(line) for line in screen + stdout.split("\n") if line.strip()],
+        "export": [placeholders(line) for line in exported.split("\n") if line.strip()],
+        "verdict": placeholders(verdict),
+    }
 
 
 def demo_output() -> str:
@@ -171,8 +203,7 @@ def demo_best() -> str:
     return indent([demo_run()["verdict"]])
 
 
-MAKERS = {"paper_report": paper_report, "demo_output": demo_output, "demo_export": demo_export,
-          "demo_best": demo_best}
+MAKERS = {"paper_report": paper_report, "demo_output": demo_output, "demo_export": demo_export, "demo_best": demo_best}
 
 
 # -- the docs -------------------------------------------------------------------
@@ -209,8 +240,7 @@ def main(argv) -> int:
         changed = write(examples)
         print("rewritten: " + (", ".join(changed) if changed else "none"))
         return 0
-    stale = [n for n, t in examples.items()
-             if doc_examples((ROOT / DOCS[n]).read_text(encoding="utf8")).get(n) != t]
+    stale = [n for n, t in examples.items() if doc_examples((ROOT / DOCS[n]).read_text(encoding="utf8")).get(n) != t]
     print("stale: " + ", ".join(stale) if stale else "every example is up to date")
     return 1 if stale else 0
 

@@ -26,24 +26,74 @@ DOC = HERE.parent / "RESULTS.md"
 
 # The paper's Tables 1 and 2 (key generation, best fitness), as printed.
 PAPER_TABLE_1 = [
-    (1, 3.05), (34, 11.21), (137, 13.78), (311, 14.58), (405, 14.97), (495, 19.01), (648, 19.43),
-    (810, 21.78), (1045, 22.17), (1546, 20.48), (1640, 19.21), (1807, 19.24), (1821, 19.71),
-    (2179, 20.54), (2236, 19.52), (2276, 20.79), (2311, 19.22), (2811, 22.15), (3180, 24.16),
-    (3756, 25.05), (4139, 26.41), (6438, 25.91), (7144, 25.89), (7487, 28.19), (8700, 25.74),
-    (8874, 25.78), (9589, 28.59), (9660, 29.49), (9944, 29.77), (11299, 29.62), (11458, 29.31),
+    (1, 3.05),
+    (34, 11.21),
+    (137, 13.78),
+    (311, 14.58),
+    (405, 14.97),
+    (495, 19.01),
+    (648, 19.43),
+    (810, 21.78),
+    (1045, 22.17),
+    (1546, 20.48),
+    (1640, 19.21),
+    (1807, 19.24),
+    (1821, 19.71),
+    (2179, 20.54),
+    (2236, 19.52),
+    (2276, 20.79),
+    (2311, 19.22),
+    (2811, 22.15),
+    (3180, 24.16),
+    (3756, 25.05),
+    (4139, 26.41),
+    (6438, 25.91),
+    (7144, 25.89),
+    (7487, 28.19),
+    (8700, 25.74),
+    (8874, 25.78),
+    (9589, 28.59),
+    (9660, 29.49),
+    (9944, 29.77),
+    (11299, 29.62),
+    (11458, 29.31),
 ]
 PAPER_TABLE_2 = [
-    (1, 6.72), (70, 9.72), (226, 12.72), (344, 13.87), (463, 16.43), (684, 17.45), (921, 18.01),
-    (1125, 16.96), (1168, 16.64), (1235, 16.64), (1270, 16.76), (1353, 16.06), (1499, 16.26),
-    (1992, 17.68), (2087, 19.46), (2169, 49.67), (2346, 49.53), (2773, 45.85), (3398, 49.12),
-    (3599, 53.48), (3633, 45.65), (3999, 58.65), (4260, 48.07), (4268, 45.07), (4377, 50.45),
+    (1, 6.72),
+    (70, 9.72),
+    (226, 12.72),
+    (344, 13.87),
+    (463, 16.43),
+    (684, 17.45),
+    (921, 18.01),
+    (1125, 16.96),
+    (1168, 16.64),
+    (1235, 16.64),
+    (1270, 16.76),
+    (1353, 16.06),
+    (1499, 16.26),
+    (1992, 17.68),
+    (2087, 19.46),
+    (2169, 49.67),
+    (2346, 49.53),
+    (2773, 45.85),
+    (3398, 49.12),
+    (3599, 53.48),
+    (3633, 45.65),
+    (3999, 58.65),
+    (4260, 48.07),
+    (4268, 45.07),
+    (4377, 50.45),
 ]
 PAPER_BEST = 58.65  # series 2, generation 3999
 TARGET = 60.0  # the paper's stop criterion
 SERIES = {
     "series1": {"paper": PAPER_TABLE_1, "runs": ["series1_seed1"], "caption": "Table 1 (series 1)"},
-    "series2": {"paper": PAPER_TABLE_2, "runs": ["series2_seed1", "series2_seed2", "series2_seed3"],
-                "caption": "Table 2 (series 2)"},
+    "series2": {
+        "paper": PAPER_TABLE_2,
+        "runs": ["series2_seed1", "series2_seed2", "series2_seed3"],
+        "caption": "Table 2 (series 2)",
+    },
 }
 TIMESCALE_RUNS = ["timescale0", "timescale1", "timescale2", "timescale3"]
 # Columns that measure the machine, not the run: left out of the identity check.
@@ -103,17 +153,41 @@ def render_runs() -> str:
         n = len(rows)
         best = max(rows, key=lambda r: float(r["best_fitness"]))
         gen_wall = sum(float(r["wall_time"]) for r in rows)
-        body.append([
-            name, f"`{row['config']}`", row["seed"], str(n), rows[-1]["stop_reason"] or "-",
-            f"{float(best['best_fitness']):.2f} (gen {int(best['generation']) + 1}: "
-            f"{float(best['best_distance']):.2f} m x {best['best_steps']})",
-            reach_text(first_reaching(rows, PAPER_BEST)), reach_text(first_reaching(rows, TARGET)),
-            f"{gen_wall:.1f}", row["command_wall_s"],
-            f"{gen_wall / n * 1000 / 60:.1f}", f"{float(row['command_wall_s']) / n * 1000 / 60:.1f}",
-        ])
-    return table(["run", "config", "seed", "generations", "stop", "best R (generation: L x T)",
-                  "first gen >= 58.65 (s)", "first gen >= 60 (s)", "generation wall s", "command wall s",
-                  "min / 1,000 gens (generations)", "min / 1,000 gens (command)"], body, "llrrlrrrrrrr")
+        body.append(
+            [
+                name,
+                f"`{row['config']}`",
+                row["seed"],
+                str(n),
+                rows[-1]["stop_reason"] or "-",
+                f"{float(best['best_fitness']):.2f} (gen {int(best['generation']) + 1}: "
+                f"{float(best['best_distance']):.2f} m x {best['best_steps']})",
+                reach_text(first_reaching(rows, PAPER_BEST)),
+                reach_text(first_reaching(rows, TARGET)),
+                f"{gen_wall:.1f}",
+                row["command_wall_s"],
+                f"{gen_wall / n * 1000 / 60:.1f}",
+                f"{float(row['command_wall_s']) / n * 1000 / 60:.1f}",
+            ]
+        )
+    return table(
+        [
+            "run",
+            "config",
+            "seed",
+            "generations",
+            "stop",
+            "best R (generation: L x T)",
+            "first gen >= 58.65 (s)",
+            "first gen >= 60 (s)",
+            "generation wall s",
+            "command wall s",
+            "min / 1,000 gens (generations)",
+            "min / 1,000 gens (command)",
+        ],
+        body,
+        "llrrlrrrrrrr",
+    )
 
 
 def render_paper_vs_ours() -> str:
@@ -126,9 +200,17 @@ def render_paper_vs_ours() -> str:
             rows = read_csv(name)
             best = max(float(r["best_fitness"]) for r in rows)
             gen_wall = sum(float(r["wall_time"]) for r in rows)
-            out.append((name, len(rows), best, gen_wall / len(rows) * 1000 / 60,
-                        float(meta[name]["command_wall_s"]), len(key_generations(rows)),
-                        float(meta[name]["sim_time_s"]) / int(meta[name]["workers"])))
+            out.append(
+                (
+                    name,
+                    len(rows),
+                    best,
+                    gen_wall / len(rows) * 1000 / 60,
+                    float(meta[name]["command_wall_s"]),
+                    len(key_generations(rows)),
+                    float(meta[name]["sim_time_s"]) / int(meta[name]["workers"]),
+                )
+            )
         return out
 
     def paced(sim_per_worker, scale):
@@ -136,15 +218,37 @@ def render_paper_vs_ours() -> str:
 
     body = [
         ["series 1 (paper, Unity, time scale 2.0)", "11458", "29.77", "30", "about 17", "about 3.2 h", "-"],
-        *[[f"series 1, {n} (ours, unpaced)", str(g), f"{b:.2f}", str(k), f"{m:.1f}", f"{w:.1f} s", paced(p, 2.0)]
-          for n, g, b, m, w, k, p in ours(SERIES["series1"]["runs"])],
-        ["series 2 (paper, Unity, time scale 1.0)", "4377", "58.65", "24", "60 to 120",
-         "more than 1 h (stated); 4.4 to 8.8 h at 1 to 2 h per 1,000", "-"],
-        *[[f"series 2, {n} (ours, unpaced)", str(g), f"{b:.2f}", str(k), f"{m:.1f}", f"{w:.1f} s", paced(p, 1.0)]
-          for n, g, b, m, w, k, p in ours(SERIES["series2"]["runs"])],
+        *[
+            [f"series 1, {n} (ours, unpaced)", str(g), f"{b:.2f}", str(k), f"{m:.1f}", f"{w:.1f} s", paced(p, 2.0)]
+            for n, g, b, m, w, k, p in ours(SERIES["series1"]["runs"])
+        ],
+        [
+            "series 2 (paper, Unity, time scale 1.0)",
+            "4377",
+            "58.65",
+            "24",
+            "60 to 120",
+            "more than 1 h (stated); 4.4 to 8.8 h at 1 to 2 h per 1,000",
+            "-",
+        ],
+        *[
+            [f"series 2, {n} (ours, unpaced)", str(g), f"{b:.2f}", str(k), f"{m:.1f}", f"{w:.1f} s", paced(p, 1.0)]
+            for n, g, b, m, w, k, p in ours(SERIES["series2"]["runs"])
+        ],
     ]
-    return table(["run", "generations", "best fitness", "key generations", "min per 1,000 generations",
-                  "whole run", "if paced at the paper's time scale (est.)"], body, "lrrrrrr")
+    return table(
+        [
+            "run",
+            "generations",
+            "best fitness",
+            "key generations",
+            "min per 1,000 generations",
+            "whole run",
+            "if paced at the paper's time scale (est.)",
+        ],
+        body,
+        "lrrrrrr",
+    )
 
 
 def render_key_generations(series: str) -> str:
@@ -162,8 +266,12 @@ def render_key_generations(series: str) -> str:
         for keys in ours:
             if i < len(keys):
                 k = keys[i]
-                row += [str(int(k["generation"]) + 1), f"{float(k['best_fitness']):.2f}",
-                        f"{float(k['best_distance']):.3f}", k["best_steps"]]
+                row += [
+                    str(int(k["generation"]) + 1),
+                    f"{float(k['best_fitness']):.2f}",
+                    f"{float(k['best_distance']):.3f}",
+                    k["best_steps"],
+                ]
             else:
                 row += ["", "", "", ""]
         body.append(row)
@@ -183,16 +291,32 @@ def render_timescale() -> str:
         differ = [c for c in columns if c not in same]
         sim = float(meta[name]["sim_time_s"])
         paced = sim / int(meta[name]["workers"]) / scale if scale else 0.0
-        body.append([
-            f"{scale:g}" + (" (unpaced)" if not scale else ""), str(len(rows)),
-            f"{max(float(r['best_fitness']) for r in rows):.4f}",
-            f"{len(same)} of {len(columns)}" + (f" (differ: {', '.join(differ)})" if differ else ""),
-            f"{sum(float(r['wall_time']) for r in rows):.1f}", meta[name]["command_wall_s"],
-            f"{sim:.1f}", f"{paced:.1f}",
-        ])
-    return table(["time scale", "generations", "best R", "columns equal to the unpaced run's",
-                  "generation wall s", "command wall s", "simulated s (all episodes)",
-                  "simulated s / (workers x scale)"], body, "lrrlrrrr")
+        body.append(
+            [
+                f"{scale:g}" + (" (unpaced)" if not scale else ""),
+                str(len(rows)),
+                f"{max(float(r['best_fitness']) for r in rows):.4f}",
+                f"{len(same)} of {len(columns)}" + (f" (differ: {', '.join(differ)})" if differ else ""),
+                f"{sum(float(r['wall_time']) for r in rows):.1f}",
+                meta[name]["command_wall_s"],
+                f"{sim:.1f}",
+                f"{paced:.1f}",
+            ]
+        )
+    return table(
+        [
+            "time scale",
+            "generations",
+            "best R",
+            "columns equal to the unpaced run's",
+            "generation wall s",
+            "command wall s",
+            "simulated s (all episodes)",
+            "simulated s / (workers x scale)",
+        ],
+        body,
+        "lrrlrrrr",
+    )
 
 
 def render_datafiles() -> str:
@@ -230,8 +354,9 @@ def doc_tables(text: str) -> dict[str, str]:
 
 def write(text: str, tables: dict[str, str]) -> str:
     """Return `text` with every table block replaced by its regenerated form."""
-    return BLOCK.sub(lambda m: f"<!-- BEGIN table {m.group(1)} -->\n{tables[m.group(1)]}\n"
-                               f"<!-- END table {m.group(1)} -->", text)
+    return BLOCK.sub(
+        lambda m: f"<!-- BEGIN table {m.group(1)} -->\n{tables[m.group(1)]}\n<!-- END table {m.group(1)} -->", text
+    )
 
 
 def main(argv: list[str]) -> int:

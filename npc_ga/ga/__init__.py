@@ -1,10 +1,10 @@
 """The paper's genetic algorithm as a pure, seeded ask/tell engine (numpy only), and CMA-ES beside it.
 
-    cfg = GAConfig()                       # the paper's settings
-    eng = Engine(cfg, GeneSpec(), seed=42)
-    while eng.stop_reason is None:
-        cands = eng.ask()
-        stats = eng.tell([evaluate(c.genome) for c in cands])
+cfg = GAConfig()                       # the paper's settings
+eng = Engine(cfg, GeneSpec(), seed=42)
+while eng.stop_reason is None:
+    cands = eng.ask()
+    stats = eng.tell([evaluate(c.genome) for c in cands])
 """
 
 from npc_ga.ga.config import GAConfig, OperatorChoice
@@ -13,8 +13,19 @@ from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION
 from npc_ga.ga.population import Population
 from npc_ga.ga.stats import GenerationStats
 
-__all__ = ["GAConfig", "OperatorChoice", "Engine", "Candidate", "GenerationStats", "Population",
-           "STOP_REASONS", "SELECTION", "CROSSOVER", "MUTATION", "make_engine"]
+__all__ = [
+    "GAConfig",
+    "OperatorChoice",
+    "Engine",
+    "Candidate",
+    "GenerationStats",
+    "Population",
+    "STOP_REASONS",
+    "SELECTION",
+    "CROSSOVER",
+    "MUTATION",
+    "make_engine",
+]
 
 
 def make_engine(config: GAConfig, spec, seed: int = 0, initial=None):

@@ -10,8 +10,8 @@ global state, so a run is a pure function of its seed and a resume replays it.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from itertools import repeat
-from typing import Sequence
 
 import numpy as np
 
@@ -60,10 +60,23 @@ class CMAEngine:
                 raise ConfigError("initial.shape", arr.shape, f"({self.size}, 1): one value per parameter")
             mean = arr[:, 0].astype(np.float64)
         draws = keys.keyed(self.seed, 0, keys.MUTATE)
-        self._es = cma.CMAEvolutionStrategy(mean, config.cma_sigma, {
-            "popsize": config.population_size, "bounds": [0.0, 1.0], "seed": math.nan, "verbose": -9,
-            "randn": lambda *shape: draws.standard_normal(shape), "maxiter": math.inf, "tolfun": 0.0,
-            "tolfunhist": 0.0, "tolx": 0.0, "tolstagnation": math.inf, "tolflatfitness": math.inf})
+        self._es = cma.CMAEvolutionStrategy(
+            mean,
+            config.cma_sigma,
+            {
+                "popsize": config.population_size,
+                "bounds": [0.0, 1.0],
+                "seed": math.nan,
+                "verbose": -9,
+                "randn": lambda *shape: draws.standard_normal(shape),
+                "maxiter": math.inf,
+                "tolfun": 0.0,
+                "tolfunhist": 0.0,
+                "tolx": 0.0,
+                "tolstagnation": math.inf,
+                "tolflatfitness": math.inf,
+            },
+        )
         self.generation = 0
         self.evaluations = 0
         self.best_fitness = math.nan
@@ -84,12 +97,17 @@ class CMAEngine:
                 genome = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0).astype(GENE_DTYPE).reshape(self.size, 1)
                 genome.flags.writeable = False
                 genomes.append(genome)
-            self._candidates = list(map(Candidate._make, zip(
-                repeat(self.generation), range(len(genomes)), genomes, repeat(()), repeat("cmaes"), repeat(0))))
+            self._candidates = list(
+                map(
+                    Candidate._make,
+                    zip(repeat(self.generation), range(len(genomes)), genomes, repeat(()), repeat("cmaes"), repeat(0)),
+                )
+            )
         return self._candidates
 
-    def tell(self, fitness: Sequence[float], genes_appended: Sequence[int] | None = None,
-             wall_time: float | None = None) -> GenerationStats:
+    def tell(
+        self, fitness: Sequence[float], genes_appended: Sequence[int] | None = None, wall_time: float | None = None
+    ) -> GenerationStats:
         """Take the fitness of the current generation (NaN: failed) and update the search distribution.
 
         Raises:
@@ -111,11 +129,21 @@ class CMAEngine:
         genes = np.concatenate([c.genome for c in candidates])
         pop = Population(genes, np.full(len(candidates), self.size, np.int64))
         stats = GenerationStats(
-            generation=self.generation, best=best, mean=mean, median=median, worst=worst, best_index=best_index,
-            diversity=diversity(pop, self.spec, self.config.diversity_sample), genes_min=self.size,
-            genes_mean=float(self.size), genes_max=self.size, evaluations=self.evaluations,
-            lineage=tuple(((), "cmaes") for _ in candidates), failed=int(np.isnan(fit).sum()),
-            best_ever=self.best_fitness)
+            generation=self.generation,
+            best=best,
+            mean=mean,
+            median=median,
+            worst=worst,
+            best_index=best_index,
+            diversity=diversity(pop, self.spec, self.config.diversity_sample),
+            genes_min=self.size,
+            genes_mean=float(self.size),
+            genes_max=self.size,
+            evaluations=self.evaluations,
+            lineage=tuple(((), "cmaes") for _ in candidates),
+            failed=int(np.isnan(fit).sum()),
+            best_ever=self.best_fitness,
+        )
         self.stop_reason = stop_reason(self, wall_time)
         self.generation += 1
         self._candidates = None

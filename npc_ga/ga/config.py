@@ -102,11 +102,16 @@ class GAConfig:
         if not is_number(self.keep_random) or not 0.0 <= self.keep_random < 1.0:
             raise ConfigError(f"{PREFIX}.keep_random", self.keep_random, "a number in [0, 1)")
         if self.keep_best + self.keep_random > 1.0 + 1e-12:
-            raise ConfigError(f"{PREFIX}.keep_best+keep_random", (self.keep_best, self.keep_random),
-                              "fractions adding up to at most 1")
+            raise ConfigError(
+                f"{PREFIX}.keep_best+keep_random",
+                (self.keep_best, self.keep_random),
+                "fractions adding up to at most 1",
+            )
         if not is_int(self.elitism) or not 0 <= self.elitism < n:
             raise ConfigError(f"{PREFIX}.elitism", self.elitism, f"an integer in [0, population_size - 1 = {n - 1}]")
-        _check_optional(self.target_fitness, "target_fitness", lambda v: is_number(v) and math.isfinite(v), "a finite number")
+        _check_optional(
+            self.target_fitness, "target_fitness", lambda v: is_number(v) and math.isfinite(v), "a finite number"
+        )
         _check_optional(self.max_generations, "max_generations", lambda v: is_int(v) and v >= 1, "an integer >= 1")
         _check_optional(self.max_evaluations, "max_evaluations", lambda v: is_int(v) and v >= 1, "an integer >= 1")
         _check_optional(self.wall_time, "wall_time", lambda v: is_number(v) and v > 0, "a number of seconds > 0")
@@ -129,7 +134,7 @@ class GAConfig:
         return min(int(round(self.keep_random * self.population_size)), self.population_size - self.n_best)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "GAConfig":
+    def from_dict(cls, data: dict[str, Any]) -> GAConfig:
         """Build a config from plain data (YAML/JSON); operators as a name or a nested dict.
 
         Args:

@@ -7,16 +7,15 @@ seed however its evaluations were scheduled.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import sys
+from collections.abc import Sequence
 from itertools import repeat
-from typing import NamedTuple, Sequence
+from typing import NamedTuple
 
 import numpy as np
 
 from npc_ga.errors import ConfigError
-from npc_ga.genes import GeneSpec
 from npc_ga.ga import rng as keys
 from npc_ga.ga.config import GAConfig
 from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION, rank, sel_pool
@@ -24,6 +23,7 @@ from npc_ga.ga.operators.base import base_levels, dequantize
 from npc_ga.ga.operators.crossover import SEGMENTS
 from npc_ga.ga.population import Population, code_dtype, splice
 from npc_ga.ga.stats import GenerationStats, diversity, fitness_summary
+from npc_ga.genes import GeneSpec
 
 STOP_REASONS = ("target_fitness", "max_generations", "max_evaluations", "wall_time", "stagnation")
 
@@ -88,12 +88,19 @@ class Engine:
         if self._candidates is None:
             genomes = self._pop.genomes()
             parents, operators = self._lineage_lists()
-            self._candidates = list(map(Candidate._make, zip(
-                repeat(self.generation), range(len(genomes)), genomes, parents, operators, self._seeds.tolist())))
+            self._candidates = list(
+                map(
+                    Candidate._make,
+                    zip(
+                        repeat(self.generation), range(len(genomes)), genomes, parents, operators, self._seeds.tolist()
+                    ),
+                )
+            )
         return self._candidates
 
-    def tell(self, fitness: Sequence[float], genes_appended: Sequence[int] | None = None,
-             wall_time: float | None = None) -> GenerationStats:
+    def tell(
+        self, fitness: Sequence[float], genes_appended: Sequence[int] | None = None, wall_time: float | None = None
+    ) -> GenerationStats:
         """Take the fitness of the current generation and breed the next.
 
         Args:
@@ -111,8 +118,9 @@ class Engine:
         """
         n = self.config.population_size
         fit = check_fitness(fitness, n)
-        if wall_time is not None and (not isinstance(wall_time, (int, float)) or isinstance(wall_time, bool)
-                                      or not wall_time >= 0):
+        if wall_time is not None and (
+            not isinstance(wall_time, (int, float)) or isinstance(wall_time, bool) or not wall_time >= 0
+        ):
             raise ConfigError("tell.wall_time", wall_time, "a number of seconds >= 0 or None")
         pop = self._grow(genes_appended, n)
         best, mean, median, worst, best_index = fitness_summary(fit)
@@ -128,17 +136,30 @@ class Engine:
             self.since_improvement += 1
         self.evaluations += n
         order = rank(fit)
-        pool = sel_pool(fit, self.config.n_best, self.config.n_random, keys.keyed(self.seed, self.generation + 1, keys.SELECT))
+        pool = sel_pool(
+            fit, self.config.n_best, self.config.n_random, keys.keyed(self.seed, self.generation + 1, keys.SELECT)
+        )
         child = self._breed(pop, fit, order, pool)
         parents, operators = self._lineage_lists(*child[1:4])
         lineage = tuple(zip(parents, operators))
         lengths = pop.lengths
         stats = GenerationStats(
-            generation=self.generation, best=best, mean=mean, median=median, worst=worst, best_index=best_index,
+            generation=self.generation,
+            best=best,
+            mean=mean,
+            median=median,
+            worst=worst,
+            best_index=best_index,
             diversity=diversity(pop, self.spec, self.config.diversity_sample),
-            genes_min=int(lengths.min()), genes_mean=float(lengths.mean()), genes_max=int(lengths.max()),
-            evaluations=self.evaluations, lineage=lineage, failed=int(np.isnan(fit).sum()),
-            best_ever=self.best_fitness, selected=tuple(pool.tolist()))
+            genes_min=int(lengths.min()),
+            genes_mean=float(lengths.mean()),
+            genes_max=int(lengths.max()),
+            evaluations=self.evaluations,
+            lineage=lineage,
+            failed=int(np.isnan(fit).sum()),
+            best_ever=self.best_fitness,
+            selected=tuple(pool.tolist()),
+        )
         self.stop_reason = stop_reason(self, wall_time)
         self.generation += 1
         self._set_population(*child, lineage=(parents, operators))
@@ -151,15 +172,28 @@ class Engine:
         """Return the whole engine state (config, spec, seed, population, counters, best) as bytes."""
         from npc_ga.ga.state import EngineState, dump
 
-        return dump(EngineState(
-            config=self.config, spec=self.spec, seed=self.seed, generation=self.generation,
-            evaluations=self.evaluations, best_fitness=self.best_fitness, best_generation=self.best_generation,
-            since_improvement=self.since_improvement, stop_reason=self.stop_reason, genes=self._pop.genes,
-            lengths=self._pop.lengths, parent_a=self._parent_a, parent_b=self._parent_b, ops=self._ops,
-            best=self.best_genome))
+        return dump(
+            EngineState(
+                config=self.config,
+                spec=self.spec,
+                seed=self.seed,
+                generation=self.generation,
+                evaluations=self.evaluations,
+                best_fitness=self.best_fitness,
+                best_generation=self.best_generation,
+                since_improvement=self.since_improvement,
+                stop_reason=self.stop_reason,
+                genes=self._pop.genes,
+                lengths=self._pop.lengths,
+                parent_a=self._parent_a,
+                parent_b=self._parent_b,
+                ops=self._ops,
+                best=self.best_genome,
+            )
+        )
 
     @classmethod
-    def from_bytes(cls, data: bytes) -> "Engine":
+    def from_bytes(cls, data: bytes) -> Engine:
         """Restore an engine saved by `to_bytes`; it continues the run bit for bit.
 
         Raises:
@@ -191,8 +225,14 @@ class Engine:
         self._cx = CROSSOVER[config.crossover.name]
         self._mut = MUTATION[config.mutation.name]
         self._sel = SELECTION[config.selection.name]
-        self._op_names = ("random", "initial", f"initial+{config.mutation.name}", "elite",
-                          config.mutation.name, f"{config.crossover.name}+{config.mutation.name}")
+        self._op_names = (
+            "random",
+            "initial",
+            f"initial+{config.mutation.name}",
+            "elite",
+            config.mutation.name,
+            f"{config.crossover.name}+{config.mutation.name}",
+        )
         # The genes are kept, bred and handed out in one compact dtype ("codes": int8/int16
         # for the int encoding, else float32). A float32 copy of a 10,000-genome generation
         # would cost a sixth of a generation's time, and evaluators cast per genome anyway.
@@ -203,8 +243,9 @@ class Engine:
     def _to_codes(self, genes: np.ndarray) -> np.ndarray:
         return genes.astype(self._code_dtype, copy=False)
 
-    def _set_population(self, pop: Population, parent_a: np.ndarray, parent_b: np.ndarray, ops: np.ndarray,
-                        lineage=None):
+    def _set_population(
+        self, pop: Population, parent_a: np.ndarray, parent_b: np.ndarray, ops: np.ndarray, lineage=None
+    ):
         old_pop = self._pop
         if pop.genes.dtype != self._code_dtype:
             pop = Population(self._to_codes(pop.genes), pop.lengths)
@@ -249,8 +290,15 @@ class Engine:
         none = np.full(n, -1, np.int64)
         if initial is None:
             genes = spec.draw(rng, n * cfg.initial_genes)
-            return Population(genes, np.full(n, cfg.initial_genes, np.int64)), none, none.copy(), np.full(n, RANDOM, np.int8)
-        if isinstance(initial, np.ndarray) and (initial.ndim == 2 or (initial.ndim == 3 and initial.shape[1:] == (spec.bodies, 3))):
+            return (
+                Population(genes, np.full(n, cfg.initial_genes, np.int64)),
+                none,
+                none.copy(),
+                np.full(n, RANDOM, np.int8),
+            )
+        if isinstance(initial, np.ndarray) and (
+            initial.ndim == 2 or (initial.ndim == 3 and initial.shape[1:] == (spec.bodies, 3))
+        ):
             given = [spec.validate(initial, "initial")]
         elif isinstance(initial, (list, tuple)) or (isinstance(initial, np.ndarray) and initial.ndim == 3):
             if len(initial) == 0:
@@ -259,10 +307,10 @@ class Engine:
         else:
             raise ConfigError("initial", type(initial).__name__, "None, one genome (n, size), or a list of genomes")
         ops = np.full(n, SEEDED_MUTATED, np.int8)
-        ops[:len(given)] = SEEDED
+        ops[: len(given)] = SEEDED
         genomes = [given[i % len(given)] for i in range(n)]
         pop = Population.from_genomes(genomes, spec.size, self._code_dtype)
-        start = int(pop.lengths[:len(given)].sum())
+        start = int(pop.lengths[: len(given)].sum())
         if start < pop.genes.shape[0]:
             # Fill the population with mutated copies so that generation 0 is not n clones.
             tail = pop.genes[start:]
@@ -286,8 +334,10 @@ class Engine:
             return pop
         genomes = pop.genomes()
         seeds = self._seeds.tolist()
-        grown = [np.concatenate((g, self.spec.growth_genes(seeds[i], int(k)))) if k else g
-                 for i, (g, k) in enumerate(zip(genomes, counts.tolist()))]
+        grown = [
+            np.concatenate((g, self.spec.growth_genes(seeds[i], int(k)))) if k else g
+            for i, (g, k) in enumerate(zip(genomes, counts.tolist()))
+        ]
         return Population.from_genomes(grown, self.spec.size, self._code_dtype).frozen()
 
     def _breed(self, pop: Population, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
@@ -304,8 +354,9 @@ class Engine:
         with_base = self._cx.partner == "base"
         if with_base:
             if cross.any():
-                mode, n_base = base_levels(pop, pool, spec, keys.keyed(self.seed, g, keys.BASE),
-                                           length=cx_kw["length"], bins=cx_kw["bins"])
+                mode, n_base = base_levels(
+                    pop, pool, spec, keys.keyed(self.seed, g, keys.BASE), length=cx_kw["length"], bins=cx_kw["bins"]
+                )
                 base = self._levels_to_codes(mode, cx_kw["bins"]).reshape(n_base, spec.size)
             else:
                 base = pop.genome(int(pool[0]))  # unused: no pair crosses
@@ -335,8 +386,9 @@ class Engine:
             child = splice(pop, all_a, partner, all_b, lengths, from_b).genes
             first = int(lengths[:n_elite].sum())
         tail = child[first:]
-        self._mut.func(tail, cfg.mutation.rate, keys.keyed(self.seed, g, keys.MUTATE), spec,
-                       **cfg.mutation.kwargs, out=tail)
+        self._mut.func(
+            tail, cfg.mutation.rate, keys.keyed(self.seed, g, keys.MUTATE), spec, **cfg.mutation.kwargs, out=tail
+        )
         parent_b = np.full(n, -1, np.int64)
         if not with_base:
             parent_b[n_elite:] = np.where(cross, ib, -1)
@@ -363,8 +415,13 @@ class Engine:
         np.take(src, ia, axis=0, out=rows, mode="clip")  # indices are valid; 'clip' avoids a buffered copy
         crossing = np.flatnonzero(can)
         if crossing.size:
-            for k, j, a, b, inside in zip(crossing.tolist(), ib[crossing].tolist(), (lo[crossing] * size).tolist(),
-                                          (hi[crossing] * size).tolist(), b_inside[crossing].tolist()):
+            for k, j, a, b, inside in zip(
+                crossing.tolist(),
+                ib[crossing].tolist(),
+                (lo[crossing] * size).tolist(),
+                (hi[crossing] * size).tolist(),
+                b_inside[crossing].tolist(),
+            ):
                 row, partner = rows[k], other[j]
                 if inside:
                     row[a:b] = partner[a:b]

@@ -41,7 +41,7 @@ class Population:
     def genome(self, i: int) -> np.ndarray:
         """Return genome i as a view."""
         start = int(self.starts[i]) if self.uniform_length is None else i * int(self.lengths[0])
-        return self.genes[start:start + int(self.lengths[i])]
+        return self.genes[start : start + int(self.lengths[i])]
 
     def genomes(self) -> list[np.ndarray]:
         """Return all genomes as views, in order."""
@@ -50,16 +50,16 @@ class Population:
             return list(self.genes.reshape(self.count, length, self.genes.shape[1]))  # views, made in C
         bounds = np.concatenate(([0], np.cumsum(self.lengths))).tolist()
         genes = self.genes
-        return [genes[bounds[i]:bounds[i + 1]] for i in range(self.count)]
+        return [genes[bounds[i] : bounds[i + 1]] for i in range(self.count)]
 
-    def frozen(self) -> "Population":
+    def frozen(self) -> Population:
         """Return the same population with its arrays made read-only (views handed out stay safe)."""
         self.genes.flags.writeable = False
         self.lengths.flags.writeable = False
         return self
 
     @staticmethod
-    def from_genomes(genomes: list[np.ndarray], size: int, dtype=GENE_DTYPE) -> "Population":
+    def from_genomes(genomes: list[np.ndarray], size: int, dtype=GENE_DTYPE) -> Population:
         """Stack a list of (n_i, size) genomes into one population of `dtype` values (copies)."""
         lengths = np.array([g.shape[0] for g in genomes], dtype=np.int64)
         genes = np.concatenate(genomes, axis=0).astype(dtype, copy=False) if genomes else np.zeros((0, size), dtype)
@@ -105,8 +105,9 @@ def positions(lengths: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return t, owner
 
 
-def splice(a: Population, ia: np.ndarray, b: Population, ib: np.ndarray,
-           lengths: np.ndarray, from_b: np.ndarray) -> Population:
+def splice(
+    a: Population, ia: np.ndarray, b: Population, ib: np.ndarray, lengths: np.ndarray, from_b: np.ndarray
+) -> Population:
     """Build children gene by gene from aligned positions of two parents.
 
     Child k takes, at each time step t < lengths[k], gene t of a[ia[k]] or, where

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from npc_ga.genes import GeneSpec
 from npc_ga.ga.population import Population, positions
+from npc_ga.genes import GeneSpec
 
 
 @dataclass(frozen=True)
@@ -40,10 +40,19 @@ class GenerationStats:
     def to_dict(self) -> dict[str, Any]:
         """Return plain JSON-able data (NaN stays a float NaN; lineage as a list of dicts)."""
         return {
-            "generation": self.generation, "best": self.best, "mean": self.mean, "median": self.median,
-            "worst": self.worst, "best_index": self.best_index, "diversity": self.diversity,
-            "genes_min": self.genes_min, "genes_mean": self.genes_mean, "genes_max": self.genes_max,
-            "evaluations": self.evaluations, "failed": self.failed, "best_ever": self.best_ever,
+            "generation": self.generation,
+            "best": self.best,
+            "mean": self.mean,
+            "median": self.median,
+            "worst": self.worst,
+            "best_index": self.best_index,
+            "diversity": self.diversity,
+            "genes_min": self.genes_min,
+            "genes_mean": self.genes_mean,
+            "genes_max": self.genes_max,
+            "evaluations": self.evaluations,
+            "failed": self.failed,
+            "best_ever": self.best_ever,
             "selected": list(self.selected),
             "lineage": [{"index": i, "parents": list(p), "operator": op} for i, (p, op) in enumerate(self.lineage)],
         }
@@ -101,7 +110,7 @@ def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
         s1 = np.zeros((longest, spec.size), np.int64)
         s2 = np.zeros((longest, spec.size), np.int64)
         for start, length in zip(pop.starts[idx].tolist(), lengths.tolist()):
-            g = genes[start:start + length].astype(np.int64)
+            g = genes[start : start + length].astype(np.int64)
             s1[:length] += g
             g *= g
             s2[:length] += g

@@ -15,9 +15,6 @@ from pathlib import Path
 
 import numpy as np
 from builtin_interfaces.msg import Time
-from npc_ga_msgs.msg import (Evaluation, EvaluationBatch, GenerationSummary,
-                             Genome, GenomeBatch, GenomeRef, RunDescription,
-                             WorkerStatus)
 from rcl_interfaces.srv import ListParameters
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -28,13 +25,35 @@ from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
-from npc_ga.nodes.messages import (check_evaluation, genome_msg,
-                                   summary_msg)
-from npc_ga.nodes.qos import (BEST_QOS, GENOME_QOS, HOT_PUBLISHER,
-                              HOT_SUBSCRIPTION, RESULTS_QOS, RUN_QOS,
-                              STATUS_QOS, TOPIC_BEST, TOPIC_EVALUATION_BATCHES, TOPIC_EVALUATIONS,
-                              TOPIC_GENERATIONS, TOPIC_GENOMES, TOPIC_RUN,
-                              TOPIC_WORKERS, valid_worker_name, worker_genome_topic)
+from npc_ga.nodes.messages import check_evaluation, genome_msg, summary_msg
+from npc_ga.nodes.qos import (
+    BEST_QOS,
+    GENOME_QOS,
+    HOT_PUBLISHER,
+    HOT_SUBSCRIPTION,
+    RESULTS_QOS,
+    RUN_QOS,
+    STATUS_QOS,
+    TOPIC_BEST,
+    TOPIC_EVALUATION_BATCHES,
+    TOPIC_EVALUATIONS,
+    TOPIC_GENERATIONS,
+    TOPIC_GENOMES,
+    TOPIC_RUN,
+    TOPIC_WORKERS,
+    valid_worker_name,
+    worker_genome_topic,
+)
+from npc_ga_msgs.msg import (
+    Evaluation,
+    EvaluationBatch,
+    GenerationSummary,
+    Genome,
+    GenomeBatch,
+    GenomeRef,
+    RunDescription,
+    WorkerStatus,
+)
 
 NON_CONFIG_PARAMETERS = ("use_sim_time", "run_id", "start_type_description_service")
 
@@ -73,22 +92,26 @@ class CoordinatorNode(Node):
     def __init__(self, context=None):
         # The config is read once, here; the parameter services only let tools
         # (`ros2 param`) see what this run was started with.
-        super().__init__("npc_ga_coordinator", context=context,
-                         automatically_declare_parameters_from_overrides=True,
-                         start_parameter_services=parameter_services())
+        super().__init__(
+            "npc_ga_coordinator",
+            context=context,
+            automatically_declare_parameters_from_overrides=True,
+            start_parameter_services=parameter_services(),
+        )
         names = self.list_parameters([], ListParameters.Request.DEPTH_RECURSIVE).names
-        params = {p.name: from_ros_value(p.value) for p in self.get_parameters(names)
-                  if p.name not in NON_CONFIG_PARAMETERS}
+        params = {
+            p.name: from_ros_value(p.value) for p in self.get_parameters(names) if p.name not in NON_CONFIG_PARAMETERS
+        }
         refuse_parameter_changes(self)
         self.config = run_config(unflatten(params))
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])
         # A controller's summed reward can be below 0; the paper's R = L x T cannot.
-        self.negative_fitness = (self.config.genome.kind == "controller"
-                                 and self.config.controller.fitness == "reward")
+        self.negative_fitness = self.config.genome.kind == "controller" and self.config.controller.fitness == "reward"
         coord = self.config.coordinator
-        self.dispatcher = Dispatcher(coord.in_flight_per_worker, coord.worker_timeout, coord.eval_deadline,
-                                     batch_size=coord.batch)
+        self.dispatcher = Dispatcher(
+            coord.in_flight_per_worker, coord.worker_timeout, coord.eval_deadline, batch_size=coord.batch
+        )
         self.parent_run_id = ""
         self.engine, self.history = self._make_engine()
         self.start_generation = self.engine.generation
@@ -107,8 +130,13 @@ class CoordinatorNode(Node):
         self.genome_pubs: dict = {}
         self._bad_names: set = set()  # worker names of heartbeats dropped, each warned of once
         self.eval_sub = self.create_subscription(
-            EvaluationBatch, TOPIC_EVALUATION_BATCHES, self.on_evaluation, RESULTS_QOS, raw=True,
-            event_callbacks=HOT_SUBSCRIPTION)
+            EvaluationBatch,
+            TOPIC_EVALUATION_BATCHES,
+            self.on_evaluation,
+            RESULTS_QOS,
+            raw=True,
+            event_callbacks=HOT_SUBSCRIPTION,
+        )
         self.create_subscription(WorkerStatus, TOPIC_WORKERS, self.on_status, STATUS_QOS)
 
         self.publish_run()
@@ -126,11 +154,12 @@ class CoordinatorNode(Node):
 
             engine, history, parent = rebuild_engine(coord.resume_bag, self.config)
             if engine.stop_reason:
-                raise ValueError(f"{coord.resume_bag}: run {parent} already stopped "
-                                 f"({engine.stop_reason}) at generation {engine.generation - 1}: nothing to resume")
+                raise ValueError(
+                    f"{coord.resume_bag}: run {parent} already stopped "
+                    f"({engine.stop_reason}) at generation {engine.generation - 1}: nothing to resume"
+                )
             self.parent_run_id = parent
-            self.get_logger().info(
-                f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
+            self.get_logger().info(f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
             return engine, history
         return new_engine(self.config), []
 
@@ -183,14 +212,17 @@ class CoordinatorNode(Node):
             self.dispatcher.dropped += 1
             if len(self._bad_names) < 100 and msg.name not in self._bad_names:  # heartbeats repeat: say it once
                 self._bad_names.add(msg.name)
-                self.get_logger().warning(f"dropped the heartbeats of a worker named {msg.name[:80]!r}: not a valid "
-                                          f"worker name (letters, digits and single '_', a letter first, at most 64)")
+                self.get_logger().warning(
+                    f"dropped the heartbeats of a worker named {msg.name[:80]!r}: not a valid "
+                    f"worker name (letters, digits and single '_', a letter first, at most 64)"
+                )
             return
         self.dispatcher.heartbeat(msg.name, msg.capacity, time.monotonic())
         pub = self.genome_pubs.get(msg.name)
         if pub is None:
             pub = self.genome_pubs[msg.name] = self.create_publisher(
-                GenomeBatch, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER)
+                GenomeBatch, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER
+            )
         # Volatile samples published before the subscription matches are lost.
         self.dispatcher.set_ready(msg.name, pub.get_subscription_count() > 0)
         self.dispatch()
@@ -211,16 +243,21 @@ class CoordinatorNode(Node):
         for worker, pairs in self.dispatcher.take_revocations().items():
             pub = self.genome_pubs.get(worker)
             if pub is not None:
-                pub.publish(GenomeBatch(revoked=[
-                    GenomeRef(run_id=self.run_id, generation=self.generation, individual=i, attempt=a)
-                    for i, a in pairs]))
+                pub.publish(
+                    GenomeBatch(
+                        revoked=[
+                            GenomeRef(run_id=self.run_id, generation=self.generation, individual=i, attempt=a)
+                            for i, a in pairs
+                        ]
+                    )
+                )
         if self.gen_started is None:
             self.gen_started = now
         # Several batches per worker, not one: a worker answers a batch as a whole,
         # so the next must already be waiting when it does. Built and sent one
         # batch at a time, in turns over the workers: at the start of a generation
         # every worker gets its first batch before anyone's second is even built.
-        chunks = {w: [lst[i:i + size] for i in range(0, len(lst), size)] for w, lst in assigned.items()}
+        chunks = {w: [lst[i : i + size] for i in range(0, len(lst), size)] for w, lst in assigned.items()}
         for turn in range(max(len(c) for c in chunks.values())):
             for worker, worker_chunks in chunks.items():
                 if turn < len(worker_chunks):
@@ -273,7 +310,8 @@ class CoordinatorNode(Node):
         verdict = self.dispatcher.accept(msg.generation, msg.individual, msg.worker, msg.attempt)
         if verdict != ACCEPTED:
             self.get_logger().debug(
-                f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} from {msg.worker}")
+                f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} from {msg.worker}"
+            )
             return
         self.evaluations[msg.individual] = msg
         self._record_answer(msg)
@@ -322,20 +360,30 @@ class CoordinatorNode(Node):
             self._begin_generation()
             self.dispatch()
         summary = summary_msg(
-            self.run_id, stats, best_eval, resent=resent, dropped=dropped,
-            workers_alive=alive, wall_time=wall, evaluations=len(evals), stop_reason=self.stop_reason)
+            self.run_id,
+            stats,
+            best_eval,
+            resent=resent,
+            dropped=dropped,
+            workers_alive=alive,
+            wall_time=wall,
+            evaluations=len(evals),
+            stop_reason=self.stop_reason,
+        )
         self._record(summary)
         self.summary_pub.publish(summary)
         if best_genome is not None:
             self.best_pub.publish(best_genome)
         self.get_logger().info(
             f"generation {stats.generation}: best {stats.best:.3f} mean {stats.mean:.3f} "
-            f"({len(evals) / wall if wall > 0 else 0:.1f} evals/s)")
+            f"({len(evals) / wall if wall > 0 else 0:.1f} evals/s)"
+        )
         if self.stop_reason:
             done = self.engine.generation - self.start_generation
             self.get_logger().info(
                 f"stopped: {self.stop_reason} ({done} generations in {self.elapsed:.3f} s of evolution, "
-                f"{self.record_seconds:.3f} s of it recording)")
+                f"{self.record_seconds:.3f} s of it recording)"
+            )
             self.close()
             self.finished.set_result(self.stop_reason)
 

@@ -42,8 +42,7 @@ class Assignment:
 class Dispatcher:
     """Assigns the individuals of one generation at a time to live workers."""
 
-    def __init__(self, in_flight_per_worker: int, worker_timeout: float, eval_deadline: float,
-                 batch_size: int = 1):
+    def __init__(self, in_flight_per_worker: int, worker_timeout: float, eval_deadline: float, batch_size: int = 1):
         self.in_flight_per_worker = in_flight_per_worker
         # A worker is topped up only once it has room for a whole batch (or for its
         # share of what is left), so genomes travel in batches, not one by one.
@@ -146,8 +145,7 @@ class Dispatcher:
 
         Returns the assignments grouped by worker, in queue order within each.
         """
-        live = [s for s in self.workers.values()
-                if s.ready and now - s.last_seen <= self.worker_timeout]
+        live = [s for s in self.workers.values() if s.ready and now - s.last_seen <= self.worker_timeout]
         if not live:
             return []
         if not self._pending:
@@ -210,7 +208,7 @@ class Dispatcher:
             if victim is None:
                 break
             queued = [i for i in reversed(victim.in_flight) if i not in self._stolen]
-            take = queued[:min(len(victim.in_flight) // 2, self.batch_size, thief.capacity)]
+            take = queued[: min(len(victim.in_flight) // 2, self.batch_size, thief.capacity)]
             for individual in take:
                 victim_attempt, _sent_at = victim.in_flight.pop(individual)
                 self._revoked.setdefault(victim.name, []).append((individual, victim_attempt))

@@ -33,8 +33,8 @@ import socket
 import sys
 import threading
 import time
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 import rclpy
 from rcl_interfaces.msg import SetParametersResult
@@ -69,10 +69,13 @@ def parameter_services() -> bool:
 
 def refuse_parameter_changes(node) -> None:
     """Refuse every later change of `node`'s parameters, saying why: it reads them once, when it starts."""
+
     def refuse(parameters) -> SetParametersResult:
         names = ", ".join(p.name for p in parameters)
-        return SetParametersResult(successful=False,
-                                   reason=f"{names}: read once, when the node starts; restart it to change")
+        return SetParametersResult(
+            successful=False, reason=f"{names}: read once, when the node starts; restart it to change"
+        )
+
     node.add_on_set_parameters_callback(refuse)
 
 

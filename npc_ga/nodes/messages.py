@@ -11,10 +11,10 @@ import array
 import math
 
 import numpy as np
-from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
 
 from npc_ga.errors import ConfigError
 from npc_ga.genes import GeneSpec
+from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
 
 UINT64_MAX = 2**64 - 1
 
@@ -48,15 +48,17 @@ def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
         ConfigError: naming the field whose size is inconsistent.
     """
     if msg.body_count != spec.message_bodies:
-        raise ConfigError("Genome.body_count", msg.body_count,
-                          f"{spec.message_bodies} (the run's body count; 0 for a controller genome)")
+        raise ConfigError(
+            "Genome.body_count",
+            msg.body_count,
+            f"{spec.message_bodies} (the run's body count; 0 for a controller genome)",
+        )
     if not 1 <= msg.gene_count <= max_genes:
         raise ConfigError("Genome.gene_count", msg.gene_count, f"in [1, {max_genes}]")
     expected = msg.gene_count * spec.size
     forces = np.frombuffer(msg.forces, dtype=np.float32) if len(msg.forces) else np.zeros(0, np.float32)
     if forces.size != expected:
-        raise ConfigError("Genome.forces", f"{forces.size} values",
-                          f"gene_count x {spec.size} = {expected} values")
+        raise ConfigError("Genome.forces", f"{forces.size} values", f"gene_count x {spec.size} = {expected} values")
     return forces.reshape(msg.gene_count, spec.size)
 
 
@@ -103,8 +105,18 @@ def check_evaluation(msg: Evaluation, negative_fitness: bool = False) -> None:
             raise ConfigError(f"Evaluation.{name}", value, "finite and >= 0")
 
 
-def summary_msg(run_id: str, stats, best_eval, *, resent: int, dropped: int, workers_alive: int,
-                wall_time: float, evaluations: int, stop_reason: str) -> GenerationSummary:
+def summary_msg(
+    run_id: str,
+    stats,
+    best_eval,
+    *,
+    resent: int,
+    dropped: int,
+    workers_alive: int,
+    wall_time: float,
+    evaluations: int,
+    stop_reason: str,
+) -> GenerationSummary:
     """Return the GenerationSummary message of one finished generation."""
     msg = GenerationSummary()
     msg.run_id = run_id

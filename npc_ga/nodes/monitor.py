@@ -7,14 +7,21 @@ import sys
 import time
 
 import rclpy
-from npc_ga_msgs.msg import (EvaluationBatch, GenerationSummary, Genome,
-                             RunDescription, WorkerStatus)
 from rclpy.node import Node
 
 from npc_ga.nodes.executor import make_executor
-from npc_ga.nodes.qos import (BEST_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
-                              TOPIC_BEST, TOPIC_EVALUATION_BATCHES,
-                              TOPIC_GENERATIONS, TOPIC_RUN, TOPIC_WORKERS)
+from npc_ga.nodes.qos import (
+    BEST_QOS,
+    RESULTS_QOS,
+    RUN_QOS,
+    STATUS_QOS,
+    TOPIC_BEST,
+    TOPIC_EVALUATION_BATCHES,
+    TOPIC_GENERATIONS,
+    TOPIC_RUN,
+    TOPIC_WORKERS,
+)
+from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, RunDescription, WorkerStatus
 
 ECHO_TYPES = {
     TOPIC_RUN: (RunDescription, RUN_QOS),
@@ -47,8 +54,9 @@ class ProgressNode(Node):
         return sum(1 for t in self.workers.values() if now - t <= timeout)
 
 
-def progress_line(summary, total_generations: int, workers_alive: int, run_best: float | None = None,
-                  width: int = 24) -> str:
+def progress_line(
+    summary, total_generations: int, workers_alive: int, run_best: float | None = None, width: int = 24
+) -> str:
     """Return one progress-bar line for the latest generation summary.
 
     Generations are numbered from 0, as in the summaries, the bag and the report;
@@ -61,9 +69,11 @@ def progress_line(summary, total_generations: int, workers_alive: int, run_best:
     bar = "#" * int(frac * width) + "." * (width - int(frac * width))
     of = f"/{total_generations}" if total_generations else ""
     best = summary.best_fitness if run_best is None else max(run_best, summary.best_fitness)
-    return (f"gen {summary.generation} [{bar}] {done}{of} done, best {summary.best_fitness:.3f} "
-            f"(run {best:.3f}) mean {summary.mean_fitness:.3f} evals/s {summary.evaluations_per_s:.1f} "
-            f"workers {workers_alive}")
+    return (
+        f"gen {summary.generation} [{bar}] {done}{of} done, best {summary.best_fitness:.3f} "
+        f"(run {best:.3f}) mean {summary.mean_fitness:.3f} evals/s {summary.evaluations_per_s:.1f} "
+        f"workers {workers_alive}"
+    )
 
 
 def message_to_dict(msg) -> dict:
@@ -137,8 +147,9 @@ def graph(wait: float = 2.0) -> tuple[list, list]:
     node = rclpy.create_node("npc_ga_graph")
 
     def others():
-        return sorted(f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces()
-                      if name != "npc_ga_graph")
+        return sorted(
+            f"{ns.rstrip('/')}/{name}" for name, ns in node.get_node_names_and_namespaces() if name != "npc_ga_graph"
+        )
 
     executor = make_executor(node.context)
     executor.add_node(node)

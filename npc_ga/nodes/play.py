@@ -35,13 +35,12 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import ColorRGBA
 from visualization_msgs.msg import Marker, MarkerArray
 
-from npc_ga_msgs.msg import Genome, RunDescription
-
+from npc_ga.argtypes import positive_float
 from npc_ga.nodes.lifecycle import run_node, run_script
 from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_RUN
 from npc_ga.watch.bvh import local_rotations
-from npc_ga.argtypes import positive_float
 from npc_ga.watch.render import body_colour, quaternion_matrices
+from npc_ga_msgs.msg import Genome, RunDescription
 
 try:  # not in the ROS PyPI wheels: msg_defs/tf2_msgs builds it for the venv
     from tf2_msgs.msg import TFMessage
@@ -51,15 +50,19 @@ except ImportError:  # pragma: no cover - depends on the installation
 TOPIC_JOINTS = "/joint_states"
 TOPIC_TF = "/tf"
 TOPIC_MARKERS = "/npc_ga/markers"
-STREAM_QOS = QoSProfile(depth=200, reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+STREAM_QOS = QoSProfile(
+    depth=200,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 GROUND_HALF = 20.0  # m: the ground marker spans x, y in [-20, 20]
 
 
 def _quats_xyzw(rot: np.ndarray) -> np.ndarray:
     from npc_ga.sim.trajectory import rotations_to_quaternions
 
-    q = rotations_to_quaternions(rot)                         # (..., 4) w, x, y, z
+    q = rotations_to_quaternions(rot)  # (..., 4) w, x, y, z
     return np.concatenate([q[..., 1:], q[..., :1]], axis=-1)
 
 
@@ -69,9 +72,17 @@ class PlayNode(Node):
     With no trajectory the node waits for `play()` (the live mode gives it one per generation).
     """
 
-    def __init__(self, trajectory=None, *, time_scale: float = 1.0, loop: bool = False,
-                 frame_id: str = "world", wait_subscribers: float = 0.0, context=None,
-                 node_name: str = "npc_ga_play"):
+    def __init__(
+        self,
+        trajectory=None,
+        *,
+        time_scale: float = 1.0,
+        loop: bool = False,
+        frame_id: str = "world",
+        wait_subscribers: float = 0.0,
+        context=None,
+        node_name: str = "npc_ga_play",
+    ):
         super().__init__(node_name, context=context)
         if not time_scale > 0:
             raise ValueError(f"time_scale={time_scale} is invalid: must be a number > 0")
@@ -81,8 +92,8 @@ class PlayNode(Node):
         if TFMessage is None:
             self.get_logger().warning("tf2_msgs is not installed: no TF on /tf (pip install ./msg_defs/tf2_msgs)")
         self.marker_pub = self.create_publisher(MarkerArray, TOPIC_MARKERS, STREAM_QOS)
-        self.published = 0        # frames published, over all passes
-        self.passes = 0           # completed passes over the trajectory
+        self.published = 0  # frames published, over all passes
+        self.passes = 0  # completed passes over the trajectory
         self.finished = Future()
         self._wait_until = time.monotonic() + wait_subscribers
         self._traj = None
@@ -96,7 +107,7 @@ class PlayNode(Node):
         if loop is not None:
             self.loop = loop
         t = trajectory
-        world = quaternion_matrices(t.orientations)                       # (F, 12, 3, 3)
+        world = quaternion_matrices(t.orientations)  # (F, 12, 3, 3)
         self._traj = t
         self._world_quat = _quats_xyzw(world)
         self._local_quat = _quats_xyzw(local_rotations(t))
@@ -106,8 +117,7 @@ class PlayNode(Node):
             if p >= 0:
                 local_pos[:, i] = np.einsum("fji,fj->fi", world[:, p], t.positions[:, i] - t.positions[:, p])
         self._local_pos = local_pos
-        self._box_pos = t.positions[:, t.box_body] + np.einsum(
-            "fsij,sj->fsi", world[:, t.box_body], t.box_offsets)
+        self._box_pos = t.positions[:, t.box_body] + np.einsum("fsij,sj->fsi", world[:, t.box_body], t.box_offsets)
         self._box_quat = self._world_quat[:, t.box_body]
         self._static = self._ground_markers()
         self._next_frame = 0
@@ -130,7 +140,7 @@ class PlayNode(Node):
         if self._t0 is None:
             self._t0 = time.monotonic()
             self._t0_ros = self.get_clock().now().nanoseconds
-        elapsed = (time.monotonic() - self._t0) * self.time_scale   # episode seconds due
+        elapsed = (time.monotonic() - self._t0) * self.time_scale  # episode seconds due
         while self._next_frame < t.frames and t.times[self._next_frame] - t.times[0] <= elapsed:
             self._publish(self._next_frame)
             self._next_frame += 1
@@ -210,8 +220,12 @@ class PlayNode(Node):
         grid.color = ColorRGBA(r=0.45, g=0.43, b=0.37, a=1.0)
         for k in range(-int(GROUND_HALF), int(GROUND_HALF) + 1):
             h = GROUND_HALF
-            grid.points += [Point(x=float(k), y=-h, z=0.001), Point(x=float(k), y=h, z=0.001),
-                            Point(x=-h, y=float(k), z=0.001), Point(x=h, y=float(k), z=0.001)]
+            grid.points += [
+                Point(x=float(k), y=-h, z=0.001),
+                Point(x=float(k), y=h, z=0.001),
+                Point(x=-h, y=float(k), z=0.001),
+                Point(x=h, y=float(k), z=0.001),
+            ]
         return [ground, grid]
 
 
@@ -220,10 +234,10 @@ class LiveNode(PlayNode):
 
     def __init__(self, *, time_scale: float = 1.0, frame_id: str = "world", context=None):
         super().__init__(None, time_scale=time_scale, loop=True, frame_id=frame_id, context=context)
-        self.runs: dict[str, str] = {}       # run id -> config JSON
+        self.runs: dict[str, str] = {}  # run id -> config JSON
         self._sims: dict[str, object] = {}
         self._pending = None
-        self.shown: list[tuple[str, int, int]] = []   # (run id, generation, individual) played
+        self.shown: list[tuple[str, int, int]] = []  # (run id, generation, individual) played
         self.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
         self.create_subscription(Genome, TOPIC_BEST, self._on_best, BEST_QOS)
 
@@ -245,9 +259,16 @@ class LiveNode(PlayNode):
         config = config_from_json(self.runs[msg.run_id], TOPIC_RUN)
         # body_count 0: a controller genome, one parameter per gene
         genes = np.asarray(msg.forces, dtype=np.float32).reshape(int(msg.gene_count), int(msg.body_count) * 3 or 1)
-        ind = Individual(genes=genes, growth_seed=int(msg.growth_seed), config=config, run_id=msg.run_id,
-                         generation=int(msg.generation), individual=int(msg.individual), recorded=None,
-                         source=f"{TOPIC_BEST}")
+        ind = Individual(
+            genes=genes,
+            growth_seed=int(msg.growth_seed),
+            config=config,
+            run_id=msg.run_id,
+            generation=int(msg.generation),
+            individual=int(msg.individual),
+            recorded=None,
+            source=f"{TOPIC_BEST}",
+        )
         sim = self._sims.get(msg.run_id)
         if sim is None:
             from npc_ga.sim.behaviour import make_simulator
@@ -255,8 +276,10 @@ class LiveNode(PlayNode):
             sim = self._sims[msg.run_id] = make_simulator(config)
         replay = resimulate(ind, sim)
         r = replay.result
-        self.get_logger().info(f"generation {msg.generation}: best individual {msg.individual}, "
-                               f"fitness {r.fitness:.3f}, {r.steps} steps, {r.end_reason.value}")
+        self.get_logger().info(
+            f"generation {msg.generation}: best individual {msg.individual}, "
+            f"fitness {r.fitness:.3f}, {r.steps} steps, {r.end_reason.value}"
+        )
         self.shown.append(key)
         self.play(replay.trajectory)
 
@@ -267,14 +290,24 @@ def add_play_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPars
     parser.add_argument("--best", action="store_true", help="the best individual (of --generation, or the run)")
     parser.add_argument("--generation", type=int, help="generation of the individual (bag only)")
     parser.add_argument("--individual", type=int, help="index of the individual in --generation (bag only)")
-    parser.add_argument("--time-scale", type=positive_float, default=1.0,
-                        help="pace: 1.0 real time, 2.0 twice as fast (changes nothing else)")
+    parser.add_argument(
+        "--time-scale",
+        type=positive_float,
+        default=1.0,
+        help="pace: 1.0 real time, 2.0 twice as fast (changes nothing else)",
+    )
     parser.add_argument("--loop", action="store_true", help="start over at the end, until interrupted")
     parser.add_argument("--frame-id", default="world", help="fixed frame of TF and markers (default world)")
-    parser.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
-                        help="wait up to S seconds for a subscriber on every topic before starting")
-    parser.add_argument("--live", action="store_true",
-                        help="follow a running evolution: play each generation's best (/npc_ga/best)")
+    parser.add_argument(
+        "--wait-subscribers",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds for a subscriber on every topic before starting",
+    )
+    parser.add_argument(
+        "--live", action="store_true", help="follow a running evolution: play each generation's best (/npc_ga/best)"
+    )
     return parser
 
 
@@ -302,8 +335,14 @@ def run_play(args, context=None, prog: str = "play") -> int:
     def build(context):
         if args.live:
             return LiveNode(time_scale=args.time_scale, frame_id=args.frame_id, context=context)
-        return PlayNode(trajectory, time_scale=args.time_scale, loop=args.loop, frame_id=args.frame_id,
-                        wait_subscribers=args.wait_subscribers, context=context)
+        return PlayNode(
+            trajectory,
+            time_scale=args.time_scale,
+            loop=args.loop,
+            frame_id=args.frame_id,
+            wait_subscribers=args.wait_subscribers,
+            context=context,
+        )
 
     # The linger lets reliable DDS deliver the last samples.
     return run_node(build, prog, context=context, linger=0.3)

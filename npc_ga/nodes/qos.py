@@ -6,14 +6,18 @@ bag's metadata offers the same profiles); this module turns it into rclpy's.
 
 import re
 
-from rclpy.event_handler import (PublisherEventCallbacks,
-                                 SubscriptionEventCallbacks)
-from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile,
-                       ReliabilityPolicy)
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from npc_ga.record.topics import (TOPIC_EVALUATIONS, TOPIC_GENERATIONS,  # noqa: F401
-                                  TOPIC_GENOMES, TOPIC_RUN, TOPIC_WORKERS,
-                                  TOPICS, QosSpec)
+from npc_ga.record.topics import (  # noqa: F401
+    TOPIC_EVALUATIONS,
+    TOPIC_GENERATIONS,
+    TOPIC_GENOMES,
+    TOPIC_RUN,
+    TOPIC_WORKERS,
+    TOPICS,
+    QosSpec,
+)
 
 TOPIC_BEST = "/npc_ga/best"  # the best genome of each generation, for live watching
 # Workers answer in batches (EvaluationBatch); a bag holds each evaluation on its

@@ -13,13 +13,13 @@ import importlib
 import sys
 import time
 
-from rclpy.task import Future
 from rclpy.node import Node
 from rclpy.qos import QoSProfile
+from rclpy.task import Future
 
-from npc_ga.record import BagError, BagReader
 from npc_ga.nodes.lifecycle import run_node, run_script
 from npc_ga.nodes.qos import profile
+from npc_ga.record import BagError, BagReader
 from npc_ga.record.topics import TOPICS
 
 FAST_BATCH = 50  # messages per timer tick with --fast: keeps the executor responsive
@@ -49,18 +49,34 @@ def add_replay_arguments(parser: argparse.ArgumentParser) -> argparse.ArgumentPa
     pace = parser.add_mutually_exclusive_group()
     pace.add_argument("--rate", type=_positive, default=1.0, help="speed factor of the recorded pace (default 1)")
     pace.add_argument("--fast", action="store_true", help="publish as fast as possible")
-    parser.add_argument("--topics", nargs="+", metavar="TOPIC", help=f"topics to replay (default: all of {list(TOPICS)})")
+    parser.add_argument(
+        "--topics", nargs="+", metavar="TOPIC", help=f"topics to replay (default: all of {list(TOPICS)})"
+    )
     parser.add_argument("--loop", action="store_true", help="start over at the end, until interrupted")
-    parser.add_argument("--wait-subscribers", type=float, default=0.0, metavar="S",
-                        help="wait up to S seconds for a subscriber on every replayed topic before starting")
+    parser.add_argument(
+        "--wait-subscribers",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="wait up to S seconds for a subscriber on every replayed topic before starting",
+    )
     return parser
 
 
 class ReplayNode(Node):
     """Publish a bag's messages; `done` turns True after the last one (never with loop)."""
 
-    def __init__(self, reader: BagReader, *, rate: float = 1.0, fast: bool = False, topics=None,
-                 loop: bool = False, wait_subscribers: float = 0.0, context=None):
+    def __init__(
+        self,
+        reader: BagReader,
+        *,
+        rate: float = 1.0,
+        fast: bool = False,
+        topics=None,
+        loop: bool = False,
+        wait_subscribers: float = 0.0,
+        context=None,
+    ):
         super().__init__("npc_ga_replay", context=context)
         self.reader, self.rate, self.fast, self.loop = reader, rate, fast, loop
         self.topics = list(topics) if topics else [t for t in reader.conns if reader.counts.get(t)]
@@ -145,10 +161,20 @@ def run_replay(args, context=None, prog: str = "replay") -> int:
         return 2
     try:
         # The linger gives reliable DDS a moment to deliver the last samples before the publishers go.
-        return run_node(lambda ctx: ReplayNode(reader, rate=args.rate, fast=args.fast, topics=args.topics,
-                                               loop=args.loop, wait_subscribers=args.wait_subscribers,
-                                               context=ctx),
-                        prog, context=context, linger=0.3)
+        return run_node(
+            lambda ctx: ReplayNode(
+                reader,
+                rate=args.rate,
+                fast=args.fast,
+                topics=args.topics,
+                loop=args.loop,
+                wait_subscribers=args.wait_subscribers,
+                context=ctx,
+            ),
+            prog,
+            context=context,
+            linger=0.3,
+        )
     finally:
         reader.close()
 

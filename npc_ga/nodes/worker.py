@@ -16,8 +16,6 @@ import time
 from collections import deque
 
 from builtin_interfaces.msg import Time
-from npc_ga_msgs.msg import (EvaluationBatch, GenerationSummary, Genome,
-                             GenomeBatch, RunDescription, WorkerStatus)
 from rclpy.node import Node
 from rclpy.task import Future
 
@@ -26,12 +24,21 @@ from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
-from npc_ga.nodes.qos import (GENOME_QOS, HOT_PUBLISHER, HOT_SUBSCRIPTION,
-                              RESULTS_QOS, RUN_QOS, STATUS_QOS,
-                              TOPIC_EVALUATION_BATCHES, TOPIC_GENERATIONS,
-                              TOPIC_RUN, TOPIC_WORKERS,
-                              valid_worker_name, worker_genome_topic)
-
+from npc_ga.nodes.qos import (
+    GENOME_QOS,
+    HOT_PUBLISHER,
+    HOT_SUBSCRIPTION,
+    RESULTS_QOS,
+    RUN_QOS,
+    STATUS_QOS,
+    TOPIC_EVALUATION_BATCHES,
+    TOPIC_GENERATIONS,
+    TOPIC_RUN,
+    TOPIC_WORKERS,
+    valid_worker_name,
+    worker_genome_topic,
+)
+from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, GenomeBatch, RunDescription, WorkerStatus
 
 MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
 MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a few genomes at a tail
@@ -48,12 +55,16 @@ class WorkerNode(Node):
     """Evaluates genomes of the current run, one at a time, in arrival order."""
 
     def __init__(self, context=None):
-        super().__init__("npc_ga_worker_" + str(os.getpid()), context=context,
-                         start_parameter_services=parameter_services())
+        super().__init__(
+            "npc_ga_worker_" + str(os.getpid()), context=context, start_parameter_services=parameter_services()
+        )
         name = self.declare_parameter("worker_name", "").value or default_worker_name()
         if not valid_worker_name(name):
-            raise ConfigError("worker_name", name, "ASCII letters, digits and single '_', starting with a letter, "
-                                                   "at most 64 characters")
+            raise ConfigError(
+                "worker_name",
+                name,
+                "ASCII letters, digits and single '_', starting with a letter, at most 64 characters",
+            )
         self.worker_name = name
         self.capacity = int(self.declare_parameter("capacity", 16).value)
         if not 1 <= self.capacity <= 64:
@@ -75,12 +86,14 @@ class WorkerNode(Node):
         self._recent = deque(maxlen=50)  # wall-clock ends of recent episodes, for throughput
         self._busy = False
 
-        self.eval_pub = self.create_publisher(EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS,
-                                              event_callbacks=HOT_PUBLISHER)
+        self.eval_pub = self.create_publisher(
+            EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS, event_callbacks=HOT_PUBLISHER
+        )
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
         self.genome_sub = self.create_subscription(
-            GenomeBatch, worker_genome_topic(name), self.on_batch, GENOME_QOS, event_callbacks=HOT_SUBSCRIPTION)
+            GenomeBatch, worker_genome_topic(name), self.on_batch, GENOME_QOS, event_callbacks=HOT_SUBSCRIPTION
+        )
         self._queue: deque = deque()  # genome batches received, in arrival order
         self._newest = -1  # newest generation of the current run seen in a genome
         self._revoked: set = set()  # (generation, individual, attempt) taken back by the coordinator
@@ -153,8 +166,10 @@ class WorkerNode(Node):
         genomes, revoked = batch.genomes, batch.revoked
         if len(genomes) > MAX_BATCH or len(revoked) > MAX_BATCH or not (genomes or revoked):
             self.rejected += 1
-            self.get_logger().warning(f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} "
-                                      f"revocations: must hold 1 to {MAX_BATCH} genomes or revocations")
+            self.get_logger().warning(
+                f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} "
+                f"revocations: must hold 1 to {MAX_BATCH} genomes or revocations"
+            )
             return
         newest = self._newest
         for msg in genomes:

@@ -32,7 +32,7 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 from npc_ga.genes import GeneSpec
-from npc_ga.record.errors import BagError, GenomeFileError
+from npc_ga.record.errors import GenomeFileError
 
 FORMAT = "npc_ga.genome"
 VERSION = 1
@@ -41,8 +41,13 @@ VERSION = 1
 def gene_spec_of(run: dict) -> dict:
     """Return the gene spec of a run description (its config's 'genome' section, else defaults)."""
     default = GeneSpec()
-    spec = {"bodies": int(run["body_count"]) or default.bodies, "low": default.low, "high": default.high,
-            "encoding": default.encoding, "kind": default.kind}
+    spec = {
+        "bodies": int(run["body_count"]) or default.bodies,
+        "low": default.low,
+        "high": default.high,
+        "encoding": default.encoding,
+        "kind": default.kind,
+    }
     try:
         genome = json.loads(run["config_json"]).get("genome", {})
     except (ValueError, AttributeError):
@@ -53,8 +58,9 @@ def gene_spec_of(run: dict) -> dict:
     return spec
 
 
-def export_genome(reader, path, generation: int | None = None, individual: int | None = None,
-                  best: bool = False) -> dict:
+def export_genome(
+    reader, path, generation: int | None = None, individual: int | None = None, best: bool = False
+) -> dict:
     """Write one genome of `reader`'s bag to a new JSON file at `path`; return what was written.
 
     With best=True, or without an individual: the best individual of
@@ -84,8 +90,10 @@ def export_genome(reader, path, generation: int | None = None, individual: int |
         "gene_spec": gene_spec_of(run),
         "gene_count": int(genome["gene_count"]) + appended,
         "genes_appended": appended,
-        "genes": [[float(v) for v in row] for row in _with_growth(genes, gene_spec_of(run),
-                                                                   int(genome["growth_seed"]), appended)],
+        "genes": [
+            [float(v) for v in row]
+            for row in _with_growth(genes, gene_spec_of(run), int(genome["growth_seed"]), appended)
+        ],
         "growth_seed": int(genome["growth_seed"]),
         "origin": genome["origin"],
         "parents": list(genome["parents"]),
@@ -111,8 +119,17 @@ def _with_growth(genes: np.ndarray, spec: dict, growth_seed: int, appended: int)
 
 
 _REQUIRED = {
-    "format": str, "version": int, "run_id": str, "generation": int, "individual": int,
-    "gene_spec": dict, "gene_count": int, "genes": list, "growth_seed": int, "seed": int, "config_json": str,
+    "format": str,
+    "version": int,
+    "run_id": str,
+    "generation": int,
+    "individual": int,
+    "gene_spec": dict,
+    "gene_count": int,
+    "genes": list,
+    "growth_seed": int,
+    "seed": int,
+    "config_json": str,
 }
 
 
@@ -144,8 +161,13 @@ def load_genome(path) -> tuple[np.ndarray, dict]:
     gs = doc["gene_spec"]
     try:
         # files written before controller genomes existed hold forces, and no kind
-        spec = GeneSpec(bodies=gs["bodies"], low=float(gs["low"]), high=float(gs["high"]), encoding=gs["encoding"],
-                        kind=gs.get("kind", "forces"))
+        spec = GeneSpec(
+            bodies=gs["bodies"],
+            low=float(gs["low"]),
+            high=float(gs["high"]),
+            encoding=gs["encoding"],
+            kind=gs.get("kind", "forces"),
+        )
     except KeyError as exc:
         raise GenomeFileError(path, f"gene_spec.{exc.args[0]}", "is missing") from None
     except (TypeError, ValueError) as exc:

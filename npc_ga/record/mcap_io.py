@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import heapq
 import struct
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from io import BytesIO
-from typing import BinaryIO, Iterator
+from typing import BinaryIO
 
 from backports import zstd
 
@@ -192,7 +193,9 @@ def chunk_bytes(bio: BinaryIO, chunk: Chunk) -> bytes:
     else:
         raise McapFormatError(f"unsupported chunk compression {chunk.compression!r}")
     if len(data) != chunk.uncompressed_size:
-        raise McapFormatError(f"chunk at byte {chunk.offset} decompresses to {len(data)} bytes, not {chunk.uncompressed_size}")
+        raise McapFormatError(
+            f"chunk at byte {chunk.offset} decompresses to {len(data)} bytes, not {chunk.uncompressed_size}"
+        )
     return data
 
 
@@ -322,7 +325,9 @@ def close_file(bio: BinaryIO, sc: Scan, keep: list[Chunk], rosbag2_metadata: str
     if last is not None and not last.index_offsets and last.index:
         for cid, entries in sorted(last.index.items()):
             last.index_offsets[cid] = base + tail.tell()
-            body = _U16.pack(cid) + _U32.pack(16 * len(entries)) + b"".join(struct.pack("<QQ", t, o) for t, o in entries)
+            body = (
+                _U16.pack(cid) + _U32.pack(16 * len(entries)) + b"".join(struct.pack("<QQ", t, o) for t, o in entries)
+            )
             _w_record(tail, OP_MESSAGE_INDEX, body)
         last.index_end = base + tail.tell()
     metadata_start = base + tail.tell()

@@ -70,8 +70,17 @@ def topic_entry(name: str, msgtype: str, digest: str, count: int, qos=None) -> d
     }
 
 
-def build(*, storage: str, filename: str, topics: list[dict], start: int, end: int,
-          compression_mode: str = "", compression_format: str = "", custom: dict | None = None) -> dict:
+def build(
+    *,
+    storage: str,
+    filename: str,
+    topics: list[dict],
+    start: int,
+    end: int,
+    compression_mode: str = "",
+    compression_format: str = "",
+    custom: dict | None = None,
+) -> dict:
     """Return the rosbag2_bagfile_information mapping of one single-file bag."""
     count = sum(t["message_count"] for t in topics)
     start = start if count else 0

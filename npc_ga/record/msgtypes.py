@@ -13,8 +13,8 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
 from rosbags.interfaces import Nodetype
+from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
 from npc_ga.record.topics import MSG_NAMES, PACKAGE
 
@@ -29,7 +29,7 @@ def msg_dir() -> Path:
             from ament_index_python.packages import get_package_share_directory
 
             candidates.append(Path(get_package_share_directory(PACKAGE)) / "msg")
-        except Exception:  # noqa: BLE001 - any failure of the index means: look elsewhere
+        except Exception:  # noqa: BLE001, S110 - any failure of the index means: look elsewhere
             pass
     candidates += [Path(sys.prefix) / "share" / PACKAGE / "msg", _REPO_MSG_DIR]
     for path in candidates:
@@ -95,9 +95,19 @@ def _build_field(value, fdef, store):
     if kind in (Nodetype.ARRAY, Nodetype.SEQUENCE):
         sub, _ = spec
         if sub[0] == Nodetype.BASE and sub[1][0] != "string":
-            dtype = {"float32": np.float32, "float64": np.float64, "int32": np.int32, "uint32": np.uint32,
-                     "int64": np.int64, "uint64": np.uint64, "int8": np.int8, "uint8": np.uint8,
-                     "int16": np.int16, "uint16": np.uint16, "bool": np.bool_}[sub[1][0]]
+            dtype = {
+                "float32": np.float32,
+                "float64": np.float64,
+                "int32": np.int32,
+                "uint32": np.uint32,
+                "int64": np.int64,
+                "uint64": np.uint64,
+                "int8": np.int8,
+                "uint8": np.uint8,
+                "int16": np.int16,
+                "uint16": np.uint16,
+                "bool": np.bool_,
+            }[sub[1][0]]
             return np.asarray(value if value is not None else [], dtype=dtype).ravel()
         return [_build_field(v, sub, store) for v in (value or [])]
     raise TypeError(f"unsupported field kind {kind}")

@@ -5,7 +5,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
 from ruamel.yaml import YAML
 from ruamel.yaml.error import YAMLError
 
@@ -74,7 +73,8 @@ def find_storage(path: Path) -> tuple[Path, dict | None]:
             if fmt > bagmeta.BAG_FORMAT_VERSION:
                 raise BagError(
                     meta_file,
-                    f"incompatible: npc_ga bag format {fmt}, this npc_ga {bagmeta.__version__} reads <= {bagmeta.BAG_FORMAT_VERSION}",
+                    f"incompatible: npc_ga bag format {fmt}, this npc_ga {bagmeta.__version__} "
+                    f"reads <= {bagmeta.BAG_FORMAT_VERSION}",
                 )
         file = path / Path(files[0]).name
         if not file.exists():
@@ -127,7 +127,9 @@ class BagReader:
             if spec is None:
                 continue
             if c.msgtype != spec.msgtype:
-                raise BagError(self.path, f"incompatible: topic {c.topic} has type {c.msgtype}, npc_ga expects {spec.msgtype}")
+                raise BagError(
+                    self.path, f"incompatible: topic {c.topic} has type {c.msgtype}, npc_ga expects {spec.msgtype}"
+                )
             digest = c.digest or digests.get(c.topic, ("", 0))[0]
             expected = store.hash_rihs01(spec.msgtype)
             if digest and digest != expected:
@@ -223,8 +225,9 @@ class BagReader:
             genomes, evaluations = self._collect(g, summary["run_id"], None, None)
         return Generation(g, summary, genomes, evaluations)
 
-    def individual(self, generation: int | None = None, individual: int | None = None,
-                   best: bool = False) -> RecordedIndividual:
+    def individual(
+        self, generation: int | None = None, individual: int | None = None, best: bool = False
+    ) -> RecordedIndividual:
         """Return one recorded individual: the one named, or a best one.
 
         Args:
@@ -247,8 +250,10 @@ class BagReader:
         gen = self.generation(generation)
         genome = next((x for x in gen.genomes if x["individual"] == individual), None)
         if genome is None:
-            raise BagError(self.path, f"individual {individual} is not in generation {generation} "
-                                      f"(it has {len(gen.genomes)} genomes)")
+            raise BagError(
+                self.path,
+                f"individual {individual} is not in generation {generation} (it has {len(gen.genomes)} genomes)",
+            )
         evaluation = next((x for x in gen.evaluations if x["individual"] == individual), None)
         run = next((r for r in self._runs if r["run_id"] == genome["run_id"]), None)
         return RecordedIndividual(generation, individual, genome, evaluation, run)

@@ -11,7 +11,7 @@ from npc_ga.record.errors import BagError
 from npc_ga.record.msgtypes import get_npc_typestore
 from npc_ga.record.reader import find_storage
 from npc_ga.record.storage import SQLITE_MAGIC
-from npc_ga.record.topics import TOPIC_GENERATIONS, TOPICS
+from npc_ga.record.topics import TOPIC_GENERATIONS
 
 ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
 
@@ -121,7 +121,7 @@ def _repair_mcap(file: Path, done: list[str], old_custom: dict):
         if clean:
             done.append("MCAP file was complete: left as it is")
         else:
-            dropped = sc.chunks[len(keep):]
+            dropped = sc.chunks[len(keep) :]
             lost = sum(len(v) for c in dropped for v in (c.index or {}).values())
             cut = keep[-1].index_end if keep else sc.data_start
             text = bagmeta.dump_yaml(_info(file, topics, start, end, "", "", old_custom, size=0))
@@ -163,7 +163,9 @@ def _repair_sqlite(file: Path, done: list[str]):
     finally:
         db.close()
     if had_wal or had_journal:
-        done.append("SQLite recovered its " + ("WAL" if had_wal else "journal") + " (an unfinished generation is rolled back)")
+        done.append(
+            "SQLite recovered its " + ("WAL" if had_wal else "journal") + " (an unfinished generation is rolled back)"
+        )
     else:
         done.append("SQLite database was consistent")
     return topics, start or 0, end or 0, compressed

@@ -32,7 +32,8 @@ def key_generations(summaries: list[dict]) -> list[dict]:
 def format_report(reader) -> str:
     """Return a text report of the run in `reader` (a BagReader)."""
     summaries = reader.summaries()
-    lines = [f"bag: {reader.path} ({reader.storage}{', other rosbag2 tools need `npc-ga repair` first' if reader.needs_repair else ''})"]
+    repair = ", other rosbag2 tools need `npc-ga repair` first" if reader.needs_repair else ""
+    lines = [f"bag: {reader.path} ({reader.storage}{repair})"]
     runs = reader.runs()
     for run in runs:
         parent = f", resumes {run['parent_run_id']}" if run["parent_run_id"] else ""

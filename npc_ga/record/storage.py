@@ -118,7 +118,8 @@ class SqliteStore:
         ids = list(ids)
         if not ids:
             return
-        query = f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({','.join('?' * len(ids))})"
+        # only '?' placeholders are formatted in; the ids are bound as parameters
+        query = f"SELECT topic_id, timestamp, data FROM messages WHERE topic_id IN ({','.join('?' * len(ids))})"  # noqa: S608
         args: list = list(ids)
         if start is not None:
             query += " AND timestamp >= ?"

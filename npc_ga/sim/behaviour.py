@@ -51,8 +51,9 @@ class BehaviourSimulator:
     def conditions(self, generation: int, purpose: int = episode_conditions.TRAIN) -> list:
         """Return the N episodes' conditions of `generation` (the same for every individual)."""
         dofs = self.simulator.dofs
-        return [episode_conditions.draw(self.cfg, self.seed, generation, e, dofs, purpose)
-                for e in range(self.cfg.episodes)]
+        return [
+            episode_conditions.draw(self.cfg, self.seed, generation, e, dofs, purpose) for e in range(self.cfg.episodes)
+        ]
 
     def genes(self, genome) -> np.ndarray:
         """Return a (P,) or (P, 1) genome as the policy's (P,) genes, or raise ConfigError naming the fault."""
@@ -60,8 +61,11 @@ class BehaviourSimulator:
         if arr.ndim == 2 and arr.shape[1] == 1:
             arr = arr[:, 0]
         if arr.shape != (self.parameters,):
-            raise ConfigError("genome.shape", tuple(np.shape(genome)),
-                              f"({self.parameters}, 1): one gene per parameter of {self.cfg.family!r}")
+            raise ConfigError(
+                "genome.shape",
+                tuple(np.shape(genome)),
+                f"({self.parameters}, 1): one gene per parameter of {self.cfg.family!r}",
+            )
         return arr.astype(np.float64)
 
     def evaluate(self, genome, growth_seed: int = 0, record: bool = False, generation: int = 0) -> EpisodeResult:
@@ -90,8 +94,11 @@ class BehaviourSimulator:
             distance=max(0.0, float(np.mean([f.distance for f in facts]))),
             steps=int(round(float(np.mean([f.steps for f in facts])))),
             end_reason=min((f.end_reason for f in facts), key=_GRAVITY.__getitem__),
-            genes_appended=0, sim_time=float(sum(f.sim_time for f in facts)),
-            wall_time=time.perf_counter() - start, trajectory=trajectory)
+            genes_appended=0,
+            sim_time=float(sum(f.sim_time for f in facts)),
+            wall_time=time.perf_counter() - start,
+            trajectory=trajectory,
+        )
 
     def nominal(self, genome, seconds: float | None = None, record: bool = True):
         """Run the nominal episode (no noise, no push) of `genome` for `seconds` (the episode time if None).

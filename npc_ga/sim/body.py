@@ -18,8 +18,13 @@ import numpy as np
 # head and neck 0.081, upper arm 0.028, forearm and hand 0.022, thigh 0.100,
 # leg 0.0465, foot 0.0145 -- they sum to 1.
 _FRAC = {
-    "pelvis": 0.142, "torso": 0.355 + 0.081, "upper_arm": 0.028, "forearm": 0.022,
-    "thigh": 0.100, "shin": 0.0465, "foot": 0.0145,
+    "pelvis": 0.142,
+    "torso": 0.355 + 0.081,
+    "upper_arm": 0.028,
+    "forearm": 0.022,
+    "thigh": 0.100,
+    "shin": 0.0465,
+    "foot": 0.0145,
 }
 
 
@@ -29,15 +34,15 @@ class BodySpec:
 
     name: str
     parent: str | None
-    joint: str            # 'free', 'euler', 'revolute' or 'universal'
+    joint: str  # 'free', 'euler', 'revolute' or 'universal'
     joint_name: str
-    joint_pos: tuple      # world position of the joint in the standing pose
-    boxes: tuple          # ((size_xyz, centre_xyz_world), ...); the first is the body's main box
-    fraction: str         # key of _FRAC
-    limits_deg: tuple     # ((low, high), ...) one pair per DoF of the parent joint
+    joint_pos: tuple  # world position of the joint in the standing pose
+    boxes: tuple  # ((size_xyz, centre_xyz_world), ...); the first is the body's main box
+    fraction: str  # key of _FRAC
+    limits_deg: tuple  # ((low, high), ...) one pair per DoF of the parent joint
     dof_names: tuple
     torque_group: str | None  # SimConfig.torque_<group>, None for the unactuated root
-    box_weights: tuple = ()   # share of the body's mass per box; empty: by volume
+    box_weights: tuple = ()  # share of the body's mass per box; empty: by volume
 
 
 def _lr(side: str) -> float:
@@ -47,45 +52,106 @@ def _lr(side: str) -> float:
 def _specs() -> list[BodySpec]:
     """List the 12 bodies, parents before children (a 1.71 m tall standing pose)."""
     out = [
-        BodySpec("pelvis", None, "free", "root", (0.0, 0.0, 0.97),
-                 (((0.16, 0.30, 0.16), (0.0, 0.0, 0.97)),), "pelvis", (),
-                 ("root_rot_x", "root_rot_y", "root_rot_z", "root_x", "root_y", "root_z"), None),
+        BodySpec(
+            "pelvis",
+            None,
+            "free",
+            "root",
+            (0.0, 0.0, 0.97),
+            (((0.16, 0.30, 0.16), (0.0, 0.0, 0.97)),),
+            "pelvis",
+            (),
+            ("root_rot_x", "root_rot_y", "root_rot_z", "root_x", "root_y", "root_z"),
+            None,
+        ),
         # The torso carries the head (two boxes, a rigid neck): the paper's 12 bodies
         # leave no room for a head of its own next to forearms and feet.
         # Euler DoFs of every 3-DoF joint: flexion about the lateral axis (+ bends the
         # trunk forward, swings a limb backward), side bend/abduction, twist about z.
-        BodySpec("torso", "pelvis", "euler", "waist", (0.0, 0.0, 1.05),
-                 (((0.18, 0.34, 0.42), (0.0, 0.0, 1.26)), ((0.19, 0.16, 0.22), (0.0, 0.0, 1.60))),
-                 "torso", ((-30, 80), (-30, 30), (-40, 40)),
-                 ("waist_flex", "waist_side", "waist_twist"), "waist", (0.355, 0.081)),
+        BodySpec(
+            "torso",
+            "pelvis",
+            "euler",
+            "waist",
+            (0.0, 0.0, 1.05),
+            (((0.18, 0.34, 0.42), (0.0, 0.0, 1.26)), ((0.19, 0.16, 0.22), (0.0, 0.0, 1.60))),
+            "torso",
+            ((-30, 80), (-30, 30), (-40, 40)),
+            ("waist_flex", "waist_side", "waist_twist"),
+            "waist",
+            (0.355, 0.081),
+        ),
     ]
     for s in ("l", "r"):
         y = 0.22 * _lr(s)
         # abduction (away from the midline) is negative for the left side in the joint frame
         abd = (-80, 30) if s == "l" else (-30, 80)
         out += [
-            BodySpec(f"upper_arm_{s}", "torso", "euler", f"shoulder_{s}", (0.0, y, 1.43),
-                     (((0.08, 0.08, 0.30), (0.0, y, 1.28)),), "upper_arm",
-                     ((-170, 50), abd, (-80, 80)),
-                     (f"shoulder_{s}_flex", f"shoulder_{s}_abd", f"shoulder_{s}_twist"), "shoulder"),
-            BodySpec(f"forearm_{s}", f"upper_arm_{s}", "revolute", f"elbow_{s}", (0.0, y, 1.13),
-                     (((0.07, 0.07, 0.40), (0.0, y, 0.93)),), "forearm", ((-150, 0),),
-                     (f"elbow_{s}_flex",), "elbow"),
+            BodySpec(
+                f"upper_arm_{s}",
+                "torso",
+                "euler",
+                f"shoulder_{s}",
+                (0.0, y, 1.43),
+                (((0.08, 0.08, 0.30), (0.0, y, 1.28)),),
+                "upper_arm",
+                ((-170, 50), abd, (-80, 80)),
+                (f"shoulder_{s}_flex", f"shoulder_{s}_abd", f"shoulder_{s}_twist"),
+                "shoulder",
+            ),
+            BodySpec(
+                f"forearm_{s}",
+                f"upper_arm_{s}",
+                "revolute",
+                f"elbow_{s}",
+                (0.0, y, 1.13),
+                (((0.07, 0.07, 0.40), (0.0, y, 0.93)),),
+                "forearm",
+                ((-150, 0),),
+                (f"elbow_{s}_flex",),
+                "elbow",
+            ),
         ]
     for s in ("l", "r"):
         y = 0.09 * _lr(s)
         abd = (-45, 25) if s == "l" else (-25, 45)
         out += [
-            BodySpec(f"thigh_{s}", "pelvis", "euler", f"hip_{s}", (0.0, y, 0.92),
-                     (((0.13, 0.13, 0.42), (0.0, y, 0.71)),), "thigh",
-                     ((-120, 30), abd, (-40, 40)),
-                     (f"hip_{s}_flex", f"hip_{s}_abd", f"hip_{s}_twist"), "hip"),
-            BodySpec(f"shin_{s}", f"thigh_{s}", "revolute", f"knee_{s}", (0.0, y, 0.50),
-                     (((0.09, 0.09, 0.42), (0.0, y, 0.29)),), "shin", ((0, 150),),
-                     (f"knee_{s}_flex",), "knee"),
-            BodySpec(f"foot_{s}", f"shin_{s}", "universal", f"ankle_{s}", (0.0, y, 0.08),
-                     (((0.24, 0.09, 0.06), (0.05, y, 0.03)),), "foot", ((-20, 50), (-25, 25)),
-                     (f"ankle_{s}_pitch", f"ankle_{s}_roll"), "ankle"),
+            BodySpec(
+                f"thigh_{s}",
+                "pelvis",
+                "euler",
+                f"hip_{s}",
+                (0.0, y, 0.92),
+                (((0.13, 0.13, 0.42), (0.0, y, 0.71)),),
+                "thigh",
+                ((-120, 30), abd, (-40, 40)),
+                (f"hip_{s}_flex", f"hip_{s}_abd", f"hip_{s}_twist"),
+                "hip",
+            ),
+            BodySpec(
+                f"shin_{s}",
+                f"thigh_{s}",
+                "revolute",
+                f"knee_{s}",
+                (0.0, y, 0.50),
+                (((0.09, 0.09, 0.42), (0.0, y, 0.29)),),
+                "shin",
+                ((0, 150),),
+                (f"knee_{s}_flex",),
+                "knee",
+            ),
+            BodySpec(
+                f"foot_{s}",
+                f"shin_{s}",
+                "universal",
+                f"ankle_{s}",
+                (0.0, y, 0.08),
+                (((0.24, 0.09, 0.06), (0.05, y, 0.03)),),
+                "foot",
+                ((-20, 50), (-25, 25)),
+                (f"ankle_{s}_pitch", f"ankle_{s}_roll"),
+                "ankle",
+            ),
         ]
     return out
 
@@ -98,6 +164,7 @@ FOOT_BODIES = ("foot_l", "foot_r")
 FALL_BODIES = ("torso", "upper_arm_l", "upper_arm_r", "forearm_l", "forearm_r")
 STANDING_PELVIS_HEIGHT = 0.97
 GROUND_SIZE = (1000.0, 1000.0, 1.0)
+
 
 def body_inertia(spec: BodySpec, mass: float) -> tuple[np.ndarray, np.ndarray]:
     """Return (centre of mass in world, inertia about it) of a body's boxes of uniform density."""

@@ -94,11 +94,15 @@ class SimConfig:
                 raise ConfigError(f"sim.{name}", value, _describe(low, high, low_open))
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ConfigError("sim.physics_dt", self.physics_dt,
-                              f"control_dt / n for a whole n (control_dt={self.control_dt})")
+            raise ConfigError(
+                "sim.physics_dt", self.physics_dt, f"control_dt / n for a whole n (control_dt={self.control_dt})"
+            )
         if self.fall_height >= self.standing_pelvis_height:
-            raise ConfigError("sim.fall_height", self.fall_height,
-                              f"below the standing pelvis height {self.standing_pelvis_height:.3f} m")
+            raise ConfigError(
+                "sim.fall_height",
+                self.fall_height,
+                f"below the standing pelvis height {self.standing_pelvis_height:.3f} m",
+            )
 
     @property
     def substeps(self) -> int:
@@ -115,7 +119,7 @@ class SimConfig:
         return getattr(self, f"torque_{group}")
 
     @classmethod
-    def from_dict(cls, data: dict) -> "SimConfig":
+    def from_dict(cls, data: dict) -> SimConfig:
         """Build a config from a plain dict; missing keys keep their defaults.
 
         Args:
@@ -136,8 +140,12 @@ class SimConfig:
                 raise ConfigError(f"sim.{key}", value, f"a known key, one of {sorted(known)}")
             if key in _INTEGER_FIELDS and isinstance(value, float) and value.is_integer():
                 value = int(value)  # YAML and ROS may hand over 500.0
-            elif key not in _INTEGER_FIELDS and key != "actuation" and isinstance(value, int) \
-                    and not isinstance(value, bool):
+            elif (
+                key not in _INTEGER_FIELDS
+                and key != "actuation"
+                and isinstance(value, int)
+                and not isinstance(value, bool)
+            ):
                 value = float(value)  # keeps to_dict output typed the same after a round trip
             values[key] = value
         return cls(**values)

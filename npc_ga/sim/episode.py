@@ -144,17 +144,21 @@ class Simulator:
         through GeneSpec.validate, which names the fault.
         """
         spec = self.gene_spec
-        if self._fast_validate and type(genome) is np.ndarray and genome.dtype in _FAST_DTYPES \
-                and (genome.ndim == 2 or genome.ndim == 3) and 1 <= len(genome) <= self.cfg.max_genes \
-                and genome.size == len(genome) * spec.size \
-                and (genome.ndim == 2 or genome.shape[1:] == (spec.bodies, 3)):
+        if (
+            self._fast_validate
+            and type(genome) is np.ndarray
+            and genome.dtype in _FAST_DTYPES
+            and (genome.ndim == 2 or genome.ndim == 3)
+            and 1 <= len(genome) <= self.cfg.max_genes
+            and genome.size == len(genome) * spec.size
+            and (genome.ndim == 2 or genome.shape[1:] == (spec.bodies, 3))
+        ):
             arr = genome.astype(_F32, copy=False) if genome.dtype == _F64 else genome
             if spec.low <= arr.min() and arr.max() <= spec.high:
                 return arr.astype(_F64)
         genes = spec.validate(genome)
         if len(genes) > self.cfg.max_genes:
-            raise ConfigError("genome.shape", tuple(genes.shape),
-                              f"at most sim.max_genes={self.cfg.max_genes} genes")
+            raise ConfigError("genome.shape", tuple(genes.shape), f"at most sim.max_genes={self.cfg.max_genes} genes")
         return genes.astype(_F64)
 
     def evaluate(self, genome, growth_seed: int = 0, record: bool = False, generation: int = 0) -> EpisodeResult:
@@ -208,8 +212,8 @@ class Simulator:
         external = cfg.actuation == "external_force"
         cols, dofs, scale = self._torque_map
         tau = np.zeros(skel.getNumDofs())
-        max_speed2 = cfg.max_speed ** 2
-        max_pos2 = MAX_POSITION_NORM ** 2
+        max_speed2 = cfg.max_speed**2
+        max_pos2 = MAX_POSITION_NORM**2
         fall_height = cfg.fall_height
         flight_height = model.STANDING_PELVIS_HEIGHT + cfg.flight_margin
         airborne_limit = cfg.max_airborne_time / cfg.control_dt
@@ -217,8 +221,8 @@ class Simulator:
 
         end = EndReason.MAX_LENGTH
         t = -1
-        last_q = ground_q = self._q0   # q after the last survived step / the last one with a foot down
-        ground_t = -1                  # index of the last survived step with a foot on the ground
+        last_q = ground_q = self._q0  # q after the last survived step / the last one with a foot down
+        ground_t = -1  # index of the last survived step with a foot on the ground
         airborne = 0
         for t, gene in enumerate(self._genes(genes, growth_seed)):
             if external:
@@ -273,14 +277,20 @@ class Simulator:
             # the airborne part never scores: count up to the last step on the ground
             survived, last_q = ground_t + 1, ground_q
         else:
-            survived = t   # the step in which the ending was seen does not count
+            survived = t  # the step in which the ending was seen does not count
         distance = max(0.0, last_q.item(3) - self._q0.item(3))
         fitness = 0.0 if end is EndReason.UNSTABLE else distance * survived
         trajectory = self._trajectory(frames) if record else None
         return EpisodeResult(
-            fitness=fitness, distance=distance, steps=survived, end_reason=end,
-            genes_appended=max(0, simulated - len(genes)), sim_time=simulated * cfg.control_dt,
-            wall_time=time.perf_counter() - start, trajectory=trajectory)
+            fitness=fitness,
+            distance=distance,
+            steps=survived,
+            end_reason=end,
+            genes_appended=max(0, simulated - len(genes)),
+            sim_time=simulated * cfg.control_dt,
+            wall_time=time.perf_counter() - start,
+            trajectory=trajectory,
+        )
 
     def _snapshot(self):
         rot = np.empty((len(self._nodes), 3, 3))
@@ -298,6 +308,10 @@ class Simulator:
             positions=np.stack([f[1] for f in frames]),
             orientations=rotations_to_quaternions(np.stack([f[2] for f in frames])),
             joint_positions=np.stack([f[3] for f in frames]),
-            body_names=model.BODY_NAMES, dof_names=self._dof_names,
+            body_names=model.BODY_NAMES,
+            dof_names=self._dof_names,
             parents=np.array(model.PARENTS, dtype=np.int32),
-            box_body=box_body, box_sizes=box_sizes, box_offsets=box_offsets)
+            box_body=box_body,
+            box_sizes=box_sizes,
+            box_offsets=box_offsets,
+        )

@@ -12,13 +12,36 @@ import math
 import dartpy as dart
 import numpy as np
 
-from npc_ga.sim.body import (BODY_NAMES, BODY_SPECS, FALL_BODIES, FOOT_BODIES, GROUND_SIZE, PARENTS,
-                             STANDING_PELVIS_HEIGHT, BodySpec, body_inertia, body_masses, box_table)
+from npc_ga.sim.body import (
+    BODY_NAMES,
+    BODY_SPECS,
+    FALL_BODIES,
+    FOOT_BODIES,
+    GROUND_SIZE,
+    PARENTS,
+    STANDING_PELVIS_HEIGHT,
+    BodySpec,
+    body_inertia,
+    body_masses,
+    box_table,
+)
 from npc_ga.sim.config import SimConfig
 
-__all__ = ["BODY_NAMES", "BODY_SPECS", "FALL_BODIES", "FOOT_BODIES", "GROUND_SIZE", "PARENTS",
-           "STANDING_PELVIS_HEIGHT", "BodySpec", "body_masses", "box_table", "build_biped",
-           "build_ground", "standing_positions"]
+__all__ = [
+    "BODY_NAMES",
+    "BODY_SPECS",
+    "FALL_BODIES",
+    "FOOT_BODIES",
+    "GROUND_SIZE",
+    "PARENTS",
+    "STANDING_PELVIS_HEIGHT",
+    "BodySpec",
+    "body_masses",
+    "box_table",
+    "build_biped",
+    "build_ground",
+    "standing_positions",
+]
 
 # Euler joints use the XYZ order in a joint frame turned 90 deg about z, so that
 # the first DoF turns about the lateral (y) axis: flexion, the joint's large range,
@@ -77,8 +100,7 @@ def build_biped(cfg: SimConfig) -> tuple[dart.dynamics.Skeleton, np.ndarray]:
         for i, name in enumerate(spec.dof_names):
             joint.setDofName(i, name)
             translational = spec.joint == "free" and i >= 3
-            joint.setDampingCoefficient(i, 
-                cfg.linear_drag * cfg.total_mass if translational else cfg.joint_damping)
+            joint.setDampingCoefficient(i, cfg.linear_drag * cfg.total_mass if translational else cfg.joint_damping)
         if spec.limits_deg:
             joint.setLimitEnforcement(True)
             for i, (low, high) in enumerate(spec.limits_deg):
@@ -115,5 +137,3 @@ def build_ground(cfg: SimConfig) -> dart.dynamics.Skeleton:
     # Friction between two shapes is the lower of their coefficients: set it here too.
     node.createDynamicsAspect().setFrictionCoeff(cfg.friction)
     return ground
-
-

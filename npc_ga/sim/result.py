@@ -3,17 +3,17 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import Enum
+from enum import StrEnum
 
 from npc_ga.sim.trajectory import Trajectory
 
 
-class EndReason(str, Enum):
+class EndReason(StrEnum):
     """Why an episode ended."""
 
-    FALL = "fall"              # torso, head or arms touch the ground, or the pelvis drops too low
-    FLIGHT = "flight"          # the pelvis rises too high or no foot touches the ground for too long
-    UNSTABLE = "unstable"      # the state is not finite or its velocity is huge: the physics broke
+    FALL = "fall"  # torso, head or arms touch the ground, or the pelvis drops too low
+    FLIGHT = "flight"  # the pelvis rises too high or no foot touches the ground for too long
+    UNSTABLE = "unstable"  # the state is not finite or its velocity is huge: the physics broke
     MAX_LENGTH = "max_length"  # max_genes control steps were survived
 
 

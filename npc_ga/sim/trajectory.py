@@ -9,8 +9,7 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 
-_ARRAYS = ("times", "positions", "orientations", "joint_positions", "parents",
-           "box_body", "box_sizes", "box_offsets")
+_ARRAYS = ("times", "positions", "orientations", "joint_positions", "parents", "box_body", "box_sizes", "box_offsets")
 _NAMES = ("body_names", "dof_names")
 
 
@@ -57,7 +56,7 @@ class Trajectory:
             np.savez(fh, **arrays)
 
     @classmethod
-    def load(cls, path) -> "Trajectory":
+    def load(cls, path) -> Trajectory:
         """Read a trajectory written by `save`.
 
         Args:
@@ -77,7 +76,7 @@ class Trajectory:
             names = json.loads(str(data["names_json"]))
         return cls(**arrays, **{n: tuple(names[n]) for n in _NAMES})
 
-    def equals(self, other: "Trajectory") -> bool:
+    def equals(self, other: Trajectory) -> bool:
         """Return True if every field of `other` is bit-identical to this one."""
         for f in fields(self):
             a, b = getattr(self, f.name), getattr(other, f.name)
@@ -94,27 +93,58 @@ def rotations_to_quaternions(rot: np.ndarray) -> np.ndarray:
     m = rot.reshape(-1, 3, 3)
     tr = m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2]
     # Each of the four candidates is well conditioned where its component is largest.
-    cand = np.stack([
-        1.0 + tr,
-        1.0 + m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2],
-        1.0 - m[:, 0, 0] + m[:, 1, 1] - m[:, 2, 2],
-        1.0 - m[:, 0, 0] - m[:, 1, 1] + m[:, 2, 2],
-    ], axis=1)
+    cand = np.stack(
+        [
+            1.0 + tr,
+            1.0 + m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2],
+            1.0 - m[:, 0, 0] + m[:, 1, 1] - m[:, 2, 2],
+            1.0 - m[:, 0, 0] - m[:, 1, 1] + m[:, 2, 2],
+        ],
+        axis=1,
+    )
     k = np.argmax(cand, axis=1)
     q = np.empty((len(m), 4))
     s = np.sqrt(np.maximum(cand[np.arange(len(m)), k], 1e-300)) * 2.0  # s = 4 * |largest component|
     w = k == 0
-    q[w] = np.stack([s[w] / 4, (m[w, 2, 1] - m[w, 1, 2]) / s[w],
-                     (m[w, 0, 2] - m[w, 2, 0]) / s[w], (m[w, 1, 0] - m[w, 0, 1]) / s[w]], axis=1)
+    q[w] = np.stack(
+        [
+            s[w] / 4,
+            (m[w, 2, 1] - m[w, 1, 2]) / s[w],
+            (m[w, 0, 2] - m[w, 2, 0]) / s[w],
+            (m[w, 1, 0] - m[w, 0, 1]) / s[w],
+        ],
+        axis=1,
+    )
     x = k == 1
-    q[x] = np.stack([(m[x, 2, 1] - m[x, 1, 2]) / s[x], s[x] / 4,
-                     (m[x, 0, 1] + m[x, 1, 0]) / s[x], (m[x, 0, 2] + m[x, 2, 0]) / s[x]], axis=1)
+    q[x] = np.stack(
+        [
+            (m[x, 2, 1] - m[x, 1, 2]) / s[x],
+            s[x] / 4,
+            (m[x, 0, 1] + m[x, 1, 0]) / s[x],
+            (m[x, 0, 2] + m[x, 2, 0]) / s[x],
+        ],
+        axis=1,
+    )
     y = k == 2
-    q[y] = np.stack([(m[y, 0, 2] - m[y, 2, 0]) / s[y], (m[y, 0, 1] + m[y, 1, 0]) / s[y],
-                     s[y] / 4, (m[y, 1, 2] + m[y, 2, 1]) / s[y]], axis=1)
+    q[y] = np.stack(
+        [
+            (m[y, 0, 2] - m[y, 2, 0]) / s[y],
+            (m[y, 0, 1] + m[y, 1, 0]) / s[y],
+            s[y] / 4,
+            (m[y, 1, 2] + m[y, 2, 1]) / s[y],
+        ],
+        axis=1,
+    )
     z = k == 3
-    q[z] = np.stack([(m[z, 1, 0] - m[z, 0, 1]) / s[z], (m[z, 0, 2] + m[z, 2, 0]) / s[z],
-                     (m[z, 1, 2] + m[z, 2, 1]) / s[z], s[z] / 4], axis=1)
+    q[z] = np.stack(
+        [
+            (m[z, 1, 0] - m[z, 0, 1]) / s[z],
+            (m[z, 0, 2] + m[z, 2, 0]) / s[z],
+            (m[z, 1, 2] + m[z, 2, 1]) / s[z],
+            s[z] / 4,
+        ],
+        axis=1,
+    )
     q *= np.where(q[:, :1] < 0, -1.0, 1.0)
     q /= np.linalg.norm(q, axis=1, keepdims=True)
     return q.reshape(rot.shape[:-2] + (4,))

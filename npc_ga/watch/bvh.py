@@ -107,7 +107,7 @@ def joint_offsets(traj) -> np.ndarray:
 
 def local_rotations(traj) -> np.ndarray:
     """Return each body's rotation relative to its parent (F, 12, 3, 3), the root's relative to the world."""
-    world = quaternion_matrices(traj.orientations)               # (F, 12, 3, 3)
+    world = quaternion_matrices(traj.orientations)  # (F, 12, 3, 3)
     out = world.copy()
     for i, p in enumerate(traj.parents):
         if p >= 0:
@@ -184,7 +184,7 @@ def write_bvh(traj, path, *, scale: float = 1.0, up: str = "y") -> dict:
             walk(c)
 
     walk(roots[0])
-    local = axes @ local_rotations(traj) @ axes.T                 # (F, 12, 3, 3), BVH axes
+    local = axes @ local_rotations(traj) @ axes.T  # (F, 12, 3, 3), BVH axes
     frames = traj.frames
     angles = matrix_to_euler(local.reshape(-1, 3, 3), order).reshape(frames, len(names), 3)
     root_pos = traj.positions[:, roots[0]] @ axes.T * scale
@@ -327,7 +327,8 @@ def parse_bvh(path) -> Bvh:
     width = sum(len(j.channels) for j in joints)
     values = tokens[pos:]
     if len(values) != frames * width:
-        raise ConfigError("bvh", str(path), f"{frames} frames x {width} channels = {frames * width} "
-                                             f"values, found {len(values)}")
+        raise ConfigError(
+            "bvh", str(path), f"{frames} frames x {width} channels = {frames * width} values, found {len(values)}"
+        )
     motion = np.array(values, dtype=float).reshape(frames, width)
     return Bvh(joints, frame_time, motion)

@@ -41,11 +41,14 @@ def cmd_render(args) -> int:
         title = None
         if replay is not None:
             r = replay.result
-            title = (f"run {replay.individual.run_id}, generation {replay.individual.generation}, "
-                     f"individual {replay.individual.individual}: fitness {r.fitness:.2f}, "
-                     f"{r.distance:.2f} m in {r.steps} steps, {r.end_reason.value}")
-        idx = write_strip(traj, args.strip, Camera(width=args.strip_width, height=args.strip_height),
-                          count=args.frames, title=title)
+            title = (
+                f"run {replay.individual.run_id}, generation {replay.individual.generation}, "
+                f"individual {replay.individual.individual}: fitness {r.fitness:.2f}, "
+                f"{r.distance:.2f} m in {r.steps} steps, {r.end_reason.value}"
+            )
+        idx = write_strip(
+            traj, args.strip, Camera(width=args.strip_width, height=args.strip_height), count=args.frames, title=title
+        )
         print(f"key frames: {args.strip} (frames {idx})")
     return 0
 
@@ -62,11 +65,15 @@ def cmd_export_motion(args) -> int:
         cycle = walk_cycle(traj)
         traj = cycle.trajectory
     info = write_bvh(traj, args.output, scale=args.scale, up=args.up)
-    print(f"motion: {args.output} ({info['joints']} joints, {info['channels']} channels, "
-          f"{info['frames']} frames, rotation order {info['order']})")
+    print(
+        f"motion: {args.output} ({info['joints']} joints, {info['channels']} channels, "
+        f"{info['frames']} frames, rotation order {info['order']})"
+    )
     if cycle is not None:
-        print(f"walk cycle: the stride from {cycle.start:.2f} s, {cycle.duration:.2f} s long, {cycle.stride:.3f} m "
-              f"forward per loop; its ends differ by {cycle.mismatch:.3f} rad RMS")
+        print(
+            f"walk cycle: the stride from {cycle.start:.2f} s, {cycle.duration:.2f} s long, {cycle.stride:.3f} m "
+            f"forward per loop; its ends differ by {cycle.mismatch:.3f} rad RMS"
+        )
     return 0
 
 
@@ -83,10 +90,13 @@ def cmd_gait(args) -> int:
 
 def add_watch_commands(sub) -> None:
     """Add `render`, `export-motion` and `gait` to the `npc-ga` subparsers `sub`."""
-    rd = sub.add_parser("render", help="render an individual's walk to a GIF or MP4 and a PNG strip",
-                        description="Render an individual's walk headless, re-simulated from a bag or a "
-                                    "genome file: a GIF or MP4 and/or a PNG strip of key frames. "
-                                    "Without --generation and --individual, the best of the run.")
+    rd = sub.add_parser(
+        "render",
+        help="render an individual's walk to a GIF or MP4 and a PNG strip",
+        description="Render an individual's walk headless, re-simulated from a bag or a "
+        "genome file: a GIF or MP4 and/or a PNG strip of key frames. "
+        "Without --generation and --individual, the best of the run.",
+    )
     _source_options(rd)
     rd.add_argument("-o", "--output", help="animation: FILE.gif or FILE.mp4 (never overwritten)")
     rd.add_argument("--strip", metavar="FILE.png", help="also write a PNG strip of key frames")
@@ -95,37 +105,64 @@ def add_watch_commands(sub) -> None:
     rd.add_argument("--height", type=int, default=480, help="animation height in pixels (default 480)")
     rd.add_argument("--strip-width", type=int, default=320, help="width of one strip tile (default 320)")
     rd.add_argument("--strip-height", type=int, default=400, help="height of the strip (default 400)")
-    rd.add_argument("--fps", type=positive_float, default=25.0,
-                    help="frames per second of simulated time (default 25: every 2nd control step)")
-    rd.add_argument("--time-scale", type=positive_float, default=1.0,
-                    help="playback speed of the animation: 1.0 real time, 2.0 twice as fast")
+    rd.add_argument(
+        "--fps",
+        type=positive_float,
+        default=25.0,
+        help="frames per second of simulated time (default 25: every 2nd control step)",
+    )
+    rd.add_argument(
+        "--time-scale",
+        type=positive_float,
+        default=1.0,
+        help="playback speed of the animation: 1.0 real time, 2.0 twice as fast",
+    )
     rd.set_defaults(func=cmd_render)
 
-    ex = sub.add_parser("export-motion", help="export an individual's motion as BVH",
-                        description="Export an individual's motion as a BVH file for animation tools "
-                                    "(Blender, MotionBuilder). Without --generation and --individual, "
-                                    "the best of the run.")
+    ex = sub.add_parser(
+        "export-motion",
+        help="export an individual's motion as BVH",
+        description="Export an individual's motion as a BVH file for animation tools "
+        "(Blender, MotionBuilder). Without --generation and --individual, "
+        "the best of the run.",
+    )
     _source_options(ex)
     ex.add_argument("-o", "--output", default="walk.bvh", help="BVH file (never overwritten)")
-    ex.add_argument("--scale", type=positive_float, default=1.0,
-                    help="length unit factor: 1 metres (default), 100 centimetres")
-    ex.add_argument("--up", choices=("y", "z"), default="y",
-                    help="up axis: y (BVH convention, default) or z (the simulator's axes)")
-    ex.add_argument("--cycle", action="store_true",
-                    help="export one loopable walk cycle (a stride, left touchdown to left touchdown) "
-                         "instead of the whole episode")
+    ex.add_argument(
+        "--scale", type=positive_float, default=1.0, help="length unit factor: 1 metres (default), 100 centimetres"
+    )
+    ex.add_argument(
+        "--up", choices=("y", "z"), default="y", help="up axis: y (BVH convention, default) or z (the simulator's axes)"
+    )
+    ex.add_argument(
+        "--cycle",
+        action="store_true",
+        help="export one loopable walk cycle (a stride, left touchdown to left touchdown) instead of the whole episode",
+    )
     ex.set_defaults(func=cmd_export_motion)
 
-    gt = sub.add_parser("gait", help="re-simulate an individual and print its gait (and a controller's robustness)",
-                        description="Re-simulate an individual from a bag or a genome file and print its gait: "
-                                    "survival time, forward distance and mean speed, alternating left/right "
-                                    "touchdowns, the largest torso tilt, the highest pelvis and the time in flight; "
-                                    "then the same as one JSON line. Without --generation and --individual, the "
-                                    "best of the run.")
+    gt = sub.add_parser(
+        "gait",
+        help="re-simulate an individual and print its gait (and a controller's robustness)",
+        description="Re-simulate an individual from a bag or a genome file and print its gait: "
+        "survival time, forward distance and mean speed, alternating left/right "
+        "touchdowns, the largest torso tilt, the highest pelvis and the time in flight; "
+        "then the same as one JSON line. Without --generation and --individual, the "
+        "best of the run.",
+    )
     _source_options(gt)
-    gt.add_argument("--seconds", type=positive_float, default=20.0,
-                    help="length of a controller's nominal episode (default 20; a force tape runs its own episode)")
-    gt.add_argument("--trials", type=int, default=0, metavar="K",
-                    help="also run a controller on K unseen randomized episodes with pushes and count those that "
-                         "walk 10 s (default 0)")
+    gt.add_argument(
+        "--seconds",
+        type=positive_float,
+        default=20.0,
+        help="length of a controller's nominal episode (default 20; a force tape runs its own episode)",
+    )
+    gt.add_argument(
+        "--trials",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also run a controller on K unseen randomized episodes with pushes and count those that "
+        "walk 10 s (default 0)",
+    )
     gt.set_defaults(func=cmd_gait)

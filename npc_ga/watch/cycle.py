@@ -24,10 +24,10 @@ class Cycle:
     """A stride cut from a trajectory."""
 
     trajectory: object  # npc_ga.sim.Trajectory
-    start: float        # s, in the source trajectory
-    duration: float     # s
-    stride: float       # m, forward pelvis advance over the stride
-    mismatch: float     # rad, RMS difference of the joint angles between the cycle's ends
+    start: float  # s, in the source trajectory
+    duration: float  # s
+    stride: float  # m, forward pelvis advance over the stride
+    mismatch: float  # rad, RMS difference of the joint angles between the cycle's ends
 
 
 def left_touchdowns(traj) -> np.ndarray:
@@ -48,20 +48,28 @@ def walk_cycle(traj, skip: float = SKIP_SECONDS) -> Cycle:
     skip = min(skip, float(traj.times[-1]) / 2)
     touches = touches[traj.times[touches] >= skip]
     if len(touches) < 2:
-        raise ConfigError("--cycle", f"{len(touches)} left touchdowns after {skip:g} s",
-                          "a walk with at least one whole stride (two left touchdowns) to loop")
+        raise ConfigError(
+            "--cycle",
+            f"{len(touches)} left touchdowns after {skip:g} s",
+            "a walk with at least one whole stride (two left touchdowns) to loop",
+        )
     joints = traj.joint_positions[:, 6:]
     pelvis = traj.body_names.index("pelvis")
     best = None
     for a, b in zip(touches[:-1], touches[1:]):
         angles = joints[b] - joints[a]
         height = traj.positions[b, pelvis, 2] - traj.positions[a, pelvis, 2]
-        mismatch = float(np.sqrt(np.mean(angles ** 2) + height ** 2))
+        mismatch = float(np.sqrt(np.mean(angles**2) + height**2))
         if best is None or mismatch < best[2]:
             best = (int(a), int(b), mismatch)
     a, b, mismatch = best
-    return Cycle(cut(traj, a, b), float(traj.times[a]), float(traj.times[b] - traj.times[a]),
-                 float(traj.positions[b, pelvis, 0] - traj.positions[a, pelvis, 0]), mismatch)
+    return Cycle(
+        cut(traj, a, b),
+        float(traj.times[a]),
+        float(traj.times[b] - traj.times[a]),
+        float(traj.positions[b, pelvis, 0] - traj.positions[a, pelvis, 0]),
+        mismatch,
+    )
 
 
 def cut(traj, a: int, b: int):
@@ -70,5 +78,10 @@ def cut(traj, a: int, b: int):
     offset[:2] = traj.positions[a, traj.body_names.index("pelvis"), :2]
     joints = traj.joint_positions[a:b].copy()
     joints[:, 3:5] -= offset[:2]  # the root's translation (rotation first, then x, y, z)
-    return dataclasses.replace(traj, times=traj.times[a:b] - traj.times[a], positions=traj.positions[a:b] - offset,
-                               orientations=traj.orientations[a:b], joint_positions=joints)
+    return dataclasses.replace(
+        traj,
+        times=traj.times[a:b] - traj.times[a],
+        positions=traj.positions[a:b] - offset,
+        orientations=traj.orientations[a:b],
+        joint_positions=joints,
+    )

@@ -37,8 +37,13 @@ class GaitReport:
 
     def to_dict(self) -> dict:
         """Return the report as one JSON-able dict."""
-        out = {"source": self.source, "kind": self.kind, "seconds": self.seconds,
-               "end_reason": self.end_reason, **self.facts.to_dict()}
+        out = {
+            "source": self.source,
+            "kind": self.kind,
+            "seconds": self.seconds,
+            "end_reason": self.end_reason,
+            **self.facts.to_dict(),
+        }
         if self.trials:
             out["trials"] = len(self.trials)
             out["trials_walked"] = self.walked
@@ -48,23 +53,30 @@ class GaitReport:
     def lines(self) -> list[str]:
         """Return the report as readable lines, then the JSON line."""
         f = self.facts
-        out = [f"{self.source}: {self.kind}, {'nominal episode of ' if self.kind == 'controller' else ''}"
-               f"{f.survival_time:.2f} s simulated, ended by {self.end_reason}",
-               f"survival {f.survival_time:.2f} s, forward distance {f.distance:.2f} m, mean speed {f.mean_speed:.2f} m/s",
-               f"touchdowns {f.touchdowns} ({f.alternating_touchdowns} alternating left/right), "
-               f"largest torso tilt {f.max_tilt_deg:.1f} deg, highest pelvis {f.max_pelvis_height:.3f} m, "
-               f"time in flight {f.flight_time:.2f} s (longest {f.longest_flight:.2f} s){', FLEW' if f.flew else ''}"]
+        out = [
+            f"{self.source}: {self.kind}, {'nominal episode of ' if self.kind == 'controller' else ''}"
+            f"{f.survival_time:.2f} s simulated, ended by {self.end_reason}",
+            f"survival {f.survival_time:.2f} s, forward distance {f.distance:.2f} m, mean speed {f.mean_speed:.2f} m/s",
+            f"touchdowns {f.touchdowns} ({f.alternating_touchdowns} alternating left/right), "
+            f"largest torso tilt {f.max_tilt_deg:.1f} deg, highest pelvis {f.max_pelvis_height:.3f} m, "
+            f"time in flight {f.flight_time:.2f} s (longest {f.longest_flight:.2f} s){', FLEW' if f.flew else ''}",
+        ]
         if self.trials:
-            out.append(f"trials: {self.walked} of {len(self.trials)} unseen randomized episodes walk "
-                       f"{TRIAL_SECONDS:g} s")
+            out.append(
+                f"trials: {self.walked} of {len(self.trials)} unseen randomized episodes walk {TRIAL_SECONDS:g} s"
+            )
         out.append(json.dumps(self.to_dict(), sort_keys=True))
         return out
 
 
 def walked(facts, end_reason: str, target_speed: float, seconds: float = TRIAL_SECONDS) -> bool:
     """Whether an episode walked: it lasted `seconds` without a fall or flight, at half the target speed or more."""
-    return (end_reason == "max_length" and not facts.flew and facts.survival_time >= seconds - 1e-9
-            and facts.mean_speed >= WALK_SPEED_SHARE * target_speed)
+    return (
+        end_reason == "max_length"
+        and not facts.flew
+        and facts.survival_time >= seconds - 1e-9
+        and facts.mean_speed >= WALK_SPEED_SHARE * target_speed
+    )
 
 
 def gait_report(ind, seconds: float = 20.0, trials: int = 0) -> GaitReport:
@@ -91,8 +103,9 @@ def gait_report(ind, seconds: float = 20.0, trials: int = 0) -> GaitReport:
         from npc_ga.watch.resimulate import resimulate
 
         replay = resimulate(ind)
-        return GaitReport(ind.source, kind, replay.result.sim_time, replay.result.end_reason.value,
-                          gait_facts(replay.trajectory))
+        return GaitReport(
+            ind.source, kind, replay.result.sim_time, replay.result.end_reason.value, gait_facts(replay.trajectory)
+        )
     from npc_ga.sim.behaviour import BehaviourSimulator
     from npc_ga.sim.controller import conditions
 
@@ -104,7 +117,14 @@ def gait_report(ind, seconds: float = 20.0, trials: int = 0) -> GaitReport:
         cond = conditions.draw(ind.config.controller, ind.config.seed, k, 0, sim.simulator.dofs, conditions.TEST)
         episode = sim.episode(ind.genes, cond, TRIAL_SECONDS)
         facts = gait_facts(episode.trajectory)
-        results.append({"trial": k, **cond.describe(), "end_reason": episode.end_reason.value,
-                        "survival_time": round(facts.survival_time, 4), "distance": round(facts.distance, 4),
-                        "walked": walked(facts, episode.end_reason.value, target)})
+        results.append(
+            {
+                "trial": k,
+                **cond.describe(),
+                "end_reason": episode.end_reason.value,
+                "survival_time": round(facts.survival_time, 4),
+                "distance": round(facts.distance, 4),
+                "walked": walked(facts, episode.end_reason.value, target),
+            }
+        )
     return GaitReport(ind.source, kind, seconds, nominal.end_reason.value, gait_facts(nominal.trajectory), results)

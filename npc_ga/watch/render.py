@@ -122,11 +122,14 @@ class _View:
 def quaternion_matrices(q: np.ndarray) -> np.ndarray:
     """Rotation matrices (..., 3, 3) of unit quaternions (..., 4) given as (w, x, y, z)."""
     w, x, y, z = (q[..., k] for k in range(4))
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def body_colour(name: str) -> tuple:
@@ -138,7 +141,7 @@ def body_colour(name: str) -> tuple:
 
 def box_corners(traj, frame: int) -> np.ndarray:
     """Return the world corners (S, 8, 3) of every box of `traj` at `frame`."""
-    rot = quaternion_matrices(traj.orientations[frame])[traj.box_body]      # (S, 3, 3)
+    rot = quaternion_matrices(traj.orientations[frame])[traj.box_body]  # (S, 3, 3)
     local = traj.box_offsets[:, None, :] + 0.5 * traj.box_sizes[:, None, :] * _SIGNS[None]  # (S, 8, 3)
     return np.einsum("sij,skj->ski", rot, local) + traj.positions[frame][traj.box_body][:, None, :]
 
@@ -197,8 +200,14 @@ def _background(cam: Camera) -> Image.Image:
     return Image.fromarray(arr, "RGB")
 
 
-def render_frame(traj, frame: int, cam: Camera = Camera(), target=None, label: str | None = None,
-                 background: Image.Image | None = None) -> Image.Image:
+def render_frame(
+    traj,
+    frame: int,
+    cam: Camera = Camera(),
+    target=None,
+    label: str | None = None,
+    background: Image.Image | None = None,
+) -> Image.Image:
     """Draw one frame of a trajectory.
 
     Args:
@@ -221,8 +230,15 @@ def render_frame(traj, frame: int, cam: Camera = Camera(), target=None, label: s
     # ground: a square around the followed point, a grid every 0.5 m (bold every 2 m)
     extent = 14.0
     cx, cy = math.floor(txy[0] / 2) * 2, math.floor(txy[1] / 2) * 2
-    quad = np.array([[cx - extent, cy - extent, 0], [cx + extent, cy - extent, 0],
-                     [cx + extent, cy + extent, 0], [cx - extent, cy + extent, 0]], float)
+    quad = np.array(
+        [
+            [cx - extent, cy - extent, 0],
+            [cx + extent, cy - extent, 0],
+            [cx + extent, cy + extent, 0],
+            [cx - extent, cy + extent, 0],
+        ],
+        float,
+    )
     _polygon(draw, view, quad, GROUND)
     for k in np.arange(-extent, extent + 1e-9, 0.5):
         major = abs(k % 2.0) < 1e-9
@@ -230,7 +246,7 @@ def render_frame(traj, frame: int, cam: Camera = Camera(), target=None, label: s
         _line(draw, view, (cx + k, cy - extent, 0), (cx + k, cy + extent, 0), colour, width)
         _line(draw, view, (cx - extent, cy + k, 0), (cx + extent, cy + k, 0), colour, width)
 
-    corners = box_corners(traj, frame)                     # (S, 8, 3)
+    corners = box_corners(traj, frame)  # (S, 8, 3)
     # shadows: each box projected straight down, as the hull of its corners
     for box in corners:
         hull = _hull(box[:, :2])
@@ -245,7 +261,7 @@ def render_frame(traj, frame: int, cam: Camera = Camera(), target=None, label: s
             pts = box[list(idx)]
             normal = rot[s] @ _NORMALS[f]
             centre = pts.mean(axis=0)
-            if normal @ (centre - view.eye) >= 0:      # facing away
+            if normal @ (centre - view.eye) >= 0:  # facing away
                 continue
             depth = float(view.to_camera(centre)[2])
             faces.append((depth, pts, _shade(colour, normal)))
@@ -328,17 +344,24 @@ def write_animation(traj, path, cam: Camera = Camera(), fps: float = 25.0, time_
     if suffix == ".gif":
         # GIF durations are in 1/100 s: the shown pace is rounded to that
         ms = max(20, int(round(period * 100)) * 10)
-        pal = [f.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE)
-               for f in frames]
+        pal = [f.quantize(colors=128, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE) for f in frames]
         with open(path, "xb") as fh:
-            pal[0].save(fh, format="GIF", save_all=True, append_images=pal[1:], duration=ms, loop=0,
-                        optimize=False, disposal=1)
+            pal[0].save(
+                fh, format="GIF", save_all=True, append_images=pal[1:], duration=ms, loop=0, optimize=False, disposal=1
+            )
     else:
         import imageio.v2 as imageio
 
         tmp = path.with_name(path.name + ".part.mp4")
-        writer = imageio.get_writer(tmp, format="FFMPEG", fps=1.0 / period, codec="libx264",
-                                    quality=7, pixelformat="yuv420p", macro_block_size=1)
+        writer = imageio.get_writer(
+            tmp,
+            format="FFMPEG",
+            fps=1.0 / period,
+            codec="libx264",
+            quality=7,
+            pixelformat="yuv420p",
+            macro_block_size=1,
+        )
         try:
             for f in frames:
                 writer.append_data(np.asarray(f))
@@ -355,8 +378,9 @@ def key_frames(traj, count: int) -> list[int]:
     return sorted(set(int(round(v)) for v in np.linspace(0, traj.frames - 1, count)))
 
 
-def write_strip(traj, path, cam: Camera = Camera(width=320, height=400), count: int = 6,
-                title: str | None = None) -> list[int]:
+def write_strip(
+    traj, path, cam: Camera = Camera(width=320, height=400), count: int = 6, title: str | None = None
+) -> list[int]:
     """Write a PNG of `count` key frames side by side, each centred on the NPC; return their indices.
 
     Raises:
@@ -368,15 +392,20 @@ def write_strip(traj, path, cam: Camera = Camera(width=320, height=400), count: 
     idx = key_frames(traj, count)
     sky = _background(cam)
     x0 = traj.positions[0, 0, 0]
-    tiles = [render_frame(traj, i, cam, background=sky,
-                          label=f"t {traj.times[i]:.2f} s  x {traj.positions[i, 0, 0] - x0:+.2f} m") for i in idx]
+    tiles = [
+        render_frame(
+            traj, i, cam, background=sky, label=f"t {traj.times[i]:.2f} s  x {traj.positions[i, 0, 0] - x0:+.2f} m"
+        )
+        for i in idx
+    ]
     head = 0 if title is None else max(18, cam.height // 16)
     strip = Image.new("RGB", (cam.width * len(tiles), cam.height + head), (255, 255, 255))
     for k, tile in enumerate(tiles):
         strip.paste(tile, (k * cam.width, head))
         if k:
-            ImageDraw.Draw(strip).line([(k * cam.width, head), (k * cam.width, head + cam.height)],
-                                       fill=(255, 255, 255), width=2)
+            ImageDraw.Draw(strip).line(
+                [(k * cam.width, head), (k * cam.width, head + cam.height)], fill=(255, 255, 255), width=2
+            )
     if title:
         ImageDraw.Draw(strip).text((6, 2), title, fill=TEXT, font=_font(head * 28 // 20))
     with open(path, "xb") as fh:

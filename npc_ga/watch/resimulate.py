@@ -58,8 +58,10 @@ class Check:
     def describe(self) -> str:
         """Return a one-line verdict naming any differing field."""
         got = self.got
-        summary = (f"fitness {got['fitness']:.6f}, distance {got['distance']:.4f} m, "
-                   f"steps {got['steps']}, end {got['end_reason']}")
+        summary = (
+            f"fitness {got['fitness']:.6f}, distance {got['distance']:.4f} m, "
+            f"steps {got['steps']}, end {got['end_reason']}"
+        )
         if self.recorded is None:
             return f"re-simulated: {summary} (no recorded evaluation to compare with)"
         if not self.mismatches:
@@ -92,8 +94,7 @@ def config_from_json(config_json: str, where: str):
         raise ConfigError("config_json", where, f"the run's config as JSON ({exc})") from None
 
 
-def from_bag(path, generation: int | None = None, individual: int | None = None,
-             best: bool = False) -> Individual:
+def from_bag(path, generation: int | None = None, individual: int | None = None, best: bool = False) -> Individual:
     """Load one individual of a recorded run.
 
     Args:
@@ -118,9 +119,15 @@ def from_bag(path, generation: int | None = None, individual: int | None = None,
     g, i, genome, ev, run = found.generation, found.individual, found.genome, found.evaluation, found.run
     recorded = None if ev is None else {k: ev[k] for k in CHECKED + ("genes_appended",)}
     return Individual(
-        genes=np.asarray(genome["forces"], dtype=np.float32), growth_seed=int(genome["growth_seed"]),
-        config=config_from_json(run["config_json"], str(path)), run_id=genome["run_id"], generation=g,
-        individual=i, recorded=recorded, source=f"{path} generation {g} individual {i}")
+        genes=np.asarray(genome["forces"], dtype=np.float32),
+        growth_seed=int(genome["growth_seed"]),
+        config=config_from_json(run["config_json"], str(path)),
+        run_id=genome["run_id"],
+        generation=g,
+        individual=i,
+        recorded=recorded,
+        source=f"{path} generation {g} individual {i}",
+    )
 
 
 def from_genome_file(path) -> Individual:
@@ -138,30 +145,40 @@ def from_genome_file(path) -> Individual:
         # the growth genes are in the file: the re-simulation appends none
         recorded["genes_appended"] = 0
     return Individual(
-        genes=genes.astype(np.float32), growth_seed=int(meta["growth_seed"]),
-        config=config_from_json(meta["config_json"], str(path)), run_id=meta["run_id"],
-        generation=meta["generation"], individual=meta["individual"], recorded=recorded,
-        source=f"{path} (run {meta['run_id']} generation {meta['generation']} "
-               f"individual {meta['individual']})")
+        genes=genes.astype(np.float32),
+        growth_seed=int(meta["growth_seed"]),
+        config=config_from_json(meta["config_json"], str(path)),
+        run_id=meta["run_id"],
+        generation=meta["generation"],
+        individual=meta["individual"],
+        recorded=recorded,
+        source=f"{path} (run {meta['run_id']} generation {meta['generation']} individual {meta['individual']})",
+    )
 
 
-def load_individual(source, generation: int | None = None, individual: int | None = None,
-                    best: bool = False) -> Individual:
+def load_individual(
+    source, generation: int | None = None, individual: int | None = None, best: bool = False
+) -> Individual:
     """Load from a genome file (.json) or a bag (anything else); see from_bag for the options."""
     path = Path(source)
     if path.suffix == ".json":
         if generation is not None or individual is not None or best:
-            raise ConfigError("--generation/--individual/--best", str(path),
-                              "nothing: a genome file holds one individual")
+            raise ConfigError(
+                "--generation/--individual/--best", str(path), "nothing: a genome file holds one individual"
+            )
         return from_genome_file(path)
     return from_bag(path, generation, individual, best)
 
 
 def compare(recorded: dict | None, result) -> Check:
     """Compare an EpisodeResult with a recorded evaluation, field by field, exactly."""
-    got = {"fitness": float(result.fitness), "distance": float(result.distance),
-           "steps": int(result.steps), "end_reason": str(result.end_reason.value),
-           "genes_appended": int(result.genes_appended)}
+    got = {
+        "fitness": float(result.fitness),
+        "distance": float(result.distance),
+        "steps": int(result.steps),
+        "end_reason": str(result.end_reason.value),
+        "genes_appended": int(result.genes_appended),
+    }
     if recorded is None:
         return Check(None, got)
     keys = CHECKED + (("genes_appended",) if "genes_appended" in recorded else ())
@@ -193,9 +210,7 @@ def describe_source(ind: Individual) -> str:
     return f"{ind.source}: {len(ind.genes)} genes, growth seed {ind.growth_seed}"
 
 
-
-def load_trajectory(source, generation: int | None = None, individual: int | None = None,
-                    best: bool = False):
+def load_trajectory(source, generation: int | None = None, individual: int | None = None, best: bool = False):
     """Return (trajectory, replay or None) of a bag, a genome file or a saved trajectory (.npz).
 
     A bag or genome file is re-simulated (the replay carries the check); an .npz

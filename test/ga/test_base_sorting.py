@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from npc_ga.genes import GeneSpec
 from npc_ga.ga.operators import base
 from npc_ga.ga.population import Population
+from npc_ga.genes import GeneSpec
 
 
 @pytest.mark.parametrize("encoding,low,high", [("int", -100, 100), ("int", -3, 3), ("float", -100, 100)])

@@ -15,8 +15,7 @@ TARGET = np.linspace(0.1, 0.9, 8)
 
 
 def config(**kw):
-    return GAConfig(**{"population_size": 10, "initial_genes": 8, "target_fitness": None, "optimizer": "cmaes",
-                       **kw})
+    return GAConfig(**{"population_size": 10, "initial_genes": 8, "target_fitness": None, "optimizer": "cmaes", **kw})
 
 
 def fitness(cands):

@@ -5,8 +5,8 @@ import numpy as np
 import pytest
 
 from npc_ga.errors import ConfigError
-from npc_ga.genes import GeneSpec
 from npc_ga.ga import Engine, GAConfig, GenerationStats
+from npc_ga.genes import GeneSpec
 
 
 def small(**kw):
@@ -41,8 +41,10 @@ def test_ask_shape_and_is_stable():
         c.genome[0, 0] = 1
 
 
-@pytest.mark.parametrize("low, high, encoding, dtype", [
-    (-100, 100, "int", np.int8), (-1000, 1000, "int", np.int16), (-100, 100, "float", np.float32)])
+@pytest.mark.parametrize(
+    "low, high, encoding, dtype",
+    [(-100, 100, "int", np.int8), (-1000, 1000, "int", np.int16), (-100, 100, "float", np.float32)],
+)
 def test_genomes_keep_one_dtype_through_breeding_growth_and_resume(low, high, encoding, dtype):
     spec = GeneSpec(low=low, high=high, encoding=encoding)
     eng = Engine(small(), spec, seed=3)
@@ -87,10 +89,16 @@ def test_evolves_synthetic_fitness_to_optimum():
     target = np.random.default_rng(0).integers(-5, 6, (6, 6)).astype(np.float32)
 
     def matches(cands):
-        return [float((c.genome[:6] == target[:len(c.genome)]).sum()) for c in cands]
+        return [float((c.genome[:6] == target[: len(c.genome)]).sum()) for c in cands]
 
-    cfg = GAConfig(population_size=100, initial_genes=6, elitism=1, target_fitness=36.0, max_generations=300,
-                   mutation={"name": "reset", "rate": 0.01})
+    cfg = GAConfig(
+        population_size=100,
+        initial_genes=6,
+        elitism=1,
+        target_fitness=36.0,
+        max_generations=300,
+        mutation={"name": "reset", "rate": 0.01},
+    )
     eng = Engine(cfg, spec, seed=3)
     history = []
     while eng.stop_reason is None:
@@ -102,8 +110,9 @@ def test_evolves_synthetic_fitness_to_optimum():
     assert all(b2 >= b1 for b1, b2 in zip(bests, bests[1:]))  # elitism: never worse
 
 
-@pytest.mark.parametrize("cfg_kw", [{}, {"crossover": "two_point", "elitism": 2},
-                                     {"crossover": {"name": "uniform"}, "mutation": "gaussian"}])
+@pytest.mark.parametrize(
+    "cfg_kw", [{}, {"crossover": "two_point", "elitism": 2}, {"crossover": {"name": "uniform"}, "mutation": "gaussian"}]
+)
 def test_resume_is_bit_for_bit(cfg_kw):
     grow = lambda cands: [(c.index * 7 + c.generation) % 3 for c in cands]  # noqa: E731
     cfg = small(**cfg_kw)
@@ -164,11 +173,14 @@ def test_lineage_and_stats_fields():
     assert d["lineage"][0]["index"] == 0 and set(d) >= {"best", "mean", "median", "worst", "diversity", "genes_mean"}
 
 
-@pytest.mark.parametrize("kw, reason, gens", [
-    ({"max_generations": 3}, "max_generations", 3),
-    ({"max_evaluations": 100}, "max_evaluations", 3),
-    ({"stagnation": 2}, "stagnation", 3),
-])
+@pytest.mark.parametrize(
+    "kw, reason, gens",
+    [
+        ({"max_generations": 3}, "max_generations", 3),
+        ({"max_evaluations": 100}, "max_evaluations", 3),
+        ({"stagnation": 2}, "stagnation", 3),
+    ],
+)
 def test_stop_reasons(kw, reason, gens):
     eng = Engine(small(**kw), GeneSpec(), seed=1)
     count = 0
@@ -235,11 +247,19 @@ def test_from_bytes_rejects_garbage():
 
 # ----- the fast breeding path and buffer reuse -------------------------------------------------
 
-@pytest.mark.parametrize("cfg_kw", [{}, {"crossover": {"name": "base", "cut": "two_point"}, "elitism": 3},
-                                     {"crossover": "one_point", "mutation": "gaussian"},
-                                     {"crossover": {"name": "two_point", "rate": 0.9}, "elitism": 1}])
-@pytest.mark.parametrize("spec", [GeneSpec(), GeneSpec(low=-1000, high=1000), GeneSpec(encoding="float")],
-                         ids=["int8", "int16", "float"])
+
+@pytest.mark.parametrize(
+    "cfg_kw",
+    [
+        {},
+        {"crossover": {"name": "base", "cut": "two_point"}, "elitism": 3},
+        {"crossover": "one_point", "mutation": "gaussian"},
+        {"crossover": {"name": "two_point", "rate": 0.9}, "elitism": 1},
+    ],
+)
+@pytest.mark.parametrize(
+    "spec", [GeneSpec(), GeneSpec(low=-1000, high=1000), GeneSpec(encoding="float")], ids=["int8", "int16", "float"]
+)
 def test_segment_fast_path_matches_general_splice(monkeypatch, cfg_kw, spec):
     import npc_ga.ga.engine as engine_module
 
@@ -292,6 +312,7 @@ def test_unreferenced_generation_buffers_are_reused():
 def test_diversity_of_ragged_integer_codes_equals_the_float_path():
     from npc_ga.ga.population import Population
     from npc_ga.ga.stats import diversity
+
     spec = GeneSpec()
     rng = np.random.default_rng(5)
     lengths = rng.integers(1, 90, size=60).astype(np.int64)
@@ -308,15 +329,22 @@ def test_diversity_of_ragged_integer_codes_equals_the_float_path():
 def test_controller_genomes_keep_their_length_range_and_dtype(crossover):
     """A controller genome is P parameters of one value each in [0, 1]: breeding never changes P."""
     spec = GeneSpec(kind="controller", encoding="float", low=0.0, high=1.0)
-    config = GAConfig(population_size=20, initial_genes=23, elitism=1, target_fitness=None,
-                      crossover={"name": crossover, "rate": 0.9},
-                      mutation={"name": "gaussian", "rate": 0.2, "sigma": 0.1})
+    config = GAConfig(
+        population_size=20,
+        initial_genes=23,
+        elitism=1,
+        target_fitness=None,
+        crossover={"name": crossover, "rate": 0.9},
+        mutation={"name": "gaussian", "rate": 0.2, "sigma": 0.1},
+    )
     eng = Engine(config, spec, seed=3)
     target = np.linspace(0.0, 1.0, 23)
     first = None
     for _ in range(8):
         cands = eng.ask()
-        assert {c.genome.shape for c in cands} == {(23, 1)} and {c.genome.dtype for c in cands} == {np.dtype(np.float32)}
+        assert {c.genome.shape for c in cands} == {(23, 1)} and {c.genome.dtype for c in cands} == {
+            np.dtype(np.float32)
+        }
         assert all(c.genome.min() >= 0.0 and c.genome.max() <= 1.0 for c in cands)
         fitness = [-float(np.sum((c.genome[:, 0] - target) ** 2)) for c in cands]
         first = first if first is not None else max(fitness)

@@ -1,16 +1,29 @@
 import numpy as np
 import pytest
 
-from npc_ga.genes import GeneSpec
-from npc_ga.ga.operators import (base_chromosome, bernoulli_positions, cx_base, cx_one_point, cx_two_point,
-                                 cx_uniform, mut_gaussian, mut_reset, rank, sel_pool, sel_random, sel_roulette,
-                                 sel_tournament)
+from npc_ga.ga.operators import (
+    base_chromosome,
+    bernoulli_positions,
+    cx_base,
+    cx_one_point,
+    cx_two_point,
+    cx_uniform,
+    mut_gaussian,
+    mut_reset,
+    rank,
+    sel_pool,
+    sel_random,
+    sel_roulette,
+    sel_tournament,
+)
 from npc_ga.ga.population import Population, positions, splice
+from npc_ga.genes import GeneSpec
 
 PLANS = [cx_one_point, cx_two_point, cx_uniform]
 
 
 # ----- selection ------------------------------------------------------------------------------
+
 
 def test_rank_puts_nan_last_and_keeps_ties_in_order():
     assert rank(np.array([1.0, np.nan, 3.0, 1.0])).tolist() == [2, 0, 3, 1]
@@ -58,6 +71,7 @@ def test_tournament_never_picks_nan_when_a_rival_exists(rng):
 
 
 # ----- crossover plans and splice -------------------------------------------------------------
+
 
 def _pop(rng, lengths, spec):
     lengths = np.asarray(lengths, np.int64)
@@ -132,6 +146,7 @@ def test_splice_fast_path_equals_general_path(rng, spec):
 
 # ----- base chromosome ------------------------------------------------------------------------
 
+
 def test_base_is_positionwise_mode(rng, spec):
     genomes = [np.zeros((4, 36), np.float32) for _ in range(5)]
     genomes[0][:] = 7
@@ -172,6 +187,7 @@ def test_base_float_encoding_in_range(rng):
 
 # ----- mutation -------------------------------------------------------------------------------
 
+
 def test_bernoulli_positions_rate_and_uniformity(rng):
     pos = bernoulli_positions(1_000_000, 0.04, rng)
     assert np.all(np.diff(pos) > 0) and pos.min() >= 0 and pos.max() < 1_000_000
@@ -209,6 +225,7 @@ def test_mutation_out_in_place(rng, spec):
 @pytest.mark.parametrize("low, high, n_cols", [(-100, 100, 7 * 36), (-5, 5, 36), (0, 255, 40), (-100, 100, 10)])
 def test_count_levels_same_for_codes_and_genes(low, high, n_cols):
     from npc_ga.ga.operators.base import count_levels
+
     spec = GeneSpec(bodies=12, low=low, high=high)
     genes = spec.draw(np.random.default_rng(3), 50 * 7).reshape(50, 7 * 36)
     genes[:, :5] = high  # a column where one level wins outright

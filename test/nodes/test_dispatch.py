@@ -1,7 +1,6 @@
 """The dispatcher's rules, without a ROS graph."""
 
-from npc_ga.nodes.dispatch import (ACCEPTED, DUPLICATE, OUT_OF_RANGE, STALE,
-                                   UNASSIGNED, Dispatcher)
+from npc_ga.nodes.dispatch import ACCEPTED, DUPLICATE, OUT_OF_RANGE, STALE, UNASSIGNED, Dispatcher
 
 
 def make(count=10, in_flight=3, timeout=3.0, deadline=60.0):

@@ -79,7 +79,8 @@ def test_workers_serve_one_run_under_their_own_names(launch_file):
     actions = launch_file._nodes({"config": "/tmp/run.yaml", "workers": "3"})
     workers = [a for a in actions if type(a).__name__ == "Node" and a.kwargs["executable"] == "worker"]
     assert [w.kwargs["parameters"] for w in workers] == [
-        [{"worker_name": f"w{i}", "exit_when_run_ends": True}] for i in (1, 2, 3)]
+        [{"worker_name": f"w{i}", "exit_when_run_ends": True}] for i in (1, 2, 3)
+    ]
 
 
 def test_launch_refuses_no_workers(launch_file):
@@ -89,6 +90,7 @@ def test_launch_refuses_no_workers(launch_file):
 
 def test_launch_description_defaults_to_the_demo_config(launch_file):
     description = launch_file.generate_launch_description()
-    arguments = {a.args[0]: a.kwargs["default_value"] for a in description.args[0]
-                 if type(a).__name__ == "DeclareLaunchArgument"}
+    arguments = {
+        a.args[0]: a.kwargs["default_value"] for a in description.args[0] if type(a).__name__ == "DeclareLaunchArgument"
+    }
     assert arguments == {"config": "/share/npc_ga/config/demo.yaml", "workers": "2"}

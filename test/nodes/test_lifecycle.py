@@ -12,8 +12,15 @@ from rclpy.task import Future
 
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.executor import EXECUTOR_ENV, make_executor
-from npc_ga.nodes.lifecycle import (PARAMETER_SERVICES_ENV, PARENT_PID_ENV, ParentWatch,
-                                    parameter_services, parent_from_env, run_node, spin)
+from npc_ga.nodes.lifecycle import (
+    PARAMETER_SERVICES_ENV,
+    PARENT_PID_ENV,
+    ParentWatch,
+    parameter_services,
+    parent_from_env,
+    run_node,
+    spin,
+)
 
 
 class Ticker(Node):
@@ -66,6 +73,7 @@ def test_spin_ends_soon_after_a_stop_from_another_thread(context, monkeypatch, c
     def request():
         stop.set()
         executor.wake()
+
     threading.Timer(0.3, request).start()
     timer = guarded(context)
     try:
@@ -93,19 +101,24 @@ def test_run_node_returns_0_once_the_node_finished_and_destroys_it(context):
     def build(ctx):
         built.append(Ticker(ctx))
         return built[0]
+
     assert run_node(build, "test", context=context, linger=0.1) == 0
     assert built[0].count >= 3
     assert context.ok()  # a context given is left running
     assert not list(built[0].timers)  # destroyed, with everything it held
 
 
-@pytest.mark.parametrize("error,line", [
-    (ConfigError("ga.population_size", 1, "an integer >= 2"), "test: bad parameter: ga.population_size=1"),
-    (ValueError("/tmp/x: not a bag"), "test: /tmp/x: not a bag"),
-])
+@pytest.mark.parametrize(
+    "error,line",
+    [
+        (ConfigError("ga.population_size", 1, "an integer >= 2"), "test: bad parameter: ga.population_size=1"),
+        (ValueError("/tmp/x: not a bag"), "test: /tmp/x: not a bag"),
+    ],
+)
 def test_run_node_refuses_a_bad_value_in_one_line_with_code_2(context, capsys, error, line):
     def build(ctx):
         raise error
+
     assert run_node(build, "test", context=context) == 2
     err = capsys.readouterr().err
     assert err.startswith(line) and len(err.splitlines()) == 1

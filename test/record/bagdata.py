@@ -47,19 +47,48 @@ def generation_messages(g: int, population: int, genes: int, seed: int = 0):
     for i in range(population):
         n = genes + int(rng.integers(0, 3))
         forces = rng.integers(-100, 101, size=(n, BODIES * 3)).astype(np.float32)
-        out.append((TOPIC_GENOMES, {
-            "run_id": RUN_ID, "generation": g, "individual": i, "worker": f"w{i % 2}", "attempt": 0,
-            "gene_count": n, "body_count": BODIES, "growth_seed": int(rng.integers(0, 2**63)),
-            "forces": forces, "parents": [] if g == 0 else [i, (i + 1) % population], "origin": "random",
-        }, t + 10 * i))
+        out.append(
+            (
+                TOPIC_GENOMES,
+                {
+                    "run_id": RUN_ID,
+                    "generation": g,
+                    "individual": i,
+                    "worker": f"w{i % 2}",
+                    "attempt": 0,
+                    "gene_count": n,
+                    "body_count": BODIES,
+                    "growth_seed": int(rng.integers(0, 2**63)),
+                    "forces": forces,
+                    "parents": [] if g == 0 else [i, (i + 1) % population],
+                    "origin": "random",
+                },
+                t + 10 * i,
+            )
+        )
     for i in range(population):
         f = float(rng.uniform(0, 30))
         fit.append(f)
-        out.append((TOPIC_EVALUATIONS, {
-            "run_id": RUN_ID, "generation": g, "individual": i, "worker": f"w{i % 2}", "attempt": 0,
-            "fitness": f, "distance": f / 10, "steps": 10, "genes_appended": 0, "end_reason": "fall",
-            "sim_time": 0.2, "wall_time": 0.01,
-        }, t + 100_000 + 10 * i))
+        out.append(
+            (
+                TOPIC_EVALUATIONS,
+                {
+                    "run_id": RUN_ID,
+                    "generation": g,
+                    "individual": i,
+                    "worker": f"w{i % 2}",
+                    "attempt": 0,
+                    "fitness": f,
+                    "distance": f / 10,
+                    "steps": 10,
+                    "genes_appended": 0,
+                    "end_reason": "fall",
+                    "sim_time": 0.2,
+                    "wall_time": 0.01,
+                },
+                t + 100_000 + 10 * i,
+            )
+        )
     best = int(np.argmax(fit))
     out.append((TOPIC_GENERATIONS, summary(g, fit, best), t + 500_000))
     return out
@@ -67,17 +96,37 @@ def generation_messages(g: int, population: int, genes: int, seed: int = 0):
 
 def summary(g, fit, best, **extra):
     s = {
-        "run_id": RUN_ID, "generation": g, "best_fitness": max(fit), "mean_fitness": float(np.mean(fit)),
-        "median_fitness": float(np.median(fit)), "worst_fitness": min(fit), "best_individual": best,
-        "best_distance": max(fit) / 10, "best_steps": 10, "diversity": 1.5, "genes_mean": 20.0,
-        "genes_min": 19, "genes_max": 22, "evaluations_total": (g + 1) * len(fit), "resent": 0, "dropped": 0,
-        "workers_alive": 2, "wall_time": 1.25, "evaluations_per_s": len(fit) / 1.25, "stop_reason": "",
+        "run_id": RUN_ID,
+        "generation": g,
+        "best_fitness": max(fit),
+        "mean_fitness": float(np.mean(fit)),
+        "median_fitness": float(np.median(fit)),
+        "worst_fitness": min(fit),
+        "best_individual": best,
+        "best_distance": max(fit) / 10,
+        "best_steps": 10,
+        "diversity": 1.5,
+        "genes_mean": 20.0,
+        "genes_min": 19,
+        "genes_max": 22,
+        "evaluations_total": (g + 1) * len(fit),
+        "resent": 0,
+        "dropped": 0,
+        "workers_alive": 2,
+        "wall_time": 1.25,
+        "evaluations_per_s": len(fit) / 1.25,
+        "stop_reason": "",
     }
     s.update(extra)
     return s
 
 
-TYPES = {TOPIC_RUN: TYPE_RUN, TOPIC_GENOMES: TYPE_GENOME, TOPIC_EVALUATIONS: TYPE_EVALUATION, TOPIC_GENERATIONS: TYPE_SUMMARY}
+TYPES = {
+    TOPIC_RUN: TYPE_RUN,
+    TOPIC_GENOMES: TYPE_GENOME,
+    TOPIC_EVALUATIONS: TYPE_EVALUATION,
+    TOPIC_GENERATIONS: TYPE_SUMMARY,
+}
 
 
 def write_run(writer, generations: int, population: int = 4, genes: int = 20, start: int = 0):

@@ -25,7 +25,8 @@ def run_and_kill(path: Path, storage: str, delay: float) -> int:
     env = dict(os.environ, PYTHONPATH=os.pathsep.join([str(HERE), os.environ.get("PYTHONPATH", "")]))
     proc = subprocess.Popen(
         [sys.executable, str(HERE / "crash_writer.py"), str(path), storage, str(POPULATION), str(GENES)],
-        stdout=subprocess.PIPE, env=env,
+        stdout=subprocess.PIPE,
+        env=env,
     )
     ended = -1
     try:
@@ -116,7 +117,9 @@ def test_torn_mcap_tail_at_every_kind_of_offset(tmp_path):
     size = (src / "src.mcap").stat().st_size
     assert size > committed
     rnd = random.Random(5)
-    for n, cut in enumerate([committed, committed + 1, committed + 9, size - 1] + [rnd.randrange(committed, size) for _ in range(6)]):
+    for n, cut in enumerate(
+        [committed, committed + 1, committed + 9, size - 1] + [rnd.randrange(committed, size) for _ in range(6)]
+    ):
         bag = tmp_path / f"b{n}"
         shutil.copytree(src, bag)
         os.truncate(bag / "src.mcap", cut)

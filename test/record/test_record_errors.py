@@ -63,7 +63,7 @@ def test_corrupted(small_bag):
             list(r.messages())
             for g in r.complete_generations():
                 r.generation(g)
-            assert False, "corruption went unnoticed"
+            raise AssertionError("corruption went unnoticed")
     assert path.name in str(info.value)
 
 

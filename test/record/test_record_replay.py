@@ -35,8 +35,11 @@ def test_replay_delivers_every_message_in_order(small_bag, ros_env, fast):
         node = rclpy.create_node("replay_listener", context=sub_ctx)
         for topic in (t for t in TOPICS if t != "/npc_ga/workers"):
             node.create_subscription(
-                message_class(TOPICS[topic].msgtype), topic,
-                lambda data, topic=topic: got.append((topic, data)), qos_profile(topic), raw=True,
+                message_class(TOPICS[topic].msgtype),
+                topic,
+                lambda data, topic=topic: got.append((topic, data)),
+                qos_profile(topic),
+                raw=True,
             )
         executor = SingleThreadedExecutor(context=sub_ctx)
         executor.add_node(node)

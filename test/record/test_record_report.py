@@ -5,14 +5,12 @@ import json
 
 import numpy as np
 import pytest
-from bagdata import RUN_ID, TYPES, summary
+from bagdata import RUN_ID, summary
 
 from npc_ga.record import BagReader, BagWriter
 from npc_ga.record.errors import GenomeFileError
 from npc_ga.record.genome_file import export_genome, load_genome
-from npc_ga.record.msgtypes import encode
 from npc_ga.record.report import format_report, key_generations, plot_fitness, summary_fields, write_csv
-from npc_ga.record.topics import TOPIC_GENERATIONS
 
 
 def test_key_generations_follow_changes_of_best_fitness():

@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from bagdata import RUN_ID, TYPES, generation_messages, run_description, write_run
+from bagdata import TYPES, generation_messages, run_description, write_run
 from rosbags.rosbag2 import Reader
 
 from npc_ga.record import BagError, BagReader, BagWriter
@@ -32,7 +32,8 @@ def test_everything_written_reads_back_identical(tmp_path, storage, compression)
                 np.testing.assert_array_equal(have["forces"], want["forces"])
                 assert have["parents"] == list(want["parents"])
                 assert {k: have[k] for k in ("run_id", "generation", "growth_seed", "origin")} == {
-                    k: want[k] for k in ("run_id", "generation", "growth_seed", "origin")}
+                    k: want[k] for k in ("run_id", "generation", "growth_seed", "origin")
+                }
             want_evals = [f for t, f, _ in expected if t == "/npc_ga/evaluations"]
             assert gen.evaluations == want_evals
             assert gen.summary == [f for t, f, _ in expected if t == TOPIC_GENERATIONS][0]
@@ -87,15 +88,19 @@ def test_same_timestamps_keep_write_order(tmp_path, storage):
 def test_rosbags_cdr_equals_rclpy_serialization():
     """Same bytes both ways, except alignment padding: rclpy (Fast CDR) leaves it uninitialized."""
     from rclpy.serialization import deserialize_message, serialize_message
-    from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome, RunDescription
 
     from npc_ga.record.msgtypes import decode, get_npc_typestore
+    from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome, RunDescription
 
     store = get_npc_typestore()
     fields = {t: f for t, f, _ in generation_messages(3, 2, 5)}
     cases = [(RunDescription, run_description(), TOPIC_RUN)] + [
         (cls, fields[topic], topic)
-        for cls, topic in ((Genome, TOPIC_GENOMES), (Evaluation, "/npc_ga/evaluations"), (GenerationSummary, TOPIC_GENERATIONS))
+        for cls, topic in (
+            (Genome, TOPIC_GENOMES),
+            (Evaluation, "/npc_ga/evaluations"),
+            (GenerationSummary, TOPIC_GENERATIONS),
+        )
     ]
     for cls, f, topic in cases:
         ours = encode(f, TYPES[topic])
@@ -119,8 +124,11 @@ def test_custom_data_counts_the_generation_summaries(tmp_path, storage):
     path = tmp_path / "bag"
 
     def recorded():
-        return int(yaml.safe_load((path / "metadata.yaml").read_text())
-                   ["rosbag2_bagfile_information"]["custom_data"]["generations"])
+        return int(
+            yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]["custom_data"][
+                "generations"
+            ]
+        )
 
     with BagWriter(path, storage=storage) as w:
         w.write(TOPIC_RUN, encode(run_description(), TYPES[TOPIC_RUN]), 1)

@@ -33,18 +33,31 @@ def test_whole_numbers_are_accepted_for_floats_and_ints():
     assert cfg.max_genes == 300 and isinstance(cfg.max_genes, int)
 
 
-@pytest.mark.parametrize("key, value", [
-    ("physics_dt", 0.0), ("physics_dt", -0.01), ("physics_dt", 0.003), ("control_dt", math.nan),
-    ("max_genes", 0), ("max_genes", 2.5), ("max_genes", True), ("total_mass", -1.0),
-    ("friction", math.inf), ("gravity", 9.81), ("joint_damping", -0.1), ("fall_height", 1.5),
-    ("max_speed", 0.0), ("torque_hip", "strong"), ("actuation", "magic"),
-])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("physics_dt", 0.0),
+        ("physics_dt", -0.01),
+        ("physics_dt", 0.003),
+        ("control_dt", math.nan),
+        ("max_genes", 0),
+        ("max_genes", 2.5),
+        ("max_genes", True),
+        ("total_mass", -1.0),
+        ("friction", math.inf),
+        ("gravity", 9.81),
+        ("joint_damping", -0.1),
+        ("fall_height", 1.5),
+        ("max_speed", 0.0),
+        ("torque_hip", "strong"),
+        ("actuation", "magic"),
+    ],
+)
 def test_bad_value_names_field_value_and_range(key, value):
     with pytest.raises(ConfigError) as err:
         SimConfig.from_dict({key: value})
     assert err.value.field == f"sim.{key}"
-    assert err.value.value is value or err.value.value == value or (
-        isinstance(value, float) and math.isnan(value))
+    assert err.value.value is value or err.value.value == value or (isinstance(value, float) and math.isnan(value))
     assert err.value.allowed  # the message says what is allowed
     assert f"sim.{key}" in str(err.value)
 

@@ -8,9 +8,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .helpers import fingerprint
 from npc_ga.genes import GeneSpec
 from npc_ga.sim import EndReason, SimConfig, Simulator
+
+from .helpers import fingerprint
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -49,8 +50,9 @@ def test_kept_world_equals_a_fresh_world(sim):
 def test_another_process_gives_the_same_bits(sim):
     code = SUBPROCESS.format(test_dir=str(Path(__file__).parent.parent))
     env = dict(os.environ, PYTHONPATH=str(ROOT))
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
-                         cwd=ROOT, timeout=120, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=ROOT, timeout=120, check=True
+    )
     assert json.loads(out.stdout.strip().splitlines()[-1]) == reference_fingerprints(sim)
 
 
@@ -59,7 +61,7 @@ def test_thousands_of_random_genomes_are_stable_and_change_nothing(sim):
     before = reference_fingerprints(sim)
     rng = np.random.default_rng(1000)
     spec = sim.gene_spec
-    max_speed2 = sim.cfg.max_speed ** 2
+    max_speed2 = sim.cfg.max_speed**2
     counts = {reason: 0 for reason in EndReason}
     for i in range(2000):
         res = sim.evaluate(spec.draw(rng, int(rng.integers(1, 30))), growth_seed=i)

@@ -3,9 +3,10 @@
 import numpy as np
 import pytest
 
-from .helpers import constant_genome, fingerprint
 from npc_ga.genes import GeneSpec
 from npc_ga.sim import BODY_NAMES, EndReason, SimConfig, Simulator
+
+from .helpers import constant_genome, fingerprint
 
 ALL_UP = {name: (0.0, 0.0, 100.0) for name in BODY_NAMES}
 ALL_FORWARD = {name: (60.0, 0.0, 0.0) for name in BODY_NAMES}
@@ -89,8 +90,12 @@ def test_growth_is_reproducible_by_the_caller(sim):
     grown = np.concatenate([genome, sim.gene_spec.growth_genes(42, res.genes_appended)])
     again = sim.evaluate(grown, growth_seed=999)  # the grown genome needs no growth
     assert again.genes_appended == 0
-    assert (again.fitness, again.distance, again.steps, again.end_reason) == \
-        (res.fitness, res.distance, res.steps, res.end_reason)
+    assert (again.fitness, again.distance, again.steps, again.end_reason) == (
+        res.fitness,
+        res.distance,
+        res.steps,
+        res.end_reason,
+    )
 
 
 def test_growth_depends_on_the_seed(sim):

@@ -10,13 +10,16 @@ from npc_ga.genes import GeneSpec
 from npc_ga.sim import SimConfig, Simulator
 
 
-@pytest.mark.parametrize("genome, field", [
-    (np.zeros((10, 35)), "genome.shape"),
-    (np.zeros((10, 11, 3)), "genome.shape"),
-    (np.zeros((0, 36)), "genome.shape"),
-    (np.zeros(36), "genome.shape"),
-    (np.array([["a"] * 36]), "genome.dtype"),
-])
+@pytest.mark.parametrize(
+    "genome, field",
+    [
+        (np.zeros((10, 35)), "genome.shape"),
+        (np.zeros((10, 11, 3)), "genome.shape"),
+        (np.zeros((0, 36)), "genome.shape"),
+        (np.zeros(36), "genome.shape"),
+        (np.array([["a"] * 36]), "genome.dtype"),
+    ],
+)
 def test_wrong_shape_or_type(sim, genome, field):
     with pytest.raises(ConfigError) as err:
         sim.evaluate(genome)

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from npc_ga.sim import BODY_NAMES, SimConfig
-from npc_ga.sim import model
+from npc_ga.sim import BODY_NAMES, SimConfig, model
 
 
 @pytest.fixture(scope="module")
@@ -71,7 +70,7 @@ def test_friction_on_feet_and_ground_and_damping(built):
     assert ground.getBodyNode(0).getShapeNode(0).getDynamicsAspect().getFrictionCoeff() == cfg.friction
     root = skel.getJoint(0)
     assert root.getDampingCoefficient(0) == cfg.joint_damping  # rotation: angular drag
-    assert root.getDampingCoefficient(3) == 0.0                 # translation: no linear drag
+    assert root.getDampingCoefficient(3) == 0.0  # translation: no linear drag
     assert skel.getJoint("elbow_l").getDampingCoefficient(0) == cfg.joint_damping
 
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
+from npc_ga.errors import ConfigError
 from npc_ga.sim import BODY_NAMES, Trajectory
 from npc_ga.sim.trajectory import rotations_to_quaternions
-from npc_ga.errors import ConfigError
 
 
 @pytest.fixture(scope="module")

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import os
 import random
-import time
 from pathlib import Path
 
 import numpy as np
@@ -19,8 +17,7 @@ SMALL = {
     "genome": {"encoding": "int"},
     "sim": {"max_genes": 60},
     "ga": {"population_size": 12, "initial_genes": 15, "max_generations": 4, "target_fitness": 1.0e9},
-    "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 1.0, "in_flight_per_worker": 4,
-                    "batch_size": 2},
+    "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 1.0, "in_flight_per_worker": 4, "batch_size": 2},
 }
 
 # Fields of a summary that depend on timing or on the run id, not on the evolution.
@@ -54,7 +51,7 @@ def wait_coordinator(procs: RunProcesses, timeout: float = 120.0) -> int:
     """Wait for the coordinator to exit; fail loudly with its log if it does not."""
     try:
         return procs.coordinator.wait(timeout=timeout)
-    except Exception as exc:
+    except Exception as exc:  # noqa: BLE001 - whatever the failure, stop the run and show its log
         procs.stop()
         log = (procs.log_dir / "coordinator.log").read_text(errors="replace")
         raise AssertionError(f"coordinator did not finish in {timeout} s ({exc!r}):\n{log[-3000:]}") from None

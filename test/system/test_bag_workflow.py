@@ -12,8 +12,16 @@ import time
 import numpy as np
 import pytest
 
-from .runs import (SMALL, assert_same_outcome, generations_logged, outcome, private_domain,
-                   run_evolution, start_run, write_config)
+from .runs import (
+    SMALL,
+    assert_same_outcome,
+    generations_logged,
+    outcome,
+    private_domain,
+    run_evolution,
+    start_run,
+    write_config,
+)
 
 LONGER = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 25}}
 
@@ -22,8 +30,9 @@ def npc_ga(*args, domain=None, timeout=180) -> subprocess.CompletedProcess:
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
     if domain is not None:
         args = (*args, "--domain-id", str(domain))
-    return subprocess.run([sys.executable, "-m", "npc_ga.cli", *args], capture_output=True, text=True,
-                          timeout=timeout, env=env)
+    return subprocess.run(
+        [sys.executable, "-m", "npc_ga.cli", *args], capture_output=True, text=True, timeout=timeout, env=env
+    )
 
 
 @pytest.fixture(scope="module")
@@ -47,8 +56,17 @@ def test_resume_after_sigkill_gives_the_uninterrupted_run(finished_bag, tmp_path
     assert 4 <= len(done) < LONGER["ga"]["max_generations"], "the kill came too late to test resume"
 
     second_bag = tmp_path / "resumed_bag"
-    proc = npc_ga("evolve", "--resume", str(first_bag), "--bag", str(second_bag), "--workers", "2",
-                  "--quiet", domain=private_domain())
+    proc = npc_ga(
+        "evolve",
+        "--resume",
+        str(first_bag),
+        "--bag",
+        str(second_bag),
+        "--workers",
+        "2",
+        "--quiet",
+        domain=private_domain(),
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     resumed = BagReader(second_bag)
     assert resumed.run_description()["parent_run_id"] == killed.run_description()["run_id"]
@@ -104,8 +122,19 @@ def test_exported_best_genome_resimulates_and_seeds_a_new_run(finished_bag, tmp_
     new_bag = tmp_path / "seeded_bag"
     config_file = tmp_path / "seeded.yaml"
     write_config(config_file, SMALL)
-    proc = npc_ga("evolve", "--config", str(config_file), "--initial-genome", str(out), "--bag", str(new_bag),
-                  "--workers", "1", "--quiet", domain=private_domain())
+    proc = npc_ga(
+        "evolve",
+        "--config",
+        str(config_file),
+        "--initial-genome",
+        str(out),
+        "--bag",
+        str(new_bag),
+        "--workers",
+        "1",
+        "--quiet",
+        domain=private_domain(),
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     first = BagReader(new_bag).generation(0).genomes[0]
     assert np.array_equal(first["forces"], genes[: SMALL["sim"]["max_genes"]])
@@ -134,8 +163,19 @@ def test_repair_and_replay_commands_on_a_real_bag(finished_bag, tmp_path):
 
 
 def test_resuming_a_finished_run_is_refused(finished_bag, tmp_path):
-    proc = npc_ga("evolve", "--resume", str(finished_bag), "--bag", str(tmp_path / "again"),
-                  "--workers", "1", "--quiet", "--log-dir", str(tmp_path / "logs"), domain=private_domain())
+    proc = npc_ga(
+        "evolve",
+        "--resume",
+        str(finished_bag),
+        "--bag",
+        str(tmp_path / "again"),
+        "--workers",
+        "1",
+        "--quiet",
+        "--log-dir",
+        str(tmp_path / "logs"),
+        domain=private_domain(),
+    )
     assert proc.returncode == 2
     assert "already stopped (max_generations)" in proc.stderr and "Traceback" not in proc.stderr
     assert not (tmp_path / "again").exists()

@@ -13,9 +13,16 @@ from .runs import outcome, run_evolution
 CONTROLLER = {
     "seed": 11,
     "genome": {"kind": "controller"},
-    "ga": {"population_size": 6, "initial_genes": 23, "max_generations": 3, "target_fitness": None,
-           "elitism": 1, "selection": {"name": "tournament"}, "crossover": {"name": "uniform", "rate": 0.5},
-           "mutation": {"name": "gaussian", "rate": 0.2, "sigma": 0.1}},
+    "ga": {
+        "population_size": 6,
+        "initial_genes": 23,
+        "max_generations": 3,
+        "target_fitness": None,
+        "elitism": 1,
+        "selection": {"name": "tournament"},
+        "crossover": {"name": "uniform", "rate": 0.5},
+        "mutation": {"name": "gaussian", "rate": 0.2, "sigma": 0.1},
+    },
     "controller": {"episodes": 2, "episode_time": 0.6, "physics_dt": 0.005, "control_dt": 0.02},
     "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 1.0, "in_flight_per_worker": 2, "batch_size": 1},
 }

@@ -13,9 +13,18 @@ import time
 import pytest
 
 from npc_ga.launcher import RunProcesses, ros_env
-from .runs import (SMALL, assert_same_outcome, generations_logged, outcome,
-                              private_domain, run_evolution, start_run,
-                              wait_coordinator, write_config)
+
+from .runs import (
+    SMALL,
+    assert_same_outcome,
+    generations_logged,
+    outcome,
+    private_domain,
+    run_evolution,
+    start_run,
+    wait_coordinator,
+    write_config,
+)
 
 
 @pytest.fixture(scope="module")
@@ -52,8 +61,10 @@ def test_the_run_over_ros_is_the_in_process_reference_loop(reference):
     assert local["genomes"].keys() == reference["genomes"].keys()
     for g, genomes in local["genomes"].items():
         assert all(np.array_equal(a, b) for a, b in zip(genomes, reference["genomes"][g], strict=True))
-    assert local["summaries"] == [(s["generation"], s["best_fitness"], s["mean_fitness"], s["best_individual"],
-                                   s["diversity"]) for s in reference["summaries"]]
+    assert local["summaries"] == [
+        (s["generation"], s["best_fitness"], s["mean_fitness"], s["best_individual"], s["diversity"])
+        for s in reference["summaries"]
+    ]
 
 
 def test_three_workers_give_the_same_run_as_one(reference, tmp_path):
@@ -115,13 +126,18 @@ class Injector:
     def __init__(self, domain: int):
         import rclpy
         import rclpy.executors
-        from npc_ga_msgs.msg import (Evaluation, EvaluationBatch, Genome,
-                                     GenomeBatch, RunDescription, WorkerStatus)
 
-        from npc_ga.nodes.qos import (GENOME_QOS, RESULTS_QOS, RUN_QOS,
-                                      STATUS_QOS, TOPIC_EVALUATION_BATCHES,
-                                      TOPIC_RUN, TOPIC_WORKERS,
-                                      worker_genome_topic)
+        from npc_ga.nodes.qos import (
+            GENOME_QOS,
+            RESULTS_QOS,
+            RUN_QOS,
+            STATUS_QOS,
+            TOPIC_EVALUATION_BATCHES,
+            TOPIC_RUN,
+            TOPIC_WORKERS,
+            worker_genome_topic,
+        )
+        from npc_ga_msgs.msg import Evaluation, EvaluationBatch, Genome, GenomeBatch, RunDescription, WorkerStatus
 
         self.rclpy = rclpy
         self.Genome, self.Evaluation = Genome, Evaluation
@@ -150,8 +166,7 @@ class Injector:
 
     def bad_genomes(self):
         def genome(**fields):
-            msg = self.Genome(run_id=self.run_id, generation=0, individual=0, worker="w1",
-                              gene_count=2, body_count=12)
+            msg = self.Genome(run_id=self.run_id, generation=0, individual=0, worker="w1", gene_count=2, body_count=12)
             msg.forces = [0.0] * 72
             for k, v in fields.items():
                 setattr(msg, k, v)
@@ -169,9 +184,12 @@ class Injector:
 
     def bad_revocations(self):
         from npc_ga_msgs.msg import GenomeRef
+
         # A foreign run's, and one of a generation far ahead (it names no genome ever sent)
-        return [GenomeRef(run_id="foreign", generation=0, individual=0, attempt=0),
-                GenomeRef(run_id=self.run_id, generation=10**6, individual=0, attempt=0)]
+        return [
+            GenomeRef(run_id="foreign", generation=0, individual=0, attempt=0),
+            GenomeRef(run_id=self.run_id, generation=10**6, individual=0, attempt=0),
+        ]
 
     def bad_evaluations(self):
         E = self.Evaluation
@@ -242,11 +260,14 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
     assert_same_outcome(reference, outcome(bag))
 
 
-@pytest.mark.parametrize("key,value,name", [
-    ("ga", {"population_size": 1}, "ga.population_size"),
-    ("sim", {"physics_dt": -1.0}, "sim.physics_dt"),
-    ("coordinator", {"storage": "tape"}, "coordinator.storage"),
-])
+@pytest.mark.parametrize(
+    "key,value,name",
+    [
+        ("ga", {"population_size": 1}, "ga.population_size"),
+        ("sim", {"physics_dt": -1.0}, "sim.physics_dt"),
+        ("coordinator", {"storage": "tape"}, "coordinator.storage"),
+    ],
+)
 def test_bad_parameter_file_fails_fast_naming_the_parameter(tmp_path, key, value, name):
     config = {**SMALL, key: {**SMALL.get(key, {}), **value}}
     path = write_config(tmp_path / "bad.yaml", config)
@@ -261,9 +282,13 @@ def test_bad_parameter_file_fails_fast_naming_the_parameter(tmp_path, key, value
 
 def test_cli_refuses_a_bad_config_before_starting_anything(tmp_path):
     path = write_config(tmp_path / "bad.yaml", {**SMALL, "ga": {"keep_best": 0.8, "keep_random": 0.5}})
-    proc = subprocess.run([sys.executable, "-m", "npc_ga.cli", "evolve", "--config", str(path)],
-                          capture_output=True, text=True, timeout=60,
-                          env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    proc = subprocess.run(
+        [sys.executable, "-m", "npc_ga.cli", "evolve", "--config", str(path)],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"},
+    )
     assert proc.returncode == 2
     assert "ga.keep" in proc.stderr and "Traceback" not in proc.stderr
 
@@ -295,14 +320,22 @@ def test_time_scale_changes_the_pace_never_the_result(reference, tmp_path):
 
 
 def test_live_run_can_be_inspected_without_ros2cli(tmp_path):
-    paced = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 40},
-             "coordinator": {**SMALL["coordinator"], "time_scale": 2.0}}
+    paced = {
+        **SMALL,
+        "ga": {**SMALL["ga"], "max_generations": 40},
+        "coordinator": {**SMALL["coordinator"], "time_scale": 2.0},
+    }
     procs, _bag, domain = start_run(tmp_path, workers=1, config=paced)
     env = {**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"}
 
     def cli(*args):
-        return subprocess.run([sys.executable, "-m", "npc_ga.cli", *args, "--domain-id", str(domain)],
-                              capture_output=True, text=True, timeout=60, env=env)
+        return subprocess.run(
+            [sys.executable, "-m", "npc_ga.cli", *args, "--domain-id", str(domain)],
+            capture_output=True,
+            text=True,
+            timeout=60,
+            env=env,
+        )
 
     with procs:
         topics = cli("topics", "--wait", "3")
@@ -315,9 +348,25 @@ def test_live_run_can_be_inspected_without_ros2cli(tmp_path):
         summary = cli("echo", "/npc_ga/generations", "--count", "1", "--timeout", "30")
         heartbeat = cli("echo", "/npc_ga/workers", "--count", "1", "--timeout", "30")
         # Until Ctrl-C: what it printed stands, and it stops without a traceback.
-        endless = subprocess.Popen([sys.executable, "-m", "npc_ga.cli", "echo", "/npc_ga/workers",
-                                    "--count", "0", "--timeout", "0", "--domain-id", str(domain)],
-                                   stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+        endless = subprocess.Popen(
+            [
+                sys.executable,
+                "-m",
+                "npc_ga.cli",
+                "echo",
+                "/npc_ga/workers",
+                "--count",
+                "0",
+                "--timeout",
+                "0",
+                "--domain-id",
+                str(domain),
+            ],
+            stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            text=True,
+            env=env,
+        )
         try:
             first = endless.stdout.readline()  # blocks until the first heartbeat is printed
             endless.send_signal(signal.SIGINT)
@@ -341,11 +390,29 @@ def test_ctrl_c_stops_the_whole_run_cleanly(tmp_path):
     config = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 500}}
     path = write_config(tmp_path / "long.yaml", config)
     logs = tmp_path / "logs"
-    proc = subprocess.Popen([sys.executable, "-m", "npc_ga.cli", "evolve", "--config", str(path), "--workers", "2",
-                             "--quiet", "--log-dir", str(logs), "--bag", str(tmp_path / "bag"),
-                             "--domain-id", str(private_domain())],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "npc_ga.cli",
+            "evolve",
+            "--config",
+            str(path),
+            "--workers",
+            "2",
+            "--quiet",
+            "--log-dir",
+            str(logs),
+            "--bag",
+            str(tmp_path / "bag"),
+            "--domain-id",
+            str(private_domain()),
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"},
+    )
     try:
         deadline = time.monotonic() + 60
         while generations_logged(logs / "coordinator.log") < 2 and time.monotonic() < deadline:
@@ -370,13 +437,19 @@ class StandInCoordinator:
     def __init__(self, domain: int, run_id: str, config: dict):
         import rclpy
         import rclpy.executors
-        from npc_ga_msgs.msg import (EvaluationBatch, GenomeBatch, RunDescription,
-                                     WorkerStatus)
 
         from npc_ga.config import RunConfig
-        from npc_ga.nodes.qos import (GENOME_QOS, RESULTS_QOS, RUN_QOS, STATUS_QOS,
-                                      TOPIC_EVALUATION_BATCHES, TOPIC_RUN,
-                                      TOPIC_WORKERS, worker_genome_topic)
+        from npc_ga.nodes.qos import (
+            GENOME_QOS,
+            RESULTS_QOS,
+            RUN_QOS,
+            STATUS_QOS,
+            TOPIC_EVALUATION_BATCHES,
+            TOPIC_RUN,
+            TOPIC_WORKERS,
+            worker_genome_topic,
+        )
+        from npc_ga_msgs.msg import EvaluationBatch, GenomeBatch, RunDescription, WorkerStatus
 
         self.rclpy, self.GenomeBatch = rclpy, GenomeBatch
         self.config = RunConfig.from_dict(config)
@@ -389,13 +462,20 @@ class StandInCoordinator:
         self.answers: list[tuple[int, int, int]] = []  # (generation, individual, attempt)
         self.status = None
         self.node.create_subscription(
-            EvaluationBatch, TOPIC_EVALUATION_BATCHES,
+            EvaluationBatch,
+            TOPIC_EVALUATION_BATCHES,
             lambda b: self.answers.extend((e.generation, e.individual, e.attempt) for e in b.evaluations),
-            RESULTS_QOS)
+            RESULTS_QOS,
+        )
         self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
         self.genome_pub = self.node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
-        run = RunDescription(run_id=run_id, seed=self.config.seed, config_json=self.config.to_json(),
-                             body_count=self.config.genome.bodies, gene_size=self.config.genome.size)
+        run = RunDescription(
+            run_id=run_id,
+            seed=self.config.seed,
+            config_json=self.config.to_json(),
+            body_count=self.config.genome.bodies,
+            gene_size=self.config.genome.size,
+        )
         self.node.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS).publish(run)
 
     def _on_status(self, msg):
@@ -407,14 +487,17 @@ class StandInCoordinator:
 
         from npc_ga.ga.engine import Candidate
         from npc_ga.nodes.messages import genome_msg
+
         genes = np.random.default_rng(individual).integers(-100, 101, size=(5, self.config.genome.size))
         cand = Candidate(0, individual, genes.astype(np.int8), (), "random", individual)
         return genome_msg(self.run_id, 0, cand, "w1", attempt)
 
     def ref(self, individual: int, attempt: int, run_id: str | None = None):
         from npc_ga_msgs.msg import GenomeRef
-        return GenomeRef(run_id=self.run_id if run_id is None else run_id, generation=0,
-                         individual=individual, attempt=attempt)
+
+        return GenomeRef(
+            run_id=self.run_id if run_id is None else run_id, generation=0, individual=individual, attempt=attempt
+        )
 
     def spin_until(self, predicate, timeout: float) -> bool:
         deadline = time.monotonic() + timeout
@@ -436,15 +519,19 @@ def test_worker_skips_a_revoked_genome_but_not_its_resend_nor_a_foreign_revocati
         with RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs") as procs:
             procs.start_worker("w1")
             assert coordinator.spin_until(
-                lambda: coordinator.status is not None and coordinator.genome_pub.get_subscription_count() > 0, 60), \
-                "the worker never took up the run"
+                lambda: coordinator.status is not None and coordinator.genome_pub.get_subscription_count() > 0, 60
+            ), "the worker never took up the run"
             # In order on one reliable topic: the worker takes the revocations before it
             # gets to the second batch, whatever the timing.
             coordinator.genome_pub.publish(coordinator.GenomeBatch(genomes=[coordinator.genome(0, 0)]))
-            coordinator.genome_pub.publish(coordinator.GenomeBatch(revoked=[
-                coordinator.ref(1, 0), coordinator.ref(2, 0, run_id="someotherrun")]))
-            coordinator.genome_pub.publish(coordinator.GenomeBatch(genomes=[
-                coordinator.genome(1, 0), coordinator.genome(1, 1), coordinator.genome(2, 0)]))
+            coordinator.genome_pub.publish(
+                coordinator.GenomeBatch(revoked=[coordinator.ref(1, 0), coordinator.ref(2, 0, run_id="someotherrun")])
+            )
+            coordinator.genome_pub.publish(
+                coordinator.GenomeBatch(
+                    genomes=[coordinator.genome(1, 0), coordinator.genome(1, 1), coordinator.genome(2, 0)]
+                )
+            )
             assert coordinator.spin_until(lambda: len(coordinator.answers) >= 3, 30), coordinator.answers
             # an answer to the revoked attempt would come in the same batches, before the last one
             coordinator.spin_until(lambda: coordinator.status.rejected > 0, 5)

@@ -66,7 +66,10 @@ def _run(tmp_path, name, ns_coordinator, ns_workers):
     bag = tmp_path / f"{name}_bag"
     # Across hosts, discovery must leave localhost: the namespaces' only link is the veth.
     env = ros_env(random.randint(150, 230), localhost_only=ns_coordinator is None)
-    wrap = (lambda ns: ("ip", "netns", "exec", ns) if ns else ())
+
+    def wrap(ns):
+        return ("ip", "netns", "exec", ns) if ns else ()
+
     with RunProcesses(env=env, log_dir=tmp_path / f"{name}_logs") as procs:
         procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)}, wrap=wrap(ns_coordinator))
         for i in range(2):

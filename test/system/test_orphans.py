@@ -12,6 +12,7 @@ from pathlib import Path
 import pytest
 
 from npc_ga.launcher import ros_env
+
 from .runs import SMALL, private_domain, write_config
 from .test_signals import wait_for_line
 
@@ -70,11 +71,26 @@ def test_nodes_end_when_evolve_dies(tmp_path, sig):
     config = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 100000}}
     path = write_config(tmp_path / "long.yaml", config)
     logs = tmp_path / "logs"
-    evolve = subprocess.Popen([NPC_GA, "evolve", "--config", str(path), "--workers", "2", "--quiet",
-                               "--bag", str(tmp_path / "bag"), "--log-dir", str(logs),
-                               "--domain-id", str(private_domain())],
-                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                              env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"})
+    evolve = subprocess.Popen(
+        [
+            NPC_GA,
+            "evolve",
+            "--config",
+            str(path),
+            "--workers",
+            "2",
+            "--quiet",
+            "--bag",
+            str(tmp_path / "bag"),
+            "--log-dir",
+            str(logs),
+            "--domain-id",
+            str(private_domain()),
+        ],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST"},
+    )
     nodes: list[int] = []
     try:
         wait_for_line(logs / "coordinator.log", "generation 0:", evolve)
@@ -105,27 +121,35 @@ def test_nodes_end_when_evolve_dies(tmp_path, sig):
 
 # Waits until the worker it started is up, prints its pid, exits.
 WAIT_AND_PRINT = (
-    "import time\n"
-    "while 'waiting for a run' not in open(LOG).read():\n"
-    "    time.sleep(0.05)\n"
-    "print(proc.pid)\n")
+    "import time\nwhile 'waiting for a run' not in open(LOG).read():\n    time.sleep(0.05)\nprint(proc.pid)\n"
+)
 
 
 def start_and_leave(tmp_path: Path, start: str) -> int:
     """Run a Python process that starts a worker by `start`, waits until it is up and exits; return its pid."""
-    starter = subprocess.run([sys.executable, "-c", start + WAIT_AND_PRINT], capture_output=True, text=True,
-                             timeout=60, env=ros_env(private_domain()), cwd=tmp_path)
+    starter = subprocess.run(
+        [sys.executable, "-c", start + WAIT_AND_PRINT],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=ros_env(private_domain()),
+        cwd=tmp_path,
+    )
     assert starter.returncode == 0, starter.stderr
     return int(starter.stdout.split()[-1])
 
 
 def test_a_worker_started_by_hand_outlives_its_starter(tmp_path):
-    pid = start_and_leave(tmp_path, (
-        "import subprocess, sys\n"
-        "LOG = 'w1.log'\n"
-        "out = open(LOG, 'wb')\n"
-        "proc = subprocess.Popen([sys.executable, '-m', 'npc_ga.nodes.worker'], stdout=out, stderr=out,\n"
-        "                        start_new_session=True)\n"))
+    pid = start_and_leave(
+        tmp_path,
+        (
+            "import subprocess, sys\n"
+            "LOG = 'w1.log'\n"
+            "out = open(LOG, 'wb')\n"
+            "proc = subprocess.Popen([sys.executable, '-m', 'npc_ga.nodes.worker'], stdout=out, stderr=out,\n"
+            "                        start_new_session=True)\n"
+        ),
+    )
     try:
         time.sleep(2.0)  # ten times the period at which a launched node looks at its parent
         assert running(pid), (tmp_path / "w1.log").read_text()
@@ -137,13 +161,17 @@ def test_a_worker_started_by_hand_outlives_its_starter(tmp_path):
 
 
 def test_a_worker_started_by_the_launcher_ends_with_its_starter(tmp_path):
-    pid = start_and_leave(tmp_path, (
-        "import os\n"
-        "from pathlib import Path\n"
-        "from npc_ga.launcher import RunProcesses, ros_env\n"
-        "LOG = 'logs/w1.log'\n"
-        "procs = RunProcesses(env=ros_env(int(os.environ['ROS_DOMAIN_ID'])), log_dir=Path('logs'))\n"
-        "proc = procs.start_worker('w1')\n"))
+    pid = start_and_leave(
+        tmp_path,
+        (
+            "import os\n"
+            "from pathlib import Path\n"
+            "from npc_ga.launcher import RunProcesses, ros_env\n"
+            "LOG = 'logs/w1.log'\n"
+            "procs = RunProcesses(env=ros_env(int(os.environ['ROS_DOMAIN_ID'])), log_dir=Path('logs'))\n"
+            "proc = procs.start_worker('w1')\n"
+        ),
+    )
     try:
         assert not wait_gone([pid], timeout=10), (tmp_path / "logs" / "w1.log").read_text()
     finally:

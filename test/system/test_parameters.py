@@ -11,6 +11,7 @@ from rclpy.parameter import Parameter, parameter_value_to_python
 from rclpy.parameter_client import AsyncParameterClient
 
 from npc_ga.launcher import RunProcesses, ros_env
+
 from .runs import SMALL, private_domain, write_config
 from .test_signals import wait_for_line
 
@@ -54,8 +55,9 @@ def run(tmp_path):
     domain = private_domain()
     config = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 100000}}
     procs = RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs")
-    procs.start_coordinator(write_config(tmp_path / "long.yaml", config),
-                            {"coordinator.bag_path": str(tmp_path / "bag")})
+    procs.start_coordinator(
+        write_config(tmp_path / "long.yaml", config), {"coordinator.bag_path": str(tmp_path / "bag")}
+    )
     procs.start_worker("w1")
     probe = ParameterProbe(domain)
     try:
@@ -71,8 +73,11 @@ def test_coordinator_parameters_can_be_listed_and_read(run):
     names = probe.answer(client.list_parameters()).result.names
     assert {"seed", "ga.population_size", "ga.max_generations", "coordinator.bag_path"} <= set(names)
     values = probe.values(client, ["seed", "ga.population_size", "ga.max_generations"])
-    assert values == {"seed": SMALL["seed"], "ga.population_size": SMALL["ga"]["population_size"],
-                      "ga.max_generations": 100000}
+    assert values == {
+        "seed": SMALL["seed"],
+        "ga.population_size": SMALL["ga"]["population_size"],
+        "ga.max_generations": 100000,
+    }
     assert procs.coordinator.poll() is None
 
 
@@ -85,7 +90,9 @@ def test_worker_parameters_can_be_listed_and_read(run):
     names = probe.answer(client.list_parameters()).result.names
     assert {"worker_name", "capacity", "cpu", "exit_when_run_ends"} <= set(names)
     assert probe.values(client, ["worker_name", "exit_when_run_ends"]) == {
-        "worker_name": "w1", "exit_when_run_ends": False}
+        "worker_name": "w1",
+        "exit_when_run_ends": False,
+    }
 
 
 def test_parameters_read_once_refuse_a_change_and_say_why(run):

@@ -6,6 +6,7 @@ import signal
 import time
 
 from npc_ga.launcher import RunProcesses, ros_env
+
 from .runs import SMALL, private_domain, wait_coordinator, write_config
 from .test_signals import assert_clean_exit, wait_for_line
 
@@ -13,8 +14,9 @@ from .test_signals import assert_clean_exit, wait_for_line
 def start(tmp_path, config: dict) -> RunProcesses:
     """Start a coordinator, worker `once` (exit_when_run_ends) and worker `always` (the default)."""
     procs = RunProcesses(env=ros_env(private_domain()), log_dir=tmp_path / "logs")
-    procs.start_coordinator(write_config(tmp_path / "run.yaml", config),
-                            {"coordinator.bag_path": str(tmp_path / "bag")})
+    procs.start_coordinator(
+        write_config(tmp_path / "run.yaml", config), {"coordinator.bag_path": str(tmp_path / "bag")}
+    )
     procs.start_worker("once", exit_when_run_ends=True)
     procs.start_worker("always")
     return procs

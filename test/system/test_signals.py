@@ -13,6 +13,7 @@ import pytest
 import yaml
 
 from npc_ga.launcher import RunProcesses, ros_env
+
 from .runs import private_domain, write_config
 
 REPO = Path(__file__).resolve().parents[2]
@@ -49,7 +50,9 @@ def assert_clean_exit(proc: subprocess.Popen, log: Path, timeout: float = 20.0) 
     except subprocess.TimeoutExpired:
         proc.kill()
         proc.wait()
-        raise AssertionError(f"{log.name} did not exit on its signal:\n{log.read_text(errors='replace')[-3000:]}")
+        raise AssertionError(
+            f"{log.name} did not exit on its signal:\n{log.read_text(errors='replace')[-3000:]}"
+        ) from None
     text = log.read_text(errors="replace")
     assert code == 0, f"{log.name} exited with {code}:\n{text[-3000:]}"
     assert not [f for f in FAULTS if f in text], text[-3000:]
@@ -103,8 +106,12 @@ def test_a_worker_started_by_hand_ends_with_code_0_on_sigterm(tmp_path):
     """A worker started as `python -m npc_ga.nodes.worker` (no launcher) ends cleanly on SIGTERM."""
     log = tmp_path / "w.log"
     with open(log, "wb") as out:
-        proc = subprocess.Popen([sys.executable, "-m", "npc_ga.nodes.worker"], env=ros_env(private_domain()),
-                                stdout=out, stderr=subprocess.STDOUT)
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "npc_ga.nodes.worker"],
+            env=ros_env(private_domain()),
+            stdout=out,
+            stderr=subprocess.STDOUT,
+        )
     try:
         wait_for_line(log, "waiting for a run", proc)
         proc.send_signal(signal.SIGTERM)

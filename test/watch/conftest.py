@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -48,8 +49,7 @@ def trajectory(episode):
 @pytest.fixture(scope="session")
 def genome_file(tmp_path_factory, genome, episode, run_config) -> Path:
     """Return a genome file of the known episode."""
-    return write_genome_file(tmp_path_factory.mktemp("genome") / "g.json", genome, episode, run_config,
-                             GROWTH_SEED)
+    return write_genome_file(tmp_path_factory.mktemp("genome") / "g.json", genome, episode, run_config, GROWTH_SEED)
 
 
 @pytest.fixture(scope="session")
@@ -67,7 +67,7 @@ def real_bag(tmp_path_factory) -> Path:
         procs.start_worker("w1")
         try:
             code = procs.coordinator.wait(timeout=90)
-        except Exception:
+        except subprocess.TimeoutExpired:
             code = None
     log = (tmp / "logs" / "coordinator.log").read_text(errors="replace")
     assert code == 0, log[-3000:]

@@ -27,22 +27,38 @@ def private_domain() -> int:
     return random.SystemRandom().randint(100, 200)
 
 
-def write_genome_file(path: Path, genome: np.ndarray, result, config: RunConfig, growth_seed: int,
-                      generation: int = 3) -> Path:
+def write_genome_file(
+    path: Path, genome: np.ndarray, result, config: RunConfig, growth_seed: int, generation: int = 3
+) -> Path:
     """Write `genome` and its evaluation `result` as `npc-ga export` would (the whole walk)."""
     spec = config.genome
     walk = genome
     if result.genes_appended:
         walk = np.concatenate([genome, spec.growth_genes(growth_seed, result.genes_appended)])
     doc = {
-        "format": "npc_ga.genome", "version": 1, "run_id": "testrun00001", "generation": generation, "individual": 5,
-        "fitness": result.fitness, "distance": result.distance, "steps": result.steps,
+        "format": "npc_ga.genome",
+        "version": 1,
+        "run_id": "testrun00001",
+        "generation": generation,
+        "individual": 5,
+        "fitness": result.fitness,
+        "distance": result.distance,
+        "steps": result.steps,
         "end_reason": result.end_reason.value,
-        "gene_spec": {"bodies": spec.bodies, "low": spec.low, "high": spec.high, "encoding": spec.encoding,
-                      "kind": spec.kind},
-        "gene_count": len(walk), "genes_appended": result.genes_appended,
+        "gene_spec": {
+            "bodies": spec.bodies,
+            "low": spec.low,
+            "high": spec.high,
+            "encoding": spec.encoding,
+            "kind": spec.kind,
+        },
+        "gene_count": len(walk),
+        "genes_appended": result.genes_appended,
         "genes": [[float(v) for v in row] for row in np.asarray(walk).reshape(len(walk), -1)],
-        "growth_seed": growth_seed, "origin": "random", "parents": [], "seed": config.seed,
+        "growth_seed": growth_seed,
+        "origin": "random",
+        "parents": [],
+        "seed": config.seed,
         "config_json": config.to_json(),
     }
     path.write_text(json.dumps(doc))

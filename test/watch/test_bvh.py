@@ -4,8 +4,16 @@ import numpy as np
 import pytest
 
 from npc_ga.errors import ConfigError
-from npc_ga.watch.bvh import (ORDERS, _axes, _joint_points, euler_to_matrix, local_rotations,
-                              matrix_to_euler, parse_bvh, write_bvh)
+from npc_ga.watch.bvh import (
+    ORDERS,
+    _axes,
+    _joint_points,
+    euler_to_matrix,
+    local_rotations,
+    matrix_to_euler,
+    parse_bvh,
+    write_bvh,
+)
 from npc_ga.watch.render import quaternion_matrices
 
 
@@ -31,7 +39,7 @@ def test_hierarchy_channels_and_frames(trajectory, tmp_path, up):
     assert bvh.frame_time == pytest.approx(0.02)
     ends = {j.name for j in bvh.joints if j.end_site is not None}
     assert ends == {"forearm_l", "forearm_r", "foot_l", "foot_r"}
-    assert np.allclose(bvh.motion[0, 3:], 0.0, atol=1e-6)   # frame 0 is the rest (standing) pose
+    assert np.allclose(bvh.motion[0, 3:], 0.0, atol=1e-6)  # frame 0 is the rest (standing) pose
 
 
 def test_joint_angles_round_trip(trajectory, tmp_path, up):
@@ -52,13 +60,13 @@ def test_joint_angles_round_trip(trajectory, tmp_path, up):
 def test_forward_kinematics_reproduces_the_simulated_joints(trajectory, tmp_path, up):
     write_bvh(trajectory, tmp_path / "w.bvh", up=up, scale=100.0)
     bvh = parse_bvh(tmp_path / "w.bvh")
-    rest = _joint_points(trajectory)                              # standing pose, world
+    rest = _joint_points(trajectory)  # standing pose, world
     rot = quaternion_matrices(trajectory.orientations)
     # each joint point moves rigidly with its body
     sim = trajectory.positions + np.einsum("fbij,bj->fbi", rot, rest - trajectory.positions[0])
     order = [list(trajectory.body_names).index(j.name) for j in bvh.joints]
     want = sim[:, order] @ _axes(up).T * 100.0
-    assert np.abs(bvh.world_positions() - want).max() < 1e-3    # cm: 6 decimals written
+    assert np.abs(bvh.world_positions() - want).max() < 1e-3  # cm: 6 decimals written
 
 
 @pytest.mark.parametrize("order", ["XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX"])
@@ -75,16 +83,17 @@ def test_bad_options_and_existing_files(trajectory, tmp_path):
     (tmp_path / "b.bvh").write_text("keep")
     with pytest.raises(FileExistsError):
         write_bvh(trajectory, tmp_path / "b.bvh")
-    (tmp_path / "c.bvh").write_text("HIERARCHY ROOT p { OFFSET 0 0 0 CHANNELS 1 Xposition } MOTION "
-                                    "Frames: 2 Frame Time: 0.1 1")
+    (tmp_path / "c.bvh").write_text(
+        "HIERARCHY ROOT p { OFFSET 0 0 0 CHANNELS 1 Xposition } MOTION Frames: 2 Frame Time: 0.1 1"
+    )
     with pytest.raises(ConfigError, match="2 frames x 1 channels"):
         parse_bvh(tmp_path / "c.bvh")
 
 
 def _stepping(times, left_down):
     """A constructed trajectory: the left foot lifted where left_down is False, the pelvis walking at 1 m/s."""
-    from npc_ga.sim.trajectory import Trajectory
     from npc_ga.sim.body import BODY_NAMES, PARENTS, box_table
+    from npc_ga.sim.trajectory import Trajectory
 
     frames = len(times)
     box_body, box_sizes, box_offsets = box_table()
@@ -99,10 +108,18 @@ def _stepping(times, left_down):
     joints[:, 6:] = np.sin(2 * np.pi * np.asarray(times))[:, None] * 0.3  # a 1 s period
     quats = np.zeros((frames, len(BODY_NAMES), 4))
     quats[..., 0] = 1.0
-    return Trajectory(times=np.asarray(times, float), positions=positions, orientations=quats,
-                      joint_positions=joints, body_names=BODY_NAMES, dof_names=tuple(f"d{i}" for i in range(29)),
-                      parents=np.array(PARENTS, np.int32), box_body=box_body, box_sizes=box_sizes,
-                      box_offsets=box_offsets)
+    return Trajectory(
+        times=np.asarray(times, float),
+        positions=positions,
+        orientations=quats,
+        joint_positions=joints,
+        body_names=BODY_NAMES,
+        dof_names=tuple(f"d{i}" for i in range(29)),
+        parents=np.array(PARENTS, np.int32),
+        box_body=box_body,
+        box_sizes=box_sizes,
+        box_offsets=box_offsets,
+    )
 
 
 def test_walk_cycle_cuts_one_stride_between_left_touchdowns(tmp_path):

@@ -7,17 +7,52 @@ from npc_ga.watch.bvh import parse_bvh
 
 
 def test_render_gif_mp4_and_strip(genome_file, tmp_path, capsys):
-    assert main(["render", str(genome_file), "-o", str(tmp_path / "w.gif"), "--width", "96", "--height", "64",
-                 "--strip", str(tmp_path / "s.png"), "--frames", "3", "--strip-width", "80",
-                 "--strip-height", "100"]) == 0
+    assert (
+        main(
+            [
+                "render",
+                str(genome_file),
+                "-o",
+                str(tmp_path / "w.gif"),
+                "--width",
+                "96",
+                "--height",
+                "64",
+                "--strip",
+                str(tmp_path / "s.png"),
+                "--frames",
+                "3",
+                "--strip-width",
+                "80",
+                "--strip-height",
+                "100",
+            ]
+        )
+        == 0
+    )
     out = capsys.readouterr().out
     assert "reproduces the recorded evaluation exactly" in out
     with Image.open(tmp_path / "w.gif") as gif:
         assert gif.size == (96, 64)
     with Image.open(tmp_path / "s.png") as png:
-        assert png.size[0] == 3 * 80 and png.size[1] > 100   # a title line above the tiles
-    assert main(["render", str(genome_file), "-o", str(tmp_path / "w.mp4"), "--width", "96",
-                 "--height", "64", "--time-scale", "2"]) == 0
+        assert png.size[0] == 3 * 80 and png.size[1] > 100  # a title line above the tiles
+    assert (
+        main(
+            [
+                "render",
+                str(genome_file),
+                "-o",
+                str(tmp_path / "w.mp4"),
+                "--width",
+                "96",
+                "--height",
+                "64",
+                "--time-scale",
+                "2",
+            ]
+        )
+        == 0
+    )
     assert (tmp_path / "w.mp4").stat().st_size > 0
 
 

@@ -14,9 +14,14 @@ from npc_ga.sim.controller import simbicon
 from npc_ga.sim.controller.params import encode
 from watch.helpers import write_genome_file
 
-CONTROLLER = RunConfig.from_dict({
-    "seed": 4, "genome": {"kind": "controller"}, "ga": {"initial_genes": len(simbicon.PARAMETERS)},
-    "controller": {"episodes": 2, "episode_time": 0.5, "physics_dt": 0.005, "control_dt": 0.02}})
+CONTROLLER = RunConfig.from_dict(
+    {
+        "seed": 4,
+        "genome": {"kind": "controller"},
+        "ga": {"initial_genes": len(simbicon.PARAMETERS)},
+        "controller": {"episodes": 2, "episode_time": 0.5, "physics_dt": 0.005, "control_dt": 0.02},
+    }
+)
 
 
 @pytest.fixture(scope="module")

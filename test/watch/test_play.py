@@ -16,8 +16,12 @@ from npc_ga.nodes.play import TOPIC_JOINTS, TOPIC_MARKERS, TOPIC_TF, LiveNode, P
 from npc_ga.watch.render import quaternion_matrices
 from watch.helpers import GROWTH_SEED, private_domain, spin_until
 
-QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE,
-                 durability=DurabilityPolicy.VOLATILE, history=HistoryPolicy.KEEP_LAST)
+QOS = QoSProfile(
+    depth=1000,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 
 
 class Listener:
@@ -52,8 +56,13 @@ def _play(context, trajectory, time_scale):
     assert spin_until(ex, node.finished.done, 30.0)
     took = time.monotonic() - start
     n = trajectory.frames
-    spin_until(ex, lambda: len(listener.joints) >= n and len(listener.markers) >= n
-               and (TFMessage is None or len(listener.tf) >= n), 5.0)
+    spin_until(
+        ex,
+        lambda: (
+            len(listener.joints) >= n and len(listener.markers) >= n and (TFMessage is None or len(listener.tf) >= n)
+        ),
+        5.0,
+    )
     node.destroy_node()
     listener.node.destroy_node()
     return listener, took
@@ -74,7 +83,9 @@ def test_joint_states_tf_and_markers_agree_with_the_simulator(ros_context, traje
         bodies = [m for m in arr.markers if m.ns == "npc_ga/bodies"]
         assert len(bodies) == len(t.box_body)
         assert {(m.ns, m.type) for m in arr.markers if m.ns == "npc_ga/ground"} == {
-            ("npc_ga/ground", Marker.CUBE), ("npc_ga/ground", Marker.LINE_LIST)}
+            ("npc_ga/ground", Marker.CUBE),
+            ("npc_ga/ground", Marker.LINE_LIST),
+        }
         assert all(_ns(m.header.stamp) == stamps[f] for m in arr.markers)
         for s, m in enumerate(bodies):
             b = t.box_body[s]
@@ -91,7 +102,7 @@ def test_joint_states_tf_and_markers_agree_with_the_simulator(ros_context, traje
         assert set(tfs) == set(t.body_names)
         pose = {"world": (np.zeros(3), np.eye(3))}
 
-        def world_pose(name):   # compose the TF tree up to the world frame
+        def world_pose(name, tfs=tfs, pose=pose):  # compose the TF tree up to the world frame
             if name not in pose:
                 tf = tfs[name]
                 parent_pos, parent_rot = world_pose(tf.header.frame_id)
@@ -121,18 +132,26 @@ def test_time_scale_changes_only_the_pace(ros_context, trajectory):
 
 
 def test_live_mode_plays_each_new_best(ros_context, simulator, run_config, genome):
-    from npc_ga_msgs.msg import Genome, RunDescription
     from rclpy.node import Node
 
     from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_RUN
+    from npc_ga_msgs.msg import Genome, RunDescription
 
     coord = Node("fake_coordinator", context=ros_context)
     run_pub = coord.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
     best_pub = coord.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
     # the best arrives first: the live node must wait for the (latched) run description
-    best_pub.publish(Genome(run_id="liverun00001", generation=4, individual=2, gene_count=len(genome),
-                            body_count=12, growth_seed=GROWTH_SEED,
-                            forces=np.asarray(genome, np.float32).reshape(-1).tolist()))
+    best_pub.publish(
+        Genome(
+            run_id="liverun00001",
+            generation=4,
+            individual=2,
+            gene_count=len(genome),
+            body_count=12,
+            growth_seed=GROWTH_SEED,
+            forces=np.asarray(genome, np.float32).reshape(-1).tolist(),
+        )
+    )
     listener = Listener(ros_context)
     live = LiveNode(time_scale=20.0, context=ros_context)
     ex = SingleThreadedExecutor(context=ros_context)
@@ -140,8 +159,11 @@ def test_live_mode_plays_each_new_best(ros_context, simulator, run_config, genom
         ex.add_node(n)
     spin_until(ex, lambda: False, 0.3)
     assert live.shown == []
-    run_pub.publish(RunDescription(run_id="liverun00001", seed=run_config.seed, config_json=run_config.to_json(),
-                                   body_count=12, gene_size=36))
+    run_pub.publish(
+        RunDescription(
+            run_id="liverun00001", seed=run_config.seed, config_json=run_config.to_json(), body_count=12, gene_size=36
+        )
+    )
     want = simulator.evaluate(genome, growth_seed=GROWTH_SEED, record=True).trajectory
     # it loops (the live node does not wait for subscribers): check a whole later pass
     assert spin_until(ex, lambda: len(listener.joints) >= 3 * want.frames, 15.0)
@@ -149,7 +171,7 @@ def test_live_mode_plays_each_new_best(ros_context, simulator, run_config, genom
     got = [np.asarray(m.position) for m in listener.joints]
     starts = [k for k, p in enumerate(got) if k and np.array_equal(p, want.joint_positions[0])]
     assert starts and starts[0] + want.frames <= len(got)
-    one_pass = got[starts[0]:starts[0] + want.frames]
+    one_pass = got[starts[0] : starts[0] + want.frames]
     assert all(np.array_equal(a, b) for a, b in zip(one_pass, want.joint_positions))
     for n in (coord, listener.node, live):
         n.destroy_node()
@@ -157,9 +179,23 @@ def test_live_mode_plays_each_new_best(ros_context, simulator, run_config, genom
 
 def test_cli_play_runs_to_the_end(genome_file, tmp_path):
     env = dict(os.environ, ROS_AUTOMATIC_DISCOVERY_RANGE="LOCALHOST")
-    proc = subprocess.run([sys.executable, "-m", "npc_ga.cli", "play", str(genome_file), "--time-scale", "20",
-                           "--domain-id", str(private_domain())], capture_output=True, text=True, timeout=60,
-                          env=env)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "npc_ga.cli",
+            "play",
+            str(genome_file),
+            "--time-scale",
+            "20",
+            "--domain-id",
+            str(private_domain()),
+        ],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
     assert proc.returncode == 0, proc.stderr
     assert "reproduces the recorded evaluation exactly" in proc.stderr
 

@@ -5,8 +5,16 @@ import pytest
 from PIL import Image
 
 from npc_ga.errors import ConfigError
-from npc_ga.watch.render import (GROUND, Camera, body_colour, frame_indices, key_frames, render_frame,
-                                 write_animation, write_strip)
+from npc_ga.watch.render import (
+    GROUND,
+    Camera,
+    body_colour,
+    frame_indices,
+    key_frames,
+    render_frame,
+    write_animation,
+    write_strip,
+)
 
 CAM = Camera(width=160, height=120)
 
@@ -20,7 +28,7 @@ def _has_colour(img: Image.Image, rgb) -> float:
 
 
 def test_frame_indices_follow_fps(trajectory):
-    idx = frame_indices(trajectory, 25.0)       # control step 0.02 s: every 2nd frame
+    idx = frame_indices(trajectory, 25.0)  # control step 0.02 s: every 2nd frame
     assert idx[:3] == [0, 2, 4] and idx[-1] == trajectory.frames - 1
     assert frame_indices(trajectory, 50.0) == list(range(trajectory.frames))
     with pytest.raises(ConfigError):
@@ -36,7 +44,7 @@ def test_gif_has_the_expected_frames_size_and_pace(trajectory, tmp_path):
         assert gif.info["duration"] == 40
     write_animation(trajectory, tmp_path / "fast.gif", CAM, fps=25, time_scale=2.0)
     with Image.open(tmp_path / "fast.gif") as gif:
-        assert gif.n_frames == n and gif.info["duration"] == 20   # only the pace changes
+        assert gif.n_frames == n and gif.info["duration"] == 20  # only the pace changes
 
 
 def test_mp4_has_the_expected_frames_and_size(trajectory, tmp_path):
@@ -71,10 +79,10 @@ def test_strip_shows_the_npc_and_the_ground_in_every_tile(trajectory, tmp_path):
         strip = png.convert("RGB")
     for k in range(4):
         tile = strip.crop((k * 120, 0, (k + 1) * 120, 150))
-        assert _has_colour(tile, body_colour("pelvis")) > 0.002      # trunk visible
-        assert _has_colour(tile, body_colour("thigh_l")) > 0.001      # left limbs visible
+        assert _has_colour(tile, body_colour("pelvis")) > 0.002  # trunk visible
+        assert _has_colour(tile, body_colour("thigh_l")) > 0.001  # left limbs visible
         bottom = tile.crop((0, 110, 120, 150))
-        assert _has_colour(bottom, GROUND) > 0.3                      # ground under the NPC
+        assert _has_colour(bottom, GROUND) > 0.3  # ground under the NPC
 
 
 def test_the_camera_follows_the_pelvis(trajectory):

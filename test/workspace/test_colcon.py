@@ -29,15 +29,31 @@ def workspace(tmp_path_factory):
     src = ws / "src"
     src.mkdir()
     # A copy, not the tree itself: colcon must not see the repo's .venv or build dirs.
-    shutil.copytree(REPO, src / "npc_ga", ignore=shutil.ignore_patterns(
-        ".venv", ".git", "build", "install", "log", "runs", "__pycache__", "*.egg-info"))
+    shutil.copytree(
+        REPO,
+        src / "npc_ga",
+        ignore=shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "runs", "__pycache__", "*.egg-info"),
+    )
     env = {**os.environ, "AMENT_PREFIX_PATH": str(_prefix()), "CMAKE_PREFIX_PATH": str(_prefix())}
     # The repository root is itself the npc_ga package, so colcon does not look
     # inside it for msg_defs: name both package paths.
     proc = subprocess.run(
-        [str(colcon), "build", "--paths", "src/npc_ga", "src/npc_ga/msg_defs",
-         "--cmake-args", "-DNPC_GA_PIP_BUILD=ON", "-DBUILD_TESTING=OFF"],
-        cwd=ws, env=env, capture_output=True, text=True, timeout=600)
+        [
+            str(colcon),
+            "build",
+            "--paths",
+            "src/npc_ga",
+            "src/npc_ga/msg_defs",
+            "--cmake-args",
+            "-DNPC_GA_PIP_BUILD=ON",
+            "-DBUILD_TESTING=OFF",
+        ],
+        cwd=ws,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=600,
+    )
     assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
     return ws
 
@@ -55,10 +71,15 @@ def test_colcon_installs_the_ros2_run_executables(workspace):
 def test_colcon_built_messages_import_from_the_workspace(workspace):
     msgs = workspace / "install" / "npc_ga_msgs"
     site = next(msgs.glob("lib/python3*/site-packages"))
-    env = {**os.environ, "PYTHONPATH": f"{site}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
-           "LD_LIBRARY_PATH": f"{msgs / 'lib'}{os.pathsep}{os.environ.get('LD_LIBRARY_PATH', '')}"}
-    code = ("import npc_ga_msgs.msg as m, sys; from rclpy.serialization import serialize_message;"
-            "g = m.Genome(worker='w1'); print(m.__file__); print(len(serialize_message(g)))")
+    env = {
+        **os.environ,
+        "PYTHONPATH": f"{site}{os.pathsep}{os.environ.get('PYTHONPATH', '')}",
+        "LD_LIBRARY_PATH": f"{msgs / 'lib'}{os.pathsep}{os.environ.get('LD_LIBRARY_PATH', '')}",
+    }
+    code = (
+        "import npc_ga_msgs.msg as m, sys; from rclpy.serialization import serialize_message;"
+        "g = m.Genome(worker='w1'); print(m.__file__); print(len(serialize_message(g)))"
+    )
     proc = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=60)
     assert proc.returncode == 0, proc.stderr
     assert str(site) in proc.stdout.splitlines()[0]
@@ -66,8 +87,12 @@ def test_colcon_built_messages_import_from_the_workspace(workspace):
 
 def test_installed_worker_executable_starts_and_refuses_a_bad_name(workspace):
     exe = workspace / "install" / "npc_ga" / "lib" / "npc_ga" / "worker"
-    proc = subprocess.run([str(exe), "--ros-args", "-p", "worker_name:=bad name!"],
-                          capture_output=True, text=True, timeout=60,
-                          env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "201"})
+    proc = subprocess.run(
+        [str(exe), "--ros-args", "-p", "worker_name:=bad name!"],
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env={**os.environ, "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST", "ROS_DOMAIN_ID": "201"},
+    )
     assert proc.returncode == 2
     assert "worker_name" in proc.stdout + proc.stderr

@@ -13,18 +13,24 @@ _PROB = Param(0.5, lambda v: is_number(v) and 0.0 <= v <= 1.0, "a number in [0, 
 
 SELECTION: dict[str, Operator] = {
     "roulette": Operator("roulette", sel_roulette),
-    "tournament": Operator("tournament", sel_tournament,
-                           {"size": Param(3, lambda v: is_int(v) and v >= 1, "an integer >= 1")}),
+    "tournament": Operator(
+        "tournament", sel_tournament, {"size": Param(3, lambda v: is_int(v) and v >= 1, "an integer >= 1")}
+    ),
     "random": Operator("random", sel_random),
 }
 
 CROSSOVER: dict[str, Operator] = {
-    "base": Operator("base", cx_base, {
-        "cut": Param("one_point", lambda v: v in CUTS, f"one of {sorted(CUTS)}"),
-        "length": Param("max", lambda v: v in LENGTHS, f"one of {list(LENGTHS)}"),
-        "bins": Param(201, lambda v: is_int(v) and v >= 2, "an integer >= 2 (float encoding levels)"),
-        "indpb": _PROB,
-    }, partner="base"),
+    "base": Operator(
+        "base",
+        cx_base,
+        {
+            "cut": Param("one_point", lambda v: v in CUTS, f"one of {sorted(CUTS)}"),
+            "length": Param("max", lambda v: v in LENGTHS, f"one of {list(LENGTHS)}"),
+            "bins": Param(201, lambda v: is_int(v) and v >= 2, "an integer >= 2 (float encoding levels)"),
+            "indpb": _PROB,
+        },
+        partner="base",
+    ),
     "one_point": Operator("one_point", cx_one_point),
     "two_point": Operator("two_point", cx_two_point),
     "uniform": Operator("uniform", cx_uniform, {"indpb": _PROB}),
@@ -32,13 +38,30 @@ CROSSOVER: dict[str, Operator] = {
 
 MUTATION: dict[str, Operator] = {
     "reset": Operator("reset", mut_reset),
-    "gaussian": Operator("gaussian", mut_gaussian,
-                         {"sigma": Param(10.0, lambda v: is_number(v) and v > 0, "a number > 0")}),
+    "gaussian": Operator(
+        "gaussian", mut_gaussian, {"sigma": Param(10.0, lambda v: is_number(v) and v > 0, "a number > 0")}
+    ),
 }
 
 __all__ = [
-    "SELECTION", "CROSSOVER", "MUTATION", "Operator", "Param", "lookup",
-    "rank", "roulette_weights", "sel_pool", "sel_roulette", "sel_tournament", "sel_random",
-    "cx_one_point", "cx_two_point", "cx_uniform", "cx_base", "base_chromosome",
-    "mut_reset", "mut_gaussian", "bernoulli_positions",
+    "SELECTION",
+    "CROSSOVER",
+    "MUTATION",
+    "Operator",
+    "Param",
+    "lookup",
+    "rank",
+    "roulette_weights",
+    "sel_pool",
+    "sel_roulette",
+    "sel_tournament",
+    "sel_random",
+    "cx_one_point",
+    "cx_two_point",
+    "cx_uniform",
+    "cx_base",
+    "base_chromosome",
+    "mut_reset",
+    "mut_gaussian",
+    "bernoulli_positions",
 ]

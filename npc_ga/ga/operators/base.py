@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from npc_ga.genes import GENE_DTYPE, GeneSpec
 from npc_ga.ga.population import Population, positions
+from npc_ga.genes import GENE_DTYPE, GeneSpec
 
 # Keys per bincount call: small enough that keys and counters stay in cache, large enough
 # that Python overhead per call does not matter.
@@ -77,8 +77,9 @@ def pick_mode(counts: np.ndarray, rng: np.random.Generator) -> np.ndarray:
     return mode
 
 
-def padded_levels(pop: Population, pool: np.ndarray, values: np.ndarray, spec: GeneSpec, bins: int,
-                  n_genes: int) -> np.ndarray:
+def padded_levels(
+    pop: Population, pool: np.ndarray, values: np.ndarray, spec: GeneSpec, bins: int, n_genes: int
+) -> np.ndarray:
     """Return (pool, n_genes*size) int16 levels of the pool's genomes; level `levels` where one is too short."""
     size = spec.size
     k = levels(spec, bins)
@@ -90,7 +91,7 @@ def padded_levels(pop: Population, pool: np.ndarray, values: np.ndarray, spec: G
         low = np.int16(spec.low)
         grid = out.reshape(pool.size, n_genes, size)
         for j, (start, length) in enumerate(zip(pop.starts[pool].tolist(), lengths.tolist())):
-            np.subtract(values[start:start + length], low, out=grid[j, :length], dtype=np.int16)
+            np.subtract(values[start : start + length], low, out=grid[j, :length], dtype=np.int16)
         return out
     t, owner = positions(lengths)
     rows = pop.starts[pool][owner] + t
@@ -203,8 +204,8 @@ def _count_bytes(picked: np.ndarray, n_cols: int, k: int, low: int) -> np.ndarra
     counts = np.empty((n_cols, k), dtype=np.int64)
     full = n_cols - n_cols % block
     for start in range(0, full, block):
-        np.copyto(pairs[:, :, value_byte], levels_u8[:, start:start + block])
-        counts[start:start + block] = np.bincount(keys, minlength=block * 256).reshape(block, 256)[:, :k]
+        np.copyto(pairs[:, :, value_byte], levels_u8[:, start : start + block])
+        counts[start : start + block] = np.bincount(keys, minlength=block * 256).reshape(block, 256)[:, :k]
     if full < n_cols:
         width = n_cols - full
         q = levels_u8[:, full:n_cols].astype(np.int64) + np.arange(width, dtype=np.int64) * k
@@ -212,8 +213,9 @@ def _count_bytes(picked: np.ndarray, n_cols: int, k: int, low: int) -> np.ndarra
     return counts
 
 
-def base_chromosome(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator,
-                    length: str = "max", bins: int = 201) -> np.ndarray:
+def base_chromosome(
+    pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator, length: str = "max", bins: int = 201
+) -> np.ndarray:
     """Return the per-position mode of the pool's genomes, aligned from their first gene.
 
     Position (t, j) counts only the parents that have a gene t. Ties between
@@ -236,8 +238,9 @@ def base_chromosome(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.r
     return dequantize(mode, spec, bins).reshape(n_genes, spec.size)
 
 
-def base_levels(pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator,
-                length: str = "max", bins: int = 201) -> tuple[np.ndarray, int]:
+def base_levels(
+    pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator, length: str = "max", bins: int = 201
+) -> tuple[np.ndarray, int]:
     """Return (mode levels, n_genes): the base chromosome as level numbers (see base_chromosome)."""
     pool = np.asarray(pool, dtype=np.int64)
     size = spec.size

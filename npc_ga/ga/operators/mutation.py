@@ -52,7 +52,7 @@ def bernoulli_positions(size: int, rate: float, rng: np.random.Generator) -> np.
         if last >= size - 1:
             break
     pos = found[0] if len(found) == 1 else np.concatenate(found)
-    return pos[:np.searchsorted(pos, size)]
+    return pos[: np.searchsorted(pos, size)]
 
 
 def _prepare(values: np.ndarray, out: np.ndarray | None, spec: GeneSpec) -> np.ndarray:
@@ -71,8 +71,9 @@ def _prepare(values: np.ndarray, out: np.ndarray | None, spec: GeneSpec) -> np.n
     return out
 
 
-def mut_reset(values: np.ndarray, rate: float, rng: np.random.Generator, spec: GeneSpec,
-              *, out: np.ndarray | None = None) -> np.ndarray:
+def mut_reset(
+    values: np.ndarray, rate: float, rng: np.random.Generator, spec: GeneSpec, *, out: np.ndarray | None = None
+) -> np.ndarray:
     """Replace each value, with probability rate, by a fresh uniform draw in [low, high].
 
     The fresh value may equal the old one (probability 1/201 with the paper's integer range).
@@ -101,8 +102,15 @@ def mut_reset(values: np.ndarray, rate: float, rng: np.random.Generator, spec: G
     return result
 
 
-def mut_gaussian(values: np.ndarray, rate: float, rng: np.random.Generator, spec: GeneSpec,
-                 *, sigma: float = 10.0, out: np.ndarray | None = None) -> np.ndarray:
+def mut_gaussian(
+    values: np.ndarray,
+    rate: float,
+    rng: np.random.Generator,
+    spec: GeneSpec,
+    *,
+    sigma: float = 10.0,
+    out: np.ndarray | None = None,
+) -> np.ndarray:
     """Add N(0, sigma) noise to each value with probability rate, rounded for 'int', clipped to range.
 
     Args:

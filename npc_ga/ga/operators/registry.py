@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Any, Callable
+from typing import Any
 
 from npc_ga.errors import ConfigError
 
@@ -42,8 +43,11 @@ class Operator:
         out = {}
         for key in given:
             if key not in self.params:
-                raise ConfigError(f"{field_name}.{key}", given[key],
-                                  f"a parameter of {self.name!r}: one of {sorted(self.params) or 'none'}")
+                raise ConfigError(
+                    f"{field_name}.{key}",
+                    given[key],
+                    f"a parameter of {self.name!r}: one of {sorted(self.params) or 'none'}",
+                )
         for key, param in self.params.items():
             value = given.get(key, param.default)
             if not _safe_check(param.check, value):
