@@ -30,53 +30,32 @@ FAILED = 1e30
 class CMAEngine:
     """CMA-ES over P parameters in [0, 1] (genome kind 'controller'), maximizing the fitness.
 
+    Random starts often settle in lunge-and-fall optima, so a search starts from a
+    population of starting points: its first generation is `cma_batch` random
+    genomes (uniform in [0, 1]^P), and CMA-ES starts at the best of them with step
+    size `cma_sigma`. A search that has not improved its best by `cma_min_gain`
+    for `cma_stall` generations, or whose step size fell below `cma_min_sigma`,
+    restarts the same way from a fresh random batch.
+
     Args:
         config: GA settings; population_size is CMA-ES's lambda, initial_genes
-            the parameter count P, cma_sigma its initial step size; selection,
-            crossover and mutation do not apply.
+            the parameter count P; selection, crossover and mutation do not apply.
         spec: must be of kind 'controller'.
         seed: run seed (a non-negative int).
-        initial: None for a random mean, uniform in [0, 1]^P; or one (P, 1) genome as the mean.
+        initial: None, or one (P, 1) genome: the first search starts there instead
+            of at the best of a random batch.
 
     Raises:
         ConfigError: a spec of another kind, a bad seed or initial genome.
     """
 
     def __init__(self, config: GAConfig, spec: GeneSpec, seed: int = 0, initial=None):
-        import cma
-
         if not isinstance(spec, GeneSpec) or spec.kind != "controller":
             raise ConfigError("ga.optimizer", "cmaes", "used with genome.kind 'controller' only")
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
             raise ConfigError("ga.seed", seed, "a non-negative integer")
         self.config, self.spec, self.seed = config, spec, int(seed)
         self.size = config.initial_genes
-        init = keys.keyed(self.seed, 0, keys.INIT)
-        if initial is None:
-            mean = init.uniform(0.0, 1.0, self.size)
-        else:
-            arr = spec.validate(initial, "initial")
-            if arr.shape != (self.size, 1):
-                raise ConfigError("initial.shape", arr.shape, f"({self.size}, 1): one value per parameter")
-            mean = arr[:, 0].astype(np.float64)
-        draws = keys.keyed(self.seed, 0, keys.MUTATE)
-        self._es = cma.CMAEvolutionStrategy(
-            mean,
-            config.cma_sigma,
-            {
-                "popsize": config.population_size,
-                "bounds": [0.0, 1.0],
-                "seed": math.nan,
-                "verbose": -9,
-                "randn": lambda *shape: draws.standard_normal(shape),
-                "maxiter": math.inf,
-                "tolfun": 0.0,
-                "tolfunhist": 0.0,
-                "tolx": 0.0,
-                "tolstagnation": math.inf,
-                "tolflatfitness": math.inf,
-            },
-        )
         self.generation = 0
         self.evaluations = 0
         self.best_fitness = math.nan
@@ -85,24 +64,61 @@ class CMAEngine:
         self.since_improvement = 0
         self.stop_reason: str | None = None
         self.last_stats: GenerationStats | None = None
+        self.restarts = 0
+        self._es = None
         self._solutions = None
         self._candidates: list[Candidate] | None = None
+        if initial is not None:
+            arr = spec.validate(initial, "initial")
+            if arr.shape != (self.size, 1):
+                raise ConfigError("initial.shape", arr.shape, f"({self.size}, 1): one value per parameter")
+            self._start(arr[:, 0].astype(np.float64))
+        elif config.cma_batch == 0:
+            self._start(keys.keyed(self.seed, 0, keys.INIT).uniform(0.0, 1.0, self.size))
+
+    def _start(self, mean: np.ndarray) -> None:
+        """Start a search at `mean`; its draws come from a generator keyed by the generation it starts in."""
+        import cma
+
+        draws = keys.keyed(self.seed, self.generation, keys.MUTATE)
+        options = {
+            "popsize": self.config.population_size,
+            "bounds": [0.0, 1.0],
+            "seed": math.nan,
+            "verbose": -9,
+            "randn": lambda *shape: draws.standard_normal(shape),
+            "maxiter": math.inf,
+            "tolfun": 0.0,
+            "tolfunhist": 0.0,
+            "tolx": 0.0,
+            "tolstagnation": math.inf,
+            "tolflatfitness": math.inf,
+        }
+        self._es = cma.CMAEvolutionStrategy(mean, self.config.cma_sigma, options)
+        self._search_best = -math.inf
+        self._search_stall = 0
 
     def ask(self) -> list[Candidate]:
-        """Return the candidates of the current generation (the same list until `tell`)."""
+        """Return the candidates of the current generation (the same list until `tell`).
+
+        A random batch of `cma_batch` genomes while no search runs (the first
+        generation and after a restart), else CMA-ES's population_size samples.
+        """
         if self._candidates is None:
-            self._solutions = self._es.ask()
+            if self._es is None:
+                draws = keys.keyed(self.seed, self.generation, keys.INIT)
+                self._solutions = list(draws.uniform(0.0, 1.0, (self.config.cma_batch, self.size)))
+                operator = "random"
+            else:
+                self._solutions = self._es.ask()
+                operator = "cmaes"
             genomes = []
             for x in self._solutions:
                 genome = np.clip(np.asarray(x, dtype=np.float64), 0.0, 1.0).astype(GENE_DTYPE).reshape(self.size, 1)
                 genome.flags.writeable = False
                 genomes.append(genome)
-            self._candidates = list(
-                map(
-                    Candidate._make,
-                    zip(repeat(self.generation), range(len(genomes)), genomes, repeat(()), repeat("cmaes"), repeat(0)),
-                )
-            )
+            fields = zip(repeat(self.generation), range(len(genomes)), genomes, repeat(()), repeat(operator), repeat(0))
+            self._candidates = list(map(Candidate._make, fields))
         return self._candidates
 
     def tell(
@@ -117,9 +133,19 @@ class CMAEngine:
         fit = check_fitness(fitness, len(candidates))
         if genes_appended is not None and any(int(k) for k in genes_appended):
             raise ConfigError("tell.genes_appended", list(genes_appended)[:5], "all 0: controllers never grow")
-        # cma minimizes; a failed evaluation ranks last
-        self._es.tell(self._solutions, [FAILED if math.isnan(f) else -f for f in fit.tolist()])
         best, mean, median, worst, best_index = fitness_summary(fit)
+        if self._es is None:
+            self._start(self._solutions[max(best_index, 0)].copy())
+            self._search_best = best if best_index >= 0 else -math.inf  # a search must beat its batch
+        else:
+            # cma minimizes; a failed evaluation ranks last
+            self._es.tell(self._solutions, [FAILED if math.isnan(f) else -f for f in fit.tolist()])
+            self._search_stall += 1
+            if best_index >= 0 and best > self._search_best + self.config.cma_min_gain:
+                self._search_best, self._search_stall = best, 0
+            if self._search_stall >= self.config.cma_stall or self._es.sigma < self.config.cma_min_sigma:
+                self._es = None  # the next generation is a fresh random batch
+                self.restarts += 1
         if best_index >= 0 and not (best <= self.best_fitness):
             self.best_fitness, self.best_generation, self.since_improvement = best, self.generation, 0
             self.best_genome = candidates[best_index].genome
@@ -140,7 +166,7 @@ class CMAEngine:
             genes_mean=float(self.size),
             genes_max=self.size,
             evaluations=self.evaluations,
-            lineage=tuple(((), "cmaes") for _ in candidates),
+            lineage=tuple(((), "cmaes") for _ in candidates),  # the children's: CMA-ES samples
             failed=int(np.isnan(fit).sum()),
             best_ever=self.best_fitness,
         )
@@ -152,5 +178,5 @@ class CMAEngine:
 
     @property
     def sigma(self) -> float:
-        """CMA-ES's current overall step size."""
-        return float(self._es.sigma)
+        """CMA-ES's current overall step size (NaN while a random batch is out)."""
+        return math.nan if self._es is None else float(self._es.sigma)

@@ -86,6 +86,13 @@ class GAConfig:
     # controller genomes, population_size its lambda, cma_sigma its initial step size.
     optimizer: str = "ga"
     cma_sigma: float = 0.2
+    # CMA-ES starts at the best of cma_batch random genomes (0: at one random mean),
+    # and restarts from a fresh batch when its best has not risen by cma_min_gain for
+    # cma_stall generations or its step size fell below cma_min_sigma.
+    cma_batch: int = 48
+    cma_stall: int = 25
+    cma_min_gain: float = 0.05
+    cma_min_sigma: float = 0.02
 
     def __post_init__(self):
         # Normalise operator choices (so that GAConfig(crossover='uniform') works) and check them.
@@ -120,6 +127,16 @@ class GAConfig:
             raise ConfigError(f"{PREFIX}.optimizer", self.optimizer, f"one of {OPTIMIZERS}")
         if not is_number(self.cma_sigma) or not 0.0 < self.cma_sigma <= 1.0:
             raise ConfigError(f"{PREFIX}.cma_sigma", self.cma_sigma, "a number in (0, 1] (genes span [0, 1])")
+        if not is_int(self.cma_batch) or not (self.cma_batch == 0 or 2 <= self.cma_batch <= 100_000):
+            raise ConfigError(f"{PREFIX}.cma_batch", self.cma_batch, "0 or an integer in [2, 100000]")
+        if not is_int(self.cma_stall) or self.cma_stall < 1:
+            raise ConfigError(f"{PREFIX}.cma_stall", self.cma_stall, "an integer >= 1")
+        if not is_number(self.cma_min_gain) or not 0.0 <= self.cma_min_gain < math.inf:
+            raise ConfigError(f"{PREFIX}.cma_min_gain", self.cma_min_gain, "a finite number >= 0")
+        if not is_number(self.cma_min_sigma) or not 0.0 <= self.cma_min_sigma < self.cma_sigma:
+            raise ConfigError(
+                f"{PREFIX}.cma_min_sigma", self.cma_min_sigma, f"a number in [0, cma_sigma={self.cma_sigma})"
+            )
         if not is_int(self.diversity_sample) or self.diversity_sample < 2:
             raise ConfigError(f"{PREFIX}.diversity_sample", self.diversity_sample, "an integer >= 2")
 

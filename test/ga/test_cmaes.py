@@ -73,3 +73,30 @@ def test_it_refuses_forces_genomes_and_grown_genes():
         eng.tell(fitness(eng.ask()), genes_appended=[1] + [0] * 9)
     with pytest.raises(ConfigError, match="ga.optimizer"):
         GAConfig(optimizer="pso")
+
+
+def test_a_search_starts_at_the_best_of_a_random_batch_and_restarts_when_it_stalls():
+    eng = make_engine(config(cma_batch=30, cma_stall=2, max_generations=None), SPEC, seed=6)
+    first = eng.ask()
+    assert len(first) == 30 and {c.operator for c in first} == {"random"}
+    fit = fitness(first)
+    best = first[int(np.argmax(fit))].genome[:, 0]
+    eng.tell(fit)
+    second = eng.ask()
+    assert len(second) == 10 and {c.operator for c in second} == {"cmaes"}
+    centre = np.mean([c.genome[:, 0] for c in second], axis=0)
+    others = [np.linalg.norm(centre - c.genome[:, 0]) for c in first]
+    assert np.linalg.norm(centre - best) == pytest.approx(min(others))  # sampled around the batch's best
+    eng.tell([-10.0] * 10)  # worse than the batch: no gain
+    eng.tell([-10.0] * 10)
+    assert eng.restarts == 1
+    again = eng.ask()
+    assert len(again) == 30 and {c.operator for c in again} == {"random"}
+    assert not np.array_equal(again[0].genome, first[0].genome)  # a fresh batch
+
+
+def test_without_a_batch_the_first_generation_samples_a_random_mean():
+    eng = make_engine(config(cma_batch=0), SPEC, seed=6)
+    assert len(eng.ask()) == 10 and eng.ask()[0].operator == "cmaes"
+    with pytest.raises(ConfigError, match="ga.cma_batch"):
+        GAConfig(cma_batch=1)
