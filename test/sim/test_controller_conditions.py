@@ -63,3 +63,17 @@ def test_bad_keys_are_refused(key):
     with pytest.raises(ConfigError) as err:
         conditions.draw(ControllerConfig(), dofs=DOFS, **kwargs)
     assert err.value.field == f"conditions.{key}" and err.value.value == -1
+
+
+def test_the_push_curriculum_scales_training_pushes_by_generation_only():
+    cfg = ControllerConfig(push_from_generation=10, push_ramp_generations=4, push_impulse=20.0)
+    assert [cfg.push_scale(g) for g in (0, 9, 10, 11, 13, 50)] == [0.0, 0.0, 0.25, 0.5, 1.0, 1.0]
+    full = 20.0 / cfg.push_duration
+    for g, scale in ((9, 0.0), (11, 0.5), (13, 1.0)):
+        train = conditions.draw(cfg, 3, g, 0, 29)
+        assert np.linalg.norm(train.push_force) == pytest.approx(scale * full)
+        # the rest of the episode is what it would be without the curriculum
+        plain = conditions.draw(ControllerConfig(push_impulse=20.0), 3, g, 0, 29)
+        assert np.array_equal(train.pose_noise, plain.pose_noise) and train.push_start == plain.push_start
+        # held-out trials always get the whole push
+        assert np.linalg.norm(conditions.draw(cfg, 3, g, 0, 29, conditions.TEST).push_force) == pytest.approx(full)

@@ -89,6 +89,8 @@ def draw(cfg: ControllerConfig, seed: int, generation: int, episode: int, dofs: 
     angle = rng.uniform(0.0, 2.0 * math.pi)
     start = rng.uniform(cfg.push_start_min, cfg.push_start_max)
     friction = math.exp(rng.uniform(math.log(cfg.friction_low), math.log(cfg.friction_high)))
-    force = cfg.push_impulse / cfg.push_duration
+    # Training follows the push curriculum of its generation; held-out episodes get the whole push.
+    scale = cfg.push_scale(generation) if purpose == TRAIN else 1.0
+    force = scale * cfg.push_impulse / cfg.push_duration
     push = np.array([force * math.cos(angle), force * math.sin(angle), 0.0])
     return Conditions(pose, vel, push, float(start), cfg.push_duration, float(friction))

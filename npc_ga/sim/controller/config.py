@@ -15,6 +15,8 @@ PREFIX = "controller"
 # name: (low, high, low_open); checked by __post_init__
 _RANGES = {
     "episodes": (1, 1000, False),
+    "push_from_generation": (0, 10**9, False),
+    "push_ramp_generations": (0, 10**9, False),
     "episode_time": (0.0, 3600.0, True),
     "control_dt": (0.0, 1.0, True),
     "physics_dt": (0.0, 1.0, True),
@@ -35,7 +37,7 @@ _RANGES = {
     "friction_low": (0.0, 1e3, True),
     "friction_high": (0.0, 1e3, True),
 }
-_INTEGER_FIELDS = ("episodes",)
+_INTEGER_FIELDS = ("episodes", "push_from_generation", "push_ramp_generations")
 
 
 @dataclass(frozen=True)
@@ -65,6 +67,11 @@ class ControllerConfig:
         push_impulse: N s of one horizontal push on the torso per randomized
             episode, spread over push_duration; 0 for none.
         push_duration: s.
+        push_from_generation: training episodes have no push before this
+            generation (a curriculum: first learn to walk, then to withstand).
+        push_ramp_generations: from push_from_generation on, the push grows
+            linearly to push_impulse over this many generations (0: at once).
+            Held-out trials always get the whole push_impulse.
         push_start_min, push_start_max: s, the push starts uniformly in this window.
         friction_low, friction_high: the ground and feet's friction coefficient
             of a randomized episode, log-uniform in this range.
@@ -88,6 +95,8 @@ class ControllerConfig:
     velocity_noise: float = 0.05
     push_impulse: float = 20.0
     push_duration: float = 0.2
+    push_from_generation: int = 0
+    push_ramp_generations: int = 0
     push_start_min: float = 1.0
     push_start_max: float = 4.0
     friction_low: float = 0.8
@@ -119,6 +128,14 @@ class ControllerConfig:
         if self.friction_high < self.friction_low:
             raise ConfigError(f"{PREFIX}.friction_high", self.friction_high,
                               f">= friction_low={self.friction_low}")
+
+    def push_scale(self, generation: int) -> float:
+        """Return the share of push_impulse that training episodes of `generation` get (the curriculum)."""
+        if generation < self.push_from_generation:
+            return 0.0
+        if self.push_ramp_generations == 0:
+            return 1.0
+        return min(1.0, (generation - self.push_from_generation + 1) / self.push_ramp_generations)
 
     @property
     def substeps(self) -> int:
