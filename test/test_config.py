@@ -14,6 +14,9 @@ def test_shipped_configs_load(tmp_path):
     assert paper.ga.population_size == 100 and paper.ga.keep_best == 0.4 and paper.ga.keep_random == 0.1
     assert paper.ga.target_fitness == 60.0 and paper.sim.control_dt == 0.02
     assert paper.sim.total_mass == 60.0 and paper.sim.friction == 10.0
+    walk = load_yaml("config/walk.yaml")
+    assert walk.genome.kind == "controller" and walk.ga.optimizer == "cmaes"
+    assert walk.ga.initial_genes == 23 and walk.controller.episodes == 2
 
 
 def test_json_round_trip_is_exact():
