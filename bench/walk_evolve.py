@@ -176,7 +176,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--optimizer", choices=("cma", "ga"), default="cma")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--popsize", type=int, default=16)
+    ap.add_argument("--popsize", type=int, default=24)
     ap.add_argument("--generations", type=int, default=150)
     ap.add_argument("--wall", type=float, default=900.0, help="s of wall time in all, final tests included")
     ap.add_argument("--final-reserve", type=float, default=90.0, help="s kept for the final tests")
@@ -232,8 +232,11 @@ def main(argv=None):
                 keys = [None] + keys
             res = pool.map(_evaluate, [(c, keys, overrides) for c in cands])
             fit = [r[0] for r in res]
-            if max(r[2] for r in res) >= cfg.episode_time - 1e-9:
-                # a candidate walked whole episodes: refine it, restart no more, and push from now on
+            walking = [r for r in res if r[2] >= cfg.episode_time - 1e-9
+                       and r[1] >= 0.5 * cfg.target_speed * cfg.episode_time]
+            if walking:
+                # a candidate walked whole episodes at half the target speed or more:
+                # refine it, restart no more, and push from now on
                 opt.stall = 10**9
                 if push_from is None:
                     push_from = gen + 1
