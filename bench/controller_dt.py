@@ -42,15 +42,23 @@ def main(argv=None):
             ends[f.end_reason.value] = ends.get(f.end_reason.value, 0) + 1
             sim_s += f.sim_time
             wall += f.wall_time
-        out = {"dt": dt, "substeps": cfg.substeps, "ends": ends, "sim_s": round(sim_s, 2),
-               "sim_s_per_wall_s": round(sim_s / wall, 2)}
+        out = {
+            "dt": dt,
+            "substeps": cfg.substeps,
+            "ends": ends,
+            "sim_s": round(sim_s, 2),
+            "sim_s_per_wall_s": round(sim_s / wall, 2),
+        }
         if args.genes:
             with open(args.genes) as fh:
                 genes = json.load(fh)["genes"]
             f = sim.run(sim.policy(genes), sim.nominal(), int(round(20.0 / cfg.control_dt)))
-            out["nominal"] = {"end": f.end_reason.value, "survived_s": f.steps * cfg.control_dt,
-                              "distance": round(f.distance, 2),
-                              "sim_s_per_wall_s": round(f.sim_time / f.wall_time, 2)}
+            out["nominal"] = {
+                "end": f.end_reason.value,
+                "survived_s": f.steps * cfg.control_dt,
+                "distance": round(f.distance, 2),
+                "sim_s_per_wall_s": round(f.sim_time / f.wall_time, 2),
+            }
         print(json.dumps(out), flush=True)
 
 

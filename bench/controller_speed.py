@@ -101,8 +101,7 @@ def main(argv=None):
     sim = ControllerSimulator(cfg)
     genes = saved["genes"]
     steps = int(round(args.seconds / cfg.control_dt))
-    conds = [sim.nominal()] + [conditions.draw(cfg, 99, 0, e, sim.dofs, conditions.TEST)
-                               for e in range(args.episodes)]
+    conds = [sim.nominal()] + [conditions.draw(cfg, 99, 0, e, sim.dofs, conditions.TEST) for e in range(args.episodes)]
     records = []
     for c in conds:
         f = sim.run(sim.policy(genes), c, steps, record_torques=True)
@@ -122,19 +121,26 @@ def main(argv=None):
             bare[r, k] = bare_episode(sim, c, f.torques, f.damping_schedule)
     ctrl_s, bare_s = ctrl.min(axis=0).sum(), bare.min(axis=0).sum()
     sim_s = sum(f.sim_time for _, f, _ in records)
-    print(json.dumps({
-        "physics_dt": cfg.physics_dt, "control_dt": cfg.control_dt,
-        "episodes": len(conds), "sim_s": round(sim_s, 2),
-        "ends": [f.end_reason.value for _, f, _ in records],
-        "bit_identical_replay": all(s for _, _, s in records),
-        "controller_episodes_per_s": round(len(conds) / ctrl_s, 3),
-        "controller_sim_s_per_wall_s": round(sim_s / ctrl_s, 2),
-        "bare_sim_s_per_wall_s": round(sim_s / bare_s, 2),
-        "ratio": round(bare_s / ctrl_s, 4),
-        "applied_torque_max_ratio": round(float(ratios.max()), 4),
-        "applied_torque_p999_ratio": round(float(np.quantile(ratios.max(axis=1), 0.999)), 4),
-        "physics_steps_over_limit": int(np.sum(ratios.max(axis=1) > 1.0 + 1e-9)),
-        "physics_steps": int(len(ratios))}))
+    print(
+        json.dumps(
+            {
+                "physics_dt": cfg.physics_dt,
+                "control_dt": cfg.control_dt,
+                "episodes": len(conds),
+                "sim_s": round(sim_s, 2),
+                "ends": [f.end_reason.value for _, f, _ in records],
+                "bit_identical_replay": all(s for _, _, s in records),
+                "controller_episodes_per_s": round(len(conds) / ctrl_s, 3),
+                "controller_sim_s_per_wall_s": round(sim_s / ctrl_s, 2),
+                "bare_sim_s_per_wall_s": round(sim_s / bare_s, 2),
+                "ratio": round(bare_s / ctrl_s, 4),
+                "applied_torque_max_ratio": round(float(ratios.max()), 4),
+                "applied_torque_p999_ratio": round(float(np.quantile(ratios.max(axis=1), 0.999)), 4),
+                "physics_steps_over_limit": int(np.sum(ratios.max(axis=1) > 1.0 + 1e-9)),
+                "physics_steps": int(len(ratios)),
+            }
+        )
+    )
 
 
 if __name__ == "__main__":

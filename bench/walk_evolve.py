@@ -28,7 +28,6 @@ import csv
 import json
 import math
 import multiprocessing as mp
-import os
 import sys
 import time
 
@@ -54,13 +53,17 @@ def _evaluate(job):
     genes, keys, overrides = job
     sim = _SIM
     cfg = sim.cfg.replace(**overrides) if overrides else sim.cfg
-    conds = [cond_mod.nominal(sim.dofs) if k is None else
-             cond_mod.draw(cfg, k[0], k[1], k[2], sim.dofs, k[3]) for k in keys]
+    conds = [
+        cond_mod.nominal(sim.dofs) if k is None else cond_mod.draw(cfg, k[0], k[1], k[2], sim.dofs, k[3]) for k in keys
+    ]
     steps = int(round(cfg.episode_time / cfg.control_dt))
     ev = sim.evaluate(genes, conds, steps)
-    return (ev.fitness, float(np.mean([f.distance for f in ev.episodes])),
-            float(np.mean([f.steps for f in ev.episodes])) * cfg.control_dt,
-            sum(f.steps for f in ev.episodes) * cfg.control_dt)
+    return (
+        ev.fitness,
+        float(np.mean([f.distance for f in ev.episodes])),
+        float(np.mean([f.steps for f in ev.episodes])) * cfg.control_dt,
+        sum(f.steps for f in ev.episodes) * cfg.control_dt,
+    )
 
 
 def _final(job):
@@ -106,9 +109,16 @@ class CMA:
         self.generation += 1
         if self.random_batch:
             x0 = self.x[int(np.argmax(fitness))]
-            self.es = self.cma.CMAEvolutionStrategy(list(x0), self.sigma0, {
-                "bounds": [0.0, 1.0], "popsize": int(round(self.popsize)),
-                "seed": int(self.seed * 1000 + self.restarts + 1), "verbose": -9})
+            self.es = self.cma.CMAEvolutionStrategy(
+                list(x0),
+                self.sigma0,
+                {
+                    "bounds": [0.0, 1.0],
+                    "popsize": int(round(self.popsize)),
+                    "seed": int(self.seed * 1000 + self.restarts + 1),
+                    "verbose": -9,
+                },
+            )
             self.random_batch = False
             self.best_here, self.since = max(fitness), 0
             return
@@ -131,8 +141,18 @@ class CMA:
 class GA:
     """The project's GA scheme for fixed-length float genomes in [0, 1]."""
 
-    def __init__(self, n, seed, popsize, keep_best=0.4, keep_random=0.1, crossover_rate=0.7,
-                 mutation_rate=0.2, sigma=0.1, elitism=2):
+    def __init__(
+        self,
+        n,
+        seed,
+        popsize,
+        keep_best=0.4,
+        keep_random=0.1,
+        crossover_rate=0.7,
+        mutation_rate=0.2,
+        sigma=0.1,
+        elitism=2,
+    ):
         from npc_ga.ga.operators.selection import sel_pool, sel_roulette
 
         self.sel_pool, self.sel_roulette = sel_pool, sel_roulette
@@ -152,8 +172,9 @@ class GA:
     def tell(self, fitness):
         f = np.asarray(fitness, dtype=np.float64)
         order = np.argsort(-f, kind="stable")
-        pool = self.sel_pool(f, max(1, round(self.keep_best * self.popsize)),
-                             round(self.keep_random * self.popsize), self._rng("pool"))
+        pool = self.sel_pool(
+            f, max(1, round(self.keep_best * self.popsize)), round(self.keep_random * self.popsize), self._rng("pool")
+        )
         pf = f[pool]
         weights = pf - pf.min() + 1e-9  # roulette needs positive weights; the reward may be negative
         k = self.popsize - self.elitism
@@ -166,7 +187,7 @@ class GA:
         rm = self._rng("mutate")
         hit = rm.random((k, self.n)) < self.mutation_rate
         children = np.clip(children + hit * rm.normal(0.0, self.sig, (k, self.n)), 0.0, 1.0)
-        self.pop = np.concatenate((self.pop[order[:self.elitism]], children))
+        self.pop = np.concatenate((self.pop[order[: self.elitism]], children))
         self.generation += 1
 
     sigma = float("nan")
@@ -185,13 +206,22 @@ def main(argv=None):
     ap.add_argument("--batch", type=int, default=64, help="CMA-ES: random genomes before each (re)start")
     ap.add_argument("--stall", type=int, default=25, help="CMA-ES: generations without progress before a restart")
     ap.add_argument("--config", default="{}", help="JSON overrides of ControllerConfig")
-    ap.add_argument("--push-after", type=int, default=-1,
-                    help="generation from which the training episodes carry pushes; -1: from the "
-                         "generation after a candidate first walked whole episodes")
-    ap.add_argument("--push-ramp", type=int, default=15,
-                    help="generations over which the push grows from 0 to its impulse (0: at once)")
-    ap.add_argument("--nominal-episode", action="store_true",
-                    help="add the nominal (no noise, no push) episode to every evaluation")
+    ap.add_argument(
+        "--push-after",
+        type=int,
+        default=-1,
+        help="generation from which the training episodes carry pushes; -1: from the "
+        "generation after a candidate first walked whole episodes",
+    )
+    ap.add_argument(
+        "--push-ramp",
+        type=int,
+        default=15,
+        help="generations over which the push grows from 0 to its impulse (0: at once)",
+    )
+    ap.add_argument(
+        "--nominal-episode", action="store_true", help="add the nominal (no noise, no push) episode to every evaluation"
+    )
     ap.add_argument("--finalists", type=int, default=5, help="generation bests considered at the end")
     ap.add_argument("--validate", type=int, default=3, help="pushed selection episodes per finalist")
     ap.add_argument("--csv", default=None)
@@ -208,8 +238,9 @@ def main(argv=None):
     else:
         opt = GA(n, args.seed, args.popsize)
     if args.x0:  # validation of a family from hand-set parameters, not a random start
-        opt.es = opt.cma.CMAEvolutionStrategy(json.loads(args.x0), 0.1, {"bounds": [0, 1], "popsize": args.popsize,
-                                                                        "seed": args.seed, "verbose": -9})
+        opt.es = opt.cma.CMAEvolutionStrategy(
+            json.loads(args.x0), 0.1, {"bounds": [0, 1], "popsize": args.popsize, "seed": args.seed, "verbose": -9}
+        )
         opt.random_batch, opt.best_here, opt.since = False, -math.inf, 0
     rows = []
     best_ever = (-math.inf, None, -1)
@@ -232,8 +263,9 @@ def main(argv=None):
                 keys = [None] + keys
             res = pool.map(_evaluate, [(c, keys, overrides) for c in cands])
             fit = [r[0] for r in res]
-            walking = [r for r in res if r[2] >= cfg.episode_time - 1e-9
-                       and r[1] >= 0.5 * cfg.target_speed * cfg.episode_time]
+            walking = [
+                r for r in res if r[2] >= cfg.episode_time - 1e-9 and r[1] >= 0.5 * cfg.target_speed * cfg.episode_time
+            ]
             if walking:
                 # a candidate walked whole episodes at half the target speed or more:
                 # refine it, restart no more, and push from now on
@@ -246,22 +278,31 @@ def main(argv=None):
             if fit[b] > best_ever[0]:
                 best_ever = (fit[b], cands[b], gen)
             wall = time.perf_counter() - t_start
-            row = {"generation": gen, "best": round(fit[b], 4), "mean": round(float(np.mean(fit)), 4),
-                   "best_distance": round(res[b][1], 3), "best_survival_s": round(res[b][2], 2),
-                   "sim_s": round(sum(r[3] for r in res), 1), "wall_s": round(wall, 1),
-                   "sigma": round(opt.sigma, 4), "push_ns": round(overrides.get("push_impulse", cfg.push_impulse), 2),
-                   "restarts": getattr(opt, "restarts", 0)}
+            row = {
+                "generation": gen,
+                "best": round(fit[b], 4),
+                "mean": round(float(np.mean(fit)), 4),
+                "best_distance": round(res[b][1], 3),
+                "best_survival_s": round(res[b][2], 2),
+                "sim_s": round(sum(r[3] for r in res), 1),
+                "wall_s": round(wall, 1),
+                "sigma": round(opt.sigma, 4),
+                "push_ns": round(overrides.get("push_impulse", cfg.push_impulse), 2),
+                "restarts": getattr(opt, "restarts", 0),
+            }
             rows.append(row)
             print(" ".join(f"{k}={v}" for k, v in row.items()), flush=True)
 
         # Pick the final controller among the best of each generation by its nominal 20 s
         # reward plus its mean reward over pushed VALIDATE episodes (not the TEST ones).
         hall.sort(key=lambda h: -h[0])
-        picks = [h[2] for h in hall[:args.finalists]]
+        picks = [h[2] for h in hall[: args.finalists]]
         nominal = pool.map(_final, [(g, 20.0) for g in picks])
         valid = pool.map(_validate, [(g, args.seed, e) for g in picks for e in range(args.validate)])
-        scores = [nm["facts"].reward + float(np.mean(valid[i * args.validate:(i + 1) * args.validate]))
-                  for i, nm in enumerate(nominal)]
+        scores = [
+            nm["facts"].reward + float(np.mean(valid[i * args.validate : (i + 1) * args.validate]))
+            for i, nm in enumerate(nominal)
+        ]
         k = int(np.argmax(scores))
         best, nom = picks[k], nominal[k]
         # the 10 test episodes, keyed by their episode index
@@ -278,10 +319,21 @@ def main(argv=None):
             w.writeheader()
             w.writerows(rows)
         with open(args.csv.replace(".csv", "_final.json"), "w") as fh:
-            json.dump({"args": vars(args), "config": cfg.to_dict(), "genes": list(map(float, best)),
-                       "nominal_end": nom["facts"].end_reason.value, "gait": g.to_dict(),
-                       "robust_walked_10s": walked, "tests": tests, "wall_s": wall, "generations": len(rows)},
-                      fh, indent=1)
+            json.dump(
+                {
+                    "args": vars(args),
+                    "config": cfg.to_dict(),
+                    "genes": list(map(float, best)),
+                    "nominal_end": nom["facts"].end_reason.value,
+                    "gait": g.to_dict(),
+                    "robust_walked_10s": walked,
+                    "tests": tests,
+                    "wall_s": wall,
+                    "generations": len(rows),
+                },
+                fh,
+                indent=1,
+            )
 
 
 def _validate(job):
@@ -298,9 +350,13 @@ def _final_one(job):
     policy = sim.policy(genes)
     c = cond_mod.draw(sim.cfg, seed, 0, e, sim.dofs, cond_mod.TEST)
     f = sim.run(policy, c, int(round(10.0 / sim.cfg.control_dt)))
-    return {"episode": e, "survived_s": round(f.steps * sim.cfg.control_dt, 2), "end": f.end_reason.value,
-            "distance": round(f.distance, 2), **{k: (round(v, 2) if isinstance(v, float) else v)
-                                                  for k, v in c.describe().items()}}
+    return {
+        "episode": e,
+        "survived_s": round(f.steps * sim.cfg.control_dt, 2),
+        "end": f.end_reason.value,
+        "distance": round(f.distance, 2),
+        **{k: (round(v, 2) if isinstance(v, float) else v) for k, v in c.describe().items()},
+    }
 
 
 if __name__ == "__main__":

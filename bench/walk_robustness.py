@@ -1,6 +1,6 @@
 """Count how many unseen randomized episodes a saved controller walks through, per push impulse.
 
-    python bench/walk_robustness.py /tmp/walk_results/cma_seed1_final.json --impulses 20,30,40 --episodes 10
+python bench/walk_robustness.py /tmp/walk_results/cma_seed1_final.json --impulses 20,30,40 --episodes 10
 """
 
 from __future__ import annotations
@@ -38,8 +38,19 @@ def main(argv=None):
             f = sim.run(sim.policy(saved["genes"]), c, steps)
             survived.append(round(f.steps * cfg.control_dt, 2))
             walked += f.steps == steps
-        print(json.dumps({"friction": [cfg.friction_low, cfg.friction_high], "impulse_ns": impulse, "force_n": impulse / cfg.push_duration,
-                          "walked": walked, "of": args.episodes, "survived_s": survived}), flush=True)
+        print(
+            json.dumps(
+                {
+                    "friction": [cfg.friction_low, cfg.friction_high],
+                    "impulse_ns": impulse,
+                    "force_n": impulse / cfg.push_duration,
+                    "walked": walked,
+                    "of": args.episodes,
+                    "survived_s": survived,
+                }
+            ),
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -11,9 +11,9 @@ DOFS = 29
 
 
 def same(a, b):
-    return all(np.array_equal(getattr(a, f), getattr(b, f)) for f in
-               ("pose_noise", "velocity_noise", "push_force")) and \
-        (a.push_start, a.push_duration, a.friction) == (b.push_start, b.push_duration, b.friction)
+    return all(
+        np.array_equal(getattr(a, f), getattr(b, f)) for f in ("pose_noise", "velocity_noise", "push_force")
+    ) and (a.push_start, a.push_duration, a.friction) == (b.push_start, b.push_duration, b.friction)
 
 
 def test_same_keys_give_identical_conditions():
@@ -24,14 +24,25 @@ def test_same_keys_give_identical_conditions():
 def test_generations_episodes_seeds_and_purposes_differ():
     cfg = ControllerConfig()
     base = conditions.draw(cfg, 5, 3, 1, DOFS)
-    for other in (conditions.draw(cfg, 5, 4, 1, DOFS), conditions.draw(cfg, 5, 3, 2, DOFS),
-                  conditions.draw(cfg, 6, 3, 1, DOFS), conditions.draw(cfg, 5, 3, 1, DOFS, conditions.TEST)):
+    for other in (
+        conditions.draw(cfg, 5, 4, 1, DOFS),
+        conditions.draw(cfg, 5, 3, 2, DOFS),
+        conditions.draw(cfg, 6, 3, 1, DOFS),
+        conditions.draw(cfg, 5, 3, 1, DOFS, conditions.TEST),
+    ):
         assert not same(base, other)
 
 
 def test_ranges_follow_the_config():
-    cfg = ControllerConfig(push_impulse=30.0, push_duration=0.1, push_start_min=2.0, push_start_max=3.0,
-                           friction_low=0.5, friction_high=2.0, pose_noise=0.01)
+    cfg = ControllerConfig(
+        push_impulse=30.0,
+        push_duration=0.1,
+        push_start_min=2.0,
+        push_start_max=3.0,
+        friction_low=0.5,
+        friction_high=2.0,
+        pose_noise=0.01,
+    )
     for e in range(50):
         c = conditions.draw(cfg, 1, 0, e, DOFS)
         assert np.linalg.norm(c.push_force) == pytest.approx(300.0)

@@ -19,18 +19,21 @@ def test_integers_given_for_floats_keep_types():
     assert isinstance(cfg.episodes, int) and cfg.episodes == 3
 
 
-@pytest.mark.parametrize("key, value, allowed", [
-    ("episodes", 0, "[1, 1000]"),
-    ("episodes", 2.5, "an integer"),
-    ("episode_time", -1.0, "(0.0, 3600.0]"),
-    ("target_speed", float("nan"), "finite"),
-    ("w_alive", "x", "a finite number"),
-    ("family", "spline", "one of"),
-    ("fitness", "distance", "one of"),
-    ("physics_dt", 0.003, "control_dt / n"),
-    ("push_start_max", 0.5, ">= push_start_min"),
-    ("friction_high", 0.5, ">= friction_low"),
-])
+@pytest.mark.parametrize(
+    "key, value, allowed",
+    [
+        ("episodes", 0, "[1, 1000]"),
+        ("episodes", 2.5, "an integer"),
+        ("episode_time", -1.0, "(0.0, 3600.0]"),
+        ("target_speed", float("nan"), "finite"),
+        ("w_alive", "x", "a finite number"),
+        ("family", "spline", "one of"),
+        ("fitness", "distance", "one of"),
+        ("physics_dt", 0.003, "control_dt / n"),
+        ("push_start_max", 0.5, ">= push_start_min"),
+        ("friction_high", 0.5, ">= friction_low"),
+    ],
+)
 def test_bad_values_name_field_value_and_range(key, value, allowed):
     with pytest.raises(ConfigError) as err:
         ControllerConfig.from_dict({key: value})

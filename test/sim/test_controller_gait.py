@@ -30,11 +30,17 @@ def make(feet, dt=0.01, pelvis_x=None, torso_pitch_deg=None, pelvis_z=None):
         half = np.radians(np.asarray(torso_pitch_deg, float)) / 2
         quat[:, 1, 0], quat[:, 1, 2] = np.cos(half), np.sin(half)
     return Trajectory(
-        times=np.arange(frames) * dt, positions=pos, orientations=quat,
-        joint_positions=np.zeros((frames, 1)), body_names=NAMES, dof_names=("x",),
-        parents=np.array([-1, 0, 0, 0], np.int32), box_body=np.array([0, 1, 2, 3], np.int32),
+        times=np.arange(frames) * dt,
+        positions=pos,
+        orientations=quat,
+        joint_positions=np.zeros((frames, 1)),
+        body_names=NAMES,
+        dof_names=("x",),
+        parents=np.array([-1, 0, 0, 0], np.int32),
+        box_body=np.array([0, 1, 2, 3], np.int32),
         box_sizes=np.array([(0.16, 0.3, 0.16), (0.18, 0.34, 0.42), FOOT_SIZE, FOOT_SIZE]),
-        box_offsets=np.zeros((4, 3)))
+        box_offsets=np.zeros((4, 3)),
+    )
 
 
 def test_two_step_motion_has_two_alternating_touchdowns():
@@ -59,7 +65,7 @@ def test_many_alternating_steps_are_counted():
 
 
 def test_flight_longer_than_the_limit_is_flying():
-    feet = [(1, 1)] * 5 + [(0, 0)] * 16 + [(1, 1)] * 5   # 16 frames up: 0.16 s with both feet up
+    feet = [(1, 1)] * 5 + [(0, 0)] * 16 + [(1, 1)] * 5  # 16 frames up: 0.16 s with both feet up
     g = gait_facts(make(feet))
     assert g.longest_flight == pytest.approx(0.16)
     assert g.flight_time == pytest.approx(0.16)
@@ -81,8 +87,9 @@ def test_high_pelvis_is_flying():
 
 def test_distance_speed_and_tilt():
     frames = 101
-    g = gait_facts(make([(1, 1)] * frames, pelvis_x=np.linspace(0.0, 1.5, frames),
-                        torso_pitch_deg=np.linspace(0.0, 30.0, frames)))
+    g = gait_facts(
+        make([(1, 1)] * frames, pelvis_x=np.linspace(0.0, 1.5, frames), torso_pitch_deg=np.linspace(0.0, 30.0, frames))
+    )
     assert g.survival_time == pytest.approx(1.0)
     assert g.distance == pytest.approx(1.5)
     assert g.mean_speed == pytest.approx(1.5)

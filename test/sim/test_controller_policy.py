@@ -15,7 +15,6 @@ from npc_ga.sim.controller.config import ControllerConfig
 from npc_ga.sim.controller.params import decode, encode, table_markdown
 from npc_ga.sim.controller.policies import family
 from npc_ga.sim.controller.reward import Reward
-from npc_ga.sim.result import EndReason
 
 SHORT = {"episode_time": 1.0}
 
@@ -55,12 +54,15 @@ def test_decode_maps_zero_and_one_to_the_ends(rng):
     assert np.allclose(encode(table, dict(zip((p.name for p in table), decode(table, genes)))), genes)
 
 
-@pytest.mark.parametrize("genes, field, allowed", [
-    (np.full(22, 0.5), "controller.genes.shape", "(23,)"),
-    (np.r_[np.full(22, 0.5), 1.5], "controller.genes[22] (arm_swing)", "[0, 1]"),
-    (np.r_[-0.1, np.full(22, 0.5)], "controller.genes[0] (step_time)", "[0, 1]"),
-    (np.r_[np.full(5, 0.5), np.nan, np.full(17, 0.5)], "controller.genes[5] (lateral_base)", "finite"),
-])
+@pytest.mark.parametrize(
+    "genes, field, allowed",
+    [
+        (np.full(22, 0.5), "controller.genes.shape", "(23,)"),
+        (np.r_[np.full(22, 0.5), 1.5], "controller.genes[22] (arm_swing)", "[0, 1]"),
+        (np.r_[-0.1, np.full(22, 0.5)], "controller.genes[0] (step_time)", "[0, 1]"),
+        (np.r_[np.full(5, 0.5), np.nan, np.full(17, 0.5)], "controller.genes[5] (lateral_base)", "finite"),
+    ],
+)
 def test_bad_genes_name_the_field_value_and_range(genes, field, allowed):
     with pytest.raises(ConfigError) as err:
         decode(simbicon.PARAMETERS, genes)
@@ -87,8 +89,15 @@ def test_torques_stay_within_the_limits(csim, rng):
         q = (csim._q0 + rng.normal(0, 0.3, csim.dofs)).tolist()
         v = rng.normal(0, 5.0, csim.dofs).tolist()
         tau = np.zeros(csim.dofs)
-        policy.act(q, v, rng.normal(0, 0.1, 3), rng.normal(0, 1, 3), (rng.normal(0, 0.1, 3),) * 2,
-                   (bool(rng.integers(2)), bool(rng.integers(2))), tau)
+        policy.act(
+            q,
+            v,
+            rng.normal(0, 0.1, 3),
+            rng.normal(0, 1, 3),
+            (rng.normal(0, 0.1, 3),) * 2,
+            (bool(rng.integers(2)), bool(rng.integers(2))),
+            tau,
+        )
         applied = tau - policy.damping() * np.asarray(v)
         assert np.all(np.isfinite(tau))
         assert np.all(tau[:6] == 0.0)
@@ -123,27 +132,49 @@ def test_policy_is_deterministic_across_processes(csim):
     genes = simbicon_walker_guess()
     here = csim.run(csim.policy(genes), conditions.draw(csim.cfg, 3, 2, 1, csim.dofs), record=True)
     code = _CHILD.format(test_dir=os.path.dirname(__file__), short=SHORT)
-    out = subprocess.run([sys.executable, "-c", code, json.dumps(list(genes))], capture_output=True,
-                         text=True, timeout=120, check=True)
+    out = subprocess.run(
+        [sys.executable, "-c", code, json.dumps(list(genes))], capture_output=True, text=True, timeout=120, check=True
+    )
     assert out.stdout.strip() == fingerprint(here)
 
 
 def simbicon_walker_guess() -> np.ndarray:
     """Return generic hand-set SIMBICON parameters (a start for tests, not a tuned walker)."""
-    return encode(simbicon.PARAMETERS, {
-        "step_time": 0.35, "swing_hip_base": 0.4, "swing_hip_cd": 0.0, "swing_hip_cv": 0.2,
-        "lateral_base": 0.0, "lateral_cd": 0.5, "lateral_cv": 0.2, "swing_knee_early": 1.0,
-        "swing_knee_late": 0.1, "knee_switch": 0.5, "stance_knee": 0.1, "stance_ankle": 0.0,
-        "stance_ankle_late": 0.0, "swing_foot_pitch": 0.0, "pelvis_pitch": 0.05, "waist_flex": 0.0,
-        "torso_kp": 800.0, "torso_kd": 80.0, "swing_hip_kp": 300.0, "swing_hip_cap": 0.6,
-        "stance_ankle_kp": 200.0, "arm_swing": 0.2, "min_phase": 0.5})
+    return encode(
+        simbicon.PARAMETERS,
+        {
+            "step_time": 0.35,
+            "swing_hip_base": 0.4,
+            "swing_hip_cd": 0.0,
+            "swing_hip_cv": 0.2,
+            "lateral_base": 0.0,
+            "lateral_cd": 0.5,
+            "lateral_cv": 0.2,
+            "swing_knee_early": 1.0,
+            "swing_knee_late": 0.1,
+            "knee_switch": 0.5,
+            "stance_knee": 0.1,
+            "stance_ankle": 0.0,
+            "stance_ankle_late": 0.0,
+            "swing_foot_pitch": 0.0,
+            "pelvis_pitch": 0.05,
+            "waist_flex": 0.0,
+            "torso_kp": 800.0,
+            "torso_kd": 80.0,
+            "swing_hip_kp": 300.0,
+            "swing_hip_cap": 0.6,
+            "stance_ankle_kp": 200.0,
+            "arm_swing": 0.2,
+            "min_phase": 0.5,
+        },
+    )
 
 
 def test_recorded_episode_has_a_frame_per_step_acted(csim):
     facts = csim.run(csim.policy(simbicon_walker_guess()), csim.nominal(), record=True, record_torques=True)
-    assert facts.trajectory.frames == facts.steps + 1   # the start, then one per control step survived
+    assert facts.trajectory.frames == facts.steps + 1  # the start, then one per control step survived
     assert len(facts.torques) == facts.steps
-    assert facts.touchdowns >= 1                        # the state machine switched stance
+    assert facts.touchdowns >= 1  # the state machine switched stance
     assert facts.damping_schedule[0][0] == 0
     assert 0.0 < facts.max_torque_ratio <= 1.0 + 1e-9
 
@@ -173,8 +204,8 @@ def test_reward_ranks_walking_above_standing_and_pays_nothing_in_flight():
     walk, stand = r.step(1.0, 0.0, 0.0, True), r.step(0.0, 0.0, 0.0, True)
     assert walk > 0.0 > stand
     assert r.step(1.0, 0.0, 0.0, False) == 0.0
-    assert r.step(3.0, 0.0, 0.0, True) < walk           # running past the target does not pay
-    assert r.step(1.0, 0.5, 0.5, True) < walk           # tilt and effort cost
+    assert r.step(3.0, 0.0, 0.0, True) < walk  # running past the target does not pay
+    assert r.step(1.0, 0.5, 0.5, True) < walk  # tilt and effort cost
     assert math.isfinite(r.step(1.0, math.pi, 1.0, True))
 
 

@@ -42,9 +42,12 @@ class Conditions:
 
     def describe(self) -> dict:
         """Return the conditions' scalars as a JSON-able dict (for logs)."""
-        return {"push_n": float(np.linalg.norm(self.push_force)),
-                "push_dir_deg": float(math.degrees(math.atan2(self.push_force[1], self.push_force[0]))),
-                "push_start": self.push_start, "friction": self.friction}
+        return {
+            "push_n": float(np.linalg.norm(self.push_force)),
+            "push_dir_deg": float(math.degrees(math.atan2(self.push_force[1], self.push_force[0]))),
+            "push_start": self.push_start,
+            "friction": self.friction,
+        }
 
 
 def nominal(dofs: int) -> Conditions:
@@ -53,8 +56,9 @@ def nominal(dofs: int) -> Conditions:
     return Conditions(zeros, zeros, np.zeros(3), 0.0, 0.0, None)
 
 
-def draw(cfg: ControllerConfig, seed: int, generation: int, episode: int, dofs: int,
-         purpose: int = TRAIN) -> Conditions:
+def draw(
+    cfg: ControllerConfig, seed: int, generation: int, episode: int, dofs: int, purpose: int = TRAIN
+) -> Conditions:
     """Draw the conditions of one episode.
 
     The same (seed, generation, episode, purpose) gives the same conditions bit for
@@ -75,12 +79,18 @@ def draw(cfg: ControllerConfig, seed: int, generation: int, episode: int, dofs: 
     Raises:
         ConfigError: a key is not a non-negative integer.
     """
-    for name, value in (("seed", seed), ("generation", generation), ("episode", episode),
-                        ("purpose", purpose), ("dofs", dofs)):
+    for name, value in (
+        ("seed", seed),
+        ("generation", generation),
+        ("episode", episode),
+        ("purpose", purpose),
+        ("dofs", dofs),
+    ):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
             raise ConfigError(f"conditions.{name}", value, "an integer >= 0")
-    rng = np.random.default_rng(np.random.SeedSequence(int(seed), spawn_key=(int(purpose), int(generation),
-                                                                             int(episode))))
+    rng = np.random.default_rng(
+        np.random.SeedSequence(int(seed), spawn_key=(int(purpose), int(generation), int(episode)))
+    )
     # Every draw is made whatever the settings, so that changing one setting
     # (say the push) leaves the other conditions of the same keys as they were.
     pose = rng.standard_normal(dofs) * cfg.pose_noise

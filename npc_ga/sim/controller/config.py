@@ -120,14 +120,15 @@ class ControllerConfig:
                 raise ConfigError(f"{PREFIX}.{name}", value, allowed)
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
-            raise ConfigError(f"{PREFIX}.physics_dt", self.physics_dt,
-                              f"control_dt / n for a whole n (control_dt={self.control_dt})")
+            raise ConfigError(
+                f"{PREFIX}.physics_dt", self.physics_dt, f"control_dt / n for a whole n (control_dt={self.control_dt})"
+            )
         if self.push_start_max < self.push_start_min:
-            raise ConfigError(f"{PREFIX}.push_start_max", self.push_start_max,
-                              f">= push_start_min={self.push_start_min}")
+            raise ConfigError(
+                f"{PREFIX}.push_start_max", self.push_start_max, f">= push_start_min={self.push_start_min}"
+            )
         if self.friction_high < self.friction_low:
-            raise ConfigError(f"{PREFIX}.friction_high", self.friction_high,
-                              f">= friction_low={self.friction_low}")
+            raise ConfigError(f"{PREFIX}.friction_high", self.friction_high, f">= friction_low={self.friction_low}")
 
     def push_scale(self, generation: int) -> float:
         """Return the share of push_impulse that training episodes of `generation` get (the curriculum)."""
@@ -147,12 +148,12 @@ class ControllerConfig:
         """Control steps of a training episode."""
         return int(round(self.episode_time / self.control_dt))
 
-    def replace(self, **changes) -> "ControllerConfig":
+    def replace(self, **changes) -> ControllerConfig:
         """Return a copy with `changes` applied (validated again)."""
         return dataclasses.replace(self, **changes)
 
     @classmethod
-    def from_dict(cls, data: dict) -> "ControllerConfig":
+    def from_dict(cls, data: dict) -> ControllerConfig:
         """Build a config from a plain dict; missing keys keep their defaults.
 
         Args:
@@ -173,8 +174,9 @@ class ControllerConfig:
                 raise ConfigError(f"{PREFIX}.{key}", value, f"a known key, one of {sorted(known)}")
             if key in _INTEGER_FIELDS and isinstance(value, float) and value.is_integer():
                 value = int(value)
-            elif key in _RANGES and key not in _INTEGER_FIELDS and isinstance(value, int) \
-                    and not isinstance(value, bool):
+            elif (
+                key in _RANGES and key not in _INTEGER_FIELDS and isinstance(value, int) and not isinstance(value, bool)
+            ):
                 value = float(value)
             values[key] = value
         return cls(**values)

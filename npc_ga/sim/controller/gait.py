@@ -15,8 +15,8 @@ from npc_ga.errors import ConfigError
 from npc_ga.sim.trajectory import Trajectory
 
 FOOT_BODIES = ("foot_l", "foot_r")
-FOOT_DOWN = 0.02      # m: a foot is down when its lowest box corner is below this
-FLIGHT_TIME = 0.1     # s: both feet up longer than this is flight
+FOOT_DOWN = 0.02  # m: a foot is down when its lowest box corner is below this
+FLIGHT_TIME = 0.1  # s: both feet up longer than this is flight
 STANDING_PELVIS_HEIGHT = 0.97
 FLIGHT_MARGIN = 0.25  # m above standing height: the project's flight rule
 
@@ -59,10 +59,14 @@ class GaitFacts:
 def _rotations(quat: np.ndarray) -> np.ndarray:
     """Return (..., 3, 3) rotation matrices of unit quaternions (..., 4) as (w, x, y, z)."""
     w, x, y, z = np.moveaxis(quat, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def foot_heights(traj: Trajectory) -> np.ndarray:
@@ -71,7 +75,7 @@ def foot_heights(traj: Trajectory) -> np.ndarray:
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
     for k, name in enumerate(FOOT_BODIES):
         b = traj.body_names.index(name)
-        rot = _rotations(traj.orientations[:, b])                   # (F, 3, 3)
+        rot = _rotations(traj.orientations[:, b])  # (F, 3, 3)
         low = np.full(traj.frames, np.inf)
         for s in np.flatnonzero(traj.box_body == b):
             corners = traj.box_offsets[s] + 0.5 * traj.box_sizes[s] * signs  # (8, 3) body frame
@@ -120,7 +124,7 @@ def gait_facts(traj: Trajectory, foot_down: float = FOOT_DOWN, flight_time: floa
     times = traj.times
     pelvis = traj.positions[:, traj.body_names.index("pelvis")]
     torso_q = traj.orientations[:, traj.body_names.index("torso")]
-    cos_tilt = 1.0 - 2.0 * (torso_q[:, 1] ** 2 + torso_q[:, 2] ** 2)   # R[2, 2]
+    cos_tilt = 1.0 - 2.0 * (torso_q[:, 1] ** 2 + torso_q[:, 2] ** 2)  # R[2, 2]
     down = foot_heights(traj) < foot_down
     both_up = ~down.any(axis=1)
     dt = np.diff(times)
@@ -135,10 +139,15 @@ def gait_facts(traj: Trajectory, foot_down: float = FOOT_DOWN, flight_time: floa
     distance = float(pelvis[-1, 0] - pelvis[0, 0])
     top = float(pelvis[:, 2].max())
     return GaitFacts(
-        survival_time=survival, distance=distance,
+        survival_time=survival,
+        distance=distance,
         mean_speed=distance / survival if survival > 0 else 0.0,
         lateral_drift=float(abs(pelvis[-1, 1] - pelvis[0, 1])),
-        touchdowns=total, alternating_touchdowns=alternating,
+        touchdowns=total,
+        alternating_touchdowns=alternating,
         max_tilt_deg=float(np.degrees(np.arccos(np.clip(cos_tilt, -1.0, 1.0)).max())),
-        max_pelvis_height=top, flight_time=flight, longest_flight=longest,
-        flew=bool(longest > flight_time or top > STANDING_PELVIS_HEIGHT + FLIGHT_MARGIN))
+        max_pelvis_height=top,
+        flight_time=flight,
+        longest_flight=longest,
+        flew=bool(longest > flight_time or top > STANDING_PELVIS_HEIGHT + FLIGHT_MARGIN),
+    )

@@ -51,6 +51,5 @@ class Reward:
         r = -self.upright * tilt * tilt - self.effort * effort
         if grounded:
             err = speed - self.target
-            r += self.progress * (speed if speed < self.target else self.target) \
-                - self.track * err * err + self.alive
+            r += self.progress * (speed if speed < self.target else self.target) - self.track * err * err + self.alive
         return r

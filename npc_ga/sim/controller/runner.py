@@ -5,8 +5,8 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import dartpy as dart
 import numpy as np
@@ -115,8 +115,9 @@ class ControllerSimulator:
             raise ConfigError("controller", type(cfg).__name__, "a ControllerConfig")
         if not isinstance(sim, SimConfig):
             raise ConfigError("sim", type(sim).__name__, "a SimConfig")
-        self.sim = dataclasses.replace(sim, actuation="joint_torque", control_dt=cfg.control_dt,
-                                       physics_dt=cfg.physics_dt)
+        self.sim = dataclasses.replace(
+            sim, actuation="joint_torque", control_dt=cfg.control_dt, physics_dt=cfg.physics_dt
+        )
         self.cfg = cfg
         self.table, self.policy_class = family(cfg.family)
         self._reward = Reward(cfg)
@@ -230,8 +231,9 @@ class ControllerSimulator:
         facts = tuple(self.run(policy, cond, steps) for cond in conditions)
         return Evaluation(float(np.mean([f.fitness for f in facts])), facts)
 
-    def run(self, policy, cond: Conditions, steps: int | None = None, record: bool = False,
-            record_torques: bool = False) -> EpisodeFacts:
+    def run(
+        self, policy, cond: Conditions, steps: int | None = None, record: bool = False, record_torques: bool = False
+    ) -> EpisodeFacts:
         """Simulate one episode of `policy` under `cond`.
 
         Args:
@@ -275,8 +277,8 @@ class ControllerSimulator:
         tau = np.zeros(self.dofs)
         inv_limits = self._inv_limits
         set_forces = skel.setForces
-        max_v2 = sim.max_speed ** 2
-        max_q2 = MAX_POSITION_NORM ** 2
+        max_v2 = sim.max_speed**2
+        max_q2 = MAX_POSITION_NORM**2
         fall_height = sim.fall_height
         flight_height = model.STANDING_PELVIS_HEIGHT + sim.flight_margin
         airborne_limit = int(round(sim.max_airborne_time / cfg.control_dt))
@@ -371,13 +373,20 @@ class ControllerSimulator:
         else:
             fitness = 0.0 if end is EndReason.UNSTABLE else max(0.0, distance) * survived
         return EpisodeFacts(
-            fitness=float(fitness), reward=float(total), distance=float(distance), steps=survived,
-            end_reason=end, sim_time=(t + 1) * cfg.control_dt, touchdowns=policy.steps,
-            max_tilt_deg=math.degrees(math.acos(min(1.0, min_cos))), max_torque_ratio=max_ratio,
+            fitness=float(fitness),
+            reward=float(total),
+            distance=float(distance),
+            steps=survived,
+            end_reason=end,
+            sim_time=(t + 1) * cfg.control_dt,
+            touchdowns=policy.steps,
+            max_tilt_deg=math.degrees(math.acos(min(1.0, min_cos))),
+            max_torque_ratio=max_ratio,
             wall_time=time.perf_counter() - start,
             trajectory=self._trajectory(frames) if record else None,
             torques=np.array(torques) if record_torques else None,
-            damping_schedule=tuple(switches) if record_torques else None)
+            damping_schedule=tuple(switches) if record_torques else None,
+        )
 
     def _snapshot(self):
         rot = np.empty((len(self._nodes), 3, 3))
@@ -395,6 +404,10 @@ class ControllerSimulator:
             positions=np.stack([f[1] for f in frames]),
             orientations=rotations_to_quaternions(np.stack([f[2] for f in frames])),
             joint_positions=np.stack([f[3] for f in frames]),
-            body_names=model.BODY_NAMES, dof_names=self.dof_names,
+            body_names=model.BODY_NAMES,
+            dof_names=self.dof_names,
             parents=np.array(model.PARENTS, dtype=np.int32),
-            box_body=box_body, box_sizes=box_sizes, box_offsets=box_offsets)
+            box_body=box_body,
+            box_sizes=box_sizes,
+            box_offsets=box_offsets,
+        )

@@ -28,8 +28,13 @@ import numpy as np
 from npc_ga.sim.controller.params import Param
 
 PARAMETERS = (
-    Param("step_time", 0.25, 0.60, "s; nominal step period T; a step ends at swing-foot touchdown "
-          "once the foot has lifted and min_phase*T has passed, or at 2T"),
+    Param(
+        "step_time",
+        0.25,
+        0.60,
+        "s; nominal step period T; a step ends at swing-foot touchdown "
+        "once the foot has lifted and min_phase*T has passed, or at 2T",
+    ),
     Param("min_phase", 0.3, 0.8, "fraction of T before a touchdown may end the step"),
     Param("swing_hip_base", 0.0, 0.7, "rad; swing thigh's world forward angle at d = v = 0"),
     Param("swing_hip_cd", 0.0, 1.5, "rad/m; swing thigh angle per metre of CoM ahead of the stance foot"),
@@ -75,7 +80,7 @@ GAINS = {
     "elbow": (20.0, 2.0),
 }
 ELBOW_TARGET = -0.3  # rad, a slight bend (the elbow flexes to negative angles)
-SHOULDER_ABD = 0.1   # rad outward, keeps the arms off the thighs
+SHOULDER_ABD = 0.1  # rad outward, keeps the arms off the thighs
 
 LEFT, RIGHT = 0, 1
 
@@ -116,17 +121,31 @@ class SimbiconPolicy:
         # per side: hip flex, abd, twist, knee, ankle pitch, roll, shoulder flex, abd, twist, elbow
         self.legs = []
         for s in ("l", "r"):
-            self.legs.append(tuple(idx[n] for n in (
-                f"hip_{s}_flex", f"hip_{s}_abd", f"hip_{s}_twist", f"knee_{s}_flex",
-                f"ankle_{s}_pitch", f"ankle_{s}_roll", f"shoulder_{s}_flex", f"shoulder_{s}_abd",
-                f"shoulder_{s}_twist", f"elbow_{s}_flex")))
+            self.legs.append(
+                tuple(
+                    idx[n]
+                    for n in (
+                        f"hip_{s}_flex",
+                        f"hip_{s}_abd",
+                        f"hip_{s}_twist",
+                        f"knee_{s}_flex",
+                        f"ankle_{s}_pitch",
+                        f"ankle_{s}_roll",
+                        f"shoulder_{s}_flex",
+                        f"shoulder_{s}_abd",
+                        f"shoulder_{s}_twist",
+                        f"elbow_{s}_flex",
+                    )
+                )
+            )
         self.waist = (idx["waist_flex"], idx["waist_side"], idx["waist_twist"])
         self._damping = [self._damping_of(len(dof_names), stance) for stance in (LEFT, RIGHT)]
         self._actuated = sum(1 for x in self.limits if x > 0)
         # Servos whose target depends only on the stance and the phase half, as
         # (dof, kp, kd, target, limit, 1 / limit) per (stance, early): one plain loop per step.
-        self._fixed = {(stance, early): self._fixed_servos(stance, early)
-                       for stance in (LEFT, RIGHT) for early in (True, False)}
+        self._fixed = {
+            (stance, early): self._fixed_servos(stance, early) for stance in (LEFT, RIGHT) for early in (True, False)
+        }
         self.reset()
 
     def _fixed_servos(self, stance: int, early: bool) -> tuple:
@@ -144,8 +163,12 @@ class SimbiconPolicy:
         # the arms swing against the legs: the stance side's arm forward (negative flexion)
         for leg, flex in ((st, -p["arm_swing"]), (sw, p["arm_swing"])):
             outward = -SHOULDER_ABD if leg is self.legs[LEFT] else SHOULDER_ABD  # left abduction is negative
-            rows += [(leg[6], GAINS["shoulder"][0], flex), (leg[7], GAINS["shoulder"][0], outward),
-                     (leg[8], GAINS["shoulder_twist"][0], 0.0), (leg[9], GAINS["elbow"][0], ELBOW_TARGET)]
+            rows += [
+                (leg[6], GAINS["shoulder"][0], flex),
+                (leg[7], GAINS["shoulder"][0], outward),
+                (leg[8], GAINS["shoulder_twist"][0], 0.0),
+                (leg[9], GAINS["elbow"][0], ELBOW_TARGET),
+            ]
         lim = self.limits
         return tuple((i, kp, float(kd[i]), target, lim[i], 1.0 / lim[i]) for i, kp, target in rows)
 
@@ -218,7 +241,7 @@ class SimbiconPolicy:
         early = self.phase < p["knee_switch"] * T
         st, sw = self.legs[self.stance], self.legs[swing]
         kd_now = self._damping[self.stance]
-        side = 1.0 if swing == LEFT else -1.0   # +1: the swing foot's outward direction is +y
+        side = 1.0 if swing == LEFT else -1.0  # +1: the swing foot's outward direction is +y
 
         # ---- pelvis orientation from its rotation vector (Rodrigues), in the heading frame
         rx, ry, rz = q[0], q[1], q[2]
@@ -280,9 +303,10 @@ class SimbiconPolicy:
         # ---- ankles whose targets follow the body: the swing foot world-flat
         # (toe up if swing_foot_pitch < 0), the stance foot's roll flat
         for i, kp, target in (
-                (sw[4], GAINS["swing_ankle_pitch"][0], p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]]),
-                (sw[5], GAINS["swing_ankle_roll"][0], q[sw[1]] - roll),
-                (st[5], GAINS["stance_ankle_roll"][0], q[st[1]] - roll)):
+            (sw[4], GAINS["swing_ankle_pitch"][0], p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]]),
+            (sw[5], GAINS["swing_ankle_roll"][0], q[sw[1]] - roll),
+            (st[5], GAINS["stance_ankle_roll"][0], q[st[1]] - roll),
+        ):
             tau[i] = a = _servo(kp * (target - q[i]), kd_now[i], v[i], lim[i])
             a = (a - kd_now[i] * v[i]) / lim[i]
             effort += a * a
