@@ -7,7 +7,10 @@ applied, recorded in a first pass, with nothing but setForces and world.step
 end in the same state bit for bit, which is checked. Rounds alternate between
 the sides; each side's time is the sum over episodes of its fastest round.
 
-    python bench/controller_speed.py --genes /tmp/walk_results/cma_seed1_final.json --rounds 5
+    python bench/controller_speed.py                       # the walker of docs/walk_results/cma_seed2
+    python bench/controller_speed.py --episodes 4 --rounds 5  # --long: more episodes and rounds
+
+Prints `RESULT controller_episodes_per_s=... ratio=... applied_torque_max_ratio=...` last.
 """
 
 from __future__ import annotations
@@ -18,9 +21,14 @@ import time
 
 import numpy as np
 
+from pathlib import Path
+
 from npc_ga.sim.controller import conditions
 from npc_ga.sim.controller.config import ControllerConfig
 from npc_ga.sim.controller.runner import ControllerSimulator
+
+# a walker evolved by bench/experiments/walk_evolve.py (docs/controller.md, Results)
+WALKER = Path(__file__).resolve().parents[1] / "docs" / "walk_results" / "cma_seed2_final.json"
 
 
 def bare_episode(sim: ControllerSimulator, cond, torques: np.ndarray, schedule) -> float:
@@ -90,10 +98,10 @@ def applied_torque_ratios(sim: ControllerSimulator, cond, torques: np.ndarray, s
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--genes", required=True, help="JSON with 'genes' (and 'config', as walk_evolve writes)")
-    ap.add_argument("--episodes", type=int, default=4, help="randomized pushed episodes besides the nominal one")
+    ap.add_argument("--genes", default=str(WALKER), help="JSON with 'genes' and 'config' (walk_evolve's *_final.json)")
+    ap.add_argument("--episodes", type=int, default=1, help="randomized pushed episodes besides the nominal one")
     ap.add_argument("--seconds", type=float, default=10.0)
-    ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args(argv)
     with open(args.genes) as fh:
         saved = json.load(fh)
@@ -141,6 +149,9 @@ def main(argv=None):
             }
         )
     )
+    print(f"RESULT controller_episodes_per_s={len(conds) / ctrl_s:.3f} ratio={bare_s / ctrl_s:.4f} "
+          f"applied_torque_max_ratio={float(ratios.max()):.3f} "
+          f"physics_steps_over_limit={int(np.sum(ratios.max(axis=1) > 1.0 + 1e-9))}/{len(ratios)}")
 
 
 if __name__ == "__main__":

@@ -16,7 +16,7 @@
       family: simbicon
       episodes: 2              # N of E(b): the fitness is the mean over 2 episodes per generation
       episode_time: 6.0        # s of a training episode (it ends earlier at a fall)
-      physics_dt: 0.005        # s per DART step; stable for this policy (bench/controller_dt.py)
+      physics_dt: 0.005        # s per DART step; stable for this policy (bench/experiments/controller_dt.py)
       control_dt: 0.02         # s between policy steps, the paper's 0.02 s
       target_speed: 1.0        # m/s the reward tracks
       push_impulse: 20.0       # N s, one push on the torso per training episode (100 N for 0.2 s) ...

@@ -4,7 +4,7 @@ Runs in-process over a multiprocessing Pool (one ControllerSimulator per worker)
 the results do not depend on the number of workers: every candidate's episodes are
 a pure function of (run seed, generation, episode) and its genes.
 
-    python bench/walk_evolve.py --optimizer cma --seed 1 --csv /tmp/walk_results/cma_seed1.csv
+    python bench/experiments/walk_evolve.py --optimizer cma --seed 1 --csv walk_results/cma_seed1.csv
 
 Per generation it prints: generation, best and mean fitness, the generation
 best's mean distance and survival, wall seconds. At the end the best is run on

@@ -6,7 +6,7 @@ non-finite state) and the largest joint speed seen, with the simulated seconds
 per wall second. A hand-set controller of the family also runs the nominal
 episode at each dt.
 
-    python bench/controller_dt.py --dts 0.001,0.002,0.0025,0.005,0.01 --genomes 30 --control-dt 0.01
+    python bench/experiments/controller_dt.py --dts 0.001,0.002,0.0025,0.005,0.01 --genomes 30 --control-dt 0.01
 """
 
 from __future__ import annotations
