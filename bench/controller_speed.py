@@ -18,10 +18,9 @@ from __future__ import annotations
 import argparse
 import json
 import time
+from pathlib import Path
 
 import numpy as np
-
-from pathlib import Path
 
 from npc_ga.sim.controller import conditions
 from npc_ga.sim.controller.config import ControllerConfig
@@ -149,9 +148,11 @@ def main(argv=None):
             }
         )
     )
-    print(f"RESULT controller_episodes_per_s={len(conds) / ctrl_s:.3f} ratio={bare_s / ctrl_s:.4f} "
-          f"applied_torque_max_ratio={float(ratios.max()):.3f} "
-          f"physics_steps_over_limit={int(np.sum(ratios.max(axis=1) > 1.0 + 1e-9))}/{len(ratios)}")
+    print(
+        f"RESULT controller_episodes_per_s={len(conds) / ctrl_s:.3f} ratio={bare_s / ctrl_s:.4f} "
+        f"applied_torque_max_ratio={float(ratios.max()):.3f} "
+        f"physics_steps_over_limit={int(np.sum(ratios.max(axis=1) > 1.0 + 1e-9))}/{len(ratios)}"
+    )
 
 
 if __name__ == "__main__":
