@@ -11,8 +11,8 @@ from npc_ga.errors import ConfigError
 from npc_ga.genes import GeneSpec
 from npc_ga.sim import model
 from npc_ga.sim.config import SimConfig
+from npc_ga.sim.recorder import PoseRecorder
 from npc_ga.sim.result import EndReason, EpisodeResult
-from npc_ga.sim.trajectory import Trajectory, rotations_to_quaternions
 
 # |q| above this (metres / radians) is a blown-up state, like a huge velocity.
 MAX_POSITION_NORM = 1e4
@@ -77,7 +77,6 @@ class Simulator:
         self._ground_nodes = [self._ground.getBodyNode(i) for i in range(self._ground.getNumBodyNodes())]
         self._dof_names = tuple(self._skel.getDof(i).getName() for i in range(self._skel.getNumDofs()))
         self._torque_map = self._build_torque_map()
-        self._boxes = model.box_table()
         # _prepare's shortcut repeats GeneSpec.validate: only for GeneSpec's own validate
         self._fast_validate = type(gene_spec).validate is GeneSpec.validate
 
@@ -217,7 +216,9 @@ class Simulator:
         fall_height = cfg.fall_height
         flight_height = model.STANDING_PELVIS_HEIGHT + cfg.flight_margin
         airborne_limit = cfg.max_airborne_time / cfg.control_dt
-        frames = [self._snapshot()] if record else None
+        recorder = PoseRecorder(world, skel, self._nodes, self._dof_names) if record else None
+        if record:
+            recorder.take()
 
         end = EndReason.MAX_LENGTH
         t = -1
@@ -246,7 +247,7 @@ class Simulator:
                 end = EndReason.UNSTABLE
                 break
             if record:
-                frames.append(self._snapshot())
+                recorder.take()
             z = q.item(5)
             # one call for every body in contact, instead of one call per body asked about
             touching = last_collisions().getCollidingBodyNodes()
@@ -280,7 +281,7 @@ class Simulator:
             survived = t  # the step in which the ending was seen does not count
         distance = max(0.0, last_q.item(3) - self._q0.item(3))
         fitness = 0.0 if end is EndReason.UNSTABLE else distance * survived
-        trajectory = self._trajectory(frames) if record else None
+        trajectory = recorder.trajectory() if record else None
         return EpisodeResult(
             fitness=fitness,
             distance=distance,
@@ -290,28 +291,4 @@ class Simulator:
             sim_time=simulated * cfg.control_dt,
             wall_time=time.perf_counter() - start,
             trajectory=trajectory,
-        )
-
-    def _snapshot(self):
-        rot = np.empty((len(self._nodes), 3, 3))
-        pos = np.empty((len(self._nodes), 3))
-        for i, node in enumerate(self._nodes):
-            tf = node.getWorldTransform()
-            rot[i] = tf.rotation()
-            pos[i] = tf.translation()
-        return self._world.getTime(), pos, rot, self._skel.getPositions()
-
-    def _trajectory(self, frames) -> Trajectory:
-        box_body, box_sizes, box_offsets = self._boxes
-        return Trajectory(
-            times=np.array([f[0] for f in frames]),
-            positions=np.stack([f[1] for f in frames]),
-            orientations=rotations_to_quaternions(np.stack([f[2] for f in frames])),
-            joint_positions=np.stack([f[3] for f in frames]),
-            body_names=model.BODY_NAMES,
-            dof_names=self._dof_names,
-            parents=np.array(model.PARENTS, dtype=np.int32),
-            box_body=box_body,
-            box_sizes=box_sizes,
-            box_offsets=box_offsets,
         )

@@ -19,8 +19,9 @@ from npc_ga.sim.controller.config import ControllerConfig
 from npc_ga.sim.controller.params import decode
 from npc_ga.sim.controller.policies import family
 from npc_ga.sim.controller.reward import Reward
+from npc_ga.sim.recorder import PoseRecorder
 from npc_ga.sim.result import EndReason
-from npc_ga.sim.trajectory import Trajectory, rotations_to_quaternions
+from npc_ga.sim.trajectory import Trajectory
 
 MAX_POSITION_NORM = 1e4  # |q| above this is a blown-up state (DART hides NaN behind huge values)
 
@@ -156,7 +157,6 @@ class ControllerSimulator:
             for i in range(foot.getNumShapeNodes()):
                 self._friction_aspects.append(foot.getShapeNode(i).getDynamicsAspect())
         self._friction = None
-        self._boxes = model.box_table()
         # The model's own joint damping (passive drag); a policy's implicit D terms add to it.
         self._dof_objects = [skel.getDof(i) for i in range(self.dofs)]
         self._passive_damping = np.array([d.getDampingCoefficient() for d in self._dof_objects])
@@ -289,7 +289,9 @@ class ControllerSimulator:
             push_last = push_first + max(1, int(round(cond.push_duration / cfg.control_dt)))
         push = cond.push_force
         set_push = torso.setExtForce
-        frames = [self._snapshot()] if record else None
+        recorder = PoseRecorder(world, skel, self._nodes, self.dof_names) if record else None
+        if record:
+            recorder.take()
         torques = [] if record_torques else None
 
         x0 = self._q0.item(3)
@@ -360,7 +362,7 @@ class ControllerSimulator:
                 for _ in substeps:
                     step(False)
             if record:
-                frames.append(self._snapshot())
+                recorder.take()
 
         if end is EndReason.MAX_LENGTH:
             survived = t + 1
@@ -383,31 +385,7 @@ class ControllerSimulator:
             max_tilt_deg=math.degrees(math.acos(min(1.0, min_cos))),
             max_torque_ratio=max_ratio,
             wall_time=time.perf_counter() - start,
-            trajectory=self._trajectory(frames) if record else None,
+            trajectory=recorder.trajectory() if record else None,
             torques=np.array(torques) if record_torques else None,
             damping_schedule=tuple(switches) if record_torques else None,
-        )
-
-    def _snapshot(self):
-        rot = np.empty((len(self._nodes), 3, 3))
-        pos = np.empty((len(self._nodes), 3))
-        for i, node in enumerate(self._nodes):
-            tf = node.getWorldTransform()
-            rot[i] = tf.rotation()
-            pos[i] = tf.translation()
-        return self._world.getTime(), pos, rot, self._skel.getPositions()
-
-    def _trajectory(self, frames) -> Trajectory:
-        box_body, box_sizes, box_offsets = self._boxes
-        return Trajectory(
-            times=np.array([f[0] for f in frames]),
-            positions=np.stack([f[1] for f in frames]),
-            orientations=rotations_to_quaternions(np.stack([f[2] for f in frames])),
-            joint_positions=np.stack([f[3] for f in frames]),
-            body_names=model.BODY_NAMES,
-            dof_names=self.dof_names,
-            parents=np.array(model.PARENTS, dtype=np.int32),
-            box_body=box_body,
-            box_sizes=box_sizes,
-            box_offsets=box_offsets,
         )
