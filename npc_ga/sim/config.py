@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 from npc_ga.errors import ConfigError
+from npc_ga.ranges import check_ranges, record_from_dict
 from npc_ga.sim.body import STANDING_PELVIS_HEIGHT
 
 ACTUATIONS = ("external_force", "joint_torque")
@@ -83,15 +83,7 @@ class SimConfig:
     def __post_init__(self):
         if self.actuation not in ACTUATIONS:
             raise ConfigError("sim.actuation", self.actuation, f"one of {ACTUATIONS}")
-        for name, (low, high, low_open) in _RANGES.items():
-            value = getattr(self, name)
-            if name in _INTEGER_FIELDS:
-                if isinstance(value, bool) or not isinstance(value, int):
-                    raise ConfigError(f"sim.{name}", value, f"an integer in [{low}, {high}]")
-            elif isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"sim.{name}", value, _describe(low, high, low_open))
-            if not math.isfinite(value) or value > high or value < low or (low_open and value == low):
-                raise ConfigError(f"sim.{name}", value, _describe(low, high, low_open))
+        check_ranges("sim", self, _RANGES, _INTEGER_FIELDS)
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise ConfigError(
@@ -131,29 +123,8 @@ class SimConfig:
         Raises:
             ConfigError: an unknown key or a value out of its range, named 'sim.<key>'.
         """
-        if not isinstance(data, dict):
-            raise ConfigError("sim", data, "a mapping of setting names to values")
-        known = {f.name: f for f in dataclasses.fields(cls)}
-        values = {}
-        for key, value in data.items():
-            if key not in known:
-                raise ConfigError(f"sim.{key}", value, f"a known key, one of {sorted(known)}")
-            if key in _INTEGER_FIELDS and isinstance(value, float) and value.is_integer():
-                value = int(value)  # YAML and ROS may hand over 500.0
-            elif (
-                key not in _INTEGER_FIELDS
-                and key != "actuation"
-                and isinstance(value, int)
-                and not isinstance(value, bool)
-            ):
-                value = float(value)  # keeps to_dict output typed the same after a round trip
-            values[key] = value
-        return cls(**values)
+        return record_from_dict(cls, "sim", data, _RANGES, _INTEGER_FIELDS)
 
     def to_dict(self) -> dict:
         """Return the config as a plain JSON-able dict."""
         return dataclasses.asdict(self)
-
-
-def _describe(low: float, high: float, low_open: bool) -> str:
-    return f"a finite number in {'(' if low_open else '['}{low}, {high}]"

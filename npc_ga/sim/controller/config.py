@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import dataclasses
-import math
 from dataclasses import dataclass
 
 from npc_ga.errors import ConfigError
+from npc_ga.ranges import check_ranges, record_from_dict
 
 FAMILIES = ("simbicon",)
 FITNESS_KINDS = ("reward", "distance_x_steps")
@@ -107,17 +107,7 @@ class ControllerConfig:
             raise ConfigError(f"{PREFIX}.family", self.family, f"one of {FAMILIES}")
         if self.fitness not in FITNESS_KINDS:
             raise ConfigError(f"{PREFIX}.fitness", self.fitness, f"one of {FITNESS_KINDS}")
-        for name, (low, high, low_open) in _RANGES.items():
-            value = getattr(self, name)
-            if name in _INTEGER_FIELDS:
-                if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
-                    raise ConfigError(f"{PREFIX}.{name}", value, f"an integer in [{low}, {high}]")
-                continue
-            allowed = f"a finite number in {'(' if low_open else '['}{low}, {high}]"
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ConfigError(f"{PREFIX}.{name}", value, allowed)
-            if not math.isfinite(value) or value > high or value < low or (low_open and value == low):
-                raise ConfigError(f"{PREFIX}.{name}", value, allowed)
+        check_ranges(PREFIX, self, _RANGES, _INTEGER_FIELDS)
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:
             raise ConfigError(
@@ -165,21 +155,7 @@ class ControllerConfig:
         Raises:
             ConfigError: an unknown key or a bad value, named 'controller.<key>'.
         """
-        if not isinstance(data, dict):
-            raise ConfigError(PREFIX, data, "a mapping of setting names to values")
-        known = {f.name for f in dataclasses.fields(cls)}
-        values = {}
-        for key, value in data.items():
-            if key not in known:
-                raise ConfigError(f"{PREFIX}.{key}", value, f"a known key, one of {sorted(known)}")
-            if key in _INTEGER_FIELDS and isinstance(value, float) and value.is_integer():
-                value = int(value)
-            elif (
-                key in _RANGES and key not in _INTEGER_FIELDS and isinstance(value, int) and not isinstance(value, bool)
-            ):
-                value = float(value)
-            values[key] = value
-        return cls(**values)
+        return record_from_dict(cls, PREFIX, data, _RANGES, _INTEGER_FIELDS)
 
     def to_dict(self) -> dict:
         """Return the config as a plain JSON-able dict."""
