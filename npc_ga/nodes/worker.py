@@ -124,7 +124,10 @@ class WorkerNode(Node):
             self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
             return
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
-        self._coordinator_seen = False
+        # The description came from the run's coordinator (a latched sample is served by its
+        # writer, which must be alive): it was there, so its leaving ends the run even if it
+        # leaves before the first look at the graph.
+        self._coordinator_seen = True
         self._newest = -1
         self._revoked = set()
         # The coordinator's liveness timeout is set against the run's heartbeat period.
