@@ -35,13 +35,18 @@ def write_config(path: Path, config: dict) -> Path:
     return path
 
 
-def start_run(tmp: Path, workers: int, config: dict = SMALL, name: str = "run", domain: int | None = None):
-    """Start a coordinator and `workers` workers; return (RunProcesses, bag path, domain)."""
+def start_run(
+    tmp: Path, workers: int, config: dict = SMALL, name: str = "run", domain: int | None = None, run_id: str = ""
+):
+    """Start a coordinator (of `run_id`, if given) and `workers` workers; return (procs, bag path, domain)."""
     domain = domain or private_domain()
     cfg = write_config(tmp / f"{name}.yaml", config)
     bag = tmp / f"{name}_bag"
     procs = RunProcesses(env=ros_env(domain), log_dir=tmp / f"{name}_logs")
-    procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
+    overrides = {"coordinator.bag_path": str(bag)}
+    if run_id:
+        overrides["run_id"] = run_id
+    procs.start_coordinator(cfg, overrides)
     for i in range(workers):
         procs.start_worker(f"w{i + 1}")
     return procs, bag, domain

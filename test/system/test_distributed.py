@@ -123,7 +123,7 @@ def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
 class Injector:
     """A node in this test process that floods the run's topics with bad messages."""
 
-    def __init__(self, domain: int):
+    def __init__(self, domain: int, run_id: str = ""):
         import rclpy
         import rclpy.executors
 
@@ -147,7 +147,9 @@ class Injector:
         self.node = rclpy.create_node("injector", context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
-        self.run_id = ""
+        # Known in advance, the run id lets the flood begin with the run: a 4-generation
+        # run can end before this node would have discovered its latched description.
+        self.run_id = run_id
         self.max_rejected = 0
         self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
         self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
@@ -204,7 +206,7 @@ class Injector:
 
     def flood(self, stop: threading.Event):
         while not stop.is_set():
-            self.executor.spin_once(timeout_sec=0.02)
+            self.executor.spin_once(timeout_sec=0.1)  # a flood of ~10 rounds a second
             if self.run_id:
                 bad = self.bad_genomes()
                 for msg in bad:
@@ -233,13 +235,19 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     domain = private_domain()
-    injector = Injector(domain)
+    run_id = "injected0run"
+    injector = Injector(domain, run_id)
     stop = threading.Event()
     thread = threading.Thread(target=injector.flood, args=(stop,), daemon=True)
     thread.start()
     try:
-        procs, bag, _ = start_run(tmp_path, workers=1, domain=domain)
+        procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
         with procs:
+            # The run waits for its worker: let the flood reach the coordinator first.
+            deadline = time.monotonic() + 30
+            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            procs.start_worker("w1")
             code = wait_coordinator(procs)
             # A short run may end before the worker's next heartbeat reports its
             # rejections: it stays configured for the run, so keep flooding until it does.
