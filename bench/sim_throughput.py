@@ -5,6 +5,13 @@ episode length, and the ratio of simulator to bare-loop speed (the bound), then,
 as its last line:
     RESULT ratio=... episodes_per_s=... steps_per_s=... npc_seconds_per_s=... mean_steps=...
            ratio_kept_detector=... ratio_min=... ratio_max=...
+           controller_episodes_per_s=... controller_ratio=... controller_ratio_min=...
+           controller_ratio_max=... controller_torque_max_ratio=...
+
+The controller part (bench/controller_speed.py, in the same processes) times
+closed-loop controller episodes of the walker of docs/walk_results/ (nominal and
+pushed, 10 s) against a bare DART loop replaying the torques those episodes
+applied at every physics step; `--part paper` or `--part controller` measures one.
 
 The bound computes the simulator's very episodes (checked bit for bit before the
 timing): a state reset and a fresh FCL detector per episode, the same forces
@@ -87,7 +94,22 @@ def run_bare(sim: Simulator, force_rows, lengths, fresh_detector: bool = True, f
 
 
 def measure_one(args) -> dict:
-    """Measure in this process: check the bound, then interleaved rounds; return the figures."""
+    """Measure the parts asked for in this process; return their figures."""
+    out = {}
+    if args.part in ("paper", "both"):
+        out.update(measure_paper(args))
+    if args.part in ("controller", "both"):
+        import controller_speed  # beside this script
+
+        res = controller_speed.measure(episodes=1, seconds=10.0, rounds=3)
+        if not res["bit_identical_replay"]:
+            raise SystemExit("the controller's bare replay did not end where its episodes did")
+        out["controller"] = res
+    return out
+
+
+def measure_paper(args) -> dict:
+    """Measure the paper-mode part: check the bound, then interleaved rounds; return the figures."""
     n_genomes = args.genomes or (1500 if args.long else 300)
     rounds = args.rounds or (7 if args.long else 4)
 
@@ -166,6 +188,9 @@ def main(argv=None) -> None:
     )
     parser.add_argument("--seed", type=int, default=2021)
     parser.add_argument("--physics-dt", type=float, default=None)
+    parser.add_argument(
+        "--part", choices=("paper", "controller", "both"), default="both", help="which simulator to measure"
+    )
     parser.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # measure here, print JSON
     args = parser.parse_args(argv)
     if args.one:
@@ -180,13 +205,34 @@ def main(argv=None) -> None:
             raise SystemExit(f"measuring process {i + 1} failed:\n{out.stdout}{out.stderr}")
         run = json.loads(out.stdout.strip().splitlines()[-1])
         runs.append(run)
-        print(
-            f"process {i + 1}: ratio {run['ratio']:.3f} ({run['episodes_per_s']:.1f} episodes/s; "
-            f"simulator {run['sim_s']:.3f} s, bare loop {run['bare_s']:.3f} s per round, fastest of "
-            f"{run['rounds']}); bit for bit: {run['same_fresh']} of {run['genomes']} episodes with a fresh "
-            f"detector, {run['same_kept']} keeping one",
-            flush=True,
-        )
+        if "ratio" in run:
+            print(
+                f"process {i + 1}: ratio {run['ratio']:.3f} ({run['episodes_per_s']:.1f} episodes/s; "
+                f"simulator {run['sim_s']:.3f} s, bare loop {run['bare_s']:.3f} s per round, fastest of "
+                f"{run['rounds']}); bit for bit: {run['same_fresh']} of {run['genomes']} episodes with a fresh "
+                f"detector, {run['same_kept']} keeping one",
+                flush=True,
+            )
+        if "controller" in run:
+            c = run["controller"]
+            print(
+                f"process {i + 1}: controller ratio {c['ratio']:.3f} ({c['controller_episodes_per_s']:.2f} "
+                f"episodes/s, {c['controller_sim_s_per_wall_s']:.1f} simulated s/s against the bare loop's "
+                f"{c['bare_sim_s_per_wall_s']:.1f}; ends {c['ends']}; largest |torque|/limit "
+                f"{c['applied_torque_max_ratio']:.3f} over {c['physics_steps']} physics steps)",
+                flush=True,
+            )
+    result = []
+    if "ratio" in runs[0]:
+        result.append(report_paper(runs, args))
+    if "controller" in runs[0]:
+        result.append(report_controller(runs))
+    print("RESULT " + " ".join(result))
+
+
+def report_paper(runs, args) -> str:
+    """Print the paper part's medians; return its RESULT fields."""
+    processes = len(runs)
     first = runs[0]
     med = {
         k: statistics.median(r[k] for r in runs)
@@ -210,11 +256,29 @@ def main(argv=None) -> None:
         f"{min(r['ratio'] for r in runs):.3f}-{max(r['ratio'] for r in runs):.3f}; keeping one detector "
         f"(other episodes, for comparison): median {med['ratio_kept_detector']:.3f}"
     )
-    print(
-        f"RESULT ratio={med['ratio']:.3f} episodes_per_s={med['episodes_per_s']:.1f} "
+    return (
+        f"ratio={med['ratio']:.3f} episodes_per_s={med['episodes_per_s']:.1f} "
         f"steps_per_s={med['steps_per_s']:.0f} npc_seconds_per_s={med['npc_seconds_per_s']:.1f} "
         f"mean_steps={first['mean_steps']:.1f} ratio_kept_detector={med['ratio_kept_detector']:.3f} "
         f"ratio_min={min(r['ratio'] for r in runs):.3f} ratio_max={max(r['ratio'] for r in runs):.3f}"
+    )
+
+
+def report_controller(runs) -> str:
+    """Print the controller part's medians; return its RESULT fields."""
+    cs = [r["controller"] for r in runs]
+    ratios = [c["ratio"] for c in cs]
+    eps = statistics.median(c["controller_episodes_per_s"] for c in cs)
+    top = max(c["applied_torque_max_ratio"] for c in cs)
+    print(
+        f"controller over {len(cs)} processes: ratio median {statistics.median(ratios):.3f}, "
+        f"{min(ratios):.3f}-{max(ratios):.3f}; {eps:.2f} episodes/s on one core; physics_dt "
+        f"{cs[0]['physics_dt']}, control_dt {cs[0]['control_dt']}"
+    )
+    return (
+        f"controller_episodes_per_s={eps:.2f} controller_ratio={statistics.median(ratios):.3f} "
+        f"controller_ratio_min={min(ratios):.3f} controller_ratio_max={max(ratios):.3f} "
+        f"controller_torque_max_ratio={top:.3f}"
     )
 
 

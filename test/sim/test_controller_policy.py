@@ -83,25 +83,43 @@ def test_unknown_family_is_refused():
 
 
 def test_torques_stay_within_the_limits(csim, rng):
-    """Explicit torque plus the policy's implicit damping, at the velocity seen, within each limit."""
+    """The servo's torque of any P term at any velocity is within each joint's limit."""
     for _ in range(20):
         policy = csim.policy(rng.uniform(0, 1, len(csim.table)))
         q = (csim._q0 + rng.normal(0, 0.3, csim.dofs)).tolist()
-        v = rng.normal(0, 5.0, csim.dofs).tolist()
-        tau = np.zeros(csim.dofs)
+        v = rng.normal(0, 5.0, csim.dofs)
+        p_torque = np.zeros(csim.dofs)
         policy.act(
             q,
-            v,
+            v.tolist(),
             rng.normal(0, 0.1, 3),
             rng.normal(0, 1, 3),
             (rng.normal(0, 0.1, 3),) * 2,
             (bool(rng.integers(2)), bool(rng.integers(2))),
-            tau,
+            p_torque,
         )
-        applied = tau - policy.damping() * np.asarray(v)
+        csim.servo.set_gains(*policy.gains())
+        tau = csim.servo.torques(p_torque, v)
         assert np.all(np.isfinite(tau))
         assert np.all(tau[:6] == 0.0)
-        assert np.all(np.abs(applied) <= csim.torque_limits + 1e-9)
+        assert np.all(np.abs(tau) <= csim.torque_limits + 1e-9)
+        assert np.any(np.abs(tau) == csim.torque_limits)  # large errors saturate
+
+
+def test_servo_clips_then_couples():
+    from npc_ga.sim.controller.servo import Servo
+
+    servo = Servo(np.array([1.0, 1.0, 1.0]), physics_dt=0.01)
+    kd = np.array([0.0, 100.0, 0.0])
+    assert servo.effective_gain(kd)[1] == pytest.approx(100.0 / 2.0)  # kd I / (I + kd dt)
+    limit = np.array([10.0, 10.0, 4.0])
+    servo.set_gains(kd, limit, ((2, 0),))  # DoF 2 cancels DoF 0's torque
+    tau = servo.torques(np.array([30.0, 1.0, 1.0]), np.array([0.0, 0.1, 0.0]))
+    assert tau[0] == 10.0  # clipped
+    assert tau[1] == pytest.approx(1.0 - 50.0 * 0.1)
+    assert tau[2] == -4.0  # 1 - 10, then clipped to its own limit
+    tau = servo.torques(np.array([3.0, 0.0, 5.0]), np.zeros(3))
+    assert tau[2] == pytest.approx(2.0)  # 5 - 3 within the limit: not clipped before the coupling
 
 
 def test_episode_is_bit_identical_after_other_episodes(csim, rng):
@@ -173,9 +191,8 @@ def simbicon_walker_guess() -> np.ndarray:
 def test_recorded_episode_has_a_frame_per_step_acted(csim):
     facts = csim.run(csim.policy(simbicon_walker_guess()), csim.nominal(), record=True, record_torques=True)
     assert facts.trajectory.frames == facts.steps + 1  # the start, then one per control step survived
-    assert len(facts.torques) == facts.steps
+    assert facts.torques.shape == (facts.steps * csim.cfg.substeps, csim.dofs)  # one row per physics step
     assert facts.touchdowns >= 1  # the state machine switched stance
-    assert facts.damping_schedule[0][0] == 0
     assert 0.0 < facts.max_torque_ratio <= 1.0 + 1e-9
 
 

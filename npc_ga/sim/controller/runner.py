@@ -19,6 +19,7 @@ from npc_ga.sim.controller.config import ControllerConfig
 from npc_ga.sim.controller.params import decode
 from npc_ga.sim.controller.policies import family
 from npc_ga.sim.controller.reward import Reward
+from npc_ga.sim.controller.servo import Servo, effective_inertia
 from npc_ga.sim.recorder import PoseRecorder
 from npc_ga.sim.result import EndReason
 from npc_ga.sim.trajectory import Trajectory
@@ -39,12 +40,11 @@ class EpisodeFacts:
         sim_time: s simulated.
         touchdowns: steps the state machine completed.
         max_tilt_deg: largest torso tilt seen.
-        max_torque_ratio: largest |tau| / limit applied by the policy (<= 1 by construction).
+        max_torque_ratio: largest |tau| / limit over every physics step, if the torques
+            were recorded (<= 1 by construction: servo.Servo clips them), else None.
         wall_time: s of wall clock.
         trajectory: poses after every control step, if recorded.
-        torques: (control steps acted, D) the explicit torques set, if recorded.
-        damping_schedule: ((control step, (D,) policy damping), ...) from step 0 on,
-            with the torques: a replay needs both.
+        torques: (physics steps acted, D) the joint torques applied, if recorded.
     """
 
     fitness: float
@@ -55,11 +55,10 @@ class EpisodeFacts:
     sim_time: float
     touchdowns: int
     max_tilt_deg: float
-    max_torque_ratio: float
+    max_torque_ratio: float | None
     wall_time: float
     trajectory: Trajectory | None = None
     torques: np.ndarray | None = None
-    damping_schedule: tuple | None = None
 
 
 @dataclass(frozen=True)
@@ -157,16 +156,8 @@ class ControllerSimulator:
             for i in range(foot.getNumShapeNodes()):
                 self._friction_aspects.append(foot.getShapeNode(i).getDynamicsAspect())
         self._friction = None
-        # The model's own joint damping (passive drag); a policy's implicit D terms add to it.
-        self._dof_objects = [skel.getDof(i) for i in range(self.dofs)]
-        self._passive_damping = np.array([d.getDampingCoefficient() for d in self._dof_objects])
-        self._actuated_dofs = [i for i in range(self.dofs) if limits[i] > 0]
-
-    def apply_damping(self, kd: np.ndarray) -> None:
-        """Set every actuated DoF's joint damping to the passive value plus `kd` (N m s/rad)."""
-        dofs, passive = self._dof_objects, self._passive_damping
-        for i in self._actuated_dofs:
-            dofs[i].setDampingCoefficient(float(passive[i] + kd[i]))
+        skel.setPositions(self._q0)
+        self.servo = Servo(effective_inertia(skel.getInvMassMatrix()), cfg.physics_dt)
 
     @property
     def world(self) -> dart.simulation.World:
@@ -241,7 +232,7 @@ class ControllerSimulator:
             cond: the episode's conditions.
             steps: control steps at most; the config's episode_time if None.
             record: also return the trajectory.
-            record_torques: also return the applied torques of every control step.
+            record_torques: also return the torques of every physics step.
 
         Returns:
             The episode's facts.
@@ -252,7 +243,7 @@ class ControllerSimulator:
         start = time.perf_counter()
         self.reset(cond)
         policy.reset()
-        self.apply_damping(policy.damping())
+        self.servo.set_gains(*policy.gains())
         return self._loop(policy, cond, steps, record, record_torques, start)
 
     def _loop(self, policy, cond, steps, record, record_torques, start) -> EpisodeFacts:
@@ -270,12 +261,13 @@ class ControllerSimulator:
         last_collisions = world.getLastCollisionResult
         fall_set = self._fall_set
         act = policy.act
-        damping, apply_damping = policy.damping, self.apply_damping
-        kd = damping()
-        switches = [(0, kd.copy())]
+        gains, set_gains = policy.gains, self.servo.set_gains
+        servo = self.servo.torques
         reward_step = self._reward.step
-        tau = np.zeros(self.dofs)
+        p_torque = np.zeros(self.dofs)
+        scaled = np.zeros(self.dofs)
         inv_limits = self._inv_limits
+        inv_actuated = 1.0 / self._actuated
         set_forces = skel.setForces
         max_v2 = sim.max_speed**2
         max_q2 = MAX_POSITION_NORM**2
@@ -298,7 +290,6 @@ class ControllerSimulator:
         end = EndReason.MAX_LENGTH
         total = 0.0
         min_cos = 1.0
-        max_ratio = 0.0
         airborne = 0
         t = -1
         last_x = x0
@@ -336,31 +327,27 @@ class ControllerSimulator:
                 min_cos = cos_tilt
             last_x = ql[3]
             com_v = get_com_v()
-            if act(ql, v.tolist(), get_com(), com_v, (foot_l_com(), foot_r_com()), contact, tau):
-                apply_damping(damping())
-                kd = damping()
+            if act(ql, v.tolist(), get_com(), com_v, (foot_l_com(), foot_r_com()), contact, p_torque):
+                set_gains(*gains())
+            pushed = push_first <= t < push_last
+            for k in substeps:
+                # the servo's torques from this physics step's velocity
+                tau = servo(p_torque, v if k == 0 else get_v())
+                if k == 0:
+                    np.multiply(tau, inv_limits, out=scaled)
+                    effort = scaled.dot(scaled) * inv_actuated
+                set_forces(tau)
                 if record_torques:
-                    switches.append((t, kd.copy()))
-            tilt = math.acos(cos_tilt if cos_tilt < 1.0 else 1.0)
-            total += reward_step(com_v.item(0), tilt, policy.effort, grounded)
-            set_forces(tau)
-            if record_torques:
-                torques.append(tau.copy())
-                # the torque applied is the explicit one plus the policy's implicit damping
-                m = float(np.max(np.abs((tau - kd * v) * inv_limits)))
-                if m > max_ratio:
-                    max_ratio = m
-            if push_first <= t < push_last:
-                # DART keeps an external force in the body's frame, converted when set:
-                # set it before every physics step so it stays a world-frame push.
-                for _ in substeps:
+                    torques.append(tau.copy())
+                if pushed:
+                    # DART keeps an external force in the body's frame, converted when set:
+                    # set it before every physics step so it stays a world-frame push.
                     set_push(push)
-                    step(False)
-                if t == push_last - 1:
-                    torso.clearExternalForces()
-            else:
-                for _ in substeps:
-                    step(False)
+                step(False)
+            if t == push_last - 1:
+                torso.clearExternalForces()
+            tilt = math.acos(cos_tilt if cos_tilt < 1.0 else 1.0)
+            total += reward_step(com_v.item(0), tilt, effort, grounded)
             if record:
                 recorder.take()
 
@@ -383,9 +370,8 @@ class ControllerSimulator:
             sim_time=(t + 1) * cfg.control_dt,
             touchdowns=policy.steps,
             max_tilt_deg=math.degrees(math.acos(min(1.0, min_cos))),
-            max_torque_ratio=max_ratio,
+            max_torque_ratio=float(np.max(np.abs(torques) * inv_limits)) if torques else None,
             wall_time=time.perf_counter() - start,
             trajectory=recorder.trajectory() if record else None,
             torques=np.array(torques) if record_torques else None,
-            damping_schedule=tuple(switches) if record_torques else None,
         )

@@ -11,12 +11,13 @@ velocities, the whole body's centre of mass and its velocity, both feet's
 centres and which feet touch the ground. All feedback is taken in the heading
 frame (the pelvis yaw), so a turned NPC balances the same way.
 
-Torques: every actuated DoF gets an explicit PD torque computed here and held
-for the control step, clamped to the SimConfig torque limit of its joint group.
-The torso (the pelvis, world frame) is held upright through the stance hip,
-which also cancels the swing hip's reaction (SIMBICON's
-tau_stance = -tau_torso - tau_swing), and the swing hip's own torque is capped
-below the hip limit so that the stance hip keeps authority.
+Torques: the policy sets, once per control step, the P torque of every actuated
+DoF (its stiffness times the error to its target) and, once per stance, the D
+gains, the limits (the swing hip's capped below the hip limit, so that the stance
+hip keeps authority) and the stance hip's coupling. `servo.Servo` turns them into
+clipped torques at every physics step. The torso (the pelvis, world frame) is held
+upright through the stance hip, which also cancels the swing hip's reaction
+(SIMBICON's tau_stance = tau_torso - tau_swing).
 """
 
 from __future__ import annotations
@@ -60,11 +61,8 @@ PARAMETERS = (
 )
 PARAMETER_NAMES = tuple(p.name for p in PARAMETERS)
 
-# Gains of the DoFs the genome does not tune: (kp N m/rad, kd N m s/rad). The P
-# part is an explicit torque held for the control step; the D part is DART's
-# implicit joint damping (set by `damping`), which stays stable where an explicit
-# one does not: the pelvis (I ~ 0.04 kg m^2) and the swing foot (~0.005) would
-# need kd * control_dt / I < 2.
+# Gains of the DoFs the genome does not tune: (kp N m/rad, kd N m s/rad); the D
+# part acts through servo.Servo's effective gain, stable at any kd.
 GAINS = {
     "swing_hip_twist": (30.0, 3.0),
     "stance_hip_twist": (150.0, 15.0),
@@ -83,21 +81,6 @@ ELBOW_TARGET = -0.3  # rad, a slight bend (the elbow flexes to negative angles)
 SHOULDER_ABD = 0.1  # rad outward, keeps the arms off the thighs
 
 LEFT, RIGHT = 0, 1
-
-
-def _servo(p_torque: float, kd: float, velocity: float, limit: float) -> float:
-    """Return the explicit torque of a P term whose D part, -kd * velocity, DART adds implicitly.
-
-    The sum P - kd * velocity is clamped to the joint's limit, so that the torque
-    applied (explicit plus the joint's damping) stays within it.
-    """
-    d = kd * velocity
-    total = p_torque - d
-    if total > limit:
-        return limit + d
-    if total < -limit:
-        return -limit + d
-    return p_torque
 
 
 class SimbiconPolicy:
@@ -139,10 +122,9 @@ class SimbiconPolicy:
                 )
             )
         self.waist = (idx["waist_flex"], idx["waist_side"], idx["waist_twist"])
-        self._damping = [self._damping_of(len(dof_names), stance) for stance in (LEFT, RIGHT)]
-        self._actuated = sum(1 for x in self.limits if x > 0)
+        self._gains = [self._gains_of(len(dof_names), stance) for stance in (LEFT, RIGHT)]
         # Servos whose target depends only on the stance and the phase half, as
-        # (dof, kp, kd, target, limit, 1 / limit) per (stance, early): one plain loop per step.
+        # (dof, kp, target) per (stance, early): one plain loop per step.
         self._fixed = {
             (stance, early): self._fixed_servos(stance, early) for stance in (LEFT, RIGHT) for early in (True, False)
         }
@@ -151,7 +133,6 @@ class SimbiconPolicy:
     def _fixed_servos(self, stance: int, early: bool) -> tuple:
         p = self.p
         st, sw = self.legs[stance], self.legs[1 - stance]
-        kd = self._damping[stance]
         rows = [
             (sw[3], GAINS["swing_knee"][0], p["swing_knee_early"] if early else p["swing_knee_late"]),
             (st[3], GAINS["stance_knee"][0], p["stance_knee"]),
@@ -169,10 +150,19 @@ class SimbiconPolicy:
                 (leg[8], GAINS["shoulder_twist"][0], 0.0),
                 (leg[9], GAINS["elbow"][0], ELBOW_TARGET),
             ]
-        lim = self.limits
-        return tuple((i, kp, float(kd[i]), target, lim[i], 1.0 / lim[i]) for i, kp, target in rows)
+        return tuple(rows)
 
-    def _damping_of(self, dofs: int, stance: int) -> np.ndarray:
+    def _gains_of(self, dofs: int, stance: int) -> tuple:
+        """Return (kd, limit, couplings) of a stance: the servo's D gains, the torque
+        limits (the swing hip's capped) and the stance hip's cancelling of the swing hip."""
+        st, sw = self.legs[stance], self.legs[1 - stance]
+        limit = np.array(self.limits, dtype=np.float64)
+        cap = self.p["swing_hip_cap"] * limit[sw[0]]
+        limit[sw[0]] = limit[sw[1]] = limit[sw[2]] = cap
+        couplings = ((st[0], sw[0]), (st[1], sw[1]), (st[2], sw[2]))
+        return self._kd_of(dofs, stance), limit, couplings
+
+    def _kd_of(self, dofs: int, stance: int) -> np.ndarray:
         p = self.p
         kd = np.zeros(dofs)
         st, sw = self.legs[stance], self.legs[1 - stance]
@@ -195,9 +185,9 @@ class SimbiconPolicy:
             kd[leg[9]] = GAINS["elbow"][1]
         return kd
 
-    def damping(self) -> np.ndarray:
-        """Return the (D,) joint damping, N m s/rad, DART must apply in the current stance."""
-        return self._damping[self.stance]
+    def gains(self) -> tuple:
+        """Return (kd, limit, couplings) of the current stance, for servo.Servo.set_gains."""
+        return self._gains[self.stance]
 
     def reset(self) -> None:
         """Start a new episode: the left leg swings first, phase 0."""
@@ -205,24 +195,21 @@ class SimbiconPolicy:
         self.phase = 0.0
         self.lifted = False
         self.steps = 0
-        self.effort = 0.0
 
-    def act(self, q, v, com, com_vel, feet, contact, tau: np.ndarray) -> bool:
-        """Compute the explicit torques of one control step into `tau`.
+    def act(self, q, v, com, com_vel, feet, contact, p_torque: np.ndarray) -> bool:
+        """Compute the P torques of one control step into `p_torque`.
 
         Args:
             q: generalized positions (a sequence of floats, DART order).
-            v: generalized velocities; the root's angular and linear velocity are world-aligned.
+            v: generalized velocities (unused: the D terms are the servo's).
             com: centre of mass (x, y, z) in world.
             com_vel: its velocity.
             feet: (left foot centre, right foot centre), world.
             contact: (left touches, right touches), booleans.
-            tau: (D,) float64 array written in place, N m per DoF (the root's stay 0).
+            p_torque: (D,) float64 array written in place, N m per DoF (the root's stay 0).
 
         Returns:
-            True if the stance changed (the caller then applies `damping()`). The
-            step's effort, the mean over actuated DoFs of (applied torque / limit)^2,
-            is left in `self.effort`.
+            True if the stance changed (the caller then applies `gains()`).
         """
         p = self.p
         T = p["step_time"]
@@ -240,7 +227,6 @@ class SimbiconPolicy:
             switched = True
         early = self.phase < p["knee_switch"] * T
         st, sw = self.legs[self.stance], self.legs[swing]
-        kd_now = self._damping[self.stance]
         side = 1.0 if swing == LEFT else -1.0  # +1: the swing foot's outward direction is +y
 
         # ---- pelvis orientation from its rotation vector (Rodrigues), in the heading frame
@@ -270,60 +256,32 @@ class SimbiconPolicy:
         v_fwd = cy * com_vel[0] + sy * com_vel[1]
         v_lat = (-sy * com_vel[0] + cy * com_vel[1]) * side
 
-        lim = self.limits
-        effort = 0.0
         # ---- swing hip: world-frame thigh angles with SIMBICON's balance feedback
         hip_kp = p["swing_hip_kp"]
-        hip_cap = p["swing_hip_cap"] * lim[sw[0]]
         fwd = p["swing_hip_base"] + p["swing_hip_cd"] * d_fwd + p["swing_hip_cv"] * v_fwd
         out = p["lateral_base"] + p["lateral_cd"] * d_lat + p["lateral_cv"] * v_lat
-        i, j, k = sw[0], sw[1], sw[2]
-        tau[i] = _servo(hip_kp * (-fwd - pitch - q[i]), kd_now[i], v[i], hip_cap)
-        tau[j] = _servo(hip_kp * (roll - side * out - q[j]), kd_now[j], v[j], hip_cap)
-        tau[k] = _servo(-GAINS["swing_hip_twist"][0] * q[k], kd_now[k], v[k], hip_cap)
-        # the swing hip's whole torque on the pelvis includes its implicit damping
-        t_flex = tau[i] - kd_now[i] * v[i]
-        t_abd = tau[j] - kd_now[j] * v[j]
-        t_tw = tau[k] - kd_now[k] * v[k]
-        inv_hip = 1.0 / lim[i]
-        effort += (t_flex * t_flex + t_abd * t_abd + t_tw * t_tw) * inv_hip * inv_hip
+        p_torque[sw[0]] = hip_kp * (-fwd - pitch - q[sw[0]])
+        p_torque[sw[1]] = hip_kp * (roll - side * out - q[sw[1]])
+        p_torque[sw[2]] = -GAINS["swing_hip_twist"][0] * q[sw[2]]
 
-        # ---- stance hip: pelvis pitch, roll and yaw in world, minus the swing hip's reaction.
-        # The hip applies +tau to the thigh and -tau to the pelvis; the abduction axis is -x.
+        # ---- stance hip: pelvis pitch, roll and yaw in world; the servo subtracts the
+        # swing hip's torque. The hip applies +tau to the thigh and -tau to the pelvis;
+        # the abduction axis is -x.
         tkp = p["torso_kp"]
-        i, j, k = st[0], st[1], st[2]
-        tau[i] = a = _servo(tkp * (pitch - p["pelvis_pitch"]) - t_flex, kd_now[i], v[i], lim[i])
-        tau[j] = b = _servo(-tkp * roll - t_abd, kd_now[j], v[j], lim[j])
-        tau[k] = c = _servo(GAINS["stance_hip_twist"][0] * yaw - t_tw, kd_now[k], v[k], lim[k])
-        a -= kd_now[i] * v[i]
-        b -= kd_now[j] * v[j]
-        c -= kd_now[k] * v[k]
-        effort += (a * a + b * b + c * c) * inv_hip * inv_hip
+        p_torque[st[0]] = tkp * (pitch - p["pelvis_pitch"])
+        p_torque[st[1]] = -tkp * roll
+        p_torque[st[2]] = GAINS["stance_hip_twist"][0] * yaw
 
         # ---- ankles whose targets follow the body: the swing foot world-flat
         # (toe up if swing_foot_pitch < 0), the stance foot's roll flat
-        for i, kp, target in (
-            (sw[4], GAINS["swing_ankle_pitch"][0], p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]]),
-            (sw[5], GAINS["swing_ankle_roll"][0], q[sw[1]] - roll),
-            (st[5], GAINS["stance_ankle_roll"][0], q[st[1]] - roll),
-        ):
-            tau[i] = a = _servo(kp * (target - q[i]), kd_now[i], v[i], lim[i])
-            a = (a - kd_now[i] * v[i]) / lim[i]
-            effort += a * a
+        i = sw[4]
+        p_torque[i] = GAINS["swing_ankle_pitch"][0] * (p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]] - q[i])
+        i = sw[5]
+        p_torque[i] = GAINS["swing_ankle_roll"][0] * (q[sw[1]] - roll - q[i])
+        i = st[5]
+        p_torque[i] = GAINS["stance_ankle_roll"][0] * (q[st[1]] - roll - q[i])
 
         # ---- knees, stance ankle pitch, waist and arms: fixed targets of this stance and phase
-        for i, kp, kd, target, limit, inv in self._fixed[(self.stance, early)]:
-            d = kd * v[i]
-            a = kp * (target - q[i])
-            total = a - d
-            if total > limit:
-                total = limit
-                a = limit + d
-            elif total < -limit:
-                total = -limit
-                a = -limit + d
-            tau[i] = a
-            total *= inv
-            effort += total * total
-        self.effort = effort / self._actuated
+        for i, kp, target in self._fixed[(self.stance, early)]:
+            p_torque[i] = kp * (target - q[i])
         return switched
