@@ -10,6 +10,7 @@ names (`ga.population_size`). Whatever the source, the values go through
 from __future__ import annotations
 
 import json
+import os
 import re
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
@@ -243,7 +244,18 @@ def _cross_checks(sections: dict) -> list:
                     f"{sections['controller'].family!r} (genome.kind 'controller')",
                 )
             )
-    elif ga.optimizer == "cmaes":
+    else:
+        errors += _force_tape_checks(genome, ga, sections["sim"])
+    errors += _memory_check(genome, ga, sections["sim"])
+    return errors
+
+
+def _force_tape_checks(genome, ga, sim) -> list:
+    """Return the errors of a force-tape run that every worker would refuse or never finish."""
+    from npc_ga.sim.body import BODY_NAMES
+
+    errors = []
+    if ga.optimizer == "cmaes":
         errors.append(
             ConfigError(
                 "ga.optimizer",
@@ -251,7 +263,53 @@ def _cross_checks(sections: dict) -> list:
                 "'ga' for genome.kind 'forces' (CMA-ES searches fixed-length controller genomes)",
             )
         )
+    if genome.bodies != len(BODY_NAMES):
+        errors.append(
+            ConfigError(
+                "genome.bodies", genome.bodies, f"{len(BODY_NAMES)}, the bodies of the biped, for kind 'forces'"
+            )
+        )
+    if ga.initial_genes > sim.max_genes:
+        errors.append(
+            ConfigError(
+                "ga.initial_genes",
+                ga.initial_genes,
+                f"at most sim.max_genes = {sim.max_genes} (longer genomes are refused)",
+            )
+        )
     return errors
+
+
+# The GA keeps about three generations of genomes at once (parents, children, the
+# candidates sent); a run needing more than half of this machine's memory for them
+# would fail minutes in.
+GENOME_COPIES = 3
+
+
+def physical_memory() -> int | None:
+    """Return this machine's memory in bytes, or None where the OS does not say."""
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, OSError, ValueError):
+        return None
+
+
+def _memory_check(genome, ga, sim) -> list:
+    """Return an error if the population's genomes cannot fit in this machine's memory."""
+    longest = ga.initial_genes if genome.kind == "controller" else max(ga.initial_genes, sim.max_genes)
+    need = GENOME_COPIES * ga.population_size * longest * genome.size * 4  # float32 values
+    have = physical_memory()
+    if have is not None and need > have // 2:
+        return [
+            ConfigError(
+                "ga.population_size",
+                ga.population_size,
+                f"a population whose genomes fit in half of this machine's memory ({need / 2**30:.1f} GiB needed "
+                f"for {GENOME_COPIES} copies of {ga.population_size} genomes of up to {longest} genes, "
+                f"{have / 2**30:.1f} GiB here)",
+            )
+        ]
+    return []
 
 
 def _build_reporting_all(name: str, values: dict, build, errors: list):

@@ -17,6 +17,12 @@ def test_shipped_configs_load(tmp_path):
     walk = load_yaml("config/walk.yaml")
     assert walk.genome.kind == "controller" and walk.ga.optimizer == "cmaes"
     assert walk.ga.initial_genes == 23 and walk.controller.episodes == 2
+    walk_ga = load_yaml("config/walk_ga.yaml")
+    assert walk_ga.ga.optimizer == "ga" and walk_ga.ga.elitism == 2
+    assert walk_ga.controller == walk.controller and walk_ga.ga.wall_time == walk.ga.wall_time
+    paper_mode = load_yaml("config/walk_paper_mode.yaml")
+    assert paper_mode.sim == paper.sim and paper_mode.genome == paper.genome
+    assert paper_mode.ga.target_fitness is None and paper_mode.ga.wall_time == walk.ga.wall_time
 
 
 def test_json_round_trip_is_exact():
@@ -43,12 +49,22 @@ def test_unflatten_turns_ros_names_into_sections():
         ({"coordinator": {"storage": "tape"}}, "coordinator.storage"),
         ({"ga": {"population_size": 1}}, "ga.population_size"),
         ({"sim": {"friction": -1.0}}, "sim.friction"),
+        # valid alone, not together: every worker would refuse or never finish these runs
+        ({"ga": {"initial_genes": 300}, "sim": {"max_genes": 250}}, "ga.initial_genes"),
+        ({"genome": {"bodies": 11}}, "genome.bodies"),
+        ({"ga": {"population_size": 1_000_000_000}}, "ga.population_size"),
     ],
 )
 def test_bad_values_are_refused_by_name(data, field):
     with pytest.raises(ConfigError) as err:
         RunConfig.from_dict(data)
     assert str(err.value).startswith(field + "=")
+
+
+def test_the_memory_check_names_what_is_needed():
+    with pytest.raises(ConfigError, match=r"GiB needed for 3 copies of 1000000000 genomes of up to 500 genes"):
+        RunConfig.from_dict({"ga": {"population_size": 1_000_000_000}, "sim": {"max_genes": 500}})
+    RunConfig.from_dict({"ga": {"population_size": 10_000}})  # the GA bench's largest population fits
 
 
 def test_load_yaml_names_the_file_problem(tmp_path):
