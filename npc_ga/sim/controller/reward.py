@@ -11,9 +11,10 @@ and v* = target_speed:
 - Standing still earns w_alive - w_track * v*^2 per second, below zero with the
   defaults (0.5 - 1.0); walking at v* earns w_progress * v* + w_alive (1.5); a lunge
   earns for the second or two it lasts, then the episode ends. So the reward is
-  a speed-tracking one, not distance with a fixed fall penalty, which rewarded
-  lunging (docs/walking notes).
-- tilt is the torso's angle from vertical in rad; tau the applied joint torques.
+  a speed-tracking one, not distance with a fixed fall penalty, which rewards
+  lunging.
+- tilt is the torso's angle from vertical in rad; tau the joint torques of the
+  control step's first physics step (the servo's, npc_ga/sim/controller/servo.py).
 - An episode's fitness is the sum of r * control_dt, minus fall_penalty when it
   ended by fall, flight or a blow-up.
 """
