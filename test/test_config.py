@@ -20,6 +20,10 @@ def test_shipped_configs_load(tmp_path):
     walk_ga = load_yaml("config/walk_ga.yaml")
     assert walk_ga.ga.optimizer == "ga" and walk_ga.ga.elitism == 2
     assert walk_ga.controller == walk.controller and walk_ga.ga.wall_time == walk.ga.wall_time
+    for n, count in ((1, 11458), (2, 4377)):
+        full, short = load_yaml(f"config/paper_series{n}_full.yaml"), load_yaml(f"config/paper_series{n}.yaml")
+        assert full.ga.target_fitness is None and full.ga.max_generations == count
+        assert full.ga.crossover == short.ga.crossover and full.sim == short.sim and full.genome == short.genome
     paper_mode = load_yaml("config/walk_paper_mode.yaml")
     assert paper_mode.sim == paper.sim and paper_mode.genome == paper.genome
     assert paper_mode.ga.target_fitness is None and paper_mode.ga.wall_time == walk.ga.wall_time
