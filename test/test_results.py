@@ -1,10 +1,10 @@
 """docs/RESULTS.md: its tables are what docs/results/make_tables.py makes of the committed CSVs."""
 
-import importlib.util
 import shutil
 from pathlib import Path
 
 import pytest
+from doc_tables import assert_tables_current, load_script
 
 ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "docs" / "results"
@@ -12,21 +12,11 @@ RESULTS = ROOT / "docs" / "results"
 
 @pytest.fixture()
 def make_tables():
-    spec = importlib.util.spec_from_file_location("make_tables", RESULTS / "make_tables.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_script(RESULTS / "make_tables.py", "make_tables")
 
 
 def test_tables_in_results_md_equal_their_regeneration_from_the_csvs(make_tables):
-    regenerated = make_tables.render()
-    written = make_tables.doc_tables((ROOT / "docs" / "RESULTS.md").read_text(encoding="utf8"))
-    assert set(written) == set(regenerated), "RESULTS.md table blocks differ from make_tables.render()"
-    for name, text in regenerated.items():
-        assert text.strip(), f"table {name} is empty"
-        assert written[name] == text, (
-            f"table {name} of docs/RESULTS.md is stale: run `python docs/results/make_tables.py --write`"
-        )
+    assert_tables_current(make_tables, ROOT / "docs" / "RESULTS.md")
 
 
 def test_every_run_has_its_csv_and_every_figure_exists(make_tables):
