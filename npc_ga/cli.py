@@ -224,17 +224,27 @@ def cmd_echo(args) -> int:
 def cmd_report(args) -> int:
     """Print a run's key generations and summary; write the fitness PNG and CSV."""
     from npc_ga.record import BagReader
-    from npc_ga.record.report import format_report, plot_fitness, write_csv
+    from npc_ga.record.report import (
+        end_reason_counts,
+        fitness_label,
+        format_report,
+        plot_fitness,
+        write_csv,
+        write_ends_csv,
+    )
 
     reader = BagReader(args.bag)
     print(format_report(reader))
     summaries = reader.summaries()
     png = args.png or str(Path(args.bag).with_suffix("")) + "_fitness.png"
-    plot_fitness(summaries, png)
+    plot_fitness(summaries, png, fitness_label(reader))
     print(f"fitness plot: {png}")
     if args.csv:
         write_csv(summaries, args.csv)
         print(f"per-generation table: {args.csv}")
+    if args.ends_csv:
+        write_ends_csv(end_reason_counts(reader), args.ends_csv)
+        print(f"end reasons per generation: {args.ends_csv}")
     return 0
 
 
@@ -340,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("bag", help="bag directory (or its .mcap / .db3 file)")
     rp.add_argument("--csv", metavar="FILE", help="write the per-generation table here")
     rp.add_argument("--png", metavar="FILE", help="fitness plot (default: BAG_fitness.png)")
+    rp.add_argument("--ends-csv", metavar="FILE", help="write how many evaluations of each generation ended each way")
     rp.set_defaults(func=cmd_report)
 
     ex = _command(

@@ -53,3 +53,23 @@ def test_a_changed_csv_makes_the_tables_differ(make_tables, tmp_path):
     after = make_tables.render()
     assert after["datafiles"] != before["datafiles"]
     assert after["key_series2"] == before["key_series2"]  # diversity is in no other table
+
+
+def test_a_full_length_run_gets_its_key_and_block_tables(make_tables, tmp_path):
+    """A full-length run in runs.csv gets the paper-format key table and the block table of endings."""
+    copy = tmp_path / "results"
+    shutil.copytree(RESULTS, copy)
+    name = make_tables.FULL_RUNS["series2"]
+    rows = (copy / "series2_seed1.csv").read_text(encoding="utf8")
+    (copy / f"{name}.csv").write_text(rows, encoding="utf8")
+    n = len(rows.strip().splitlines()) - 1
+    ends = ["generation,fall,flight,unstable,max_length"] + [f"{g},90,9,0,1" for g in range(n)]
+    (copy / f"{name}_ends.csv").write_text("\n".join(ends) + "\n", encoding="utf8")
+    with open(copy / "runs.csv", "a", encoding="utf8") as f:
+        f.write(f"{name},config/paper_series2_full.yaml,1,2,10.0,1.0,100.0\n")
+    make_tables.HERE = copy
+    tables = make_tables.render()
+    assert f"key_{name}" in tables and f"blocks_{name}" in tables
+    assert tables[f"key_{name}"].splitlines()[2].startswith("| 1 | 1 | 6.72 |")  # the paper's first key generation
+    block = tables[f"blocks_{name}"].splitlines()[2]
+    assert block.startswith(f"| 1-{n} |") and block.endswith("| 90.0 | 9.0 | 0.0 | 1.0 |")

@@ -95,6 +95,10 @@ SERIES = {
         "caption": "Table 2 (series 2)",
     },
 }
+# The series at the paper's full generation counts (config/paper_series*_full.yaml), one seed each.
+FULL_RUNS = {"series1": "series1_full_seed1", "series2": "series2_full_seed1"}
+FULL_BLOCK = 500  # generations per row of a full run's table
+END_REASONS = ("fall", "flight", "unstable", "max_length")
 TIMESCALE_RUNS = ["timescale0", "timescale1", "timescale2", "timescale3"]
 # Columns that measure the machine, not the run: left out of the identity check.
 WALL_COLUMNS = ("run_id", "wall_time", "evaluations_per_s")
@@ -251,13 +255,14 @@ def render_paper_vs_ours() -> str:
     )
 
 
-def render_key_generations(series: str) -> str:
+def render_key_generations(series: str, names: list[str] | None = None) -> str:
     """The paper's table beside ours: i-th key generation of each (generation numbered from 1)."""
     spec = SERIES[series]
-    ours = [key_generations(read_csv(name)) for name in spec["runs"]]
+    names = spec["runs"] if names is None else names
+    ours = [key_generations(read_csv(name)) for name in names]
     length = max([len(spec["paper"])] + [len(k) for k in ours])
     header = ["#", "paper gen", "paper R"]
-    for name in spec["runs"]:
+    for name in names:
         header += [f"{name} gen", "R", "L m", "T"]
     body = []
     for i in range(length):
@@ -276,6 +281,49 @@ def render_key_generations(series: str) -> str:
                 row += ["", "", "", ""]
         body.append(row)
     return table(header, body)
+
+
+def full_runs() -> dict[str, str]:
+    """Return {series: run name} of the full-length runs that runs.csv holds."""
+    meta = runs()
+    return {series: name for series, name in FULL_RUNS.items() if name in meta}
+
+
+def render_full_blocks(name: str) -> str:
+    """A full-length run by blocks of FULL_BLOCK generations: fitness, survival, growth, diversity, endings."""
+    rows = read_csv(name)
+    ends = read_csv(f"{name}_ends")
+    body = []
+    for start in range(0, len(rows), FULL_BLOCK):
+        chunk, ending = rows[start : start + FULL_BLOCK], ends[start : start + FULL_BLOCK]
+        total = sum(int(e[k]) for e in ending for k in END_REASONS) or 1
+        best = max(chunk, key=lambda r: float(r["best_fitness"]))
+        body.append(
+            [
+                f"{start + 1}-{start + len(chunk)}",
+                f"{float(best['best_fitness']):.2f} (gen {int(best['generation']) + 1})",
+                f"{sum(float(r['best_fitness']) for r in chunk) / len(chunk):.2f}",
+                f"{max(int(r['best_steps']) for r in chunk) * 0.02:.2f}",
+                f"{sum(float(r['genes_mean']) for r in chunk) / len(chunk):.1f}",
+                str(max(int(r["genes_max"]) for r in chunk)),
+                f"{sum(float(r['diversity']) for r in chunk) / len(chunk):.3f}",
+                *[f"{100 * sum(int(e[k]) for e in ending) / total:.1f}" for k in END_REASONS],
+            ]
+        )
+    return table(
+        [
+            "generations",
+            "best R (gen)",
+            "mean of the best R",
+            "longest best T (s)",
+            "mean genes",
+            "most genes",
+            "diversity",
+            *[f"{k} %" for k in END_REASONS],
+        ],
+        body,
+        "lrrrrrrrrrr",
+    )
 
 
 def render_timescale() -> str:
@@ -341,6 +389,8 @@ def render() -> dict[str, str]:
         "key_series1": render_key_generations("series1"),
         "key_series2": render_key_generations("series2"),
         "datafiles": render_datafiles(),
+        **{f"key_{name}": render_key_generations(series, [name]) for series, name in full_runs().items()},
+        **{f"blocks_{name}": render_full_blocks(name) for name in full_runs().values()},
     }
 
 

@@ -279,6 +279,11 @@ class BagReader:
                 evaluations[m["individual"]] = m
         return [genomes[i] for i in sorted(genomes)], [evaluations[i] for i in sorted(evaluations)]
 
+    def evaluations(self):
+        """Yield every recorded Evaluation as a dict, in time order (any generation, any run)."""
+        for _, data in self._iter(TOPIC_EVALUATIONS):
+            yield self._decode(data, TOPIC_EVALUATIONS)
+
     def messages(self, topics=None):
         """Yield (topic, msgtype, t_ns, cdr_bytes) of `topics` (default: all npc_ga topics) in time order."""
         if topics is None:

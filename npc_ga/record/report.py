@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 from pathlib import Path
 
 from npc_ga.record.msgtypes import get_npc_typestore
@@ -79,7 +80,54 @@ def write_csv(summaries: list[dict], path) -> None:
             out.writerow([repr(s[k]) if isinstance(s[k], float) else s[k] for k in fields])
 
 
-def plot_fitness(summaries: list[dict], png_path) -> None:
+END_REASONS = ("fall", "flight", "unstable", "max_length")
+
+
+def end_reason_counts(reader) -> list[dict]:
+    """Return, per complete generation, how many of its recorded evaluations ended each way.
+
+    Rows {'generation': g, 'fall': n, 'flight': n, 'unstable': n, 'max_length': n},
+    ordered by generation; an evaluation re-sent and answered twice counts once.
+    """
+    complete = set(reader.complete_generations())
+    runs = {s["generation"]: s["run_id"] for s in reader.summaries()}
+    seen: dict[int, dict[int, str]] = {g: {} for g in complete}
+    for msg in reader.evaluations():
+        g = msg["generation"]
+        if g in complete and msg["run_id"] == runs[g]:
+            seen[g][msg["individual"]] = msg["end_reason"]  # the later answer wins, as in generation()
+    rows = []
+    for g in sorted(complete):
+        row = {"generation": g, **dict.fromkeys(END_REASONS, 0)}
+        for reason in seen[g].values():
+            row[reason] = row.get(reason, 0) + 1
+        rows.append(row)
+    return rows
+
+
+def write_ends_csv(rows: list[dict], path) -> None:
+    """Write end_reason_counts' rows as a CSV (generation, then one column per end reason)."""
+    fields = ["generation", *END_REASONS]
+    with open(Path(path), "w", newline="", encoding="utf8") as f:
+        out = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
+        out.writeheader()
+        out.writerows(rows)
+
+
+def fitness_label(reader) -> str:
+    """Return the y label of a run's fitness: the fitness its config scores."""
+    try:
+        config = json.loads(reader.run_description()["config_json"])
+    except Exception:  # noqa: BLE001 - a bag without a readable config still plots
+        return "fitness"
+    if config.get("genome", {}).get("kind") == "controller":
+        if config.get("controller", {}).get("fitness", "reward") == "reward":
+            return "fitness E(b): mean episode reward"
+        return "fitness: mean R = L * T over episodes"
+    return "fitness R = L * T"
+
+
+def plot_fitness(summaries: list[dict], png_path, ylabel: str = "fitness R = L * T") -> None:
     """Plot best and mean fitness per generation to a PNG (the paper's Figs. 3-4)."""
     import matplotlib
 
@@ -92,7 +140,7 @@ def plot_fitness(summaries: list[dict], png_path) -> None:
     ax.plot(gens, [s["best_fitness"] for s in summaries], label="best", linewidth=1.2)
     ax.plot(gens, [s["mean_fitness"] for s in summaries], label="mean", linewidth=1.0)
     ax.set_xlabel("generation")
-    ax.set_ylabel("fitness R = L * T")
+    ax.set_ylabel(ylabel)
     ax.grid(True, alpha=0.3)
     ax.legend()
     fig.tight_layout()

@@ -5,12 +5,22 @@ import json
 
 import numpy as np
 import pytest
-from bagdata import RUN_ID, summary
+from bagdata import RUN_ID, T0, TYPES, encode, generation_messages, run_description, summary
 
 from npc_ga.record import BagReader, BagWriter
 from npc_ga.record.errors import GenomeFileError
 from npc_ga.record.genome_file import export_genome, load_genome
-from npc_ga.record.report import format_report, key_generations, plot_fitness, summary_fields, write_csv
+from npc_ga.record.report import (
+    end_reason_counts,
+    fitness_label,
+    format_report,
+    key_generations,
+    plot_fitness,
+    summary_fields,
+    write_csv,
+    write_ends_csv,
+)
+from npc_ga.record.topics import TOPIC_EVALUATIONS, TOPIC_RUN
 
 
 def test_key_generations_follow_changes_of_best_fitness():
@@ -116,3 +126,36 @@ def test_report_names_the_repair_command(tmp_path):
         assert r.needs_repair
         assert "`npc-ga repair`" in format_report(r).splitlines()[0]
     w.close()
+
+
+def test_end_reasons_are_counted_per_generation(tmp_path):
+    """Each generation's answers by end reason: a re-sent answer counts once, the later one; a
+    foreign run's answer not at all."""
+    path = tmp_path / "bag"
+    reasons = ["fall", "flight", "max_length", "fall"]
+    with BagWriter(path) as w:
+        w.write(TOPIC_RUN, encode(run_description(), TYPES[TOPIC_RUN]), T0)
+        for g in range(3):
+            for topic, fields, t in generation_messages(g, 4, 10):
+                if topic == TOPIC_EVALUATIONS:
+                    fields = {**fields, "end_reason": reasons[(fields["individual"] + g) % 4]}
+                w.write(topic, encode(fields, TYPES[topic]), t)
+                if topic == TOPIC_EVALUATIONS and fields["individual"] == 0:
+                    w.write(topic, encode({**fields, "end_reason": "unstable", "attempt": 1}, TYPES[topic]), t + 1)
+                    w.write(topic, encode({**fields, "run_id": "other", "end_reason": "flight"}, TYPES[topic]), t + 2)
+            w.end_generation()
+    with BagReader(path) as r:
+        rows = end_reason_counts(r)
+        label = fitness_label(r)
+    assert [row["generation"] for row in rows] == [0, 1, 2]
+    for g, row in enumerate(rows):
+        expected = {"fall": 0, "flight": 0, "unstable": 1, "max_length": 0}
+        for i in range(1, 4):
+            expected[reasons[(i + g) % 4]] += 1
+        assert {k: row[k] for k in expected} == expected
+        assert sum(row[k] for k in expected) == 4
+    write_ends_csv(rows, tmp_path / "ends.csv")
+    with open(tmp_path / "ends.csv", newline="") as f:
+        back = list(csv.DictReader(f))
+    assert [int(b["unstable"]) for b in back] == [1, 1, 1]
+    assert label == "fitness R = L * T"
