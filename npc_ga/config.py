@@ -188,14 +188,40 @@ def load_yaml(path) -> RunConfig:
     """
     path = Path(path)
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf8")
     except OSError as exc:
         raise ConfigError("config file", str(path), f"a readable file ({exc.strerror})") from None
+    except UnicodeDecodeError as exc:
+        raise ConfigError("config file", str(path), f"UTF-8 text (byte {exc.start} is not)") from None
+    return RunConfig.from_dict(ros_parameters(parse_yaml(text, str(path)), str(path)))
+
+
+MAX_YAML_DEPTH = 100  # nesting deeper than any config: a deeper one exhausts the parser's recursion
+
+
+def parse_yaml(text: str, source: str):
+    """Return the data of a YAML text; ConfigError in one line naming `source`, the problem and its line."""
+    depth = 0
     try:
-        data = yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+        for event in yaml.parse(text, Loader=_Loader):
+            if isinstance(event, (yaml.MappingStartEvent, yaml.SequenceStartEvent)):
+                depth += 1
+                if depth > MAX_YAML_DEPTH:
+                    line = event.start_mark.line + 1
+                    raise ConfigError("config file", source, f"YAML nested at most {MAX_YAML_DEPTH} deep (line {line})")
+            elif isinstance(event, (yaml.MappingEndEvent, yaml.SequenceEndEvent)):
+                depth -= 1
+        return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
-        raise ConfigError("config file", str(path), f"valid YAML ({exc})") from None
-    return RunConfig.from_dict(ros_parameters(data, str(path)))
+        raise ConfigError("config file", source, f"valid YAML ({yaml_problem(exc)})") from None
+
+
+def yaml_problem(exc: yaml.YAMLError) -> str:
+    """Return a YAML error as one line: what is wrong and where."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return f"{problem}{where}"
 
 
 def ros_parameters(data, source: str = "config") -> dict:

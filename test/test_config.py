@@ -67,6 +67,22 @@ def test_the_memory_check_names_what_is_needed():
     RunConfig.from_dict({"ga": {"population_size": 10_000}})  # the GA bench's largest population fits
 
 
+@pytest.mark.parametrize(
+    "data, problem",
+    [
+        (b"\xff\xfe binary", "must be UTF-8 text (byte 0 is not)"),
+        (b"a: [unclosed\nb: 2\n", "must be valid YAML (expected ',' or ']', but got ':' at line 2, column 2)"),
+        (b"a: " + b"[" * 5000 + b"]" * 5000 + b"\n", "must be YAML nested at most 100 deep (line 1)"),
+    ],
+)
+def test_a_bad_config_file_is_named_in_one_line(tmp_path, data, problem):
+    path = tmp_path / "bad.yaml"
+    path.write_bytes(data)
+    with pytest.raises(ConfigError) as err:
+        load_yaml(path)
+    assert str(path) in str(err.value) and problem in str(err.value) and "\n" not in str(err.value)
+
+
 def test_load_yaml_names_the_file_problem(tmp_path):
     with pytest.raises(ConfigError, match="readable file"):
         load_yaml(tmp_path / "missing.yaml")

@@ -42,6 +42,40 @@ class RecordedIndividual:
     run: dict | None  # the RunDescription of its run; None in a bag that holds none
 
 
+def read_metadata(meta_file: Path) -> tuple[dict, int, str, list]:
+    """Return (rosbag2_bagfile_information, version, storage id, file paths) of a metadata.yaml.
+
+    Raises:
+        BagError: in one line, naming the file and what is wrong with it.
+    """
+
+    def bad(problem: str):
+        return BagError(meta_file, f"not a readable rosbag2 metadata file: {problem}")
+
+    try:
+        data = YAML(typ="safe").load(meta_file.read_text(encoding="utf8"))
+    except OSError as exc:
+        raise bad(exc.strerror or str(exc)) from None
+    except UnicodeDecodeError as exc:
+        raise bad(f"not UTF-8 text (byte {exc.start})") from None
+    except YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+        raise bad(f"not valid YAML ({getattr(exc, 'problem', None) or type(exc).__name__}{where})") from None
+    info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
+    if not isinstance(info, dict):
+        raise bad("it holds no 'rosbag2_bagfile_information' mapping" + ("" if data else " (it is empty)"))
+    try:
+        version = int(info["version"])
+        storage = str(info["storage_identifier"])
+        files = list(info["relative_file_paths"])
+    except KeyError as exc:
+        raise bad(f"'rosbag2_bagfile_information' has no {exc.args[0]!r}") from None
+    except (TypeError, ValueError) as exc:
+        raise bad(f"a field has the wrong type ({exc})") from None
+    return info, version, storage, files
+
+
 def find_storage(path: Path) -> tuple[Path, dict | None]:
     """Return (storage file, rosbag2 metadata or None) of the bag at `path`."""
     if not path.exists():
@@ -52,13 +86,7 @@ def find_storage(path: Path) -> tuple[Path, dict | None]:
         raise BagError(path, "not a bag: expected a bag directory, a .mcap or a .db3 file")
     meta_file = path / "metadata.yaml"
     if meta_file.exists():
-        try:
-            info = YAML(typ="safe").load(meta_file.read_text(encoding="utf8"))["rosbag2_bagfile_information"]
-            version = int(info["version"])
-            storage = info["storage_identifier"]
-            files = list(info["relative_file_paths"])
-        except (YAMLError, OSError, KeyError, TypeError, ValueError, UnicodeDecodeError) as exc:
-            raise BagError(meta_file, f"not a readable rosbag2 metadata file: {type(exc).__name__}: {exc}") from None
+        info, version, storage, files = read_metadata(meta_file)
         if version > bagmeta.ROSBAG2_VERSION:
             raise BagError(meta_file, f"incompatible: rosbag2 metadata version {version}, this npc_ga reads <= 9")
         if storage not in ("mcap", "sqlite3"):

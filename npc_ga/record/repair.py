@@ -11,7 +11,7 @@ from npc_ga.record.errors import BagError
 from npc_ga.record.msgtypes import get_npc_typestore
 from npc_ga.record.reader import find_storage
 from npc_ga.record.storage import SQLITE_MAGIC
-from npc_ga.record.topics import TOPIC_GENERATIONS
+from npc_ga.record.topics import TOPIC_GENERATIONS, TOPICS
 
 ZSTD_MAGIC = b"\x28\xb5\x2f\xfd"
 
@@ -94,6 +94,17 @@ def _info(file, topics, start, end, mode, fmt, old_custom, size=None) -> dict:
     )
 
 
+def _refuse_foreign(file: Path, topics) -> None:
+    """Raise BagError, before anything is written, if the storage holds topics and none is npc_ga's."""
+    topics = sorted(set(topics))
+    if topics and not any(t in TOPICS for t in topics):
+        raise BagError(
+            file,
+            f"cannot repair: not an npc_ga bag (its topics are {topics}; npc_ga's are {sorted(TOPICS)}); "
+            "nothing was changed",
+        )
+
+
 def _repair_mcap(file: Path, done: list[str], old_custom: dict):
     with open(file, "r+b") as bio:
         try:
@@ -101,6 +112,7 @@ def _repair_mcap(file: Path, done: list[str], old_custom: dict):
             mcap_io.complete_definitions(bio, sc)
         except mcap_io.McapFormatError as exc:
             raise BagError(file, f"cannot repair: {exc}") from None
+        _refuse_foreign(file, (ch[1] for ch in sc.channels.values()))
         summary_ids = {cid for cid, ch in sc.channels.items() if ch[1] == TOPIC_GENERATIONS}
         clean = sc.data_end_found and sc.footer_ok
         keep = sc.chunks
@@ -138,6 +150,16 @@ def _repair_sqlite(file: Path, done: list[str]):
     with open(file, "rb") as f:
         if not f.read(16).startswith(SQLITE_MAGIC):
             raise BagError(file, "cannot repair: not an SQLite 3 database")
+    try:
+        # read-only and ignoring any WAL: what a finished writer left in the file itself
+        ro = sqlite3.connect(f"file:{file}?immutable=1", uri=True)
+        try:
+            names = [r[0] for r in ro.execute("SELECT name FROM topics")]
+        finally:
+            ro.close()
+    except sqlite3.DatabaseError:
+        names = []  # no topics table yet (all in the WAL): nothing to judge by
+    _refuse_foreign(file, names)
     had_wal = Path(f"{file}-wal").exists()
     had_journal = Path(f"{file}-journal").exists()
     db = sqlite3.connect(str(file), isolation_level=None, timeout=10)

@@ -86,6 +86,36 @@ def test_foreign(tmp_path, plugin):
     assert "/chatter" in msg
 
 
+@pytest.mark.parametrize("plugin", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
+def test_repair_refuses_another_programs_bag_and_changes_nothing(tmp_path, plugin):
+    store = get_typestore(Stores.ROS2_JAZZY)
+    String = store.types["std_msgs/msg/String"]
+    with Writer(tmp_path / "chatter", version=9, storage_plugin=plugin) as w:
+        c = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        w.write(c, 1, store.serialize_cdr(String(data="hi"), "std_msgs/msg/String"))
+    before = {p.name: p.read_bytes() for p in (tmp_path / "chatter").iterdir()}
+    with pytest.raises(BagError, match=r"not an npc_ga bag \(its topics are \['/chatter'\]"):
+        repair_bag(tmp_path / "chatter")
+    assert {p.name: p.read_bytes() for p in (tmp_path / "chatter").iterdir()} == before
+
+
+@pytest.mark.parametrize(
+    "text, problem",
+    [
+        ("", "holds no 'rosbag2_bagfile_information' mapping (it is empty)"),
+        ("- a list\n", "holds no 'rosbag2_bagfile_information' mapping"),
+        ("rosbag2_bagfile_information:\n  version: 9\n", "has no 'storage_identifier'"),
+        ("rosbag2_bagfile_information: {version: [unclosed\n", "not valid YAML"),
+        ("rosbag2_bagfile_information:\n  version: nine\n  storage_identifier: mcap\n", "wrong type"),
+    ],
+)
+def test_a_broken_metadata_file_is_named_in_one_line(small_bag, text, problem):
+    path, _ = small_bag
+    (path / "metadata.yaml").write_text(text)
+    message = refused(path, "metadata.yaml")
+    assert problem in message and "\n" not in message
+
+
 def test_incompatible_type_on_our_topic(tmp_path):
     store = get_typestore(Stores.ROS2_JAZZY)
     with Writer(tmp_path / "other", version=9, storage_plugin=StoragePlugin.MCAP) as w:
