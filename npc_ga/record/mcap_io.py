@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import heapq
 import struct
+import zlib
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from io import BytesIO
@@ -196,6 +197,8 @@ def chunk_bytes(bio: BinaryIO, chunk: Chunk) -> bytes:
         raise McapFormatError(
             f"chunk at byte {chunk.offset} decompresses to {len(data)} bytes, not {chunk.uncompressed_size}"
         )
+    if chunk.crc and zlib.crc32(data) != chunk.crc:  # 0: written without a CRC
+        raise McapFormatError(f"chunk at byte {chunk.offset} fails its CRC-32 check: its bytes changed")
     return data
 
 

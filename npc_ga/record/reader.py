@@ -248,9 +248,12 @@ class BagReader:
             span = f"{have[0]}..{have[-1]}" if have else "none"
             raise BagError(self.path, f"generation {g} is not complete in this bag (complete: {span})")
         start, stop = self._window[g]
-        genomes, evaluations = self._collect(g, summary["run_id"], start, stop)
-        if not genomes and start is not None:  # stamped outside the expected window: look everywhere
-            genomes, evaluations = self._collect(g, summary["run_id"], None, None)
+        try:
+            genomes, evaluations = self._collect(g, summary["run_id"], start, stop)
+            if not genomes and start is not None:  # stamped outside the expected window: look everywhere
+                genomes, evaluations = self._collect(g, summary["run_id"], None, None)
+        except BagError as exc:
+            raise BagError(exc.path, f"generation {g} is corrupt: {exc.problem}") from None
         return Generation(g, summary, genomes, evaluations)
 
     def individual(

@@ -15,7 +15,9 @@ Crash safety (see docs/record.md):
 from __future__ import annotations
 
 import os
+import struct
 import time
+import zlib
 from pathlib import Path
 
 from rosbags.rosbag2 import Writer
@@ -28,6 +30,32 @@ from npc_ga.record.topics import TOPIC_GENERATIONS, TOPICS, rosbags_qos
 
 STORAGES = ("mcap", "sqlite3")
 COMPRESSIONS = (None, "zstd")
+
+
+# A Chunk record: opcode (1), record length (8), message start and end time and
+# uncompressed size (8 each), then the uncompressed CRC-32 (4) (the MCAP spec).
+CHUNK_CRC_OFFSET = 1 + 8 + 3 * 8
+
+
+def _write_chunk_crcs(store) -> None:
+    """Make rosbags' MCAP writer fill each chunk's CRC-32 (it writes 0: "not computed").
+
+    Every chunk, whoever closes it (rosbags at its size limit, or this writer at a
+    generation's end), gets the CRC of its uncompressed records, written into the
+    chunk header that rosbags has just written; readers then detect flipped bytes.
+    """
+    close_chunk = store.close_chunk
+
+    def close_chunk_with_crc() -> None:
+        crc = zlib.crc32(store.chunk.bio.getbuffer())
+        start = store.bio.tell()
+        close_chunk()
+        end = store.bio.tell()
+        store.bio.seek(start + CHUNK_CRC_OFFSET)
+        store.bio.write(struct.pack("<I", crc))
+        store.bio.seek(end)
+
+    store.close_chunk = close_chunk_with_crc
 
 
 class BagWriter:
@@ -67,6 +95,8 @@ class BagWriter:
             self._writer.set_compression(mode, CompressionFormat.ZSTD)
         self._writer.open()
         self._store = self._writer.storage
+        if storage == "mcap":
+            _write_chunk_crcs(self._store)
         if storage == "sqlite3":
             conn = self._store.conn
             conn.commit()

@@ -67,6 +67,34 @@ def test_corrupted(small_bag):
     assert path.name in str(info.value)
 
 
+def test_flipped_bytes_in_a_chunk_name_the_corrupt_generation(tmp_path):
+    """MCAP chunks carry a CRC-32: a few flipped payload bytes are caught, and the generation named."""
+    from bagdata import write_run
+
+    from npc_ga.record import BagWriter, mcap_io
+
+    path = tmp_path / "bag"
+    with BagWriter(path) as w:
+        write_run(w, 4, population=3, genes=30)
+    file = next(path.glob("*.mcap"))
+    with open(file, "rb") as bio:
+        scan = mcap_io.scan(bio)
+    assert all(c.crc != 0 for c in scan.chunks)
+    with BagReader(path) as r:
+        assert [r.generation(g).generation for g in r.complete_generations()] == [0, 1, 2, 3]
+        window = r._window[2]
+    # flip bytes in the middle of a genome of generation 2: inside its chunk's payload
+    target = next(c for c in scan.chunks if c.start_time >= window[0] and c.index and len(c.index) > 1)
+    data = bytearray(file.read_bytes())
+    middle = target.data_offset + target.compressed_size // 2
+    data[middle : middle + 200] = bytes(b ^ 0xFF for b in data[middle : middle + 200])
+    file.write_bytes(bytes(data))
+    with BagReader(path) as r:
+        r.generation(1)  # the other generations still read
+        with pytest.raises(BagError, match="generation 2 is corrupt: corrupt chunk: chunk at byte .* fails its CRC-32"):
+            r.generation(2)
+
+
 def test_head_destroyed(small_bag):
     path, _ = small_bag
     file = next(f for f in path.iterdir() if f.suffix in (".mcap", ".db3"))
