@@ -64,6 +64,18 @@ def _evolve_config(args):
     return config, params_file, overrides
 
 
+def _resumed_best(bag) -> tuple[float, int] | None:
+    """Return (best fitness, its generation) recorded in the bag a run resumes, or None."""
+    from npc_ga.record import BagReader
+
+    with BagReader(bag) as reader:
+        summaries = reader.summaries()
+    if not summaries:
+        return None
+    best = max(summaries, key=lambda s: s["best_fitness"])
+    return best["best_fitness"], best["generation"]
+
+
 def cmd_evolve(args) -> int:
     """Start a coordinator and N workers, show progress, stop them all at the end."""
     import uuid
@@ -72,6 +84,8 @@ def cmd_evolve(args) -> int:
     from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env
 
     config, params_file, overrides = _evolve_config(args)
+    # the best of the generations already recorded, so that a resumed run reports the run's best
+    prior = _resumed_best(args.resume) if args.resume else None
     # The run id and its bag are chosen here, so that this process knows where the
     # run is recorded without asking the coordinator.
     run_id = uuid.uuid4().hex[:12]
@@ -119,7 +133,7 @@ def cmd_evolve(args) -> int:
         for i in range(args.workers):
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None)
         shown = 0
-        run_best = None
+        run_best = None if prior is None else prior[0]
         while procs.coordinator.poll() is None and not stop.requested.is_set():
             executor.spin_once(timeout_sec=0.2)
             for summary in node.summaries[shown:]:
@@ -143,9 +157,12 @@ def cmd_evolve(args) -> int:
         elif node.summaries:
             last = node.summaries[-1]
             best = max(node.summaries, key=lambda s: s.best_fitness)
+            fitness, generation = best.best_fitness, best.generation
+            if prior is not None and prior[0] > fitness:
+                fitness, generation = prior  # recorded before the resume
             print(
                 f"done: {last.stop_reason or 'stopped'} after generation {last.generation}, "
-                f"best fitness {best.best_fitness:.3f} (generation {best.generation})"
+                f"best fitness {fitness:.3f} (generation {generation})"
             )
         if bag is not None and bag.exists():
             print(f"bag: {bag}")

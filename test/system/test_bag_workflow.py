@@ -79,6 +79,9 @@ def test_resume_after_sigkill_gives_the_uninterrupted_run(finished_bag, tmp_path
         "fitness": {**first["fitness"], **second["fitness"]},
     }
     assert_same_outcome(outcome(finished_bag), joined)
+    # the done line reports the run's best, recorded before the resume or after it
+    best = max(BagReader(finished_bag).summaries(), key=lambda s: s["best_fitness"])
+    assert f"best fitness {best['best_fitness']:.3f} (generation {best['generation']})" in proc.stdout
 
 
 def test_report_agrees_with_the_runs_own_summaries(finished_bag, tmp_path):
