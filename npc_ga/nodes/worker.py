@@ -17,6 +17,7 @@ from collections import deque
 
 from builtin_interfaces.msg import Time
 from rclpy.node import Node
+from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 
 from npc_ga.affinity import pin_process
@@ -91,8 +92,14 @@ class WorkerNode(Node):
         )
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
+        # raw: bytes that are no GenomeBatch are counted as rejected, not lost inside rclpy
         self.genome_sub = self.create_subscription(
-            GenomeBatch, worker_genome_topic(name), self.on_batch, GENOME_QOS, event_callbacks=HOT_SUBSCRIPTION
+            GenomeBatch,
+            worker_genome_topic(name),
+            self.on_batch,
+            GENOME_QOS,
+            event_callbacks=HOT_SUBSCRIPTION,
+            raw=True,
         )
         self._queue: deque = deque()  # genome batches received, in arrival order
         self._newest = -1  # newest generation of the current run seen in a genome
@@ -159,13 +166,19 @@ class WorkerNode(Node):
         """Stop between two episodes and stop the heartbeats (thread-safe: called on a signal)."""
         self._stopping.set()
 
-    def on_batch(self, batch: GenomeBatch) -> None:
+    def on_batch(self, data: bytes) -> None:
         """Queue a batch of genomes, then simulate everything queued, batch by batch."""
-        self._enqueue(batch)
+        self._enqueue(data)
         while self._queue and not self._stopping.is_set():
             self._work(self._queue.popleft())
 
-    def _enqueue(self, batch: GenomeBatch) -> None:
+    def _enqueue(self, data: bytes) -> None:
+        try:
+            batch = deserialize_message(data, GenomeBatch)
+        except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
+            self.rejected += 1
+            self.get_logger().warning(f"rejected a genome batch that does not deserialize: {exc}")
+            return
         genomes, revoked = batch.genomes, batch.revoked
         if len(genomes) > MAX_BATCH or len(revoked) > MAX_BATCH or not (genomes or revoked):
             self.rejected += 1
@@ -206,7 +219,7 @@ class WorkerNode(Node):
         """Queue the batches that arrived meanwhile, to learn of a newer generation."""
         while True:
             with self.genome_sub.handle:
-                taken = self.genome_sub.handle.take_message(GenomeBatch, False)
+                taken = self.genome_sub.handle.take_message(GenomeBatch, True)
             if taken is None:
                 return
             self._enqueue(taken[0])

@@ -268,6 +268,33 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
     assert_same_outcome(reference, outcome(bag))
 
 
+# CDR that no GenomeBatch deserializes from: a sequence claiming 2**31 - 1 genomes
+GARBAGE_CDR = b"\x00\x01\x00\x00\xff\xff\xff\x7f" + b"\xab" * 40
+
+
+def test_garbage_bytes_on_a_workers_topic_are_counted_as_rejected(tmp_path, monkeypatch):
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = private_domain()
+    injector = Injector(domain, "")
+    try:
+        with RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs") as procs:
+            procs.start_worker("w1")
+            deadline = time.monotonic() + 60
+            while injector.genome_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                injector.executor.spin_once(timeout_sec=0.1)
+            for _ in range(10):
+                injector.genome_pub.publish(GARBAGE_CDR)
+            deadline = time.monotonic() + 30
+            while injector.max_rejected < 10 and time.monotonic() < deadline:
+                injector.executor.spin_once(timeout_sec=0.1)
+            assert procs.workers["w1"].poll() is None  # alive after the garbage
+    finally:
+        injector.close()
+    assert injector.max_rejected == 10
+    log = (tmp_path / "logs" / "w1.log").read_text(errors="replace")
+    assert "does not deserialize" in log and "Traceback" not in log
+
+
 @pytest.mark.parametrize(
     "key,value,name",
     [
