@@ -64,6 +64,17 @@ def _evolve_config(args):
     return config, params_file, overrides
 
 
+def _unwritable(folder: Path) -> str:
+    """Return why a bag cannot be created in `folder` (made if missing), or '' if it can."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return f"{folder}: {exc.strerror or exc}"
+    return ""
+
+
 def _resumed_best(bag) -> tuple[float, int] | None:
     """Return (best fitness, its generation) recorded in the bag a run resumes, or None."""
     from npc_ga.record import BagReader
@@ -96,6 +107,10 @@ def cmd_evolve(args) -> int:
         bag = Path(args.bag or coord.bag_path or os.path.join(coord.bag_dir, run_id))
         if bag.exists():
             print(f"npc-ga evolve: {bag} exists (a bag is never overwritten)", file=sys.stderr)
+            return 2
+        unwritable = _unwritable(bag.parent)
+        if unwritable:
+            print(f"npc-ga evolve: cannot write the bag {bag}: {unwritable}", file=sys.stderr)
             return 2
         overrides["coordinator.bag_path"] = str(bag)
     domain = args.domain_id if args.domain_id is not None else pick_domain_id()
@@ -165,7 +180,7 @@ def cmd_evolve(args) -> int:
                 f"best fitness {fitness:.3f} (generation {generation})"
             )
         if bag is not None and bag.exists():
-            print(f"bag: {bag}")
+            print(f"bag: {bag}" if code == 0 else f"bag (incomplete, the run failed): {bag}")
     finally:
         stop.forget()
         procs.stop()

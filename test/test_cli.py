@@ -50,6 +50,16 @@ def test_a_bad_config_names_every_bad_value_and_starts_nothing(tmp_path, capsys)
     assert not logs.exists()
 
 
+def test_a_bag_that_cannot_be_written_is_refused_before_anything_starts(tmp_path, capsys):
+    logs = tmp_path / "logs"
+    # /proc takes no folders: the same refusal as a read-only disk, for any user
+    code = main(["evolve", "--config", "config/demo.yaml", "--bag", "/proc/npc_ga_no/bag", "--log-dir", str(logs)])
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "npc-ga evolve: cannot write the bag /proc/npc_ga_no/bag: /proc/npc_ga_no: No such file or directory"
+    assert not logs.exists()
+
+
 def test_evolve_without_a_config_says_what_to_give(capsys):
     assert main(["evolve", "--quiet"]) == 2
     assert "--config" in capsys.readouterr().err

@@ -118,6 +118,7 @@ class CoordinatorNode(Node):
         self.elapsed = sum(s["wall_time"] for s in self.history)
         self.bag = self._open_bag()
         self.finished = Future()
+        self.failure = ""  # why the run stopped early, if it failed (the exit code is then 3)
         self.stop_reason = ""
         # A generation's wall time runs from the previous one's end (so tell, ask and
         # recording count too); the first one's from its first dispatch.
@@ -167,13 +168,17 @@ class CoordinatorNode(Node):
         coord = self.config.coordinator
         if not coord.record:
             return None
-        from npc_ga.record import BagWriter
+        from npc_ga.record import BagError, BagWriter
 
         path = Path(coord.bag_path or os.path.join(coord.bag_dir, self.run_id))
-        path.parent.mkdir(parents=True, exist_ok=True)
         self.bag_path = str(path)
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            bag = BagWriter(path, storage=coord.storage, compression=coord.compression or None)
+        except OSError as exc:
+            raise BagError(path, f"cannot be written: {exc.strerror or exc}") from None
         self.get_logger().info(f"recording to {path}")
-        return BagWriter(path, storage=coord.storage, compression=coord.compression or None)
+        return bag
 
     def publish_run(self) -> None:
         """Latch the run description, and record it first in the bag."""
@@ -398,8 +403,11 @@ class CoordinatorNode(Node):
             return
         started = time.perf_counter()
         now = time.time_ns()
-        self.bag.write(TOPIC_GENOMES, self.sent[(msg.individual, msg.worker, msg.attempt)], now)
-        self.bag.write(TOPIC_EVALUATIONS, serialize_message(msg), now)
+        try:
+            self.bag.write(TOPIC_GENOMES, self.sent[(msg.individual, msg.worker, msg.attempt)], now)
+            self.bag.write(TOPIC_EVALUATIONS, serialize_message(msg), now)
+        except OSError as exc:
+            self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started
 
     def _record(self, summary: GenerationSummary) -> None:
@@ -407,9 +415,22 @@ class CoordinatorNode(Node):
         if self.bag is None:
             return
         started = time.perf_counter()
-        self.bag.write(TOPIC_GENERATIONS, serialize_message(summary), time.time_ns())
-        self.bag.end_generation()
+        try:
+            self.bag.write(TOPIC_GENERATIONS, serialize_message(summary), time.time_ns())
+            self.bag.end_generation()
+        except OSError as exc:
+            self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started
+
+    def _bag_failed(self, exc: OSError) -> None:
+        """Stop the run: it can no longer be recorded (a full or lost disk). The bag keeps every
+        generation completed before, readable as a killed run's."""
+        self.failure = f"the bag {self.bag_path} cannot be written ({exc.strerror or exc})"
+        kept = "no generation" if self.generation <= self.start_generation else f"generations before {self.generation}"
+        self.get_logger().error(f"{self.failure}: the run stops; the bag holds {kept}")
+        self.bag = None  # nothing more is written; the file stays as the last commit left it
+        if not self.finished.done():
+            self.finished.set_result("bag_error")
 
     def close(self) -> None:
         """Close the bag (idempotent)."""

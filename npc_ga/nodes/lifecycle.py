@@ -209,7 +209,8 @@ def run_node(build: Callable, prog: str, *, args=None, context=None, linger: flo
 
     Returns:
         0 once the node finished or a stop was requested; 2 if the node could not
-        be built for a bad value (ConfigError, or a ValueError such as BagError).
+        be built for a bad value (ConfigError, or a ValueError such as BagError);
+        3 if it stopped early for a fault it names in `node.failure`.
     """
     own = context is None
     try:
@@ -241,6 +242,10 @@ def run_node(build: Callable, prog: str, *, args=None, context=None, linger: flo
         spin(executor, node, requested, linger)
         if stop is not None and stop.reason:
             node.get_logger().info(f"stopping: {stop.reason}")
+        failure = getattr(node, "failure", "")
+        if failure:  # the node stopped its work early for a fault it named (a full disk)
+            print(f"{prog}: {failure}", file=sys.stderr, flush=True)
+            return 3
         return 0
     finally:
         if stop is not None:
