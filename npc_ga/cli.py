@@ -53,7 +53,8 @@ def _evolve_config(args):
         if not args.config:
             raise ConfigError("--config", None, "a run config file (or --resume BAG)")
         config = load_yaml(args.config)
-        params_file = args.config
+        # rcl refuses a parameter file whose ros__parameters is empty; its config is all defaults
+        params_file = args.config if config != RunConfig() or _holds_parameters(args.config) else None
     if args.seed is not None:
         overrides["seed"] = args.seed
         config = RunConfig.from_dict({**config.to_dict(), "seed": args.seed})
@@ -62,6 +63,13 @@ def _evolve_config(args):
     if args.initial_genome:
         overrides["coordinator.initial_genome"] = str(args.initial_genome)
     return config, params_file, overrides
+
+
+def _holds_parameters(path) -> bool:
+    """Return True if the parameter file at `path` sets any parameter."""
+    from npc_ga.config import parse_yaml, ros_parameters
+
+    return bool(ros_parameters(parse_yaml(Path(path).read_text(encoding="utf8"), str(path)), str(path)))
 
 
 def _unwritable(folder: Path) -> str:

@@ -60,6 +60,20 @@ def test_a_bag_that_cannot_be_written_is_refused_before_anything_starts(tmp_path
     assert not logs.exists()
 
 
+@pytest.mark.parametrize("params", ["", " {}"])
+def test_an_empty_parameter_file_means_the_defaults_and_is_not_given_to_rcl(tmp_path, params):
+    from npc_ga.cli import _evolve_config
+    from npc_ga.config import RunConfig
+
+    path = tmp_path / "empty.yaml"
+    path.write_text(f"/**:\n  ros__parameters:{params}\n")
+    args = SimpleNamespace(config=str(path), resume=None, seed=None, no_record=False, initial_genome=None)
+    config, params_file, _ = _evolve_config(args)
+    assert config == RunConfig() and params_file is None  # rcl fails on an empty ros__parameters
+    path.write_text("/**:\n  ros__parameters:\n    seed: 0\n")
+    assert _evolve_config(args)[1] == str(path)
+
+
 def test_evolve_without_a_config_says_what_to_give(capsys):
     assert main(["evolve", "--quiet"]) == 2
     assert "--config" in capsys.readouterr().err
