@@ -222,7 +222,7 @@ class CoordinatorNode(Node):
                     f"worker name (letters, digits and single '_', a letter first, at most 64)"
                 )
             return
-        self.dispatcher.heartbeat(msg.name, msg.capacity, time.monotonic())
+        self.dispatcher.heartbeat(msg.name, msg.capacity, time.monotonic(), (msg.host, msg.pid))
         pub = self.genome_pubs.get(msg.name)
         if pub is None:
             pub = self.genome_pubs[msg.name] = self.create_publisher(

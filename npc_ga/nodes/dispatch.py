@@ -28,6 +28,7 @@ class WorkerSlot:
     last_seen: float
     ready: bool = False  # its genome topic is matched, so sends are not lost
     in_flight: dict = field(default_factory=dict)  # individual -> (attempt, sent_at)
+    incarnation: tuple = ()  # (host, pid) of the process behind the name, if it says
 
 
 @dataclass(frozen=True)
@@ -102,14 +103,33 @@ class Dispatcher:
         """Return how many individuals of the generation have a result."""
         return len(self._done)
 
-    def heartbeat(self, name: str, capacity: int, now: float) -> WorkerSlot:
-        """Note that worker `name` is alive and wants `capacity` genomes in flight."""
+    def heartbeat(self, name: str, capacity: int, now: float, incarnation: tuple = ()) -> WorkerSlot:
+        """Note that worker `name` is alive and wants `capacity` genomes in flight.
+
+        A heartbeat of another process under a known name (`incarnation`, its host
+        and pid, changed: a worker restarted under its old name) means the genomes
+        in flight to the old one are lost: they are queued again at once, not after
+        `eval_deadline`.
+        """
         slot = self.workers.get(name)
         if slot is None:
-            slot = self.workers[name] = WorkerSlot(name, capacity, now)
+            slot = self.workers[name] = WorkerSlot(name, capacity, now, incarnation=tuple(incarnation))
+        elif incarnation and slot.incarnation and tuple(incarnation) != slot.incarnation:
+            lost = [i for i in slot.in_flight if i not in self._done]
+            slot.in_flight.clear()
+            self._requeue(lost)
+        if incarnation:
+            slot.incarnation = tuple(incarnation)
         slot.capacity = max(1, int(capacity))
         slot.last_seen = now
         return slot
+
+    def _requeue(self, individuals: list[int]) -> None:
+        """Queue `individuals` again, in the generation's own order (never timing's)."""
+        if individuals:
+            self.resent += len(individuals)
+            self._queued |= set(individuals)
+            self._pending = deque(sorted(self._queued, key=self._rank.__getitem__))
 
     def set_ready(self, name: str, ready: bool) -> None:
         """Mark whether sends to worker `name` can be delivered now."""
@@ -133,11 +153,7 @@ class Dispatcher:
                         requeued.append(individual)
             if silent:
                 del self.workers[name]
-        if requeued:
-            self.resent += len(requeued)
-            # The generation's own order, so that the send order does not depend on timing.
-            self._queued |= set(requeued)
-            self._pending = deque(sorted(self._queued, key=self._rank.__getitem__))
+        self._requeue(requeued)
         return requeued
 
     def assign(self, now: float) -> list[Assignment]:

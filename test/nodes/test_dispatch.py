@@ -84,6 +84,23 @@ def test_silent_worker_genomes_go_elsewhere():
     assert d.resent == 3
 
 
+def test_a_worker_restarted_under_its_old_name_gets_its_lost_genomes_again_at_once():
+    d = make(count=5, in_flight=3, timeout=10.0, deadline=60.0)
+    d.heartbeat("a", 8, 0.0, ("host", 100))
+    d.set_ready("a", True)
+    assert [x.individual for x in d.assign(0.0)] == [0, 1, 2]
+    assert d.accept(0, 0, "a", 0) == ACCEPTED
+    d.heartbeat("a", 8, 1.0, ("host", 100))  # the same process: nothing is lost
+    assert d.resent == 0
+    assert [x.individual for x in d.assign(1.0)] == [3]
+    d.heartbeat("a", 8, 2.0, ("host", 200))  # a new process under the old name, well within the timeout
+    assert d.resent == 3
+    again = d.assign(2.0)
+    assert [(x.individual, x.attempt) for x in again] == [(1, 1), (2, 1), (3, 1)]
+    assert d.accept(0, 1, "a", 0) == ACCEPTED  # an answer of the old process still counts, once
+    assert d.accept(0, 1, "a", 1) == DUPLICATE
+
+
 def test_late_answer_of_a_resent_genome_still_counts_once():
     d = make(count=2, in_flight=2, timeout=3.0)
     ready(d, "a", now=0.0)
