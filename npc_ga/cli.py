@@ -53,7 +53,8 @@ def _evolve_config(args):
         if not args.config:
             raise ConfigError("--config", None, "a run config file (or --resume BAG)")
         config = load_yaml(args.config)
-        params_file = args.config
+        # rcl refuses a parameter file whose ros__parameters is empty; its config is all defaults
+        params_file = args.config if config != RunConfig() or _holds_parameters(args.config) else None
     if args.seed is not None:
         overrides["seed"] = args.seed
         config = RunConfig.from_dict({**config.to_dict(), "seed": args.seed})
@@ -64,6 +65,36 @@ def _evolve_config(args):
     return config, params_file, overrides
 
 
+def _holds_parameters(path) -> bool:
+    """Return True if the parameter file at `path` sets any parameter."""
+    from npc_ga.config import parse_yaml, ros_parameters
+
+    return bool(ros_parameters(parse_yaml(Path(path).read_text(encoding="utf8"), str(path)), str(path)))
+
+
+def _unwritable(folder: Path) -> str:
+    """Return why a bag cannot be created in `folder` (made if missing), or '' if it can."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        return f"{folder}: {exc.strerror or exc}"
+    return ""
+
+
+def _resumed_best(bag) -> tuple[float, int] | None:
+    """Return (best fitness, its generation) recorded in the bag a run resumes, or None."""
+    from npc_ga.record import BagReader
+
+    with BagReader(bag) as reader:
+        summaries = reader.summaries()
+    if not summaries:
+        return None
+    best = max(summaries, key=lambda s: s["best_fitness"])
+    return best["best_fitness"], best["generation"]
+
+
 def cmd_evolve(args) -> int:
     """Start a coordinator and N workers, show progress, stop them all at the end."""
     import uuid
@@ -72,6 +103,8 @@ def cmd_evolve(args) -> int:
     from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env
 
     config, params_file, overrides = _evolve_config(args)
+    # the best of the generations already recorded, so that a resumed run reports the run's best
+    prior = _resumed_best(args.resume) if args.resume else None
     # The run id and its bag are chosen here, so that this process knows where the
     # run is recorded without asking the coordinator.
     run_id = uuid.uuid4().hex[:12]
@@ -82,6 +115,10 @@ def cmd_evolve(args) -> int:
         bag = Path(args.bag or coord.bag_path or os.path.join(coord.bag_dir, run_id))
         if bag.exists():
             print(f"npc-ga evolve: {bag} exists (a bag is never overwritten)", file=sys.stderr)
+            return 2
+        unwritable = _unwritable(bag.parent)
+        if unwritable:
+            print(f"npc-ga evolve: cannot write the bag {bag}: {unwritable}", file=sys.stderr)
             return 2
         overrides["coordinator.bag_path"] = str(bag)
     domain = args.domain_id if args.domain_id is not None else pick_domain_id()
@@ -119,7 +156,7 @@ def cmd_evolve(args) -> int:
         for i in range(args.workers):
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None)
         shown = 0
-        run_best = None
+        run_best = None if prior is None else prior[0]
         while procs.coordinator.poll() is None and not stop.requested.is_set():
             executor.spin_once(timeout_sec=0.2)
             for summary in node.summaries[shown:]:
@@ -143,12 +180,15 @@ def cmd_evolve(args) -> int:
         elif node.summaries:
             last = node.summaries[-1]
             best = max(node.summaries, key=lambda s: s.best_fitness)
+            fitness, generation = best.best_fitness, best.generation
+            if prior is not None and prior[0] > fitness:
+                fitness, generation = prior  # recorded before the resume
             print(
                 f"done: {last.stop_reason or 'stopped'} after generation {last.generation}, "
-                f"best fitness {best.best_fitness:.3f} (generation {best.generation})"
+                f"best fitness {fitness:.3f} (generation {generation})"
             )
         if bag is not None and bag.exists():
-            print(f"bag: {bag}")
+            print(f"bag: {bag}" if code == 0 else f"bag (incomplete, the run failed): {bag}")
     finally:
         stop.forget()
         procs.stop()
@@ -224,17 +264,27 @@ def cmd_echo(args) -> int:
 def cmd_report(args) -> int:
     """Print a run's key generations and summary; write the fitness PNG and CSV."""
     from npc_ga.record import BagReader
-    from npc_ga.record.report import format_report, plot_fitness, write_csv
+    from npc_ga.record.report import (
+        end_reason_counts,
+        fitness_label,
+        format_report,
+        plot_fitness,
+        write_csv,
+        write_ends_csv,
+    )
 
     reader = BagReader(args.bag)
     print(format_report(reader))
     summaries = reader.summaries()
     png = args.png or str(Path(args.bag).with_suffix("")) + "_fitness.png"
-    plot_fitness(summaries, png)
+    plot_fitness(summaries, png, fitness_label(reader))
     print(f"fitness plot: {png}")
     if args.csv:
         write_csv(summaries, args.csv)
         print(f"per-generation table: {args.csv}")
+    if args.ends_csv:
+        write_ends_csv(end_reason_counts(reader), args.ends_csv)
+        print(f"end reasons per generation: {args.ends_csv}")
     return 0
 
 
@@ -340,6 +390,7 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("bag", help="bag directory (or its .mcap / .db3 file)")
     rp.add_argument("--csv", metavar="FILE", help="write the per-generation table here")
     rp.add_argument("--png", metavar="FILE", help="fitness plot (default: BAG_fitness.png)")
+    rp.add_argument("--ends-csv", metavar="FILE", help="write how many evaluations of each generation ended each way")
     rp.set_defaults(func=cmd_report)
 
     ex = _command(

@@ -50,6 +50,30 @@ def test_a_bad_config_names_every_bad_value_and_starts_nothing(tmp_path, capsys)
     assert not logs.exists()
 
 
+def test_a_bag_that_cannot_be_written_is_refused_before_anything_starts(tmp_path, capsys):
+    logs = tmp_path / "logs"
+    # /proc takes no folders: the same refusal as a read-only disk, for any user
+    code = main(["evolve", "--config", "config/demo.yaml", "--bag", "/proc/npc_ga_no/bag", "--log-dir", str(logs)])
+    assert code == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "npc-ga evolve: cannot write the bag /proc/npc_ga_no/bag: /proc/npc_ga_no: No such file or directory"
+    assert not logs.exists()
+
+
+@pytest.mark.parametrize("params", ["", " {}"])
+def test_an_empty_parameter_file_means_the_defaults_and_is_not_given_to_rcl(tmp_path, params):
+    from npc_ga.cli import _evolve_config
+    from npc_ga.config import RunConfig
+
+    path = tmp_path / "empty.yaml"
+    path.write_text(f"/**:\n  ros__parameters:{params}\n")
+    args = SimpleNamespace(config=str(path), resume=None, seed=None, no_record=False, initial_genome=None)
+    config, params_file, _ = _evolve_config(args)
+    assert config == RunConfig() and params_file is None  # rcl fails on an empty ros__parameters
+    path.write_text("/**:\n  ros__parameters:\n    seed: 0\n")
+    assert _evolve_config(args)[1] == str(path)
+
+
 def test_evolve_without_a_config_says_what_to_give(capsys):
     assert main(["evolve", "--quiet"]) == 2
     assert "--config" in capsys.readouterr().err
