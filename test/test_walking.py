@@ -1,0 +1,44 @@
+"""docs/WALKING.md: its tables are what docs/walking/make_tables.py makes of the committed run files."""
+
+import json
+import shutil
+from pathlib import Path
+
+import pytest
+from doc_tables import assert_tables_current, load_script
+
+ROOT = Path(__file__).resolve().parents[1]
+WALKING = ROOT / "docs" / "walking"
+
+
+@pytest.fixture()
+def make_tables():
+    return load_script(WALKING / "make_tables.py", "walking_tables")
+
+
+def test_tables_in_walking_md_equal_their_regeneration(make_tables):
+    assert_tables_current(make_tables, ROOT / "docs" / "WALKING.md")
+
+
+def test_every_run_has_its_files_and_figure(make_tables):
+    text = (ROOT / "docs" / "WALKING.md").read_text(encoding="utf8")
+    for name, row in make_tables.runs().items():
+        for suffix in (".csv", "_gait.json", "_gait.txt", ".png"):
+            assert (WALKING / f"{name}{suffix}").is_file(), name + suffix
+        assert f"(walking/{name}.png)" in text, name
+        assert (ROOT / row["config"]).is_file(), row["config"]
+        assert "/tmp" not in (WALKING / f"{name}_gait.json").read_text(encoding="utf8")
+
+
+def test_a_failed_target_reads_as_not_met(make_tables, tmp_path):
+    """A gait that falls at 5 s turns the walk's row of the targets table to 'not met'."""
+    copy = tmp_path / "walking"
+    shutil.copytree(WALKING, copy)
+    make_tables.HERE = copy
+    name = next(n for n, r in make_tables.runs().items() if make_tables.search_of(r) == "controller, CMA-ES")
+    facts = make_tables.gait(name)
+    facts.update(end_reason="fall", survival_time=5.0)
+    (copy / f"{name}_gait.json").write_text(json.dumps(facts), encoding="utf8")
+    checks = dict((label, met) for label, met, _ in make_tables.target_checks(name))
+    assert checks["walks the whole 20 s nominal episode"] is False
+    assert "**not met**: fall at 5.00 s" in make_tables.table_targets()
