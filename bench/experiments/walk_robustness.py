@@ -1,6 +1,6 @@
 """Count how many unseen randomized episodes a saved controller walks through, per push impulse.
 
-python bench/experiments/walk_robustness.py walk_results/cma_seed1_final.json --impulses 20,30,40 --episodes 10
+python bench/experiments/walk_robustness.py docs/walk_results/cma_seed2_final.json --impulses 20,30,40 --episodes 10
 """
 
 from __future__ import annotations

@@ -103,24 +103,25 @@ def test_head_destroyed(small_bag):
     refused(path, "not a")
 
 
-@pytest.mark.parametrize("plugin", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
-def test_foreign(tmp_path, plugin):
+def chatter_bag(path, plugin):
+    """Write another program's bag: one std_msgs/String on /chatter."""
     store = get_typestore(Stores.ROS2_JAZZY)
     String = store.types["std_msgs/msg/String"]
-    with Writer(tmp_path / "chatter", version=9, storage_plugin=plugin) as w:
+    with Writer(path, version=9, storage_plugin=plugin) as w:
         c = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
         w.write(c, 1, store.serialize_cdr(String(data="hi"), "std_msgs/msg/String"))
-    msg = refused(tmp_path / "chatter", "foreign")
+    return path
+
+
+@pytest.mark.parametrize("plugin", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
+def test_foreign(tmp_path, plugin):
+    msg = refused(chatter_bag(tmp_path / "chatter", plugin), "foreign")
     assert "/chatter" in msg
 
 
 @pytest.mark.parametrize("plugin", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
 def test_repair_refuses_another_programs_bag_and_changes_nothing(tmp_path, plugin):
-    store = get_typestore(Stores.ROS2_JAZZY)
-    String = store.types["std_msgs/msg/String"]
-    with Writer(tmp_path / "chatter", version=9, storage_plugin=plugin) as w:
-        c = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
-        w.write(c, 1, store.serialize_cdr(String(data="hi"), "std_msgs/msg/String"))
+    chatter_bag(tmp_path / "chatter", plugin)
     before = {p.name: p.read_bytes() for p in (tmp_path / "chatter").iterdir()}
     with pytest.raises(BagError, match=r"not an npc_ga bag \(its topics are \['/chatter'\]"):
         repair_bag(tmp_path / "chatter")
