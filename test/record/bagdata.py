@@ -143,3 +143,16 @@ def write_run(writer, generations: int, population: int = 4, genes: int = 20, st
             written.append((topic, data, t))
         writer.end_generation()
     return written
+
+
+def chatter_bag(path, plugin=None):
+    """Write another program's bag at `path`: one std_msgs/String on /chatter; return the path."""
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from rosbags.typesys import Stores, get_typestore
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    String = store.types["std_msgs/msg/String"]
+    with Writer(path, version=9, storage_plugin=plugin or StoragePlugin.MCAP) as w:
+        c = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
+        w.write(c, 1, store.serialize_cdr(String(data="hi"), "std_msgs/msg/String"))
+    return path

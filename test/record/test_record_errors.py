@@ -4,6 +4,7 @@ import os
 import shutil
 
 import pytest
+from bagdata import chatter_bag
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
@@ -101,16 +102,6 @@ def test_head_destroyed(small_bag):
     with open(file, "r+b") as f:
         f.write(b"\0" * 64)
     refused(path, "not a")
-
-
-def chatter_bag(path, plugin):
-    """Write another program's bag: one std_msgs/String on /chatter."""
-    store = get_typestore(Stores.ROS2_JAZZY)
-    String = store.types["std_msgs/msg/String"]
-    with Writer(path, version=9, storage_plugin=plugin) as w:
-        c = w.add_connection("/chatter", "std_msgs/msg/String", typestore=store)
-        w.write(c, 1, store.serialize_cdr(String(data="hi"), "std_msgs/msg/String"))
-    return path
 
 
 @pytest.mark.parametrize("plugin", [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
