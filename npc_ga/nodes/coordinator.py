@@ -119,6 +119,7 @@ class CoordinatorNode(Node):
         self.bag = self._open_bag()
         self.finished = Future()
         self.failure = ""  # why the run stopped early, if it failed (the exit code is then 3)
+        self.last_recorded = None  # the last generation whose summary the bag made durable
         self.stop_reason = ""
         # A generation's wall time runs from the previous one's end (so tell, ask and
         # recording count too); the first one's from its first dispatch.
@@ -418,6 +419,7 @@ class CoordinatorNode(Node):
         try:
             self.bag.write(TOPIC_GENERATIONS, serialize_message(summary), time.time_ns())
             self.bag.end_generation()
+            self.last_recorded = summary.generation
         except OSError as exc:
             self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started
@@ -426,7 +428,8 @@ class CoordinatorNode(Node):
         """Stop the run: it can no longer be recorded (a full or lost disk). The bag keeps every
         generation completed before, readable as a killed run's."""
         self.failure = f"the bag {self.bag_path} cannot be written ({exc.strerror or exc})"
-        kept = "no generation" if self.generation <= self.start_generation else f"generations before {self.generation}"
+        last = self.last_recorded
+        kept = "no complete generation" if last is None else f"every generation up to {last}"
         self.get_logger().error(f"{self.failure}: the run stops; the bag holds {kept}")
         self.bag = None  # nothing more is written; the file stays as the last commit left it
         if not self.finished.done():
