@@ -47,7 +47,6 @@ class Servo:
         n = len(self._inertia)
         self._tau = np.zeros(n)
         self._scratch = np.zeros(n)
-        self._cache = {}
         self.set_gains(np.zeros(n), np.zeros(n), ())
 
     def effective_gain(self, kd: np.ndarray) -> np.ndarray:
@@ -57,17 +56,12 @@ class Servo:
 
     def set_gains(self, kd: np.ndarray, limit: np.ndarray, couplings: tuple) -> None:
         """Use D gains `kd` (N m s/rad), limits `limit` (N m, 0 for an unactuated DoF) and
-        `couplings` ((dst, src), ...) until the next call. Gains of a stance are computed once."""
-        key = (id(kd), id(limit), couplings)
-        gains = self._cache.get(key)
-        if gains is None:
-            hi = np.asarray(limit, dtype=np.float64).copy()
-            pairs = tuple((int(d), int(s), float(hi[d])) for d, s in couplings)
-            for d, _, _ in pairs:
-                hi[d] = np.inf  # clipped after its coupling
-            gains = (self.effective_gain(kd), hi, -hi, pairs, kd, limit)  # kd, limit kept: their ids key the cache
-            self._cache[key] = gains
-        self._kd, self._hi, self._lo, self._pairs = gains[:4]
+        `couplings` ((dst, src), ...) until the next call (a stance switch: a few per second)."""
+        hi = np.asarray(limit, dtype=np.float64).copy()
+        self._pairs = tuple((int(d), int(s), float(hi[d])) for d, s in couplings)
+        for d, _, _ in self._pairs:
+            hi[d] = np.inf  # clipped after its coupling
+        self._kd, self._hi, self._lo = self.effective_gain(kd), hi, -hi
 
     def torques(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Return the (D,) torques for P terms `p` at velocities `v` (a buffer reused by the next call)."""
