@@ -14,14 +14,16 @@ from npc_ga.errors import ConfigError
 
 # -- evolve -----------------------------------------------------------------
 def _evolve_config(args):
-    """Return (config, parameter file or None, coordinator overrides) of `npc-ga evolve`'s arguments.
+    """Return (config, parameter file or None, coordinator overrides, prior best) of `npc-ga evolve`'s
+    arguments; prior best is (fitness, generation) recorded in the bag a run resumes, else None.
 
     Raises:
         ConfigError, BagError: a bad config, or a bag that cannot be resumed.
     """
-    from npc_ga.config import RunConfig, load_yaml
+    from npc_ga.config import RunConfig, read_parameters
 
     overrides = {}
+    prior = None
     if args.resume:
         # The coordinator takes the run's config from the bag itself.
         from npc_ga.record import BagError, BagReader
@@ -36,6 +38,9 @@ def _evolve_config(args):
                 f"run {last['run_id']} already stopped ({last['stop_reason']}) at "
                 f"generation {last['generation']}: nothing to resume",
             )
+        if summaries:
+            best = max(summaries, key=lambda s: s["best_fitness"])
+            prior = best["best_fitness"], best["generation"]
         if args.config or args.seed is not None or args.initial_genome:
             print(
                 "npc-ga evolve: --config, --seed and --initial-genome are ignored with --resume "
@@ -52,9 +57,10 @@ def _evolve_config(args):
     else:
         if not args.config:
             raise ConfigError("--config", None, "a run config file (or --resume BAG)")
-        config = load_yaml(args.config)
+        params = read_parameters(args.config)
+        config = RunConfig.from_dict(params)
         # rcl refuses a parameter file whose ros__parameters is empty; its config is all defaults
-        params_file = args.config if config != RunConfig() or _holds_parameters(args.config) else None
+        params_file = args.config if params else None
     if args.seed is not None:
         overrides["seed"] = args.seed
         config = RunConfig.from_dict({**config.to_dict(), "seed": args.seed})
@@ -62,14 +68,7 @@ def _evolve_config(args):
         overrides["coordinator.record"] = False
     if args.initial_genome:
         overrides["coordinator.initial_genome"] = str(args.initial_genome)
-    return config, params_file, overrides
-
-
-def _holds_parameters(path) -> bool:
-    """Return True if the parameter file at `path` sets any parameter."""
-    from npc_ga.config import parse_yaml, ros_parameters
-
-    return bool(ros_parameters(parse_yaml(Path(path).read_text(encoding="utf8"), str(path)), str(path)))
+    return config, params_file, overrides, prior
 
 
 def _unwritable(folder: Path) -> str:
@@ -83,18 +82,6 @@ def _unwritable(folder: Path) -> str:
     return ""
 
 
-def _resumed_best(bag) -> tuple[float, int] | None:
-    """Return (best fitness, its generation) recorded in the bag a run resumes, or None."""
-    from npc_ga.record import BagReader
-
-    with BagReader(bag) as reader:
-        summaries = reader.summaries()
-    if not summaries:
-        return None
-    best = max(summaries, key=lambda s: s["best_fitness"])
-    return best["best_fitness"], best["generation"]
-
-
 def cmd_evolve(args) -> int:
     """Start a coordinator and N workers, show progress, stop them all at the end."""
     import uuid
@@ -102,9 +89,8 @@ def cmd_evolve(args) -> int:
     from npc_ga.affinity import cpu_for
     from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env
 
-    config, params_file, overrides = _evolve_config(args)
-    # the best of the generations already recorded, so that a resumed run reports the run's best
-    prior = _resumed_best(args.resume) if args.resume else None
+    # prior: the best of the generations already recorded, so that a resumed run reports the run's best
+    config, params_file, overrides, prior = _evolve_config(args)
     # The run id and its bag are chosen here, so that this process knows where the
     # run is recorded without asking the coordinator.
     run_id = uuid.uuid4().hex[:12]

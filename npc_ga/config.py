@@ -186,6 +186,15 @@ def load_yaml(path) -> RunConfig:
     Raises:
         ConfigError: the file is missing, not YAML, or holds a bad value.
     """
+    return RunConfig.from_dict(read_parameters(path))
+
+
+def read_parameters(path) -> dict:
+    """Return the parameters a config YAML sets (its `ros__parameters`, or the plain mapping).
+
+    Raises:
+        ConfigError: the file is missing, not UTF-8, or not YAML.
+    """
     path = Path(path)
     try:
         text = path.read_text(encoding="utf8")
@@ -193,7 +202,7 @@ def load_yaml(path) -> RunConfig:
         raise ConfigError("config file", str(path), f"a readable file ({exc.strerror})") from None
     except UnicodeDecodeError as exc:
         raise ConfigError("config file", str(path), f"UTF-8 text (byte {exc.start} is not)") from None
-    return RunConfig.from_dict(ros_parameters(parse_yaml(text, str(path)), str(path)))
+    return ros_parameters(parse_yaml(text, str(path)), str(path))
 
 
 MAX_YAML_DEPTH = 100  # nesting deeper than any config: a deeper one exhausts the parser's recursion

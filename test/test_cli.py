@@ -68,7 +68,7 @@ def test_an_empty_parameter_file_means_the_defaults_and_is_not_given_to_rcl(tmp_
     path = tmp_path / "empty.yaml"
     path.write_text(f"/**:\n  ros__parameters:{params}\n")
     args = SimpleNamespace(config=str(path), resume=None, seed=None, no_record=False, initial_genome=None)
-    config, params_file, _ = _evolve_config(args)
+    config, params_file, _, _ = _evolve_config(args)
     assert config == RunConfig() and params_file is None  # rcl fails on an empty ros__parameters
     path.write_text("/**:\n  ros__parameters:\n    seed: 0\n")
     assert _evolve_config(args)[1] == str(path)
