@@ -17,7 +17,7 @@ from pathlib import Path
 
 import yaml
 
-from npc_ga.errors import ConfigError, raise_all
+from npc_ga.errors import ConfigError, raise_all, yaml_problem
 from npc_ga.ga.config import GAConfig
 from npc_ga.genes import ENCODINGS, GeneSpec
 from npc_ga.sim.config import SimConfig
@@ -223,14 +223,6 @@ def parse_yaml(text: str, source: str):
         return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
     except yaml.YAMLError as exc:
         raise ConfigError("config file", source, f"valid YAML ({yaml_problem(exc)})") from None
-
-
-def yaml_problem(exc: yaml.YAMLError) -> str:
-    """Return a YAML error as one line: what is wrong and where."""
-    mark = getattr(exc, "problem_mark", None)
-    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
-    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-    return f"{problem}{where}"
 
 
 def ros_parameters(data, source: str = "config") -> dict:

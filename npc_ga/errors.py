@@ -1,4 +1,4 @@
-"""The one error type of npc_ga's core: a bad value, named with its allowed range."""
+"""The error type of npc_ga's core: a bad value, named with its allowed range; and a YAML error in one line."""
 
 
 class ConfigError(ValueError):
@@ -29,3 +29,11 @@ def raise_all(errors) -> None:
         raise errors[0]
     if errors:
         raise ConfigErrors(errors)
+
+
+def yaml_problem(exc: Exception) -> str:
+    """Return a YAML parser's error (PyYAML's or ruamel's) as one line: what is wrong and where."""
+    mark = getattr(exc, "problem_mark", None)
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return f"{problem}{where}"

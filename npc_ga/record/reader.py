@@ -8,6 +8,7 @@ from pathlib import Path
 from ruamel.yaml import YAML
 from ruamel.yaml.error import YAMLError
 
+from npc_ga.errors import yaml_problem
 from npc_ga.record import metadata as bagmeta
 from npc_ga.record.errors import BagError
 from npc_ga.record.msgtypes import decode, get_npc_typestore
@@ -59,9 +60,7 @@ def read_metadata(meta_file: Path) -> tuple[dict, int, str, list]:
     except UnicodeDecodeError as exc:
         raise bad(f"not UTF-8 text (byte {exc.start})") from None
     except YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
-        raise bad(f"not valid YAML ({getattr(exc, 'problem', None) or type(exc).__name__}{where})") from None
+        raise bad(f"not valid YAML ({yaml_problem(exc)})") from None
     info = data.get("rosbag2_bagfile_information") if isinstance(data, dict) else None
     if not isinstance(info, dict):
         raise bad("it holds no 'rosbag2_bagfile_information' mapping" + ("" if data else " (it is empty)"))
