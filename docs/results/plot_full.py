@@ -20,7 +20,6 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 CONTROL_DT = 0.02  # s per gene
 PAPER_BEST_GENES = 197  # the paper's best individual ([Results])
-END_REASONS = ("fall", "flight", "unstable", "max_length")
 
 
 def read(path: Path) -> list[dict]:
@@ -46,7 +45,7 @@ def plot(name: str, series: str) -> Path:
     from matplotlib.figure import Figure
 
     sys.path.insert(0, str(HERE))
-    from make_tables import SERIES
+    from make_tables import END_REASONS, SERIES
 
     rows = read(HERE / f"{name}.csv")
     ends = read(HERE / f"{name}_ends.csv")
