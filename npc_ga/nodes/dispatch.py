@@ -111,15 +111,16 @@ class Dispatcher:
         in flight to the old one are lost: they are queued again at once, not after
         `eval_deadline`.
         """
+        incarnation = tuple(incarnation)
         slot = self.workers.get(name)
         if slot is None:
-            slot = self.workers[name] = WorkerSlot(name, capacity, now, incarnation=tuple(incarnation))
-        elif incarnation and slot.incarnation and tuple(incarnation) != slot.incarnation:
+            slot = self.workers[name] = WorkerSlot(name, capacity, now, incarnation=incarnation)
+        elif incarnation and slot.incarnation and incarnation != slot.incarnation:
             lost = [i for i in slot.in_flight if i not in self._done]
             slot.in_flight.clear()
             self._requeue(lost)
         if incarnation:
-            slot.incarnation = tuple(incarnation)
+            slot.incarnation = incarnation
         slot.capacity = max(1, int(capacity))
         slot.last_seen = now
         return slot
