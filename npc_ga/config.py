@@ -50,6 +50,9 @@ class CoordinatorConfig:
     # The paper's time scale: 1.0 paces every episode at real time, 2.0 twice as
     # fast, 0 as fast as the machine goes. Workers pace; results never change.
     time_scale: float = 0.0
+    # A controller genome's N episodes as N tasks, each on whichever worker is free,
+    # so that a generation's tail is one episode long, not N; results never change.
+    episode_tasks: bool = False
 
     def __post_init__(self):
         _check_int(self, "in_flight_per_worker", 1, 64)
@@ -77,7 +80,7 @@ class CoordinatorConfig:
             raise ConfigError("coordinator.storage", self.storage, f"one of {STORAGES}")
         if self.compression not in ("", "zstd"):
             raise ConfigError("coordinator.compression", self.compression, "'' or 'zstd'")
-        for name in ("record", "publish_best", "exit_when_done"):
+        for name in ("record", "publish_best", "exit_when_done", "episode_tasks"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"coordinator.{name}", getattr(self, name), "true or false")
         for name in ("bag_dir", "bag_path", "initial_genome", "resume_bag"):
@@ -273,6 +276,14 @@ def _cross_checks(sections: dict) -> list:
             )
     else:
         errors += _force_tape_checks(genome, ga, sections["sim"])
+        if sections["coordinator"].episode_tasks:
+            errors.append(
+                ConfigError(
+                    "coordinator.episode_tasks",
+                    True,
+                    "false for genome.kind 'forces' (a force tape has one episode to split)",
+                )
+            )
     errors += _memory_check(genome, ga, sections["sim"])
     return errors
 

@@ -37,9 +37,40 @@ def ros_env(domain_id: int, localhost_only: bool = True, base: dict | None = Non
     return env
 
 
-def pick_domain_id() -> int:
-    """Return a domain id for a new run (random, so that parallel runs rarely meet)."""
-    return random.SystemRandom().randint(*DOMAIN_ID_RANGE)
+# Fast DDS's well-known ports (RTPS: port base 7400, domain gain 250): every port a
+# participant of domain d binds lies in [7400 + 250 d, 7400 + 250 (d + 1)).
+RTPS_PORT_BASE, RTPS_DOMAIN_GAIN = 7400, 250
+
+
+def domains_in_use(tables=("/proc/net/udp", "/proc/net/udp6")) -> set[int]:
+    """Return the DDS domains that processes of this machine have joined (from their UDP ports).
+
+    Empty where the OS has no such tables: the pick is then random only.
+    """
+    used = set()
+    for table in tables:
+        try:
+            lines = Path(table).read_text().splitlines()[1:]
+        except OSError:
+            continue
+        for line in lines:
+            fields = line.split()
+            if len(fields) > 1 and ":" in fields[1]:
+                port = int(fields[1].rsplit(":", 1)[1], 16)
+                if port >= RTPS_PORT_BASE:
+                    used.add((port - RTPS_PORT_BASE) // RTPS_DOMAIN_GAIN)
+    return used
+
+
+def pick_domain_id(low: int = DOMAIN_ID_RANGE[0], high: int = DOMAIN_ID_RANGE[1]) -> int:
+    """Return a random domain id in [low, high] that no process of this machine uses now.
+
+    Random, so that runs started at the same moment rarely meet; two runs in one
+    domain would see each other's run descriptions. If every id is taken, any one.
+    """
+    ids = list(range(low, high + 1))
+    free = sorted(set(ids) - domains_in_use()) or ids
+    return random.SystemRandom().choice(free)
 
 
 def coordinator_command(config_path, overrides: dict | None = None) -> list[str]:

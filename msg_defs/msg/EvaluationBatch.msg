@@ -2,3 +2,6 @@
 # /npc_ga/evaluation_batches); a bag records each on its own (/npc_ga/evaluations).
 
 Evaluation[] evaluations
+uint32[] episodes             # empty: each evaluation scores a whole genome; else one per evaluation:
+                              # the episode task it answers, with that episode's fitness, signed
+                              # distance, steps, end and sim time (the coordinator records their mean)

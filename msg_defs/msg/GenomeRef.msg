@@ -6,3 +6,4 @@ string run_id                 # run of the genome
 uint32 generation             # its generation
 uint32 individual             # its index in that generation
 uint32 attempt                # the attempt taken back, as in Genome.attempt
+uint32 episode                # the episode task taken back (0 where genomes run all their episodes)

@@ -4,6 +4,11 @@ One generation: the engine proposes genomes (ask); each goes to one worker, a
 few in flight per worker (Dispatcher); evaluations are collected by individual
 index, so their arrival order changes nothing; then the engine updates (tell),
 the summary is published and the whole generation is written to the bag.
+
+With coordinator.episode_tasks, a controller genome's N episodes are N tasks,
+task i * N + e being episode e of individual i, each sent to whichever worker is
+free; the N answers are combined in episode order (messages.episode_evaluation)
+into the one Evaluation the bag records, equal to a whole-genome evaluation.
 """
 
 from __future__ import annotations
@@ -25,7 +30,7 @@ from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
-from npc_ga.nodes.messages import check_evaluation, genome_msg, summary_msg
+from npc_ga.nodes.messages import check_evaluation, episode_evaluation, genome_msg, summary_msg
 from npc_ga.nodes.qos import (
     BEST_QOS,
     GENOME_QOS,
@@ -109,6 +114,8 @@ class CoordinatorNode(Node):
         # A controller's summed reward can be below 0; the paper's R = L x T cannot.
         self.negative_fitness = self.config.genome.kind == "controller" and self.config.controller.fitness == "reward"
         coord = self.config.coordinator
+        controller = self.config.genome.kind == "controller"
+        self.per_individual = self.config.controller.episodes if controller and coord.episode_tasks else 1
         self.dispatcher = Dispatcher(
             coord.in_flight_per_worker, coord.worker_timeout, coord.eval_deadline, batch_size=coord.batch
         )
@@ -204,10 +211,14 @@ class CoordinatorNode(Node):
         self.candidates = self.engine.ask()
         self.generation = self.engine.generation
         count = len(self.candidates)
+        per = self.per_individual
         longest_first = sorted(range(count), key=lambda i: (-len(self.candidates[i].genome), i))
-        self.dispatcher.start_generation(self.generation, count, order=longest_first)
+        order = [i * per + e for i in longest_first for e in range(per)]
+        self.dispatcher.start_generation(self.generation, count * per, order=order)
         self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
-        self.sent: dict = {}  # (individual, worker, attempt) -> serialized Genome
+        self.recorded_genomes: list = [None] * count  # the serialized Genome recorded with it
+        self.episode_answers: dict = {}  # individual -> [(Evaluation, Genome bytes) or None] * per
+        self.sent: dict = {}  # (task, worker, attempt) -> serialized Genome
 
     def on_status(self, msg: WorkerStatus) -> None:
         """Track a worker; create its genome publisher; send it work when ready."""
@@ -252,8 +263,14 @@ class CoordinatorNode(Node):
                 pub.publish(
                     GenomeBatch(
                         revoked=[
-                            GenomeRef(run_id=self.run_id, generation=self.generation, individual=i, attempt=a)
-                            for i, a in pairs
+                            GenomeRef(
+                                run_id=self.run_id,
+                                generation=self.generation,
+                                individual=task // self.per_individual,
+                                attempt=a,
+                                episode=task % self.per_individual,
+                            )
+                            for task, a in pairs
                         ]
                     )
                 )
@@ -270,13 +287,17 @@ class CoordinatorNode(Node):
                     self._send(worker, worker_chunks[turn])
 
     def _send(self, worker: str, assignments: list) -> None:
-        genomes = []
+        per = self.per_individual
+        batch = GenomeBatch()
         for a in assignments:
-            msg = genome_msg(self.run_id, self.generation, self.candidates[a.individual], a.worker, a.attempt)
+            individual, episode = divmod(a.individual, per)
+            msg = genome_msg(self.run_id, self.generation, self.candidates[individual], a.worker, a.attempt)
             # Each genome's own bytes are what the bag records, if its answer is taken.
             self.sent[(a.individual, a.worker, a.attempt)] = serialize_message(msg)
-            genomes.append(msg)
-        self.genome_pubs[worker].publish(GenomeBatch(genomes=genomes))
+            batch.genomes.append(msg)
+            if per > 1:
+                batch.episodes.append(episode)
+        self.genome_pubs[worker].publish(batch)
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""
@@ -298,29 +319,53 @@ class CoordinatorNode(Node):
             self.dispatcher.dropped += 1
             self.get_logger().warning(f"dropped malformed evaluation batch: {exc}")
             return
-        for msg in batch.evaluations:
+        evaluations, episodes = batch.evaluations, batch.episodes
+        expected = len(evaluations) if self.per_individual > 1 else 0
+        if len(episodes) != expected:
+            self.dispatcher.dropped += max(1, len(evaluations))
+            self.get_logger().warning(
+                f"dropped an evaluation batch with {len(episodes)} episode indices for {len(evaluations)} "
+                f"evaluations: this run expects {expected} ("
+                + ("one per episode task)" if expected else "none: its genomes run all their episodes)")
+            )
+            return
+        for k, msg in enumerate(evaluations):
             if self.finished.done():
                 return
-            self._collect(msg)
+            self._collect(msg, episodes[k] if expected else 0)
 
-    def _collect(self, msg: Evaluation) -> None:
-        """Judge one evaluation; drop foreign, stale, duplicate and malformed ones."""
+    def _collect(self, msg: Evaluation, episode: int) -> None:
+        """Judge the answer to one task; drop foreign, stale, duplicate and malformed ones."""
         if msg.run_id != self.run_id:
             return  # another run shares the domain: not ours to count
+        per = self.per_individual
         try:
-            check_evaluation(msg, negative_fitness=self.negative_fitness)
+            check_evaluation(msg, negative_fitness=self.negative_fitness, episode=per > 1)
+            if episode >= per:
+                raise ConfigError("EvaluationBatch.episodes", episode, f"an episode index in [0, {per - 1}]")
         except ConfigError as exc:
             self.dispatcher.dropped += 1
             self.get_logger().warning(f"dropped malformed evaluation: {exc}")
             return
-        verdict = self.dispatcher.accept(msg.generation, msg.individual, msg.worker, msg.attempt)
+        task = msg.individual * per + episode
+        verdict = self.dispatcher.accept(msg.generation, task, msg.worker, msg.attempt)
         if verdict != ACCEPTED:
             self.get_logger().debug(
-                f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} from {msg.worker}"
+                f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} "
+                f"episode {episode} from {msg.worker}"
             )
             return
+        genome = self.sent[(task, msg.worker, msg.attempt)]
+        if per > 1:
+            answers = self.episode_answers.setdefault(msg.individual, [None] * per)
+            answers[episode] = (msg, genome)
+            if any(a is None for a in answers):
+                return
+            del self.episode_answers[msg.individual]
+            msg, genome = episode_evaluation([a for a, _ in answers]), answers[0][1]
         self.evaluations[msg.individual] = msg
-        self._record_answer(msg)
+        self.recorded_genomes[msg.individual] = genome
+        self._record_answer(msg, genome)
         if self.dispatcher.done:
             self._finish_generation()
 
@@ -353,7 +398,7 @@ class CoordinatorNode(Node):
         best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
         best_genome = None
         if self.config.coordinator.publish_best and best_eval is not None:
-            best_genome = self.sent[(best_eval.individual, best_eval.worker, best_eval.attempt)]
+            best_genome = self.recorded_genomes[best_eval.individual]
         # What the summary reports of this generation, read before the next one resets it.
         resent, dropped = self.dispatcher.resent, self.dispatcher.dropped
         alive = len(self.dispatcher.alive(time.monotonic()))
@@ -393,8 +438,8 @@ class CoordinatorNode(Node):
             self.close()
             self.finished.set_result(self.stop_reason)
 
-    def _record_answer(self, msg: Evaluation) -> None:
-        """Write an accepted evaluation and its genome to the bag at once.
+    def _record_answer(self, msg: Evaluation, genome: bytes) -> None:
+        """Write an accepted evaluation and its genome (serialized) to the bag at once.
 
         Spread over the generation, the writes cost the workers nothing; readers
         and repair take a generation only once its summary is in, so a kill still
@@ -405,7 +450,7 @@ class CoordinatorNode(Node):
         started = time.perf_counter()
         now = time.time_ns()
         try:
-            self.bag.write(TOPIC_GENOMES, self.sent[(msg.individual, msg.worker, msg.attempt)], now)
+            self.bag.write(TOPIC_GENOMES, genome, now)
             self.bag.write(TOPIC_EVALUATIONS, serialize_message(msg), now)
         except OSError as exc:
             self._bag_failed(exc)

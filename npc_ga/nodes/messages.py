@@ -14,9 +14,11 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 from npc_ga.genes import GeneSpec
+from npc_ga.sim.result import EndReason
 from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
 
 UINT64_MAX = 2**64 - 1
+END_REASONS = tuple(r.value for r in EndReason)
 
 
 def genome_msg(run_id: str, generation: int, candidate, worker: str, attempt: int) -> Genome:
@@ -80,7 +82,33 @@ def evaluation_msg(genome: Genome, worker: str, result) -> Evaluation:
     return msg
 
 
-def check_evaluation(msg: Evaluation, negative_fitness: bool = False) -> None:
+def episode_evaluation(answers) -> Evaluation:
+    """Return the Evaluation of a genome from the answers to its N episode tasks, in episode order.
+
+    The numbers are `expectation`'s, the same as one worker's `evaluate` of the
+    whole genome; the worker and attempt are those of episode 0's answer.
+    """
+    from npc_ga.sim.behaviour import episode_result, expectation
+
+    first = answers[0]
+    result = expectation([episode_result(a) for a in answers])
+    msg = Evaluation()
+    msg.run_id = first.run_id
+    msg.generation = first.generation
+    msg.individual = first.individual
+    msg.worker = first.worker
+    msg.attempt = first.attempt
+    msg.fitness = result.fitness
+    msg.distance = result.distance
+    msg.steps = result.steps
+    msg.genes_appended = 0
+    msg.end_reason = result.end_reason.value
+    msg.sim_time = result.sim_time
+    msg.wall_time = result.wall_time
+    return msg
+
+
+def check_evaluation(msg: Evaluation, negative_fitness: bool = False, episode: bool = False) -> None:
     """Refuse an Evaluation whose numbers cannot come from a real episode.
 
     A NaN fitness is allowed: a failed episode is data and ranks last.
@@ -89,20 +117,24 @@ def check_evaluation(msg: Evaluation, negative_fitness: bool = False) -> None:
         msg: the evaluation.
         negative_fitness: whether the run's fitness can be below 0 (a controller's
             reward can; the paper's R = L x T cannot).
+        episode: it answers one episode task, whose distance is signed.
 
     Raises:
         ConfigError: naming the bad field.
     """
     for name in ("fitness", "distance"):
         value = getattr(msg, name)
-        below = not math.isnan(value) and value < 0 and not (name == "fitness" and negative_fitness)
+        signed = negative_fitness if name == "fitness" else episode
+        below = not math.isnan(value) and value < 0 and not signed
         if math.isinf(value) or below:
-            allowed = "finite" if name == "fitness" and negative_fitness else "finite and >= 0"
+            allowed = "finite" if signed else "finite and >= 0"
             raise ConfigError(f"Evaluation.{name}", value, f"{allowed}, or NaN for a failed episode")
     for name in ("sim_time", "wall_time"):
         value = getattr(msg, name)
         if not math.isfinite(value) or value < 0:
             raise ConfigError(f"Evaluation.{name}", value, "finite and >= 0")
+    if msg.end_reason not in END_REASONS:
+        raise ConfigError("Evaluation.end_reason", msg.end_reason[:40], f"one of {END_REASONS}")
 
 
 def summary_msg(

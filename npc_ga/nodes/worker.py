@@ -179,12 +179,19 @@ class WorkerNode(Node):
             self.rejected += 1
             self.get_logger().warning(f"rejected a genome batch that does not deserialize: {exc}")
             return
-        genomes, revoked = batch.genomes, batch.revoked
+        genomes, revoked, episodes = batch.genomes, batch.revoked, batch.episodes
         if len(genomes) > MAX_BATCH or len(revoked) > MAX_BATCH or not (genomes or revoked):
             self.rejected += 1
             self.get_logger().warning(
                 f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} "
                 f"revocations: must hold 1 to {MAX_BATCH} genomes or revocations"
+            )
+            return
+        if len(episodes) not in (0, len(genomes)):
+            self.rejected += 1
+            self.get_logger().warning(
+                f"rejected genome batch of {len(genomes)} genomes with {len(episodes)} episode "
+                f"indices: must have none (whole genomes) or one per genome (episode tasks)"
             )
             return
         newest = self._newest
@@ -196,7 +203,7 @@ class WorkerNode(Node):
             self._revoked = set()  # they named genomes of an older generation, skipped anyway
         self._note_revocations(revoked)
         if genomes:
-            self._queue.append(genomes)
+            self._queue.append(list(zip(genomes, episodes)) if len(episodes) else [(g, None) for g in genomes])
 
     def _note_revocations(self, revoked) -> None:
         """Remember the genomes the coordinator took back; refuse, and count, any that name nothing held here."""
@@ -210,7 +217,7 @@ class WorkerNode(Node):
             elif len(self._revoked) >= MAX_REVOKED:
                 fault = f"{MAX_REVOKED} genomes of this generation are revoked already"
             else:
-                self._revoked.add((ref.generation, ref.individual, ref.attempt))
+                self._revoked.add((ref.generation, ref.individual, ref.attempt, ref.episode))
                 continue
             self.rejected += 1
             self.get_logger().warning(f"rejected revocation of gen {ref.generation} ind {ref.individual}: {fault}")
@@ -224,11 +231,12 @@ class WorkerNode(Node):
                 return
             self._enqueue(taken[0])
 
-    def _work(self, genomes) -> None:
+    def _work(self, tasks) -> None:
+        """Simulate one batch's tasks: (Genome, None) for a whole genome, (Genome, e) for its episode e."""
         answers = EvaluationBatch()
         self._busy = True
         self._take_waiting()
-        for msg in genomes:
+        for msg, episode in tasks:
             if self._stopping.is_set():
                 break  # leaving: the coordinator re-sends what is unanswered
             if msg.run_id == self.run_id and msg.generation < self._newest:
@@ -236,13 +244,16 @@ class WorkerNode(Node):
                 # its answer would be dropped as stale.
                 self.skipped += 1
                 continue
-            if (msg.generation, msg.individual, msg.attempt) in self._revoked and msg.run_id == self.run_id:
+            key = (msg.generation, msg.individual, msg.attempt, episode or 0)
+            if key in self._revoked and msg.run_id == self.run_id:
                 # Moved to an idle worker at the generation's tail: its answer comes from there.
                 self.skipped += 1
                 continue
-            result = self.evaluate(msg)
+            result = self.evaluate(msg, episode)
             if result is not None:
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
+                if episode is not None:
+                    answers.episodes.append(episode)
             # A batch that came during the episode: it may tell of a newer generation
             # (the rest of this batch is then stale), and it counts as queued below.
             self._take_waiting()
@@ -257,15 +268,20 @@ class WorkerNode(Node):
         if answers.evaluations:
             self.eval_pub.publish(answers)
 
-    def evaluate(self, msg: Genome):
-        """Return the episode result of one genome message, or None if it is rejected."""
+    def evaluate(self, msg: Genome, episode: int | None = None):
+        """Return the result of one genome message (of its episode `episode`, if given), or None if it is rejected."""
         try:
             if not self.run_id or msg.run_id != self.run_id:
                 raise ConfigError("Genome.run_id", msg.run_id, f"the current run {self.run_id!r}")
             if msg.worker != self.worker_name:
                 raise ConfigError("Genome.worker", msg.worker, f"this worker's name {self.worker_name!r}")
             genome = genome_from_msg(msg, self.config.genome, self.simulator.max_genes)
-            result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed, generation=msg.generation)
+            if episode is None:
+                result = self.simulator.evaluate(genome, growth_seed=msg.growth_seed, generation=msg.generation)
+            elif hasattr(self.simulator, "evaluate_episode"):
+                result = self.simulator.evaluate_episode(genome, msg.generation, episode)
+            else:
+                raise ConfigError("GenomeBatch.episodes", episode, "none: a force genome has one episode")
         except ConfigError as exc:  # sizes above, or values (NaN, out of range) in evaluate
             self.rejected += 1
             self.get_logger().warning(f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}")
@@ -287,9 +303,12 @@ class WorkerNode(Node):
             self._stopping.wait(self.heartbeat_period)
 
     def destroy_node(self) -> None:
-        """Stop the heartbeat thread, then the node."""
+        """Stop the heartbeat thread, say what this worker did, then stop the node."""
         self._stopping.set()
         self._heartbeat.join(timeout=2)
+        self.get_logger().info(
+            f"evaluated {self.evaluated} tasks, rejected {self.rejected} messages, skipped {self.skipped} tasks"
+        )
         super().destroy_node()
 
     def publish_status(self) -> None:

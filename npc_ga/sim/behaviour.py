@@ -10,7 +10,9 @@ genome kind a run evolves.
 
 from __future__ import annotations
 
+import dataclasses
 import time
+from collections.abc import Sequence
 
 import numpy as np
 
@@ -78,27 +80,39 @@ class BehaviourSimulator:
             generation: whose episodes to use.
 
         Returns:
-            The evaluation as an EpisodeResult: fitness the mean over the episodes,
-            distance and steps their means, end_reason the gravest ending among
-            them, sim_time their sum.
+            The evaluation as an EpisodeResult (see `expectation`).
 
         Raises:
             ConfigError: a bad genome or generation; nothing was simulated.
         """
         start = time.perf_counter()
-        evaluation = self.simulator.evaluate(self.genes(genome), self.conditions(generation))
-        facts = evaluation.episodes
+        genes = self.genes(genome)
+        policy = self.simulator.policy(genes)
+        results = [episode_result(self.simulator.run(policy, c)) for c in self.conditions(generation)]
         trajectory = self.nominal(genome).trajectory if record else None
-        return EpisodeResult(
-            fitness=evaluation.fitness,
-            distance=max(0.0, float(np.mean([f.distance for f in facts]))),
-            steps=int(round(float(np.mean([f.steps for f in facts])))),
-            end_reason=min((f.end_reason for f in facts), key=_GRAVITY.__getitem__),
-            genes_appended=0,
-            sim_time=float(sum(f.sim_time for f in facts)),
-            wall_time=time.perf_counter() - start,
-            trajectory=trajectory,
-        )
+        return dataclasses.replace(expectation(results), wall_time=time.perf_counter() - start, trajectory=trajectory)
+
+    def evaluate_episode(self, genome, generation: int, episode: int) -> EpisodeResult:
+        """Run episode `episode` of generation `generation` alone: one episode task.
+
+        `expectation` of the N results, in episode order, equals `evaluate`, bit for
+        bit: each episode starts from a bit-identical reset, whatever ran before.
+
+        Returns:
+            The episode as an EpisodeResult; its distance is signed (not clamped).
+
+        Raises:
+            ConfigError: a bad genome, generation or episode index; nothing was simulated.
+        """
+        if (
+            isinstance(episode, bool)
+            or not isinstance(episode, (int, np.integer))
+            or not 0 <= episode < self.cfg.episodes
+        ):
+            raise ConfigError("episode", episode, f"an episode index in [0, {self.cfg.episodes - 1}]")
+        genes = self.genes(genome)
+        cond = episode_conditions.draw(self.cfg, self.seed, generation, int(episode), self.simulator.dofs)
+        return episode_result(self.simulator.run(self.simulator.policy(genes), cond))
 
     def nominal(self, genome, seconds: float | None = None, record: bool = True):
         """Run the nominal episode (no noise, no push) of `genome` for `seconds` (the episode time if None).
@@ -113,6 +127,44 @@ class BehaviourSimulator:
         steps = None if seconds is None else max(1, int(round(seconds / self.cfg.control_dt)))
         policy = self.simulator.policy(self.genes(genome))
         return self.simulator.run(policy, conditions, steps, record=record)
+
+
+def episode_result(episode) -> EpisodeResult:
+    """Return one episode as an EpisodeResult, its distance signed, from anything that has
+    its fitness, distance, steps, end_reason, sim_time and wall_time (an EpisodeFacts, an Evaluation)."""
+    return EpisodeResult(
+        fitness=episode.fitness,
+        distance=episode.distance,
+        steps=episode.steps,
+        end_reason=EndReason(episode.end_reason),
+        genes_appended=0,
+        sim_time=episode.sim_time,
+        wall_time=episode.wall_time,
+    )
+
+
+def expectation(results: Sequence[EpisodeResult]) -> EpisodeResult:
+    """Return E(b) of a genome from its N episodes' results, given in episode order.
+
+    fitness is their mean, distance the mean signed distance clamped at 0, steps
+    the rounded mean, end_reason the gravest ending among them, sim_time and
+    wall_time their sums. The coordinator combines episode tasks with this too,
+    so where the episodes ran never changes the number.
+
+    Raises:
+        ConfigError: no results.
+    """
+    if len(results) == 0:
+        raise ConfigError("episode results", 0, "at least one")
+    return EpisodeResult(
+        fitness=float(np.mean([r.fitness for r in results])),
+        distance=max(0.0, float(np.mean([r.distance for r in results]))),
+        steps=int(round(float(np.mean([r.steps for r in results])))),
+        end_reason=min((r.end_reason for r in results), key=_GRAVITY.__getitem__),
+        genes_appended=0,
+        sim_time=float(sum(r.sim_time for r in results)),
+        wall_time=float(sum(r.wall_time for r in results)),
+    )
 
 
 def make_simulator(config):

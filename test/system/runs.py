@@ -2,13 +2,12 @@
 
 from __future__ import annotations
 
-import random
 from pathlib import Path
 
 import numpy as np
 import yaml
 
-from npc_ga.launcher import RunProcesses, ros_env
+from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env
 
 # Small enough for seconds per run, large enough that generations take several
 # dispatch rounds over the workers.
@@ -25,8 +24,8 @@ TIMING_FIELDS = ("run_id", "wall_time", "evaluations_per_s", "workers_alive", "r
 
 
 def private_domain() -> int:
-    """Return a domain id for one test run (the machine is shared)."""
-    return random.SystemRandom().randint(150, 230)
+    """Return a domain id for one test run that no other process of this machine uses (it is shared)."""
+    return pick_domain_id()
 
 
 def write_config(path: Path, config: dict) -> Path:

@@ -1,12 +1,16 @@
-"""A controller evolution over ROS (coordinator and 2 workers over DDS) is the in-process one, bit for bit."""
+"""A controller evolution over ROS (coordinator and 2 workers over DDS) is the in-process one, bit for bit:
+with whole genomes as tasks, and with each genome's episodes as tasks of their own."""
 
 from __future__ import annotations
+
+import re
 
 import numpy as np
 import pytest
 
 from npc_ga.config import RunConfig
 from npc_ga.local import evolve_local
+from npc_ga.record import BagReader
 
 from .runs import outcome, run_evolution
 
@@ -28,10 +32,19 @@ CONTROLLER = {
 }
 
 
-@pytest.mark.parametrize("optimizer", ["ga", "cmaes"])
-def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer):
-    config = {**CONTROLLER, "ga": {**CONTROLLER["ga"], "optimizer": optimizer}}
-    over_ros = outcome(run_evolution(tmp_path, workers=2, config=config))
+def logs(tmp_path):
+    return sorted((tmp_path / "run_logs").glob("w*.log"))
+
+
+@pytest.mark.parametrize(("optimizer", "episode_tasks"), [("ga", False), ("cmaes", False), ("ga", True)])
+def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer, episode_tasks):
+    config = {
+        **CONTROLLER,
+        "ga": {**CONTROLLER["ga"], "optimizer": optimizer},
+        "coordinator": {**CONTROLLER["coordinator"], "episode_tasks": episode_tasks},
+    }
+    bag = run_evolution(tmp_path, workers=2, config=config)
+    over_ros = outcome(bag)
     local = {"fitness": {}, "genomes": {}}
 
     def keep(gen):
@@ -44,5 +57,11 @@ def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer
     for g, genomes in local["genomes"].items():
         assert all(a.shape == (23, 1) for a in over_ros["genomes"][g])
         assert all(np.array_equal(a, b) for a, b in zip(genomes, over_ros["genomes"][g], strict=True))
+    if episode_tasks:
+        # one Evaluation per individual in the bag, but one task per episode on the wire
+        assert len(list(BagReader(bag).evaluations())) == 3 * 6
+        done = [re.search(r"evaluated (\d+) tasks, rejected (\d+)", p.read_text()) for p in logs(tmp_path)]
+        assert all(done) and sum(int(m[1]) for m in done) >= 3 * 6 * 2
+        assert all(int(m[1]) > 0 and int(m[2]) == 0 for m in done)
     # the episodes of a generation differ from the next one's, so the same genome scores differently
     assert len({f for gen in local["fitness"].values() for f, *_ in gen}) > len(local["fitness"][0])

@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 import json
-import random
 import time
 from pathlib import Path
 
 import numpy as np
 
 from npc_ga.config import RunConfig
+from npc_ga.launcher import pick_domain_id
 
 # A short episode: genome of 20 genes, growth up to 60 (1.2 s at most).
 SMALL = {
@@ -23,8 +23,8 @@ GROWTH_SEED = 424242
 
 
 def private_domain() -> int:
-    """Return a domain id for one test (the machine is shared)."""
-    return random.SystemRandom().randint(100, 200)
+    """Return a domain id for one test run that no other process of this machine uses (it is shared)."""
+    return pick_domain_id()
 
 
 def write_genome_file(
