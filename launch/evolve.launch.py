@@ -3,10 +3,12 @@
     ros2 launch npc_ga evolve.launch.py workers:=4 config:=/path/to/config.yaml
 
 The coordinator exits when its run stops; the launch then shuts down, and the
-workers, which serve this one run (exit_when_run_ends), exit with it.
+workers, which serve this one run (exit_when_run_ends, and its run id, so that
+other runs in the domain leave them alone), exit with it.
 """
 
 import os
+import uuid
 
 from ament_index_python.packages import get_package_share_directory
 from launch.actions import DeclareLaunchArgument, EmitEvent, OpaqueFunction, RegisterEventHandler
@@ -23,8 +25,13 @@ def _nodes(context):
     workers = int(LaunchConfiguration("workers").perform(context))
     if workers < 1:
         raise ValueError(f"workers={workers} is invalid: must be an integer >= 1")
+    run_id = uuid.uuid4().hex[:12]
     coordinator = Node(
-        package="npc_ga", executable="coordinator", name="npc_ga_coordinator", parameters=[config], output="screen"
+        package="npc_ga",
+        executable="coordinator",
+        name="npc_ga_coordinator",
+        parameters=[config, {"run_id": run_id}],
+        output="screen",
     )
     actions = [coordinator]
     for i in range(workers):
@@ -33,7 +40,7 @@ def _nodes(context):
                 package="npc_ga",
                 executable="worker",
                 name=f"npc_ga_worker_{i + 1}",
-                parameters=[{"worker_name": f"w{i + 1}", "exit_when_run_ends": True}],
+                parameters=[{"worker_name": f"w{i + 1}", "exit_when_run_ends": True, "run_id": run_id}],
                 output="screen",
             )
         )

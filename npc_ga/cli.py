@@ -140,7 +140,7 @@ def cmd_evolve(args) -> int:
     try:
         procs.start_coordinator(params_file, overrides)
         for i in range(args.workers):
-            procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None)
+            procs.start_worker(f"w{i + 1}", cpu=cpu_for(i) if args.pin_workers else None, run_id=run_id)
         shown = 0
         run_best = None if prior is None else prior[0]
         while procs.coordinator.poll() is None and not stop.requested.is_set():

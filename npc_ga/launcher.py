@@ -84,10 +84,16 @@ def coordinator_command(config_path, overrides: dict | None = None) -> list[str]
 
 
 def worker_command(
-    name: str, capacity: int | None = None, cpu: int | None = None, exit_when_run_ends: bool = False
+    name: str,
+    capacity: int | None = None,
+    cpu: int | None = None,
+    exit_when_run_ends: bool = False,
+    run_id: str = "",
 ) -> list[str]:
-    """Return the argv that starts one worker named `name` (pinned to `cpu` if given)."""
+    """Return the argv that starts one worker named `name`: pinned to `cpu`, serving only run `run_id`, if given."""
     cmd = [sys.executable, "-m", "npc_ga.nodes.worker", "--ros-args", "-p", f"worker_name:={name}"]
+    if run_id:
+        cmd += ["-p", f"run_id:={_param_text(run_id)}"]
     if capacity is not None:
         cmd += ["-p", f"capacity:={int(capacity)}"]
     if cpu is not None:
@@ -128,12 +134,14 @@ class RunProcesses:
         wrap=None,
         cpu: int | None = None,
         exit_when_run_ends: bool = False,
+        run_id: str = "",
     ) -> subprocess.Popen:
         """Start one worker (pinned to `cpu` if given); its output goes to log_dir/<name>.log.
 
-        With `exit_when_run_ends` it serves one run and exits 0 when that run ends.
+        With `exit_when_run_ends` it serves one run and exits 0 when that run ends;
+        with `run_id` it serves only that run, whatever else shares the domain.
         """
-        proc = self._spawn(name, worker_command(name, capacity, cpu, exit_when_run_ends), wrap)
+        proc = self._spawn(name, worker_command(name, capacity, cpu, exit_when_run_ends, run_id), wrap)
         self.workers[name] = proc
         return proc
 

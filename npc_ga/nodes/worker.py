@@ -4,6 +4,12 @@ It configures its simulator from the run description the coordinator latches, no
 from a config of its own, so that every worker of a run simulates the same
 physics. A bad message (wrong sizes, NaN, another run) is logged, counted and
 dropped; the node never dies of one.
+
+Runs may share a domain. A worker serves the run it joined (or the one its
+`run_id` parameter names) until that run stops or its coordinator is gone; the
+descriptions of other runs wait until then. Its coordinator is the one publisher
+of this worker's genome topic: a coordinator creates it only for workers of its
+own run.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ import time
 from collections import deque
 
 from builtin_interfaces.msg import Time
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message
 from rclpy.task import Future
@@ -43,6 +50,8 @@ from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, GenomeBa
 
 MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
 MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a few genomes at a tail
+MAX_WAITING_RUNS = 16  # descriptions of other runs kept while one is served
+JOIN_GRACE = 5.0  # s a new run's coordinator has to appear on this worker's genome topic
 
 
 def default_worker_name() -> str:
@@ -76,8 +85,14 @@ class WorkerNode(Node):
             pin_process(self.cpu)
         # Serve one run only: under a launcher that ends when the coordinator does.
         self.exit_when_run_ends = bool(self.declare_parameter("exit_when_run_ends", False).value)
+        # '' = join the first run announced; else only the run of this id.
+        # (any type: a run id of hex digits alone arrives from a parameter file as an integer)
+        self.only_run = str(self.declare_parameter("run_id", "", ParameterDescriptor(dynamic_typing=True)).value)
         self.finished = Future()  # done once the run served has ended (exit_when_run_ends only)
-        self._coordinator_seen = False  # the current run's publisher was seen in the graph
+        self._coordinator_seen = False  # the current run's coordinator was seen on this worker's genome topic
+        self._configured_at = 0.0  # monotonic time the current run was configured
+        self._waiting_runs: dict = {}  # run id -> the latest description of a run not served yet
+        self._stopped_runs: set = set()  # runs whose stop summary came: never joined again
         refuse_parameter_changes(self)
         self.run_id = ""
         self.config: RunConfig | None = None
@@ -112,15 +127,28 @@ class WorkerNode(Node):
         self._stopping = threading.Event()  # set when the node is to stop: ends episodes and heartbeats
         self._heartbeat = threading.Thread(target=self._heartbeat_loop, name="heartbeat", daemon=True)
         self._heartbeat.start()
-        if self.exit_when_run_ends:
-            self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self.on_summary, RESULTS_QOS)
-            self.create_timer(1.0, self.check_coordinator)
+        self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self.on_summary, RESULTS_QOS)
+        self.create_timer(1.0, self.check_coordinator)
         self.get_logger().info(f"worker {name} waiting for a run on {TOPIC_RUN}")
 
     def on_run(self, msg: RunDescription) -> None:
-        """Configure the simulator for a newly announced run."""
-        if msg.run_id == self.run_id:
+        """Configure the simulator for a newly announced run, once the run served now has ended."""
+        if msg.run_id == self.run_id or msg.run_id in self._stopped_runs:
             return
+        if self.only_run and msg.run_id != self.only_run:
+            return  # another run shares the domain; this worker serves only its own
+        # A resume of the run served replaces it: its coordinator stopped, whether or not the graph shows it yet.
+        if self.run_id and msg.parent_run_id != self.run_id and self._serving():
+            if msg.run_id not in self._waiting_runs:
+                if len(self._waiting_runs) >= MAX_WAITING_RUNS:
+                    self._waiting_runs.pop(next(iter(self._waiting_runs)))
+                self.get_logger().info(f"run {msg.run_id} waits: serving run {self.run_id} until it ends")
+            self._waiting_runs.pop(msg.run_id, None)
+            self._waiting_runs[msg.run_id] = msg  # the newest last
+            return
+        self._configure(msg)
+
+    def _configure(self, msg: RunDescription) -> None:
         try:
             config = RunConfig.from_json(msg.config_json)
             from npc_ga.sim.behaviour import make_simulator  # DART loads only in processes that simulate
@@ -131,10 +159,8 @@ class WorkerNode(Node):
             self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
             return
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
-        # The description came from the run's coordinator (a latched sample is served by its
-        # writer, which must be alive): it was there, so its leaving ends the run even if it
-        # leaves before the first look at the graph.
-        self._coordinator_seen = True
+        self._coordinator_seen = False
+        self._configured_at = time.monotonic()
         self._newest = -1
         self._revoked = set()
         # The coordinator's liveness timeout is set against the run's heartbeat period.
@@ -143,24 +169,44 @@ class WorkerNode(Node):
         self.publish_status()
 
     def on_summary(self, msg: GenerationSummary) -> None:
-        """Finish once the coordinator reports the current run stopped."""
-        if self.run_id and msg.run_id == self.run_id and msg.stop_reason:
+        """Note that a run stopped; if it is the one served, end serving it."""
+        if not msg.stop_reason or len(msg.run_id) > 64:
+            return
+        self._waiting_runs.pop(msg.run_id, None)
+        if msg.run_id == self.run_id:
+            self._stopped_runs.add(msg.run_id)
             self._end_run(f"run {self.run_id} stopped: {msg.stop_reason}")
 
-    def check_coordinator(self) -> None:
-        """Finish once the current run's coordinator has left the graph (its last summary may be lost)."""
-        if not self.run_id:
-            return
-        present = self.count_publishers(TOPIC_RUN) > 0
-        if present:
+    def _serving(self) -> bool:
+        """Return whether the current run still holds this worker: not stopped, and its coordinator
+        on this worker's genome topic (or not yet there, within the grace of a new run)."""
+        if self.run_id in self._stopped_runs:
+            return False
+        if self.count_publishers(self.genome_sub.topic_name) > 0:
             self._coordinator_seen = True
-        elif self._coordinator_seen:
+            return True
+        if self._coordinator_seen:
+            return False
+        # A coordinator creates a worker's genome topic at the worker's first heartbeat.
+        grace = max(JOIN_GRACE, 2 * self.config.coordinator.worker_timeout)
+        return time.monotonic() - self._configured_at < grace
+
+    def check_coordinator(self) -> None:
+        """End the current run once its coordinator is gone (its last summary may be lost)."""
+        if self.run_id and not self._serving():
             self._end_run(f"the coordinator of run {self.run_id} is gone")
 
     def _end_run(self, why: str) -> None:
-        if not self.finished.done():
-            self.get_logger().info(f"{why}: exiting (exit_when_run_ends)")
-            self.finished.set_result(why)
+        """The current run has ended: exit (exit_when_run_ends), or join a run that waits."""
+        if self.exit_when_run_ends:
+            if not self.finished.done():
+                self.get_logger().info(f"{why}: exiting (exit_when_run_ends)")
+                self.finished.set_result(why)
+            return
+        if self._waiting_runs:
+            _, msg = self._waiting_runs.popitem()  # the newest
+            self.get_logger().info(f"{why}: joining run {msg.run_id}")
+            self._configure(msg)
 
     def request_stop(self) -> None:
         """Stop between two episodes and stop the heartbeats (thread-safe: called on a signal)."""

@@ -77,10 +77,18 @@ def test_launch_shuts_down_when_the_coordinator_exits(launch_file):
 
 def test_workers_serve_one_run_under_their_own_names(launch_file):
     actions = launch_file._nodes({"config": "/tmp/run.yaml", "workers": "3"})
-    workers = [a for a in actions if type(a).__name__ == "Node" and a.kwargs["executable"] == "worker"]
+    nodes = [a for a in actions if type(a).__name__ == "Node"]
+    coordinator = next(n for n in nodes if n.kwargs["executable"] == "coordinator")
+    config, ids = coordinator.kwargs["parameters"]
+    run_id = ids["run_id"]
+    assert config == "/tmp/run.yaml" and len(run_id) == 12
+    workers = [n for n in nodes if n.kwargs["executable"] == "worker"]
+    # the run id too: another run in the domain cannot take them over
     assert [w.kwargs["parameters"] for w in workers] == [
-        [{"worker_name": f"w{i}", "exit_when_run_ends": True}] for i in (1, 2, 3)
+        [{"worker_name": f"w{i}", "exit_when_run_ends": True, "run_id": run_id}] for i in (1, 2, 3)
     ]
+    again = launch_file._nodes({"config": "/tmp/run.yaml", "workers": "1"})
+    assert next(n for n in again if n.kwargs["executable"] == "coordinator").kwargs["parameters"][1] != ids
 
 
 def test_launch_refuses_no_workers(launch_file):

@@ -47,7 +47,7 @@ def start_run(
         overrides["run_id"] = run_id
     procs.start_coordinator(cfg, overrides)
     for i in range(workers):
-        procs.start_worker(f"w{i + 1}")
+        procs.start_worker(f"w{i + 1}", run_id=run_id)
     return procs, bag, domain
 
 
