@@ -29,7 +29,9 @@ def rebuild_engine(bag_path, config: RunConfig):
     from npc_ga.record import BagReader
 
     reader = BagReader(bag_path)
-    description = reader.run_description()
+    reader.run_description()  # a clear error if there is none
+    # The run resumed is the last one recorded: a resumed run's bag holds its parents' too.
+    description = reader.runs()[-1]
     recorded = RunConfig.from_json(description["config_json"])
     if recorded.to_dict() | {"coordinator": {}} != config.to_dict() | {"coordinator": {}}:
         raise BagError(bag_path, "the run recorded there has another config or seed than the one given")
@@ -39,7 +41,8 @@ def rebuild_engine(bag_path, config: RunConfig):
         raise BagError(bag_path, "holds no complete generation to resume from")
     if complete != list(range(len(complete))):
         gap = next(g for g, have in enumerate(complete) if g != have)
-        raise BagError(bag_path, f"generation {gap} is missing (found {complete[gap]})")
+        older = " (a resumed run's bag of an older npc_ga holds only its own generations)" if gap == 0 else ""
+        raise BagError(bag_path, f"generation {gap} is missing (found {complete[gap]}){older}")
     # The wall-time budget counts the recorded generations' own wall times.
     elapsed = np.cumsum([float(s.get("wall_time", 0.0)) for s in summaries]).tolist()
 

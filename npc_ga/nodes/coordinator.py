@@ -85,7 +85,9 @@ def run_config(params: dict) -> RunConfig:
         return RunConfig.from_dict(params)
     from npc_ga.record import BagReader
 
-    data = RunConfig.from_json(BagReader(resume).run_description()["config_json"]).to_dict()
+    reader = BagReader(resume)
+    reader.run_description()  # a clear error if there is none
+    data = RunConfig.from_json(reader.runs()[-1]["config_json"]).to_dict()  # the last run of a resume chain
     coordinator = dict(data["coordinator"], bag_path="", resume_bag="")
     coordinator.update(params.get("coordinator") or {})
     return RunConfig.from_dict({**data, "coordinator": coordinator})
@@ -185,6 +187,15 @@ class CoordinatorNode(Node):
             bag = BagWriter(path, storage=coord.storage, compression=coord.compression or None)
         except OSError as exc:
             raise BagError(path, f"cannot be written: {exc.strerror or exc}") from None
+        if coord.resume_bag:
+            # The new bag holds the whole run, so that it alone can be read or resumed again.
+            from npc_ga.record.carry import carry_history
+
+            started = time.monotonic()
+            copied = carry_history(coord.resume_bag, bag)
+            self.get_logger().info(
+                f"carried {copied} recorded generations from {coord.resume_bag} ({time.monotonic() - started:.1f} s)"
+            )
         self.get_logger().info(f"recording to {path}")
         return bag
 

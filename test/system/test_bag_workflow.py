@@ -40,45 +40,52 @@ def finished_bag(tmp_path_factory):
     return run_evolution(tmp_path_factory.mktemp("finished"), workers=2, config=LONGER)
 
 
-def test_resume_after_sigkill_gives_the_uninterrupted_run(finished_bag, tmp_path):
+def kill_after(procs, generations: int) -> None:
+    """SIGKILL the coordinator once its log reports `generations` generations."""
+    log = procs.log_dir / "coordinator.log"
+    deadline = time.monotonic() + 60
+    while generations_logged(log) < generations and time.monotonic() < deadline:
+        time.sleep(0.005)
+    os.killpg(procs.coordinator.pid, signal.SIGKILL)
+    procs.coordinator.wait(timeout=10)
+
+
+def test_a_resume_chain_after_sigkills_gives_the_uninterrupted_run(finished_bag, tmp_path):
     from npc_ga.record import BagReader
 
     procs, first_bag, _ = start_run(tmp_path, workers=2, config=LONGER, name="killed")
     with procs:
-        log = procs.log_dir / "coordinator.log"
-        deadline = time.monotonic() + 60
-        while generations_logged(log) < 4 and time.monotonic() < deadline:
-            time.sleep(0.005)
-        os.killpg(procs.coordinator.pid, signal.SIGKILL)
-        procs.coordinator.wait(timeout=10)
-    killed = BagReader(first_bag)
-    done = killed.complete_generations()
+        kill_after(procs, 4)
+    done = BagReader(first_bag).complete_generations()
     assert 4 <= len(done) < LONGER["ga"]["max_generations"], "the kill came too late to test resume"
 
-    second_bag = tmp_path / "resumed_bag"
+    # the resumed run is killed too: its bag holds the whole run so far, and is resumed in turn
+    resume = {**LONGER, "coordinator": {**LONGER["coordinator"], "resume_bag": str(first_bag)}}
+    procs, second_bag, _ = start_run(tmp_path, workers=2, config=resume, name="killed_again")
+    with procs:
+        kill_after(procs, 4)
+    again = BagReader(second_bag).complete_generations()
+    assert again == list(range(len(again))) and len(done) + 2 <= len(again) < LONGER["ga"]["max_generations"]
+
+    final_bag = tmp_path / "resumed_bag"
     proc = npc_ga(
         "evolve",
         "--resume",
-        str(first_bag),
-        "--bag",
         str(second_bag),
+        "--bag",
+        str(final_bag),
         "--workers",
         "2",
         "--quiet",
         domain=private_domain(),
     )
     assert proc.returncode == 0, proc.stderr[-3000:]
-    resumed = BagReader(second_bag)
-    assert resumed.run_description()["parent_run_id"] == killed.run_description()["run_id"]
-    assert resumed.complete_generations()[0] == done[-1] + 1
-
-    first, second = outcome(first_bag), outcome(second_bag)
-    joined = {
-        "summaries": first["summaries"] + second["summaries"],
-        "genomes": {**first["genomes"], **second["genomes"]},
-        "fitness": {**first["fitness"], **second["fitness"]},
-    }
-    assert_same_outcome(outcome(finished_bag), joined)
+    runs = BagReader(final_bag).runs()
+    assert len(runs) == 3
+    assert [r["parent_run_id"] for r in runs] == ["", runs[0]["run_id"], runs[1]["run_id"]]
+    assert [r["start_generation"] for r in runs] == [0, len(done), len(again)]
+    # the last bag alone is the whole run, equal to the run never killed
+    assert_same_outcome(outcome(finished_bag), outcome(final_bag))
     # the done line reports the run's best, recorded before the resume or after it
     best = max(BagReader(finished_bag).summaries(), key=lambda s: s["best_fitness"])
     assert f"best fitness {best['best_fitness']:.3f} (generation {best['generation']})" in proc.stdout
