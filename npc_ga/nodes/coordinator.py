@@ -245,7 +245,8 @@ class CoordinatorNode(Node):
                     f"worker name (letters, digits and single '_', a letter first, at most 64)"
                 )
             return
-        self.dispatcher.heartbeat(msg.name, msg.capacity, time.monotonic(), (msg.host, msg.pid))
+        idle = msg.state == "idle" and msg.queued == 0
+        self.dispatcher.heartbeat(msg.name, msg.capacity, time.monotonic(), (msg.host, msg.pid), idle=idle)
         pub = self.genome_pubs.get(msg.name)
         if pub is None:
             pub = self.genome_pubs[msg.name] = self.create_publisher(

@@ -103,13 +103,17 @@ class Dispatcher:
         """Return how many individuals of the generation have a result."""
         return len(self._done)
 
-    def heartbeat(self, name: str, capacity: int, now: float, incarnation: tuple = ()) -> WorkerSlot:
+    def heartbeat(
+        self, name: str, capacity: int, now: float, incarnation: tuple = (), idle: bool = False
+    ) -> WorkerSlot:
         """Note that worker `name` is alive and wants `capacity` genomes in flight.
 
         A heartbeat of another process under a known name (`incarnation`, its host
         and pid, changed: a worker restarted under its old name) means the genomes
         in flight to the old one are lost: they are queued again at once, not after
-        `eval_deadline`.
+        `eval_deadline`. So are those sent to it more than `worker_timeout` ago when
+        it says it is `idle` with nothing queued: it skipped them (a revocation
+        it was sent, or a genome it refused) or never got them.
         """
         incarnation = tuple(incarnation)
         slot = self.workers.get(name)
@@ -119,6 +123,11 @@ class Dispatcher:
             lost = [i for i in slot.in_flight if i not in self._done]
             slot.in_flight.clear()
             self._requeue(lost)
+        elif idle and slot.in_flight:
+            lost = [i for i, (_a, sent_at) in slot.in_flight.items() if now - sent_at > self.worker_timeout]
+            for i in lost:
+                del slot.in_flight[i]
+            self._requeue([i for i in lost if i not in self._done])
         if incarnation:
             slot.incarnation = incarnation
         slot.capacity = max(1, int(capacity))

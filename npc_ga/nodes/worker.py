@@ -216,6 +216,8 @@ class WorkerNode(Node):
         """Queue a batch of genomes, then simulate everything queued, batch by batch."""
         self._enqueue(data)
         while self._queue and not self._stopping.is_set():
+            # busy before the batch leaves the queue: a heartbeat never shows a held batch as idle
+            self._busy = True
             self._work(self._queue.popleft())
 
     def _enqueue(self, data: bytes) -> None:
@@ -366,6 +368,7 @@ class WorkerNode(Node):
         msg.run_id = self.run_id
         msg.state = "waiting" if not self.run_id else ("busy" if self._busy else "idle")
         msg.capacity = self.capacity
+        msg.queued = sum(len(batch) for batch in list(self._queue))
         msg.evaluated = self.evaluated
         msg.rejected = self.rejected
         msg.episodes_per_s = self._throughput()

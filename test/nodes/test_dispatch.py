@@ -101,6 +101,25 @@ def test_a_worker_restarted_under_its_old_name_gets_its_lost_genomes_again_at_on
     assert d.accept(0, 1, "a", 1) == DUPLICATE
 
 
+def test_genomes_an_idle_worker_does_not_hold_are_sent_again_after_the_timeout():
+    d = make(count=4, in_flight=3, timeout=3.0, deadline=60.0)
+    ready(d, "a", now=0.0)
+    ready(d, "b", now=0.0)
+    assert [(x.individual, x.worker) for x in d.assign(0.0)] == [(0, "a"), (2, "a"), (1, "b"), (3, "b")]
+    d.heartbeat("a", 8, 2.0, idle=True)  # idle, but the genomes may still be on their way
+    d.heartbeat("b", 8, 3.5)  # busy: it holds them
+    assert d.resent == 0
+    assert d.accept(0, 0, "a", 0) == ACCEPTED
+    d.heartbeat("a", 8, 3.5, idle=True)  # idle with nothing queued: it skipped 2 (a forged revocation?)
+    assert d.resent == 1
+    ready(d, "b", now=3.5)
+    assert d.accept(0, 1, "b", 0) == ACCEPTED
+    # a new attempt, which a revocation of the first does not cover
+    assert [(x.individual, x.worker, x.attempt) for x in d.assign(3.5)] == [(2, "a", 1)]
+    assert d.accept(0, 2, "a", 0) == ACCEPTED  # a late answer of the first attempt still counts, once
+    assert d.accept(0, 2, "a", 1) == DUPLICATE
+
+
 def test_late_answer_of_a_resent_genome_still_counts_once():
     d = make(count=2, in_flight=2, timeout=3.0)
     ready(d, "a", now=0.0)
