@@ -1,4 +1,4 @@
-"""The `npc-ga render` and `npc-ga export-motion` subcommands (argparse and wiring); no ROS here."""
+"""The `npc-ga render`, `export-motion`, `gait` and `select` subcommands (argparse and wiring); no ROS here."""
 
 from __future__ import annotations
 
@@ -88,6 +88,33 @@ def cmd_gait(args) -> int:
     return 0
 
 
+def cmd_select(args) -> int:
+    """Pick the most robust of a run's best controllers on held-out episodes; print the table, write the pick."""
+    import json
+
+    from npc_ga.config import RunConfig
+    from npc_ga.record import BagReader
+    from npc_ga.record.genome_file import export_genome
+    from npc_ga.watch.select import select, table_lines
+
+    from pathlib import Path
+
+    if args.output and Path(args.output).exists():
+        raise FileExistsError(f"{args.output} exists (never overwritten)")
+    reader = BagReader(args.bag)
+    reader.run_description()  # a clear error if there is none
+    config = RunConfig.from_json(reader.runs()[-1]["config_json"])
+    finalists = select(reader, config, top=args.top, episodes=args.episodes, seconds=args.seconds)
+    for line in table_lines(finalists, args.episodes, args.seconds):
+        print(line)
+    pick = finalists[0]
+    if args.output:
+        export_genome(reader, args.output, generation=pick.generation, individual=pick.individual)
+        print(f"wrote {args.output}")
+    print(json.dumps({"bag": str(args.bag), "episodes": args.episodes, **pick.__dict__}, sort_keys=True))
+    return 0
+
+
 def add_watch_commands(sub) -> None:
     """Add `render`, `export-motion` and `gait` to the `npc-ga` subparsers `sub`."""
     rd = sub.add_parser(
@@ -166,3 +193,20 @@ def add_watch_commands(sub) -> None:
         "walk 10 s (default 0)",
     )
     gt.set_defaults(func=cmd_gait)
+
+    sl = sub.add_parser(
+        "select",
+        help="pick the most robust of a controller run's best individuals, on held-out episodes",
+        description="Run the K best distinct controllers of a run on their nominal episode and on V "
+        "randomized episodes with pushes (a stream that training and `gait --trials` never use); "
+        "print them ranked by walking the nominal episode, then by validation episodes walked "
+        "10 s, then by mean reward; write the pick as a genome file with -o.",
+    )
+    sl.add_argument("bag", help="the run's bag")
+    sl.add_argument("--top", type=int, default=10, metavar="K", help="best distinct controllers to try (default 10)")
+    sl.add_argument(
+        "--episodes", type=int, default=10, metavar="V", help="validation episodes of 10 s each (default 10)"
+    )
+    sl.add_argument("--seconds", type=positive_float, default=20.0, help="length of the nominal episode (default 20)")
+    sl.add_argument("-o", "--output", help="write the pick as a genome file (.json, never overwritten)")
+    sl.set_defaults(func=cmd_select)

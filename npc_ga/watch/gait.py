@@ -111,20 +111,42 @@ def gait_report(ind, seconds: float = 20.0, trials: int = 0) -> GaitReport:
 
     sim = BehaviourSimulator(ind.config)
     nominal = sim.nominal(ind.genes, seconds)
-    results = []
-    target = ind.config.controller.target_speed
-    for k in range(trials):
-        cond = conditions.draw(ind.config.controller, ind.config.seed, k, 0, sim.simulator.dofs, conditions.TEST)
-        episode = sim.episode(ind.genes, cond, TRIAL_SECONDS)
+    results = trial_episodes(sim, ind.genes, trials, conditions.TEST)
+    return GaitReport(ind.source, kind, seconds, nominal.end_reason.value, gait_facts(nominal.trajectory), results)
+
+
+def trial_episodes(sim, genes, count: int, purpose: int) -> list[dict]:
+    """Run `count` randomized episodes of TRIAL_SECONDS, pushes as the run configures them.
+
+    Args:
+        sim: the run's BehaviourSimulator.
+        genes: the controller's genes.
+        count: how many episodes: trial k is drawn from (run seed, k, episode 0, purpose).
+        purpose: conditions.TEST (`npc-ga gait --trials`) or conditions.VALIDATE
+            (`npc-ga select`): streams that training never uses, and that differ.
+
+    Returns:
+        One dict per episode: its conditions, ending, survival, distance, reward and
+        whether it walked.
+    """
+    from npc_ga.sim.controller import conditions
+    from npc_ga.sim.controller.gait import gait_facts
+
+    cfg = sim.config.controller
+    out = []
+    for k in range(count):
+        cond = conditions.draw(cfg, sim.config.seed, k, 0, sim.simulator.dofs, purpose)
+        episode = sim.episode(genes, cond, TRIAL_SECONDS)
         facts = gait_facts(episode.trajectory)
-        results.append(
+        out.append(
             {
                 "trial": k,
                 **cond.describe(),
                 "end_reason": episode.end_reason.value,
                 "survival_time": round(facts.survival_time, 4),
                 "distance": round(facts.distance, 4),
-                "walked": walked(facts, episode.end_reason.value, target),
+                "reward": round(episode.reward, 4),
+                "walked": walked(facts, episode.end_reason.value, cfg.target_speed),
             }
         )
-    return GaitReport(ind.source, kind, seconds, nominal.end_reason.value, gait_facts(nominal.trajectory), results)
+    return out

@@ -1,0 +1,117 @@
+"""`npc-ga select`: pick a run's most robust controller among its best, on held-out episodes.
+
+A run's best fitness is scored on its generation's own episodes, the same for
+every individual of that generation (common random numbers). A lucky draw of
+pushes can therefore crown a controller that walks them and falls on others.
+Model selection takes the K best distinct controllers of the run and runs each
+on its nominal episode and on V randomized VALIDATE episodes with pushes, a
+stream that neither training nor `npc-ga gait --trials` (TEST) uses. It keeps
+the one that walks the most of them. `npc-ga gait --trials` then measures the
+pick on episodes it has never met.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from npc_ga.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Finalist:
+    """One of the K best controllers, run on the selection episodes."""
+
+    generation: int
+    individual: int
+    fitness: float  # recorded, on its generation's training episodes
+    nominal_walked: bool  # its nominal episode of `seconds` walked
+    walked: int  # validation episodes that walked TRIAL_SECONDS
+    mean_reward: float  # over the validation episodes
+
+    @property
+    def rank(self) -> tuple:
+        """Larger is better: the nominal walk, then the validation walks, then their reward, then fitness."""
+        return (self.nominal_walked, self.walked, self.mean_reward, self.fitness)
+
+
+def top_distinct(reader, top: int) -> list[tuple[int, int, float, np.ndarray]]:
+    """Return (generation, individual, fitness, genes) of the `top` best distinct genomes of the run.
+
+    A genome kept by elitism is recorded in many generations: it counts once, at
+    its first best-scoring record.
+    """
+    scored = sorted(
+        (
+            (e["fitness"], e["generation"], e["individual"])
+            for g in reader.complete_generations()
+            for e in reader.generation(g).evaluations
+            if np.isfinite(e["fitness"])
+        ),
+        key=lambda x: (-x[0], x[1], x[2]),
+    )
+    out, seen = [], set()
+    for fitness, g, i in scored:
+        genes = np.asarray(reader.individual(g, i).genome["forces"], dtype=np.float64)
+        key = genes.tobytes()
+        if key in seen:
+            continue
+        seen.add(key)
+        out.append((g, i, float(fitness), genes))
+        if len(out) == top:
+            break
+    return out
+
+
+def select(reader, config, top: int = 10, episodes: int = 10, seconds: float = 20.0) -> list[Finalist]:
+    """Run the `top` best distinct controllers of the run in `reader` on the selection episodes.
+
+    Returns:
+        The finalists, the pick first (best `Finalist.rank`), then the others by rank.
+
+    Raises:
+        ConfigError: not a controller run, or a bad count.
+    """
+    from npc_ga.sim.behaviour import BehaviourSimulator
+    from npc_ga.sim.controller import conditions
+    from npc_ga.sim.controller.gait import gait_facts
+    from npc_ga.watch.gait import TRIAL_SECONDS, trial_episodes, walked
+
+    if config.genome.kind != "controller":
+        raise ConfigError("genome.kind", config.genome.kind, "'controller': selection runs randomized episodes")
+    for name, value in (("--top", top), ("--episodes", episodes)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+            raise ConfigError(name, value, "an integer >= 1")
+    if not seconds >= TRIAL_SECONDS:
+        raise ConfigError("--seconds", seconds, f"a number >= {TRIAL_SECONDS:g}")
+    sim = BehaviourSimulator(config)
+    target = config.controller.target_speed
+    finalists = []
+    for g, i, fitness, genes in top_distinct(reader, top):
+        nominal = sim.nominal(genes, seconds)
+        nominal_walked = walked(gait_facts(nominal.trajectory), nominal.end_reason.value, target, seconds)
+        trials = trial_episodes(sim, genes, episodes, conditions.VALIDATE)
+        finalists.append(
+            Finalist(
+                generation=g,
+                individual=i,
+                fitness=fitness,
+                nominal_walked=nominal_walked,
+                walked=sum(t["walked"] for t in trials),
+                mean_reward=float(np.mean([t["reward"] for t in trials])),
+            )
+        )
+    return sorted(finalists, key=lambda f: f.rank, reverse=True)
+
+
+def table_lines(finalists: list[Finalist], episodes: int, seconds: float) -> list[str]:
+    """Return the finalists as a readable table, the pick marked."""
+    out = [f"generation individual  fitness  nominal {seconds:g} s  walked of {episodes}  mean reward"]
+    for k, f in enumerate(finalists):
+        mark = "  <- picked" if k == 0 else ""
+        out.append(
+            f"{f.generation:10d} {f.individual:10d} {f.fitness:8.3f}  {'walks' if f.nominal_walked else 'falls':>13}"
+            f"  {f.walked:12d}  {f.mean_reward:11.3f}{mark}"
+        )
+    return out
