@@ -30,6 +30,31 @@ def test_every_run_has_its_files_and_figure(make_tables):
         assert "/tmp" not in (WALKING / f"{name}_gait.json").read_text(encoding="utf8")
 
 
+def test_every_cma_run_has_its_selection_without_machine_paths(make_tables):
+    for name in make_tables.cma_runs():
+        for suffix in ("_select.txt", "_selected.json", "_selected_gait.json", "_selected_gait.txt"):
+            path = WALKING / f"{name}{suffix}"
+            assert path.is_file(), name + suffix
+            text = path.read_text(encoding="utf8")
+            assert "/tmp" not in text and "/work" not in text and "/home" not in text, path
+        assert make_tables.selected(name)["trials"] == 10
+        walked, of = make_tables.validation_walked(name)
+        assert of == 10 and 0 <= walked <= 10
+
+
+def test_the_selection_row_reads_as_not_met_below_the_target(make_tables, tmp_path):
+    copy = tmp_path / "walking"
+    shutil.copytree(WALKING, copy)
+    make_tables.HERE = copy
+    name = make_tables.cma_runs()[0]
+    facts = make_tables.selected(name)
+    facts.update(trials_walked=make_tables.MIN_ROBUST - 1)
+    (copy / f"{name}_selected_gait.json").write_text(json.dumps(facts), encoding="utf8")
+    label, met, figure = make_tables.selection_check(name)
+    assert met is False and figure.startswith(f"{make_tables.MIN_ROBUST - 1} of 10")
+    assert f"**not met**: {figure}" in make_tables.table_targets()
+
+
 def test_a_failed_target_reads_as_not_met(make_tables, tmp_path):
     """A gait that falls at 5 s turns the walk's row of the targets table to 'not met'."""
     copy = tmp_path / "walking"

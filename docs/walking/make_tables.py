@@ -128,9 +128,62 @@ def target_checks(name: str) -> list:
     ]
 
 
+def selected(name: str) -> dict | None:
+    """Return the gait facts of `npc-ga select`'s pick of a run, if it was made."""
+    path = HERE / f"{name}_selected_gait.json"
+    return json.loads(path.read_text(encoding="utf8")) if path.exists() else None
+
+
+def validation_walked(name: str) -> tuple[int, int]:
+    """Return (validation episodes the pick walked, episodes) from NAME_select.txt's marked row."""
+    text = (HERE / f"{name}_select.txt").read_text(encoding="utf8")
+    of = int(re.search(r"walked of (\d+)", text).group(1))
+    row = next(line for line in text.splitlines() if line.endswith("<- picked"))
+    return int(row.split()[4]), of
+
+
+def selection_check(name: str) -> tuple:
+    """The robustness target, met or not by the pick of `npc-ga select` (the run's best otherwise)."""
+    facts = selected(name)
+    return (
+        f"... by `npc-ga select`'s pick of the 10 best: walks 10 s in >= {MIN_ROBUST} of the same 10 trials",
+        facts is not None and facts.get("trials_walked", 0) >= MIN_ROBUST,
+        "not made"
+        if facts is None
+        else f"{facts.get('trials_walked', 0)} of {facts.get('trials', 0)} (generation {best_generation(facts)})",
+    )
+
+
+def table_selection() -> str:
+    """Per CMA-ES run: the best by fitness against the pick of `npc-ga select`."""
+    lines = [
+        "| run | best by fitness | its trials walked | select's pick | validation walked | its nominal 20 s | "
+        "its trials walked |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name in cma_runs():
+        best, pick = gait(name), selected(name)
+        if pick is None:
+            continue
+        walked, of = validation_walked(name)
+        m = re.search(r"generation (\d+) individual (\d+)", best["source"])
+        p = re.search(r"generation (\d+) individual (\d+)", pick["source"])
+        lines.append(
+            f"| {name} | generation {m.group(1)} individual {m.group(2)} | {best.get('trials_walked', 0)} of 10 "
+            f"| generation {p.group(1)} individual {p.group(2)} | {walked} of {of} "
+            f"| {pick['end_reason']}, {pick['distance']:.2f} m, {pick['alternating_touchdowns']} touchdowns, "
+            f"tilt {pick['max_tilt_deg']:.1f} deg | {pick.get('trials_walked', 0)} of {pick.get('trials', 0)} |"
+        )
+    return "\n".join(lines)
+
+
+def cma_runs() -> list:
+    return [n for n, r in runs().items() if search_of(r) == "controller, CMA-ES"]
+
+
 def table_targets() -> str:
-    names = [n for n, r in runs().items() if search_of(r) == "controller, CMA-ES"]
-    checks = {n: target_checks(n) for n in names}
+    names = cma_runs()
+    checks = {n: target_checks(n) + [selection_check(n)] for n in names}
     lines = ["| target | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for i, (label, _, _) in enumerate(checks[names[0]]):
         cells = []
@@ -167,18 +220,21 @@ def table_generations(name: str) -> str:
     return "\n".join(lines)
 
 
-def gait_text(name: str) -> str:
-    """The text `npc-ga gait` printed for a run's best, as an indented block."""
-    lines = (HERE / f"{name}_gait.txt").read_text(encoding="utf8").strip().splitlines()
+def text_block(filename: str) -> str:
+    """A text file of docs/walking (what `npc-ga gait` or `select` printed), as an indented block."""
+    lines = (HERE / filename).read_text(encoding="utf8").strip().splitlines()
     return "\n".join("    " + line for line in lines)
 
 
 def render() -> dict:
     """Return {table name: markdown} from the files alone."""
-    out = {"runs": table_runs(), "targets": table_targets()}
+    out = {"runs": table_runs(), "targets": table_targets(), "selection": table_selection()}
     for name in runs():
         out[f"generations_{name}"] = table_generations(name)
-        out[f"gait_{name}"] = gait_text(name)
+        out[f"gait_{name}"] = text_block(f"{name}_gait.txt")
+    for name in cma_runs():
+        if selected(name) is not None:
+            out[f"select_{name}"] = text_block(f"{name}_select.txt")
     return out
 
 

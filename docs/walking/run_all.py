@@ -11,6 +11,10 @@ of `npc-ga gait --best --seconds 20 --trials 10`; a force tape runs its own
 episode and has no trials), NAME_gait.txt (its text) and
 a row of runs.csv (the
 command, the wall time measured around evolve, the load average at its start).
+For a CMA-ES run also NAME_select.txt (`npc-ga select --top 10 --episodes 10`:
+the 10 best distinct controllers on 10 held-out pushed episodes),
+NAME_selected.json (its pick, a genome file) and NAME_selected_gait.json/.txt
+(`npc-ga gait` of the pick, with the same 10 trials as the best's).
 Run it on a quiet machine: the budget is wall time.
 """
 
@@ -70,6 +74,35 @@ def gait(name: str, bag: Path) -> None:
     write_gait(name, out.stdout, bag)
 
 
+def select(name: str, bag: Path) -> None:
+    """Pick the most robust of a controller run's 10 best on 10 validation episodes; gait the pick."""
+    pick = HERE / f"{name}_selected.json"
+    pick.unlink(missing_ok=True)
+    out = subprocess.run(
+        [npc_ga(), "select", str(bag), "--top", "10", "--episodes", "10", "-o", str(pick)],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    lines = [line for line in out.stdout.strip().splitlines() if not line.startswith(("wrote ", "{"))]
+    (HERE / f"{name}_select.txt").write_text("\n".join(lines) + "\n", encoding="utf8")
+    # the genome file names the bag it came from, a path of this machine: the run's name instead
+    doc = json.loads(pick.read_text(encoding="utf8"))
+    config = json.loads(doc["config_json"])
+    config["coordinator"]["bag_path"] = f"runs/walking/{name}"
+    doc["config_json"] = json.dumps(config, sort_keys=True)
+    pick.write_text(json.dumps(doc, indent=1) + "\n", encoding="utf8")
+    out = subprocess.run(
+        [npc_ga(), "gait", str(pick), "--seconds", "20", "--trials", "10"],
+        cwd=ROOT,
+        check=True,
+        capture_output=True,
+        text=True,
+    )
+    write_gait(f"{name}_selected", out.stdout.replace(str(pick), f"{name}_selected.json"), bag)
+
+
 def run(name: str, bags: Path) -> dict:
     """Evolve, report and gait one run; return its runs.csv row."""
     config, seed = RUNS[name]
@@ -88,6 +121,8 @@ def run(name: str, bags: Path) -> dict:
         stdout=subprocess.DEVNULL,
     )
     gait(name, bag)
+    if name.startswith("cma_"):
+        select(name, bag)
     command = f"npc-ga evolve --config {config} --seed {seed} --workers 2"
     return {
         "name": name,
@@ -103,7 +138,9 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("names", nargs="*", help=f"runs to make (default all: {', '.join(RUNS)})")
     ap.add_argument("--bags", default=str(ROOT / "runs" / "walking"), help="where the bags go")
-    ap.add_argument("--gait-only", action="store_true", help="only re-simulate the bests of existing bags")
+    ap.add_argument(
+        "--gait-only", action="store_true", help="only re-simulate (gait, and select for CMA-ES) existing bags"
+    )
     args = ap.parse_args(argv)
     names = args.names or list(RUNS)
     unknown = [n for n in names if n not in RUNS]
@@ -119,6 +156,8 @@ def main(argv=None) -> None:
     if args.gait_only:
         for name in names:
             gait(name, bags / name)
+            if name.startswith("cma_"):
+                select(name, bags / name)
         return
     for name in names:
         print(f"{name}: {' '.join(map(str, RUNS[name]))}", flush=True)
