@@ -91,13 +91,12 @@ def cmd_gait(args) -> int:
 def cmd_select(args) -> int:
     """Pick the most robust of a run's best controllers on held-out episodes; print the table, write the pick."""
     import json
+    from pathlib import Path
 
     from npc_ga.config import RunConfig
     from npc_ga.record import BagReader
     from npc_ga.record.genome_file import export_genome
     from npc_ga.watch.select import select, table_lines
-
-    from pathlib import Path
 
     if args.output and Path(args.output).exists():
         raise FileExistsError(f"{args.output} exists (never overwritten)")
@@ -113,6 +112,18 @@ def cmd_select(args) -> int:
         print(f"wrote {args.output}")
     print(json.dumps({"bag": str(args.bag), "episodes": args.episodes, **pick.__dict__}, sort_keys=True))
     return 0
+
+
+def cmd_audit(args) -> int:
+    """Re-simulate a bag's recorded evaluations; print those that do not match their genome (exit 1 if any)."""
+    from npc_ga.record import BagReader
+    from npc_ga.watch.audit import audit
+
+    with BagReader(args.bag) as reader:
+        report = audit(reader, sample=args.sample, seed=args.seed)
+    for line in report.lines():
+        print(line)
+    return 1 if report.mismatches else 0
 
 
 def add_watch_commands(sub) -> None:
@@ -210,3 +221,22 @@ def add_watch_commands(sub) -> None:
     sl.add_argument("--seconds", type=positive_float, default=20.0, help="length of the nominal episode (default 20)")
     sl.add_argument("-o", "--output", help="write the pick as a genome file (.json, never overwritten)")
     sl.set_defaults(func=cmd_select)
+
+    au = sub.add_parser(
+        "audit",
+        help="re-simulate a bag's recorded evaluations and name those that do not match their genome",
+        description="Re-simulate every recorded evaluation of a bag (or a share of each generation's, "
+        "always with its best) and compare fitness, distance, steps, ending and growth with the record. "
+        "Prints each mismatch with the worker that sent it, a count per worker, and the total; exits 1 "
+        "if any evaluation does not match its genome.",
+    )
+    au.add_argument("bag", help="the run's bag")
+    au.add_argument(
+        "--sample",
+        type=positive_float,
+        default=1.0,
+        metavar="F",
+        help="share of each generation's evaluations to re-simulate, in (0, 1] (default 1: all)",
+    )
+    au.add_argument("--seed", type=int, default=0, help="seed of the sample's draw (default 0)")
+    au.set_defaults(func=cmd_audit)
