@@ -12,13 +12,17 @@ Simulator loops, i.e. what the distribution alone costs. On both sides each
 simulating process is pinned to a core of its own.
 
     .venv/bin/python bench/distributed_throughput.py [--long] [--parameter-services on|off|compare]
+                                                     [--auth on|off|compare]
 
 The nodes run with rclpy's parameter services (their default); `off` runs them
 without, and `compare` runs the system both ways in every round, alternating
-which goes first (about 1.5 times as long as the default).
+which goes first (about 1.5 times as long as the default). `--auth` runs it as
+an open run (default), an authenticated one (a shared secret: every genome
+batch, answer and heartbeat signed and checked), or both.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
-(with compare also `system_evals_per_s_services_off=... services_cost=...`).
+(with a compare also `system_evals_per_s_services_off=... services_cost=...` or
+`system_evals_per_s_auth=... auth_cost=...`).
 """
 
 from __future__ import annotations
@@ -67,15 +71,24 @@ def workload(paper_dt: bool = False) -> dict:
     return config
 
 
-def run_system(tmp: Path, config: dict, workers: int, services: str = "on") -> tuple[float, int, Path]:
-    """Run the evolution over ROS, parameter services `services` ('on' or 'off'); return (seconds, evaluations, bag)."""
+def run_system(tmp: Path, config: dict, workers: int, side: str = "on") -> tuple[float, int, Path]:
+    """Run the evolution over ROS; return (seconds, evaluations, bag).
+
+    `side`: the parameter services 'on' or 'off' (an open run), or 'auth' (services on,
+    an authenticated run).
+    """
+    from npc_ga.nodes.auth import SECRET_ENV
     from npc_ga.record import BagReader
 
     tmp.mkdir(parents=True, exist_ok=True)
     cfg = tmp / "bench.yaml"
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     bag = tmp / "bag"
+    services = "on" if side == "auth" else side
     env = {**ros_env(random.SystemRandom().randint(150, 230)), PARAMETER_SERVICES_ENV: services}
+    env.pop(SECRET_ENV, None)
+    if side == "auth":
+        env[SECRET_ENV] = "the secret of an authenticated benchmark run"
     with RunProcesses(env=env, log_dir=tmp / "logs") as procs:
         procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
         for i in range(workers):
@@ -205,8 +218,18 @@ def main() -> None:
         default="on",
         help="the nodes' parameter services (default on, as the nodes start); compare: both",
     )
+    parser.add_argument(
+        "--auth",
+        choices=("on", "off", "compare"),
+        default="off",
+        help="an authenticated run (on), an open one (off, the default), or both (compare)",
+    )
     args = parser.parse_args()
     sides = ("off", "on") if args.parameter_services == "compare" else (args.parameter_services,)
+    if args.auth == "on":
+        sides = ("auth",)
+    elif args.auth == "compare":
+        sides = ("on", "auth")
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
@@ -220,7 +243,7 @@ def main() -> None:
         for side, rate in rates.items():
             print(
                 f"  system:    {rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers "
-                f"over ROS 2, parameter services {side})"
+                f"over ROS 2, {'authenticated' if side == 'auth' else 'parameter services ' + side})"
             )
         system_rate = rates[sides[-1]]
         print(
@@ -231,6 +254,9 @@ def main() -> None:
         figures[paper_dt] = (system_rate, bare_rate, sim_rate, rates)
     system_rate, bare_rate, sim_rate, rates = figures[False]
     extra = ""
+    if "auth" in rates and "on" in rates:
+        system_rate = rates["on"]
+        extra += f" system_evals_per_s_auth={rates['auth']:.1f} auth_cost={1 - rates['auth'] / rates['on']:+.3f}"
     if "off" in rates and "on" in rates:
         extra += (
             f" system_evals_per_s_services_off={rates['off']:.1f} services_cost={1 - rates['on'] / rates['off']:+.3f}"

@@ -109,6 +109,12 @@ def cmd_evolve(args) -> int:
         overrides["coordinator.bag_path"] = str(bag)
     domain = args.domain_id if args.domain_id is not None else pick_domain_id()
     env = ros_env(domain, localhost_only=not args.network)
+    if args.secret_file:
+        from npc_ga.nodes.auth import SECRET_FILE_ENV, load_secret
+
+        secret_file = str(Path(args.secret_file).resolve())
+        load_secret({SECRET_FILE_ENV: secret_file})  # a clear error now, not in every node
+        env[SECRET_FILE_ENV] = secret_file
     log_dir = Path(args.log_dir or tempfile.mkdtemp(prefix="npc_ga_logs_"))
     total = config.ga.max_generations or 0
     print(
@@ -356,6 +362,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ev.add_argument("--domain-id", type=domain_id, help="ROS_DOMAIN_ID of the run (default: random)")
     ev.add_argument("--log-dir", metavar="DIR", help="where the nodes' logs go (default: a temporary folder)")
+    ev.add_argument(
+        "--secret-file",
+        metavar="FILE",
+        help="authenticate the run: every genome batch, answer and heartbeat carries an HMAC with this secret "
+        "(also NPC_GA_SECRET_FILE; workers on other machines need the same)",
+    )
     ev.add_argument("--quiet", action="store_true", help="no progress bar")
     ev.set_defaults(func=cmd_evolve)
 

@@ -135,6 +135,17 @@ def key_generations(rows: list[dict]) -> list[dict]:
     return out
 
 
+def record_generations(rows: list[dict]) -> list[dict]:
+    """Rows whose best fitness beats every earlier generation's, first included: a full run's
+    key generations (its best changes nearly every generation, so key_generations would list them all)."""
+    out, record = [], None
+    for row in rows:
+        if record is None or float(row["best_fitness"]) > record:
+            out.append(row)
+            record = float(row["best_fitness"])
+    return out
+
+
 def table(header: list[str], body: list[list[str]], align: str | None = None) -> str:
     """Return a markdown table; `align` is one of l/r per column (default: right)."""
     align = align or "r" * len(header)
@@ -255,11 +266,11 @@ def render_paper_vs_ours() -> str:
     )
 
 
-def render_key_generations(series: str, names: list[str] | None = None) -> str:
+def render_key_generations(series: str, names: list[str] | None = None, keys=key_generations) -> str:
     """The paper's table beside ours: i-th key generation of each (generation numbered from 1)."""
     spec = SERIES[series]
     names = spec["runs"] if names is None else names
-    ours = [key_generations(read_csv(name)) for name in names]
+    ours = [keys(read_csv(name)) for name in names]
     length = max([len(spec["paper"])] + [len(k) for k in ours])
     header = ["#", "paper gen", "paper R"]
     for name in names:
@@ -389,7 +400,10 @@ def render() -> dict[str, str]:
         "key_series1": render_key_generations("series1"),
         "key_series2": render_key_generations("series2"),
         "datafiles": render_datafiles(),
-        **{f"key_{name}": render_key_generations(series, [name]) for series, name in full_runs().items()},
+        **{
+            f"key_{name}": render_key_generations(series, [name], record_generations)
+            for series, name in full_runs().items()
+        },
         **{f"blocks_{name}": render_full_blocks(name) for name in full_runs().values()},
     }
 

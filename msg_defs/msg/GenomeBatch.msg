@@ -10,3 +10,5 @@ GenomeRef[] revoked           # genomes sent to this worker earlier and taken ba
                               # tail the coordinator moves some of a busy worker's queue to an idle
                               # worker; the busy one skips those it has not begun (a batch may hold
                               # only revocations)
+uint64 nonce                  # authenticated runs (npc_ga/nodes/auth.py): above the sender's last; 0 in an open run
+uint8[] mac                   # HMAC-SHA256 of the serialized message up to this field; empty in an open run

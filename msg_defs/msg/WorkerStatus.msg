@@ -11,3 +11,5 @@ uint64 evaluated              # genomes evaluated since it started
 uint64 rejected               # bad or foreign messages rejected since it started
 float64 episodes_per_s        # recent throughput
 builtin_interfaces/Time stamp
+uint64 nonce                  # authenticated runs (npc_ga/nodes/auth.py): above the sender's last; 0 in an open run
+uint8[] mac                   # HMAC-SHA256 of the serialized message up to this field; empty in an open run

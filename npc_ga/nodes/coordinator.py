@@ -28,6 +28,7 @@ from rclpy.task import Future
 import npc_ga
 from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
+from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import check_evaluation, episode_evaluation, genome_msg, summary_msg
@@ -139,6 +140,10 @@ class CoordinatorNode(Node):
         self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
         self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
         self.genome_pubs: dict = {}
+        secret = load_secret()
+        self.auth = None if secret is None else RunAuth(secret, self.run_id)
+        self._heartbeat_nonces = NonceWindow()
+        self.unauthenticated = 0  # messages of this run dropped for a missing or wrong HMAC, or a replayed nonce
         self._bad_names: set = set()  # worker names of heartbeats dropped, each warned of once
         self.eval_sub = self.create_subscription(
             EvaluationBatch,
@@ -148,7 +153,9 @@ class CoordinatorNode(Node):
             raw=True,
             event_callbacks=HOT_SUBSCRIPTION,
         )
-        self.create_subscription(WorkerStatus, TOPIC_WORKERS, self.on_status, STATUS_QOS)
+        self.create_subscription(WorkerStatus, TOPIC_WORKERS, self.on_status, STATUS_QOS, raw=True)
+        if self.auth is not None:
+            self.get_logger().info("authenticated run: messages without this run's HMAC are dropped")
 
         self.publish_run()
         self._begin_generation()
@@ -231,10 +238,39 @@ class CoordinatorNode(Node):
         self.episode_answers: dict = {}  # individual -> [(Evaluation, Genome bytes) or None] * per
         self.sent: dict = {}  # (task, worker, attempt) -> serialized Genome
 
-    def on_status(self, msg: WorkerStatus) -> None:
+    def _authentic(self, data: bytes, msgtype, run_of) -> object | None:
+        """Return message `data` deserialized, or None if it is to be dropped (counted if it claims this run).
+
+        In an authenticated run, a message must carry this run's HMAC; one of another
+        run (another key) is ignored, one of this run that fails is counted and logged.
+        """
+        try:
+            msg = deserialize_message(data, msgtype)
+        except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
+            self.dispatcher.dropped += 1
+            self.get_logger().warning(f"dropped a malformed {msgtype.__name__}: {exc}", throttle_duration_sec=5.0)
+            return None
+        if self.auth is None or self.auth.verify(data):
+            return msg
+        if run_of(msg) == self.run_id:
+            self.unauthenticated += 1
+            self.dispatcher.dropped += 1
+            self.get_logger().warning(
+                f"dropped {self.unauthenticated} {msgtype.__name__} of this run so far without its HMAC",
+                throttle_duration_sec=5.0,
+            )
+        return None
+
+    def on_status(self, data: bytes) -> None:
         """Track a worker; create its genome publisher; send it work when ready."""
-        if msg.run_id != self.run_id:
+        msg = self._authentic(data, WorkerStatus, lambda m: m.run_id)
+        if msg is None or msg.run_id != self.run_id:
             return  # still configuring, or serving another run
+        if self.auth is not None and not self._heartbeat_nonces.fresh(msg.name, msg.nonce):
+            self.unauthenticated += 1
+            self.dispatcher.dropped += 1
+            self.get_logger().warning(f"dropped a replayed heartbeat of {msg.name[:64]!r}", throttle_duration_sec=5.0)
+            return
         if not valid_worker_name(msg.name):
             # Its genome topic could not even be named: one such heartbeat must not end the run.
             self.dispatcher.dropped += 1
@@ -272,7 +308,8 @@ class CoordinatorNode(Node):
         for worker, pairs in self.dispatcher.take_revocations().items():
             pub = self.genome_pubs.get(worker)
             if pub is not None:
-                pub.publish(
+                self._publish(
+                    pub,
                     GenomeBatch(
                         revoked=[
                             GenomeRef(
@@ -284,7 +321,7 @@ class CoordinatorNode(Node):
                             )
                             for task, a in pairs
                         ]
-                    )
+                    ),
                 )
         if self.gen_started is None:
             self.gen_started = now
@@ -309,7 +346,11 @@ class CoordinatorNode(Node):
             batch.genomes.append(msg)
             if per > 1:
                 batch.episodes.append(episode)
-        self.genome_pubs[worker].publish(batch)
+        self._publish(self.genome_pubs[worker], batch)
+
+    def _publish(self, pub, batch: GenomeBatch) -> None:
+        """Publish a genome batch, signed in an authenticated run."""
+        pub.publish(batch if self.auth is None else self.auth.signed(batch))
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""
@@ -325,11 +366,8 @@ class CoordinatorNode(Node):
         self.dispatch()
 
     def _collect_batch(self, data: bytes) -> None:
-        try:
-            batch = deserialize_message(data, EvaluationBatch)
-        except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
-            self.dispatcher.dropped += 1
-            self.get_logger().warning(f"dropped malformed evaluation batch: {exc}")
+        batch = self._authentic(data, EvaluationBatch, lambda b: b.evaluations[0].run_id if b.evaluations else "")
+        if batch is None:
             return
         evaluations, episodes = batch.evaluations, batch.episodes
         expected = len(evaluations) if self.per_individual > 1 else 0

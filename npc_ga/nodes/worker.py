@@ -30,6 +30,7 @@ from rclpy.task import Future
 from npc_ga.affinity import pin_process
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
+from npc_ga.nodes.auth import RunAuth, load_secret
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
 from npc_ga.nodes.qos import (
@@ -94,6 +95,9 @@ class WorkerNode(Node):
         self._waiting_runs: dict = {}  # run id -> the latest description of a run not served yet
         self._stopped_runs: set = set()  # runs whose stop summary came: never joined again
         refuse_parameter_changes(self)
+        self._secret = load_secret()
+        self.auth = None  # the current run's RunAuth, in an authenticated run
+        self._genome_nonce = 0  # the newest genome batch nonce accepted in the current run
         self.run_id = ""
         self.config: RunConfig | None = None
         self.simulator = None
@@ -158,6 +162,9 @@ class WorkerNode(Node):
             self.rejected += 1
             self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
             return
+        # the key first: the heartbeat thread signs with it as soon as it sees the run id
+        self.auth = None if self._secret is None else RunAuth(self._secret, msg.run_id)
+        self._genome_nonce = 0
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
         self._coordinator_seen = False
         self._configured_at = time.monotonic()
@@ -221,12 +228,24 @@ class WorkerNode(Node):
             self._work(self._queue.popleft())
 
     def _enqueue(self, data: bytes) -> None:
+        if self.auth is not None and not self.auth.verify(data):
+            self.rejected += 1
+            self.get_logger().warning(
+                "rejected a genome batch without the current run's HMAC", throttle_duration_sec=5.0
+            )
+            return
         try:
             batch = deserialize_message(data, GenomeBatch)
         except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
             self.rejected += 1
             self.get_logger().warning(f"rejected a genome batch that does not deserialize: {exc}")
             return
+        if self.auth is not None:
+            if batch.nonce <= self._genome_nonce:
+                self.rejected += 1
+                self.get_logger().warning("rejected a replayed genome batch", throttle_duration_sec=5.0)
+                return
+            self._genome_nonce = batch.nonce
         genomes, revoked, episodes = batch.genomes, batch.revoked, batch.episodes
         if len(genomes) > MAX_BATCH or len(revoked) > MAX_BATCH or not (genomes or revoked):
             self.rejected += 1
@@ -310,11 +329,16 @@ class WorkerNode(Node):
                 # waits for these answers, or moves part of this worker's queue to
                 # idle workers. Answering each at once ends the generation sooner and
                 # tells it which genomes are done, so that fewer of them are moved.
-                self.eval_pub.publish(answers)
+                self._publish(self.eval_pub, answers)
                 answers = EvaluationBatch()
         self._busy = False
         if answers.evaluations:
-            self.eval_pub.publish(answers)
+            self._publish(self.eval_pub, answers)
+
+    def _publish(self, pub, msg) -> None:
+        """Publish `msg`, signed in an authenticated run."""
+        auth = self.auth
+        pub.publish(msg if auth is None else auth.signed(msg))
 
     def evaluate(self, msg: Genome, episode: int | None = None):
         """Return the result of one genome message (of its episode `episode`, if given), or None if it is rejected."""
@@ -374,7 +398,7 @@ class WorkerNode(Node):
         msg.episodes_per_s = self._throughput()
         now = time.time()
         msg.stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
-        self.status_pub.publish(msg)
+        self._publish(self.status_pub, msg)
 
     def _throughput(self) -> float:
         if len(self._recent) < 2:

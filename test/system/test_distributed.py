@@ -230,6 +230,15 @@ class Injector:
         self.rclpy.shutdown(context=self.context)
 
 
+def run_under_flood(procs, injector) -> int:
+    """Start worker w1 once the flood reaches the coordinator (the run waits for its worker); wait for the end."""
+    deadline = time.monotonic() + 30
+    while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    procs.start_worker("w1")
+    return wait_coordinator(procs)
+
+
 def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path, monkeypatch):
     from npc_ga.record import BagReader
 
@@ -243,12 +252,7 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
     try:
         procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
         with procs:
-            # The run waits for its worker: let the flood reach the coordinator first.
-            deadline = time.monotonic() + 30
-            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-                time.sleep(0.05)
-            procs.start_worker("w1")
-            code = wait_coordinator(procs)
+            code = run_under_flood(procs, injector)
             # A short run may end before the worker's next heartbeat reports its
             # rejections: it stays configured for the run, so keep flooding until it does.
             deadline = time.monotonic() + 15
@@ -298,15 +302,64 @@ def test_spoofed_revocations_of_real_genomes_cost_a_heartbeat_timeout_not_the_de
     thread = threading.Thread(target=spoof, daemon=True)
     thread.start()
     try:
-        procs, bag, _ = start_run(tmp_path, workers=1, domain=domain, run_id=run_id)
+        # paced (results never change with the pace): genomes wait in the worker's queue long
+        # enough for the revocations to find them there
+        paced = {**SMALL, "coordinator": {**SMALL["coordinator"], "time_scale": 4.0}}
+        procs, bag, _ = start_run(tmp_path, workers=1, config=paced, domain=domain, run_id=run_id)
         with procs:
-            code = wait_coordinator(procs, timeout=50.0)
+            code = wait_coordinator(procs, timeout=90.0)
     finally:
         stop.set()
         thread.join(timeout=5)
         injector.close()
     assert code == 0 and injector.sent > 0
     assert sum(s["resent"] for s in BagReader(bag).summaries()) > 0, "no spoofed revocation took effect"
+    assert_same_outcome(reference, outcome(bag))
+
+
+def test_an_authenticated_run_drops_every_forgery_and_equals_the_open_run(reference, tmp_path, monkeypatch):
+    """With a shared secret, the flood above and a liar's answers for every real individual
+    (fitness 1e9, the real worker's name and attempt, no HMAC) change nothing, and are counted."""
+    from npc_ga.nodes.auth import SECRET_ENV
+
+    monkeypatch.setenv(SECRET_ENV, "a run secret of more than sixteen bytes")
+    domain = private_domain()
+    run_id = "authrun00001"
+    injector = Injector(domain, run_id)
+    liar = injector.EvaluationBatch(
+        evaluations=[
+            injector.Evaluation(run_id=run_id, generation=g, individual=i, worker="w1", fitness=1e9, distance=1.0)
+            for g in range(4)
+            for i in range(12)
+        ]
+    )
+    stop = threading.Event()
+
+    def flood():
+        while not stop.is_set():
+            injector.eval_pub.publish(liar)
+            time.sleep(0.02)
+
+    threads = [threading.Thread(target=injector.flood, args=(stop,), daemon=True), threading.Thread(target=flood)]
+    for t in threads:
+        t.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
+        with procs:
+            code = run_under_flood(procs, injector)
+    finally:
+        stop.set()
+        for t in threads:
+            t.join(timeout=5)
+        injector.close()
+    assert code == 0
+    log = (procs.log_dir / "coordinator.log").read_text()
+    assert "authenticated run" in log and "without its HMAC" in log
+    assert "rejected a genome batch without the current run's HMAC" in (procs.log_dir / "w1.log").read_text()
+    from npc_ga.record import BagReader
+
+    assert sum(s["dropped"] for s in BagReader(bag).summaries()) > 0
+    assert max(s["best_fitness"] for s in BagReader(bag).summaries()) < 1e9
     assert_same_outcome(reference, outcome(bag))
 
 
