@@ -159,6 +159,9 @@ class BagReader:
                 )
             digest = c.digest or digests.get(c.topic, ("", 0))[0]
             expected = store.hash_rihs01(spec.msgtype)
+            if digest and digest != expected and not spec.required:
+                # a topic no reader needs (heartbeats) whose message grew: read the bag without it
+                continue
             if digest and digest != expected:
                 raise BagError(
                     self.path,

@@ -136,6 +136,33 @@ def test_a_broken_metadata_file_is_named_in_one_line(small_bag, text, problem):
     assert problem in message and "\n" not in message
 
 
+def test_a_changed_definition_of_an_optional_topic_leaves_the_bag_readable(small_bag, tmp_path):
+    """Heartbeats (/npc_ga/workers) are no reader's concern: a bag from before their message grew still reads."""
+    import yaml
+
+    from npc_ga.record import BagReader
+
+    path, _ = small_bag
+    older = tmp_path / "older"
+    shutil.copytree(path, older)
+    meta = yaml.safe_load((older / "metadata.yaml").read_text())
+    for t in meta["rosbag2_bagfile_information"]["topics_with_message_count"]:
+        if t["topic_metadata"]["name"] == "/npc_ga/workers":
+            t["topic_metadata"]["type_description_hash"] = "RIHS01_" + "0" * 64
+    (older / "metadata.yaml").write_text(yaml.safe_dump(meta))
+    if older.joinpath("bag.db3").exists():
+        import sqlite3
+
+        db = sqlite3.connect(older / "bag.db3")
+        db.execute("UPDATE topics SET type_description_hash = 'RIHS01_00' WHERE name = '/npc_ga/workers'")
+        db.commit()
+        db.close()
+    assert "/npc_ga/workers" in BagReader(path).conns
+    reader = BagReader(older)
+    assert "/npc_ga/workers" not in reader.conns
+    assert reader.summaries() == BagReader(path).summaries()
+
+
 def test_incompatible_type_on_our_topic(tmp_path):
     store = get_typestore(Stores.ROS2_JAZZY)
     with Writer(tmp_path / "other", version=9, storage_plugin=StoragePlugin.MCAP) as w:
