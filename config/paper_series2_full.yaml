@@ -1,7 +1,7 @@
 # Series 2 of the paper at its full length ([Results]: 4,377 generations, best
 # fitness 58.65, Table 2): config/paper_series2.yaml with the stop at fitness 60
 # off, so the run goes all 4,377 generations as the paper's did. One seed.
-# About 30 minutes on 2 workers (docs/RESULTS.md, "The series at full length").
+# About 80 minutes on 2 workers (docs/RESULTS.md, "The series at full length").
 # Every parameter of the paper, each with where the paper states it:
 #   Vynogradov V.V., Shumova L.O., Biloborodova T.O., "Behavior model of an
 #   intelligent agent based on a genetic algorithm", Herald of NTU "KhPI",
