@@ -61,6 +61,8 @@ from npc_ga_msgs.msg import (
     WorkerStatus,
 )
 
+# s between two warnings of one kind: a flood of bad messages must not make a node spend its time logging
+WARN_EVERY = 5.0
 NON_CONFIG_PARAMETERS = ("use_sim_time", "run_id", "start_type_description_service")
 
 
@@ -248,7 +250,9 @@ class CoordinatorNode(Node):
             msg = deserialize_message(data, msgtype)
         except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
             self.dispatcher.dropped += 1
-            self.get_logger().warning(f"dropped a malformed {msgtype.__name__}: {exc}", throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"dropped a malformed {msgtype.__name__}: {exc}", throttle_duration_sec=WARN_EVERY
+            )
             return None
         if self.auth is None or self.auth.verify(data):
             return msg
@@ -257,7 +261,7 @@ class CoordinatorNode(Node):
             self.dispatcher.dropped += 1
             self.get_logger().warning(
                 f"dropped {self.unauthenticated} {msgtype.__name__} of this run so far without its HMAC",
-                throttle_duration_sec=5.0,
+                throttle_duration_sec=WARN_EVERY,
             )
         return None
 
@@ -269,7 +273,9 @@ class CoordinatorNode(Node):
         if self.auth is not None and not self._heartbeat_nonces.fresh(msg.name, msg.nonce):
             self.unauthenticated += 1
             self.dispatcher.dropped += 1
-            self.get_logger().warning(f"dropped a replayed heartbeat of {msg.name[:64]!r}", throttle_duration_sec=5.0)
+            self.get_logger().warning(
+                f"dropped a replayed heartbeat of {msg.name[:64]!r}", throttle_duration_sec=WARN_EVERY
+            )
             return
         if not valid_worker_name(msg.name):
             # Its genome topic could not even be named: one such heartbeat must not end the run.
@@ -376,7 +382,8 @@ class CoordinatorNode(Node):
             self.get_logger().warning(
                 f"dropped an evaluation batch with {len(episodes)} episode indices for {len(evaluations)} "
                 f"evaluations: this run expects {expected} ("
-                + ("one per episode task)" if expected else "none: its genomes run all their episodes)")
+                + ("one per episode task)" if expected else "none: its genomes run all their episodes)"),
+                throttle_duration_sec=WARN_EVERY,
             )
             return
         for k, msg in enumerate(evaluations):
@@ -395,7 +402,7 @@ class CoordinatorNode(Node):
                 raise ConfigError("EvaluationBatch.episodes", episode, f"an episode index in [0, {per - 1}]")
         except ConfigError as exc:
             self.dispatcher.dropped += 1
-            self.get_logger().warning(f"dropped malformed evaluation: {exc}")
+            self.get_logger().warning(f"dropped malformed evaluation: {exc}", throttle_duration_sec=WARN_EVERY)
             return
         task = msg.individual * per + episode
         verdict = self.dispatcher.accept(msg.generation, task, msg.worker, msg.attempt)

@@ -51,6 +51,8 @@ from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, GenomeBa
 
 MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
 MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a few genomes at a tail
+# s between two warnings of one kind: a flood of bad messages must not make a node spend its time logging
+WARN_EVERY = 5.0
 MAX_WAITING_RUNS = 16  # descriptions of other runs kept while one is served
 JOIN_GRACE = 5.0  # s a new run's coordinator has to appear on this worker's genome topic
 
@@ -160,7 +162,9 @@ class WorkerNode(Node):
             simulator = make_simulator(config)
         except ConfigError as exc:
             self.rejected += 1
-            self.get_logger().warning(f"rejected run description {msg.run_id!r}: {exc}")
+            self.get_logger().warning(
+                f"rejected run description {msg.run_id!r}: {exc}", throttle_duration_sec=WARN_EVERY
+            )
             return
         # the key first: the heartbeat thread signs with it as soon as it sees the run id
         self.auth = None if self._secret is None else RunAuth(self._secret, msg.run_id)
@@ -231,19 +235,22 @@ class WorkerNode(Node):
         if self.auth is not None and not self.auth.verify(data):
             self.rejected += 1
             self.get_logger().warning(
-                "rejected a genome batch without the current run's HMAC", throttle_duration_sec=5.0
+                "rejected a genome batch without the current run's HMAC",
+                throttle_duration_sec=WARN_EVERY,
             )
             return
         try:
             batch = deserialize_message(data, GenomeBatch)
         except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
             self.rejected += 1
-            self.get_logger().warning(f"rejected a genome batch that does not deserialize: {exc}")
+            self.get_logger().warning(
+                f"rejected a genome batch that does not deserialize: {exc}", throttle_duration_sec=WARN_EVERY
+            )
             return
         if self.auth is not None:
             if batch.nonce <= self._genome_nonce:
                 self.rejected += 1
-                self.get_logger().warning("rejected a replayed genome batch", throttle_duration_sec=5.0)
+                self.get_logger().warning("rejected a replayed genome batch", throttle_duration_sec=WARN_EVERY)
                 return
             self._genome_nonce = batch.nonce
         genomes, revoked, episodes = batch.genomes, batch.revoked, batch.episodes
@@ -251,14 +258,16 @@ class WorkerNode(Node):
             self.rejected += 1
             self.get_logger().warning(
                 f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} "
-                f"revocations: must hold 1 to {MAX_BATCH} genomes or revocations"
+                f"revocations: must hold 1 to {MAX_BATCH} genomes or revocations",
+                throttle_duration_sec=WARN_EVERY,
             )
             return
         if len(episodes) not in (0, len(genomes)):
             self.rejected += 1
             self.get_logger().warning(
                 f"rejected genome batch of {len(genomes)} genomes with {len(episodes)} episode "
-                f"indices: must have none (whole genomes) or one per genome (episode tasks)"
+                f"indices: must have none (whole genomes) or one per genome (episode tasks)",
+                throttle_duration_sec=WARN_EVERY,
             )
             return
         newest = self._newest
@@ -287,7 +296,10 @@ class WorkerNode(Node):
                 self._revoked.add((ref.generation, ref.individual, ref.attempt, ref.episode))
                 continue
             self.rejected += 1
-            self.get_logger().warning(f"rejected revocation of gen {ref.generation} ind {ref.individual}: {fault}")
+            self.get_logger().warning(
+                f"rejected revocation of gen {ref.generation} ind {ref.individual}: {fault}",
+                throttle_duration_sec=WARN_EVERY,
+            )
 
     def _take_waiting(self) -> None:
         """Queue the batches that arrived meanwhile, to learn of a newer generation."""
@@ -356,7 +368,9 @@ class WorkerNode(Node):
                 raise ConfigError("GenomeBatch.episodes", episode, "none: a force genome has one episode")
         except ConfigError as exc:  # sizes above, or values (NaN, out of range) in evaluate
             self.rejected += 1
-            self.get_logger().warning(f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}")
+            self.get_logger().warning(
+                f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}", throttle_duration_sec=WARN_EVERY
+            )
             return None
         scale = self.config.coordinator.time_scale
         if scale > 0:

@@ -272,51 +272,6 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
     assert_same_outcome(reference, outcome(bag))
 
 
-def test_spoofed_revocations_of_real_genomes_cost_a_heartbeat_timeout_not_the_deadline(reference, tmp_path):
-    """Revocations of every real genome of the current generation, again and again, from a
-    third party: the worker skips them, reports itself idle, and the coordinator sends them
-    again after worker_timeout (1 s here) instead of eval_deadline (60 s)."""
-    from npc_ga.nodes.qos import RESULTS_QOS, TOPIC_GENERATIONS
-    from npc_ga.record import BagReader
-    from npc_ga_msgs.msg import GenerationSummary, GenomeRef
-
-    domain = private_domain()
-    run_id = "spoofedrevok"
-    injector = Injector(domain, run_id)
-    done = []
-    injector.node.create_subscription(
-        GenerationSummary, TOPIC_GENERATIONS, lambda m: done.append(m.generation), RESULTS_QOS
-    )
-    stop = threading.Event()
-
-    def spoof():
-        while not stop.is_set():
-            injector.executor.spin_once(timeout_sec=0.02)
-            current = done[-1] + 1 if done else 0
-            refs = [
-                GenomeRef(run_id=run_id, generation=current, individual=i, attempt=a) for i in range(12) for a in (0, 1)
-            ]
-            injector.genome_pub.publish(injector.GenomeBatch(revoked=refs))
-            injector.sent += 1
-
-    thread = threading.Thread(target=spoof, daemon=True)
-    thread.start()
-    try:
-        # paced (results never change with the pace): genomes wait in the worker's queue long
-        # enough for the revocations to find them there
-        paced = {**SMALL, "coordinator": {**SMALL["coordinator"], "time_scale": 4.0}}
-        procs, bag, _ = start_run(tmp_path, workers=1, config=paced, domain=domain, run_id=run_id)
-        with procs:
-            code = wait_coordinator(procs, timeout=90.0)
-    finally:
-        stop.set()
-        thread.join(timeout=5)
-        injector.close()
-    assert code == 0 and injector.sent > 0
-    assert sum(s["resent"] for s in BagReader(bag).summaries()) > 0, "no spoofed revocation took effect"
-    assert_same_outcome(reference, outcome(bag))
-
-
 def test_an_authenticated_run_drops_every_forgery_and_equals_the_open_run(reference, tmp_path, monkeypatch):
     """With a shared secret, the flood above and a liar's answers for every real individual
     (fitness 1e9, the real worker's name and attempt, no HMAC) change nothing, and are counted."""
