@@ -29,9 +29,8 @@ def rebuild_engine(bag_path, config: RunConfig):
     from npc_ga.record import BagReader
 
     reader = BagReader(bag_path)
-    reader.run_description()  # a clear error if there is none
     # The run resumed is the last one recorded: a resumed run's bag holds its parents' too.
-    description = reader.runs()[-1]
+    description = reader.last_run_description()
     recorded = RunConfig.from_json(description["config_json"])
     if recorded.to_dict() | {"coordinator": {}} != config.to_dict() | {"coordinator": {}}:
         raise BagError(bag_path, "the run recorded there has another config or seed than the one given")

@@ -104,6 +104,11 @@ class RunAuth:
         return trailer == _TRAILER and hmac.compare_digest(hmac.new(self._key, body, hashlib.sha256).digest(), mac)
 
 
+def publish(pub, msg, auth: RunAuth | None) -> None:
+    """Publish `msg` on `pub`: signed in an authenticated run (`auth`), as it is in an open one."""
+    pub.publish(msg if auth is None else auth.signed(msg))
+
+
 class NonceWindow:
     """The newest nonce accepted from each sender: an older or equal one is a replay."""
 

@@ -28,7 +28,7 @@ from rclpy.task import Future
 import npc_ga
 from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
-from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret
+from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import check_evaluation, episode_evaluation, genome_msg, summary_msg
@@ -88,9 +88,7 @@ def run_config(params: dict) -> RunConfig:
         return RunConfig.from_dict(params)
     from npc_ga.record import BagReader
 
-    reader = BagReader(resume)
-    reader.run_description()  # a clear error if there is none
-    data = RunConfig.from_json(reader.runs()[-1]["config_json"]).to_dict()  # the last run of a resume chain
+    data = RunConfig.from_json(BagReader(resume).last_run_description()["config_json"]).to_dict()
     coordinator = dict(data["coordinator"], bag_path="", resume_bag="")
     coordinator.update(params.get("coordinator") or {})
     return RunConfig.from_dict({**data, "coordinator": coordinator})
@@ -243,9 +241,11 @@ class CoordinatorNode(Node):
     def _authentic(self, data: bytes, msgtype, run_of) -> object | None:
         """Return message `data` deserialized, or None if it is to be dropped (counted if it claims this run).
 
-        In an authenticated run, a message must carry this run's HMAC; one of another
-        run (another key) is ignored, one of this run that fails is counted and logged.
+        In an authenticated run, a message must carry this run's HMAC, checked on the
+        bytes first; one of another run (another key) is ignored, one of this run that
+        fails is counted and logged.
         """
+        authentic = self.auth is None or self.auth.verify(data)
         try:
             msg = deserialize_message(data, msgtype)
         except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
@@ -254,8 +254,9 @@ class CoordinatorNode(Node):
                 f"dropped a malformed {msgtype.__name__}: {exc}", throttle_duration_sec=WARN_EVERY
             )
             return None
-        if self.auth is None or self.auth.verify(data):
+        if authentic:
             return msg
+        # deserialized only to tell a forgery of this run from another run's message
         if run_of(msg) == self.run_id:
             self.unauthenticated += 1
             self.dispatcher.dropped += 1
@@ -314,7 +315,7 @@ class CoordinatorNode(Node):
         for worker, pairs in self.dispatcher.take_revocations().items():
             pub = self.genome_pubs.get(worker)
             if pub is not None:
-                self._publish(
+                publish(
                     pub,
                     GenomeBatch(
                         revoked=[
@@ -328,6 +329,7 @@ class CoordinatorNode(Node):
                             for task, a in pairs
                         ]
                     ),
+                    self.auth,
                 )
         if self.gen_started is None:
             self.gen_started = now
@@ -352,11 +354,7 @@ class CoordinatorNode(Node):
             batch.genomes.append(msg)
             if per > 1:
                 batch.episodes.append(episode)
-        self._publish(self.genome_pubs[worker], batch)
-
-    def _publish(self, pub, batch: GenomeBatch) -> None:
-        """Publish a genome batch, signed in an authenticated run."""
-        pub.publish(batch if self.auth is None else self.auth.signed(batch))
+        publish(self.genome_pubs[worker], batch, self.auth)
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""

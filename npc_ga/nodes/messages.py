@@ -90,22 +90,8 @@ def episode_evaluation(answers) -> Evaluation:
     """
     from npc_ga.sim.behaviour import episode_result, expectation
 
-    first = answers[0]
-    result = expectation([episode_result(a) for a in answers])
-    msg = Evaluation()
-    msg.run_id = first.run_id
-    msg.generation = first.generation
-    msg.individual = first.individual
-    msg.worker = first.worker
-    msg.attempt = first.attempt
-    msg.fitness = result.fitness
-    msg.distance = result.distance
-    msg.steps = result.steps
-    msg.genes_appended = 0
-    msg.end_reason = result.end_reason.value
-    msg.sim_time = result.sim_time
-    msg.wall_time = result.wall_time
-    return msg
+    first = answers[0]  # it carries the run, generation, individual and attempt, as a Genome does
+    return evaluation_msg(first, first.worker, expectation([episode_result(a) for a in answers]))
 
 
 def check_evaluation(msg: Evaluation, negative_fitness: bool = False, episode: bool = False) -> None:

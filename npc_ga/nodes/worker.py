@@ -30,7 +30,7 @@ from rclpy.task import Future
 from npc_ga.affinity import pin_process
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
-from npc_ga.nodes.auth import RunAuth, load_secret
+from npc_ga.nodes.auth import RunAuth, load_secret, publish
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
 from npc_ga.nodes.qos import (
@@ -313,7 +313,6 @@ class WorkerNode(Node):
     def _work(self, tasks) -> None:
         """Simulate one batch's tasks: (Genome, None) for a whole genome, (Genome, e) for its episode e."""
         answers = EvaluationBatch()
-        self._busy = True
         self._take_waiting()
         for msg, episode in tasks:
             if self._stopping.is_set():
@@ -341,16 +340,11 @@ class WorkerNode(Node):
                 # waits for these answers, or moves part of this worker's queue to
                 # idle workers. Answering each at once ends the generation sooner and
                 # tells it which genomes are done, so that fewer of them are moved.
-                self._publish(self.eval_pub, answers)
+                publish(self.eval_pub, answers, self.auth)
                 answers = EvaluationBatch()
         self._busy = False
         if answers.evaluations:
-            self._publish(self.eval_pub, answers)
-
-    def _publish(self, pub, msg) -> None:
-        """Publish `msg`, signed in an authenticated run."""
-        auth = self.auth
-        pub.publish(msg if auth is None else auth.signed(msg))
+            publish(self.eval_pub, answers, self.auth)
 
     def evaluate(self, msg: Genome, episode: int | None = None):
         """Return the result of one genome message (of its episode `episode`, if given), or None if it is rejected."""
@@ -412,7 +406,7 @@ class WorkerNode(Node):
         msg.episodes_per_s = self._throughput()
         now = time.time()
         msg.stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
-        self._publish(self.status_pub, msg)
+        publish(self.status_pub, msg, self.auth)
 
     def _throughput(self) -> float:
         if len(self._recent) < 2:

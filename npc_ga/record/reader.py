@@ -234,6 +234,16 @@ class BagReader:
         what = "no run description" if run_id is None else f"no run description with run_id={run_id!r}"
         raise BagError(self.path, f"{what} (truncated before the run started?)")
 
+    def last_run_description(self) -> dict:
+        """Return the last RunDescription: the run that a resume chain's bag continues last.
+
+        Raises:
+            BagError: the bag has none.
+        """
+        if not self._runs:
+            self.run_description()  # raises the BagError that says so
+        return self._runs[-1]
+
     def summaries(self) -> list[dict]:
         """Return the GenerationSummary of every complete generation, ordered by generation."""
         return list(self._summaries.values())

@@ -86,9 +86,8 @@ class BehaviourSimulator:
             ConfigError: a bad genome or generation; nothing was simulated.
         """
         start = time.perf_counter()
-        genes = self.genes(genome)
-        policy = self.simulator.policy(genes)
-        results = [episode_result(self.simulator.run(policy, c)) for c in self.conditions(generation)]
+        facts = self.simulator.evaluate(self.genes(genome), self.conditions(generation)).episodes
+        results = [episode_result(f) for f in facts]
         trajectory = self.nominal(genome).trajectory if record else None
         return dataclasses.replace(expectation(results), wall_time=time.perf_counter() - start, trajectory=trajectory)
 

@@ -101,8 +101,7 @@ def cmd_select(args) -> int:
     if args.output and Path(args.output).exists():
         raise FileExistsError(f"{args.output} exists (never overwritten)")
     reader = BagReader(args.bag)
-    reader.run_description()  # a clear error if there is none
-    config = RunConfig.from_json(reader.runs()[-1]["config_json"])
+    config = RunConfig.from_json(reader.last_run_description()["config_json"])
     finalists = select(reader, config, top=args.top, episodes=args.episodes, seconds=args.seconds)
     for line in table_lines(finalists, args.episodes, args.seconds):
         print(line)

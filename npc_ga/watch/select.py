@@ -17,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from npc_ga.errors import ConfigError
+from npc_ga.record.errors import BagError
 
 
 @dataclass(frozen=True)
@@ -42,18 +43,23 @@ def top_distinct(reader, top: int) -> list[tuple[int, int, float, np.ndarray]]:
     A genome kept by elitism is recorded in many generations: it counts once, at
     its first best-scoring record.
     """
-    scored = sorted(
-        (
-            (e["fitness"], e["generation"], e["individual"])
-            for g in reader.complete_generations()
-            for e in reader.generation(g).evaluations
-            if np.isfinite(e["fitness"])
-        ),
-        key=lambda x: (-x[0], x[1], x[2]),
-    )
+    scored = []
+    for g in reader.complete_generations():
+        gen = reader.generation(g)  # read once: a controller genome is a few dozen floats
+        genomes = {x["individual"]: x["forces"] for x in gen.genomes}
+        for e in gen.evaluations:
+            if not np.isfinite(e["fitness"]):
+                continue
+            if e["individual"] not in genomes:
+                raise BagError(
+                    reader.path,
+                    f"individual {e['individual']} is not in generation {g} (it has {len(gen.genomes)} genomes)",
+                )
+            scored.append((e["fitness"], g, e["individual"], genomes[e["individual"]]))
+    scored.sort(key=lambda x: (-x[0], x[1], x[2]))
     out, seen = [], set()
-    for fitness, g, i in scored:
-        genes = np.asarray(reader.individual(g, i).genome["forces"], dtype=np.float64)
+    for fitness, g, i, forces in scored:
+        genes = np.asarray(forces, dtype=np.float64)
         key = genes.tobytes()
         if key in seen:
             continue
