@@ -2,9 +2,17 @@
 
 from glob import glob
 
-from setuptools import find_packages, setup
+from setuptools import Extension, find_packages, setup
 
 PACKAGE = "npc_ga"
+
+# The controller's per-step kernels. -ffp-contract=off: no fused multiply-add, so
+# that they compute the IEEE double operations their Python forms would, bit for bit.
+KERNEL_FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
+KERNELS = [
+    Extension(f"{PACKAGE}.sim.controller.{n}", [f"{PACKAGE}/sim/controller/{n}.c"], extra_compile_args=KERNEL_FLAGS)
+    for n in ("_servo", "_simbicon")
+]
 
 setup(
     name=PACKAGE,
@@ -16,8 +24,9 @@ setup(
         (f"share/{PACKAGE}/config", glob("config/*.yaml")),
         (f"share/{PACKAGE}/launch", glob("launch/*.py")),
     ],
+    ext_modules=KERNELS,
     install_requires=["setuptools"],
-    zip_safe=True,
+    zip_safe=False,
     maintainer="npc_ga developers",
     maintainer_email="dev@npc-ga.invalid",
     description="Evolve walking for a DART-simulated biped NPC with a GA, distributed over ROS 2.",

@@ -17,3 +17,12 @@ def sim():
 def rng():
     """Return a seeded generator."""
     return np.random.default_rng(20210205)
+
+
+@pytest.fixture(scope="module")
+def csim():
+    """Return a controller simulator of 1 s episodes, kept for the module."""
+    from npc_ga.sim.controller.config import ControllerConfig
+    from npc_ga.sim.controller.runner import ControllerSimulator
+
+    return ControllerSimulator(ControllerConfig(episode_time=1.0))

@@ -19,14 +19,6 @@ from npc_ga.sim.controller.reward import Reward
 SHORT = {"episode_time": 1.0}
 
 
-@pytest.fixture(scope="module")
-def csim():
-    """Return a controller simulator of 1 s episodes, kept for the module."""
-    from npc_ga.sim.controller.runner import ControllerSimulator
-
-    return ControllerSimulator(ControllerConfig(**SHORT))
-
-
 def fingerprint(facts) -> str:
     """Return a digest of every simulated number of an episode, bit for bit (wall time excluded)."""
     h = hashlib.sha256()
@@ -86,12 +78,11 @@ def test_torques_stay_within_the_limits(csim, rng):
     """The servo's torque of any P term at any velocity is within each joint's limit."""
     for _ in range(20):
         policy = csim.policy(rng.uniform(0, 1, len(csim.table)))
-        q = (csim._q0 + rng.normal(0, 0.3, csim.dofs)).tolist()
+        q = csim._q0 + rng.normal(0, 0.3, csim.dofs)
         v = rng.normal(0, 5.0, csim.dofs)
         p_torque = np.zeros(csim.dofs)
         policy.act(
             q,
-            v.tolist(),
             rng.normal(0, 0.1, 3),
             rng.normal(0, 1, 3),
             (rng.normal(0, 0.1, 3),) * 2,

@@ -32,7 +32,9 @@ def workspace(tmp_path_factory):
     shutil.copytree(
         REPO,
         src / "npc_ga",
-        ignore=shutil.ignore_patterns(".venv", ".git", "build", "install", "log", "runs", "__pycache__", "*.egg-info"),
+        ignore=shutil.ignore_patterns(
+            ".venv", ".git", "build", "install", "log", "runs", "__pycache__", "*.egg-info", "*.so"
+        ),
     )
     env = {**os.environ, "AMENT_PREFIX_PATH": str(_prefix()), "CMAKE_PREFIX_PATH": str(_prefix())}
     # The repository root is itself the npc_ga package, so colcon does not look
@@ -66,6 +68,9 @@ def test_colcon_installs_the_ros2_run_executables(workspace):
     assert (share / "ament_index" / "resource_index" / "packages" / "npc_ga").is_file()
     assert (share / "npc_ga" / "launch" / "evolve.launch.py").is_file()
     assert (share / "npc_ga" / "config" / "demo.yaml").is_file()
+    # the controller's kernels are compiled by the package's own build, not copied
+    for kernel in ("_servo", "_simbicon"):
+        assert list((workspace / "install" / "npc_ga").rglob(f"{kernel}.*.so")), f"colcon did not build {kernel}"
 
 
 def test_colcon_built_messages_import_from_the_workspace(workspace):

@@ -327,7 +327,7 @@ class ControllerSimulator:
                 min_cos = cos_tilt
             last_x = ql[3]
             com_v = get_com_v()
-            if act(ql, v.tolist(), get_com(), com_v, (foot_l_com(), foot_r_com()), contact, p_torque):
+            if act(q, get_com(), com_v, (foot_l_com(), foot_r_com()), contact, p_torque):
                 set_gains(*gains())
             pushed = push_first <= t < push_last
             for k in substeps:

@@ -20,11 +20,16 @@ cannot be clipped. The servo therefore uses the gain that implicit damping has
 in effect on an isolated DoF, kd_eff = kd * I / (I + kd * dt), with I the
 smallest inertia the DoF can meet (1 / (M^-1)_ii of the standing pose, every
 other DoF free): kd_eff * dt / I < 1, stable at any kd.
+
+The law runs at every physics step, so it is compiled (_servo.c): the same
+double operations as the numpy form above, bit for bit.
 """
 
 from __future__ import annotations
 
 import numpy as np
+
+from npc_ga.sim.controller._servo import ServoKernel
 
 
 def effective_inertia(inverse_mass_matrix: np.ndarray) -> np.ndarray:
@@ -45,8 +50,9 @@ class Servo:
         self._inertia = np.asarray(inertia, dtype=np.float64).copy()
         self._dt = float(physics_dt)
         n = len(self._inertia)
-        self._tau = np.zeros(n)
-        self._scratch = np.zeros(n)
+        self._kernel = ServoKernel(np.zeros(n))
+        # torques(p, v) -> (D,) torques: the kernel's buffer, overwritten by the next call
+        self.torques = self._kernel.torques
         self.set_gains(np.zeros(n), np.zeros(n), ())
 
     def effective_gain(self, kd: np.ndarray) -> np.ndarray:
@@ -58,19 +64,7 @@ class Servo:
         """Use D gains `kd` (N m s/rad), limits `limit` (N m, 0 for an unactuated DoF) and
         `couplings` ((dst, src), ...) until the next call (a stance switch: a few per second)."""
         hi = np.asarray(limit, dtype=np.float64).copy()
-        self._pairs = tuple((int(d), int(s), float(hi[d])) for d, s in couplings)
-        for d, _, _ in self._pairs:
+        pairs = tuple((int(d), int(s), float(hi[d])) for d, s in couplings)
+        for d, _, _ in pairs:
             hi[d] = np.inf  # clipped after its coupling
-        self._kd, self._hi, self._lo = self.effective_gain(kd), hi, -hi
-
-    def torques(self, p: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Return the (D,) torques for P terms `p` at velocities `v` (a buffer reused by the next call)."""
-        tau, dv = self._tau, self._scratch
-        np.multiply(self._kd, v, out=dv)
-        np.subtract(p, dv, out=tau)
-        np.minimum(tau, self._hi, out=tau)
-        np.maximum(tau, self._lo, out=tau)
-        for d, s, lim in self._pairs:
-            x = tau.item(d) - tau.item(s)
-            tau[d] = lim if x > lim else (-lim if x < -lim else x)
-        return tau
+        self._kernel.set(self.effective_gain(kd), -hi, hi, pairs)

@@ -18,14 +18,16 @@ hip keeps authority) and the stance hip's coupling. `servo.Servo` turns them int
 clipped torques at every physics step. The torso (the pelvis, world frame) is held
 upright through the stance hip, which also cancels the swing hip's reaction
 (SIMBICON's tau_stance = tau_torso - tau_swing).
+
+The control step runs in compiled code (_simbicon.c), the same operations in the
+same order as written out in its comments; this module builds its tables.
 """
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
+from npc_ga.sim.controller._simbicon import SimbiconCore
 from npc_ga.sim.controller.params import Param
 
 PARAMETERS = (
@@ -82,6 +84,25 @@ SHOULDER_ABD = 0.1  # rad outward, keeps the arms off the thighs
 
 LEFT, RIGHT = 0, 1
 
+# The values the control step reads, in _simbicon.c's order: parameters by name,
+# then the fixed gains of GAINS (kp) by their key.
+CORE_PARAMS = (
+    "step_time",
+    "min_phase",
+    "knee_switch",
+    "swing_hip_base",
+    "swing_hip_cd",
+    "swing_hip_cv",
+    "lateral_base",
+    "lateral_cd",
+    "lateral_cv",
+    "swing_hip_kp",
+    "torso_kp",
+    "pelvis_pitch",
+    "swing_foot_pitch",
+)
+CORE_GAINS = ("swing_hip_twist", "stance_hip_twist", "swing_ankle_pitch", "swing_ankle_roll", "stance_ankle_roll")
+
 
 class SimbiconPolicy:
     """The controller of one parameter vector; `act` fills the torques of one control step.
@@ -125,9 +146,9 @@ class SimbiconPolicy:
         self._gains = [self._gains_of(len(dof_names), stance) for stance in (LEFT, RIGHT)]
         # Servos whose target depends only on the stance and the phase half, as
         # (dof, kp, target) per (stance, early): one plain loop per step.
-        self._fixed = {
-            (stance, early): self._fixed_servos(stance, early) for stance in (LEFT, RIGHT) for early in (True, False)
-        }
+        fixed = [[self._fixed_servos(stance, early) for early in (False, True)] for stance in (LEFT, RIGHT)]
+        values = [p[name] for name in CORE_PARAMS] + [GAINS[name][0] for name in CORE_GAINS]
+        self._core = SimbiconCore(len(dof_names), self.dt, values, self.legs, fixed)
         self.reset()
 
     def _fixed_servos(self, stance: int, early: bool) -> tuple:
@@ -187,101 +208,44 @@ class SimbiconPolicy:
 
     def gains(self) -> tuple:
         """Return (kd, limit, couplings) of the current stance, for servo.Servo.set_gains."""
-        return self._gains[self.stance]
+        return self._gains[self._core.stance]
+
+    @property
+    def stance(self) -> int:
+        """The stance leg: LEFT or RIGHT."""
+        return self._core.stance
+
+    @property
+    def steps(self) -> int:
+        """Steps completed since reset (touchdowns that ended a step, or 2T timeouts)."""
+        return self._core.steps
 
     def reset(self) -> None:
         """Start a new episode: the left leg swings first, phase 0."""
-        self.stance = RIGHT
-        self.phase = 0.0
-        self.lifted = False
-        self.steps = 0
+        core = self._core
+        core.stance, core.phase, core.lifted, core.steps = RIGHT, 0.0, 0, 0
 
-    def act(self, q, v, com, com_vel, feet, contact, p_torque: np.ndarray) -> bool:
+    def act(self, q, com, com_vel, feet, contact, p_torque: np.ndarray) -> bool:
         """Compute the P torques of one control step into `p_torque`.
 
+        One step: the phase advances by control_dt; the stance switches at a
+        touchdown of the lifted swing foot after min_phase * T, or at 2T. The
+        pelvis's yaw, pitch and roll come from its rotation vector; the CoM's
+        position ahead of the stance foot and its velocity, in the heading frame,
+        feed the swing hip's targets; the stance hip holds the pelvis's pitch
+        (pelvis_pitch), roll (0) and yaw (0) in world; the swing foot is held at
+        swing_foot_pitch in world and both feet flat in roll; the other DoFs follow
+        `_fixed_servos` of this stance and phase half.
+
         Args:
-            q: generalized positions (a sequence of floats, DART order).
-            v: generalized velocities (unused: the D terms are the servo's).
-            com: centre of mass (x, y, z) in world.
-            com_vel: its velocity.
-            feet: (left foot centre, right foot centre), world.
+            q: (D,) float64 generalized positions (DART order).
+            com: (3,) float64 centre of mass in world.
+            com_vel: (3,) float64 its velocity.
+            feet: (left foot centre, right foot centre), (3,) float64 each, world.
             contact: (left touches, right touches), booleans.
             p_torque: (D,) float64 array written in place, N m per DoF (the root's stay 0).
 
         Returns:
             True if the stance changed (the caller then applies `gains()`).
         """
-        p = self.p
-        T = p["step_time"]
-        # ---- state machine
-        self.phase += self.dt
-        swing = 1 - self.stance
-        switched = False
-        if not contact[swing]:
-            self.lifted = True
-        if (self.lifted and contact[swing] and self.phase >= p["min_phase"] * T) or self.phase >= 2.0 * T:
-            self.stance, swing = swing, self.stance
-            self.phase = 0.0
-            self.lifted = False
-            self.steps += 1
-            switched = True
-        early = self.phase < p["knee_switch"] * T
-        st, sw = self.legs[self.stance], self.legs[swing]
-        side = 1.0 if swing == LEFT else -1.0  # +1: the swing foot's outward direction is +y
-
-        # ---- pelvis orientation from its rotation vector (Rodrigues), in the heading frame
-        rx, ry, rz = q[0], q[1], q[2]
-        th = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if th > 1e-12:
-            kx, ky, kz = rx / th, ry / th, rz / th
-            c, s = math.cos(th), math.sin(th)
-            C = 1.0 - c
-            r00 = c + kx * kx * C
-            r10 = ky * kx * C + kz * s
-            r02 = kx * kz * C + ky * s
-            r12 = ky * kz * C - kx * s
-            r22 = c + kz * kz * C
-        else:
-            r00, r10, r02, r12, r22 = 1.0, 0.0, 0.0, 0.0, 1.0
-        yaw = math.atan2(r10, r00)
-        cy, sy = math.cos(yaw), math.sin(yaw)
-        pitch = math.atan2(cy * r02 + sy * r12, r22)
-        roll = math.atan2(sy * r02 - cy * r12, r22)
-
-        # ---- centre of mass against the stance foot, heading frame
-        foot = feet[self.stance]
-        dx, dy = com[0] - foot[0], com[1] - foot[1]
-        d_fwd = cy * dx + sy * dy
-        d_lat = (-sy * dx + cy * dy) * side
-        v_fwd = cy * com_vel[0] + sy * com_vel[1]
-        v_lat = (-sy * com_vel[0] + cy * com_vel[1]) * side
-
-        # ---- swing hip: world-frame thigh angles with SIMBICON's balance feedback
-        hip_kp = p["swing_hip_kp"]
-        fwd = p["swing_hip_base"] + p["swing_hip_cd"] * d_fwd + p["swing_hip_cv"] * v_fwd
-        out = p["lateral_base"] + p["lateral_cd"] * d_lat + p["lateral_cv"] * v_lat
-        p_torque[sw[0]] = hip_kp * (-fwd - pitch - q[sw[0]])
-        p_torque[sw[1]] = hip_kp * (roll - side * out - q[sw[1]])
-        p_torque[sw[2]] = -GAINS["swing_hip_twist"][0] * q[sw[2]]
-
-        # ---- stance hip: pelvis pitch, roll and yaw in world; the servo subtracts the
-        # swing hip's torque. The hip applies +tau to the thigh and -tau to the pelvis;
-        # the abduction axis is -x.
-        tkp = p["torso_kp"]
-        p_torque[st[0]] = tkp * (pitch - p["pelvis_pitch"])
-        p_torque[st[1]] = -tkp * roll
-        p_torque[st[2]] = GAINS["stance_hip_twist"][0] * yaw
-
-        # ---- ankles whose targets follow the body: the swing foot world-flat
-        # (toe up if swing_foot_pitch < 0), the stance foot's roll flat
-        i = sw[4]
-        p_torque[i] = GAINS["swing_ankle_pitch"][0] * (p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]] - q[i])
-        i = sw[5]
-        p_torque[i] = GAINS["swing_ankle_roll"][0] * (q[sw[1]] - roll - q[i])
-        i = st[5]
-        p_torque[i] = GAINS["stance_ankle_roll"][0] * (q[st[1]] - roll - q[i])
-
-        # ---- knees, stance ankle pitch, waist and arms: fixed targets of this stance and phase
-        for i, kp, target in self._fixed[(self.stance, early)]:
-            p_torque[i] = kp * (target - q[i])
-        return switched
+        return self._core.act(q, com, com_vel, feet[0], feet[1], contact[0], contact[1], p_torque)

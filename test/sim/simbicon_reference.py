@@ -1,0 +1,73 @@
+"""The SIMBICON control step written out in Python: the oracle of the compiled one.
+
+It is the policy's step as npc_ga.sim.controller.simbicon documents it, on the
+tables a SimbiconPolicy builds, so that the compiled step (_simbicon.c) can be
+checked against it bit for bit.
+"""
+
+import math
+
+from npc_ga.sim.controller.simbicon import GAINS, LEFT, RIGHT
+
+
+class ReferenceStep:
+    """The state machine and P torques of `policy`'s parameters, in Python floats."""
+
+    def __init__(self, policy):
+        self.p, self.dt, self.legs = policy.p, policy.dt, policy.legs
+        self.fixed = {(s, e): policy._fixed_servos(s, e) for s in (LEFT, RIGHT) for e in (True, False)}
+        self.stance, self.phase, self.lifted, self.steps = RIGHT, 0.0, False, 0
+
+    def act(self, q, com, com_vel, feet, contact, p_torque) -> bool:
+        p = self.p
+        T = p["step_time"]
+        self.phase += self.dt
+        swing = 1 - self.stance
+        switched = False
+        if not contact[swing]:
+            self.lifted = True
+        if (self.lifted and contact[swing] and self.phase >= p["min_phase"] * T) or self.phase >= 2.0 * T:
+            self.stance, swing = swing, self.stance
+            self.phase, self.lifted, switched = 0.0, False, True
+            self.steps += 1
+        early = self.phase < p["knee_switch"] * T
+        st, sw = self.legs[self.stance], self.legs[swing]
+        side = 1.0 if swing == LEFT else -1.0
+        rx, ry, rz = q[0], q[1], q[2]
+        th = math.sqrt(rx * rx + ry * ry + rz * rz)
+        if th > 1e-12:
+            kx, ky, kz = rx / th, ry / th, rz / th
+            c, s = math.cos(th), math.sin(th)
+            C = 1.0 - c
+            r00, r10 = c + kx * kx * C, ky * kx * C + kz * s
+            r02, r12, r22 = kx * kz * C + ky * s, ky * kz * C - kx * s, c + kz * kz * C
+        else:
+            r00, r10, r02, r12, r22 = 1.0, 0.0, 0.0, 0.0, 1.0
+        yaw = math.atan2(r10, r00)
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        pitch = math.atan2(cy * r02 + sy * r12, r22)
+        roll = math.atan2(sy * r02 - cy * r12, r22)
+        foot = feet[self.stance]
+        dx, dy = com[0] - foot[0], com[1] - foot[1]
+        d_fwd, d_lat = cy * dx + sy * dy, (-sy * dx + cy * dy) * side
+        v_fwd = cy * com_vel[0] + sy * com_vel[1]
+        v_lat = (-sy * com_vel[0] + cy * com_vel[1]) * side
+        hip_kp = p["swing_hip_kp"]
+        fwd = p["swing_hip_base"] + p["swing_hip_cd"] * d_fwd + p["swing_hip_cv"] * v_fwd
+        out = p["lateral_base"] + p["lateral_cd"] * d_lat + p["lateral_cv"] * v_lat
+        p_torque[sw[0]] = hip_kp * (-fwd - pitch - q[sw[0]])
+        p_torque[sw[1]] = hip_kp * (roll - side * out - q[sw[1]])
+        p_torque[sw[2]] = -GAINS["swing_hip_twist"][0] * q[sw[2]]
+        tkp = p["torso_kp"]
+        p_torque[st[0]] = tkp * (pitch - p["pelvis_pitch"])
+        p_torque[st[1]] = -tkp * roll
+        p_torque[st[2]] = GAINS["stance_hip_twist"][0] * yaw
+        i = sw[4]
+        p_torque[i] = GAINS["swing_ankle_pitch"][0] * (p["swing_foot_pitch"] - pitch - q[sw[0]] - q[sw[3]] - q[i])
+        i = sw[5]
+        p_torque[i] = GAINS["swing_ankle_roll"][0] * (q[sw[1]] - roll - q[i])
+        i = st[5]
+        p_torque[i] = GAINS["stance_ankle_roll"][0] * (q[st[1]] - roll - q[i])
+        for i, kp, target in self.fixed[(self.stance, early)]:
+            p_torque[i] = kp * (target - q[i])
+        return switched
