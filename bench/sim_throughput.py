@@ -110,8 +110,8 @@ def measure_one(args) -> dict:
 
 def measure_paper(args) -> dict:
     """Measure the paper-mode part: check the bound, then interleaved rounds; return the figures."""
-    n_genomes = args.genomes or (1500 if args.long else 300)
-    rounds = args.rounds or (7 if args.long else 4)
+    n_genomes = args.genomes or (1500 if args.long else 80)
+    rounds = args.rounds or (7 if args.long else 3)
 
     cfg = SimConfig() if args.physics_dt is None else SimConfig(physics_dt=args.physics_dt)
     spec = GeneSpec()
