@@ -11,7 +11,7 @@ PACKAGE = "npc_ga"
 KERNEL_FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 KERNELS = [
     Extension(f"{PACKAGE}.sim.controller.{n}", [f"{PACKAGE}/sim/controller/{n}.c"], extra_compile_args=KERNEL_FLAGS)
-    for n in ("_servo", "_simbicon")
+    for n in ("_servo", "_simbicon", "_episode")
 ]
 
 setup(

@@ -6,7 +6,7 @@ as its last line:
     RESULT ratio=... episodes_per_s=... steps_per_s=... npc_seconds_per_s=... mean_steps=...
            ratio_kept_detector=... ratio_min=... ratio_max=...
            controller_episodes_per_s=... controller_ratio=... controller_ratio_min=...
-           controller_ratio_max=... controller_torque_max_ratio=...
+           controller_ratio_max=... controller_ratio_reads=... controller_torque_max_ratio=...
 
 The controller part (bench/controller_speed.py, in the same processes) times
 closed-loop controller episodes of the walker of docs/walk_results/ (nominal and
@@ -268,16 +268,19 @@ def report_controller(runs) -> str:
     """Print the controller part's medians; return its RESULT fields."""
     cs = [r["controller"] for r in runs]
     ratios = [c["ratio"] for c in cs]
+    reads = statistics.median(c["ratio_reads"] for c in cs)
     eps = statistics.median(c["controller_episodes_per_s"] for c in cs)
     top = max(c["applied_torque_max_ratio"] for c in cs)
     print(
         f"controller over {len(cs)} processes: ratio median {statistics.median(ratios):.3f}, "
         f"{min(ratios):.3f}-{max(ratios):.3f}; {eps:.2f} episodes/s on one core; physics_dt "
-        f"{cs[0]['physics_dt']}, control_dt {cs[0]['control_dt']}"
+        f"{cs[0]['physics_dt']}, control_dt {cs[0]['control_dt']}; with the controller's dartpy reads alone "
+        f"(no policy, servo or reward) median {reads:.3f}"
     )
     return (
         f"controller_episodes_per_s={eps:.2f} controller_ratio={statistics.median(ratios):.3f} "
         f"controller_ratio_min={min(ratios):.3f} controller_ratio_max={max(ratios):.3f} "
+        f"controller_ratio_reads={reads:.3f} "
         f"controller_torque_max_ratio={top:.3f}"
     )
 

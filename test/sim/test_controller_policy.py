@@ -85,8 +85,10 @@ def test_torques_stay_within_the_limits(csim, rng):
             q,
             rng.normal(0, 0.1, 3),
             rng.normal(0, 1, 3),
-            (rng.normal(0, 0.1, 3),) * 2,
-            (bool(rng.integers(2)), bool(rng.integers(2))),
+            rng.normal(0, 0.1, 3),
+            rng.normal(0, 0.1, 3),
+            bool(rng.integers(2)),
+            bool(rng.integers(2)),
             p_torque,
         )
         csim.servo.set_gains(*policy.gains())
@@ -218,7 +220,7 @@ def test_reward_ranks_walking_above_standing_and_pays_nothing_in_flight():
 
 
 def test_torso_tilt_from_positions_matches_dart(csim, rng):
-    from npc_ga.sim.controller.runner import torso_cos_tilt
+    from .kernel_reference import torso_cos_tilt
 
     torso = csim.skeleton.getBodyNode("torso")
     for _ in range(10):

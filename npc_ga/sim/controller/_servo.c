@@ -19,8 +19,11 @@ typedef struct {
     int npairs;
     int dst[MAX_PAIRS], src[MAX_PAIRS];
     double lim[MAX_PAIRS];
-    PyObject *out;      /* the float64 array every call writes and returns */
-    Py_buffer out_view; /* held for the object's life: the array cannot move */
+    double *scale;         /* per DoF: scaled = tau * scale */
+    PyObject *out;         /* the float64 array every call writes and returns */
+    Py_buffer out_view;    /* held for the object's life: the array cannot move */
+    PyObject *scaled;      /* the float64 array of tau * scale, written by every call */
+    Py_buffer scaled_view; /* held likewise */
 } ServoKernel;
 
 /* Borrow `o` as n contiguous float64 values; `what` names it in the error. */
@@ -43,10 +46,16 @@ static int copy_doubles(PyObject *o, Py_ssize_t n, double *dst, const char *what
     return 0;
 }
 
+/* ServoKernel(out, scaled, scale): out and scaled are the arrays every call writes,
+ * scale the per-DoF factor of scaled = tau * scale; all of the same length. */
 static int ServoKernel_init(ServoKernel *self, PyObject *args, PyObject *kwds) {
-    PyObject *out;
-    static char *kwlist[] = {"out", NULL};
-    if (!PyArg_ParseTupleAndKeywords(args, kwds, "O", kwlist, &out)) return -1;
+    PyObject *out, *scaled, *scale;
+    static char *kwlist[] = {"out", "scaled", "scale", NULL};
+    if (!PyArg_ParseTupleAndKeywords(args, kwds, "OOO", kwlist, &out, &scaled, &scale)) return -1;
+    if (self->out != NULL) {
+        PyErr_SetString(PyExc_RuntimeError, "ServoKernel is initialised once");
+        return -1;
+    }
     Py_buffer view;
     if (PyObject_GetBuffer(out, &view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | PyBUF_WRITABLE) < 0) return -1;
     if (view.itemsize != 8 || view.format == NULL || strcmp(view.format, "d") != 0 || view.len <= 0) {
@@ -54,23 +63,34 @@ static int ServoKernel_init(ServoKernel *self, PyObject *args, PyObject *kwds) {
         PyErr_SetString(PyExc_ValueError, "out: expected a writable contiguous float64 array");
         return -1;
     }
-    if (self->out != NULL) {
-        PyErr_SetString(PyExc_RuntimeError, "ServoKernel is initialised once");
+    Py_ssize_t n = view.len / 8;
+    Py_buffer sview;
+    if (get_doubles(scaled, n, &sview, "scaled", 1) < 0) {
         PyBuffer_Release(&view);
         return -1;
     }
-    self->n = view.len / 8;
-    self->kd = PyMem_Calloc((size_t)self->n * 3, sizeof(double));
+    self->kd = PyMem_Calloc((size_t)n * 4, sizeof(double));
     if (self->kd == NULL) {
+        PyBuffer_Release(&sview);
         PyBuffer_Release(&view);
         PyErr_NoMemory();
         return -1;
     }
-    self->lo = self->kd + self->n;
-    self->hi = self->lo + self->n;
+    self->n = n;
+    self->lo = self->kd + n;
+    self->hi = self->lo + n;
+    self->scale = self->hi + n;
+    if (copy_doubles(scale, n, self->scale, "scale") < 0) {
+        PyBuffer_Release(&sview);
+        PyBuffer_Release(&view);
+        return -1;
+    }
     self->out_view = view;
     Py_INCREF(out);
     self->out = out;
+    self->scaled_view = sview;
+    Py_INCREF(scaled);
+    self->scaled = scaled;
     return 0;
 }
 
@@ -78,6 +98,8 @@ static void ServoKernel_dealloc(ServoKernel *self) {
     if (self->out != NULL) {
         PyBuffer_Release(&self->out_view);
         Py_DECREF(self->out);
+        PyBuffer_Release(&self->scaled_view);
+        Py_DECREF(self->scaled);
     }
     PyMem_Free(self->kd);
     Py_TYPE(self)->tp_free((PyObject *)self);
@@ -122,7 +144,7 @@ static PyObject *ServoKernel_set(ServoKernel *self, PyObject *const *args, Py_ss
     Py_RETURN_NONE;
 }
 
-/* torques(p, v) -> out: the clipped, coupled torques of one physics step. */
+/* torques(p, v) -> out: the clipped, coupled torques of one physics step (and scaled). */
 static PyObject *ServoKernel_torques(ServoKernel *self, PyObject *const *args, Py_ssize_t nargs) {
     if (nargs != 2) {
         PyErr_SetString(PyExc_TypeError, "torques(p, v) takes 2 arguments");
@@ -150,6 +172,8 @@ static PyObject *ServoKernel_torques(ServoKernel *self, PyObject *const *args, P
         double lim = self->lim[k];
         tau[self->dst[k]] = x > lim ? lim : (x < -lim ? -lim : x);
     }
+    double *scaled = self->scaled_view.buf;
+    for (Py_ssize_t i = 0; i < n; i++) scaled[i] = tau[i] * self->scale[i];
     PyBuffer_Release(&pv);
     PyBuffer_Release(&vv);
     Py_INCREF(self->out);
@@ -166,7 +190,8 @@ static PyTypeObject ServoKernelType = {
     PyVarObject_HEAD_INIT(NULL, 0).tp_name = "npc_ga.sim.controller._servo.ServoKernel",
     .tp_basicsize = sizeof(ServoKernel),
     .tp_flags = Py_TPFLAGS_DEFAULT,
-    .tp_doc = "ServoKernel(out): the servo law of servo.py over float64 arrays, writing `out`.",
+    .tp_doc = "ServoKernel(out, scaled, scale): the servo law of servo.py over float64 arrays, writing `out` "
+              "and `scaled` = out * scale.",
     .tp_new = PyType_GenericNew,
     .tp_init = (initproc)ServoKernel_init,
     .tp_dealloc = (destructor)ServoKernel_dealloc,

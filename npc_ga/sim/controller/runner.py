@@ -14,6 +14,7 @@ import numpy as np
 from npc_ga.errors import ConfigError
 from npc_ga.sim import model
 from npc_ga.sim.config import SimConfig
+from npc_ga.sim.controller._episode import FALL, UNSTABLE, EpisodeKernel
 from npc_ga.sim.controller.conditions import Conditions, nominal
 from npc_ga.sim.controller.config import ControllerConfig
 from npc_ga.sim.controller.params import decode
@@ -67,28 +68,6 @@ class Evaluation:
 
     fitness: float
     episodes: tuple
-
-
-def torso_cos_tilt(q) -> float:
-    """Return the cosine of the torso's angle from vertical, from the generalized positions.
-
-    The torso hangs on the pelvis (root rotation vector q[0:3]) by the waist's Euler
-    XYZ joint (q[6:9]) in a frame turned 90 deg about z: its z axis in the pelvis
-    frame is (cos b sin a, sin b, cos b cos a). A dozen floats instead of two dartpy
-    calls and a 3x3 array per control step.
-    """
-    rx, ry, rz = q[0], q[1], q[2]
-    th = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if th > 1e-12:
-        kx, ky, kz = rx / th, ry / th, rz / th
-        c, s = math.cos(th), math.sin(th)
-        C = 1.0 - c
-        r20, r21, r22 = kz * kx * C - ky * s, kz * ky * C + kx * s, c + kz * kz * C
-    else:
-        r20, r21, r22 = 0.0, 0.0, 1.0
-    a, b = q[6], q[7]
-    cb = math.cos(b)
-    return r20 * cb * math.sin(a) + r21 * math.sin(b) + r22 * cb * math.cos(a)
 
 
 def _new_detector():
@@ -157,7 +136,22 @@ class ControllerSimulator:
                 self._friction_aspects.append(foot.getShapeNode(i).getDynamicsAspect())
         self._friction = None
         skel.setPositions(self._q0)
-        self.servo = Servo(effective_inertia(skel.getInvMassMatrix()), cfg.physics_dt)
+        self.servo = Servo(effective_inertia(skel.getInvMassMatrix()), cfg.physics_dt, self._inv_limits)
+        reward = self._reward
+        self._kernel = EpisodeKernel(
+            self.dofs,
+            self.sim.max_speed**2,
+            MAX_POSITION_NORM**2,
+            self.sim.fall_height,
+            model.STANDING_PELVIS_HEIGHT + self.sim.flight_margin,
+            math.cos(math.radians(cfg.fall_tilt_deg)),
+            reward.target,
+            reward.progress,
+            reward.track,
+            reward.alive,
+            reward.upright,
+            reward.effort,
+        )
 
     @property
     def world(self) -> dart.simulation.World:
@@ -247,9 +241,11 @@ class ControllerSimulator:
         return self._loop(policy, cond, steps, record, record_torques, start)
 
     def _loop(self, policy, cond, steps, record, record_torques, start) -> EpisodeFacts:
-        # Runs once per control step of every episode: locals for everything, and as
-        # few dartpy calls as the observation needs (each costs ~0.5-1.5 us).
-        cfg, sim = self.cfg, self.sim
+        # Runs once per control step of every episode, between DART steps that evict
+        # everything else from the caches: locals for everything, as few dartpy calls
+        # as the observation needs, and the end checks and reward in one compiled call
+        # each (_episode.c).
+        cfg = self.cfg
         world, skel = self._world, self._skel
         step = world.step
         substeps = range(cfg.substeps)
@@ -263,18 +259,14 @@ class ControllerSimulator:
         act = policy.act
         gains, set_gains = policy.gains, self.servo.set_gains
         servo = self.servo.torques
-        reward_step = self._reward.step
+        kernel = self._kernel
+        observe, reward = kernel.observe, kernel.reward
         p_torque = np.zeros(self.dofs)
-        scaled = np.zeros(self.dofs)
+        scaled = self.servo.scaled  # tau / limit of the servo's last torques
         inv_limits = self._inv_limits
         inv_actuated = 1.0 / self._actuated
         set_forces = skel.setForces
-        max_v2 = sim.max_speed**2
-        max_q2 = MAX_POSITION_NORM**2
-        fall_height = sim.fall_height
-        flight_height = model.STANDING_PELVIS_HEIGHT + sim.flight_margin
-        airborne_limit = int(round(sim.max_airborne_time / cfg.control_dt))
-        cos_fall = math.cos(math.radians(cfg.fall_tilt_deg))
+        airborne_limit = int(round(self.sim.max_airborne_time / cfg.control_dt))
         push_first = push_last = -1
         if cond.pushed:
             push_first = int(round(cond.push_start / cfg.control_dt))
@@ -287,35 +279,28 @@ class ControllerSimulator:
         torques = [] if record_torques else None
 
         x0 = self._q0.item(3)
+        kernel.reset(x0)
         end = EndReason.MAX_LENGTH
-        total = 0.0
-        min_cos = 1.0
         airborne = 0
         t = -1
-        last_x = x0
-        contact = (True, True)  # the standing pose starts on both feet; no collision run yet
+        left = right = True  # the standing pose starts on both feet; no collision run yet
         for t in range(steps):
             q = get_q()
             v = get_v()
-            if not (v.dot(v) < max_v2 and q.dot(q) < max_q2):
+            state = observe(q, v)
+            if state == UNSTABLE:
                 end = EndReason.UNSTABLE
                 break
-            ql = q.tolist()
-            z = ql[5]
-            cos_tilt = torso_cos_tilt(ql)
             if t > 0:
                 touching = last_collisions().getCollidingBodyNodes()
-                contact = (foot_l in touching, foot_r in touching)
+                left, right = foot_l in touching, foot_r in touching
                 if not fall_set.isdisjoint(touching):
                     end = EndReason.FALL
                     break
-            if z < fall_height or cos_tilt < cos_fall:
-                end = EndReason.FALL
+            if state:
+                end = EndReason.FALL if state == FALL else EndReason.FLIGHT
                 break
-            if z > flight_height:
-                end = EndReason.FLIGHT
-                break
-            grounded = contact[0] or contact[1]
+            grounded = left or right
             if grounded:
                 airborne = 0
             else:
@@ -323,18 +308,14 @@ class ControllerSimulator:
                 if airborne > airborne_limit:
                     end = EndReason.FLIGHT
                     break
-            if cos_tilt < min_cos:
-                min_cos = cos_tilt
-            last_x = ql[3]
             com_v = get_com_v()
-            if act(q, get_com(), com_v, (foot_l_com(), foot_r_com()), contact, p_torque):
+            if act(q, get_com(), com_v, foot_l_com(), foot_r_com(), left, right, p_torque):
                 set_gains(*gains())
             pushed = push_first <= t < push_last
             for k in substeps:
                 # the servo's torques from this physics step's velocity
                 tau = servo(p_torque, v if k == 0 else get_v())
                 if k == 0:
-                    np.multiply(tau, inv_limits, out=scaled)
                     effort = scaled.dot(scaled) * inv_actuated
                 set_forces(tau)
                 if record_torques:
@@ -346,11 +327,11 @@ class ControllerSimulator:
                 step(False)
             if t == push_last - 1:
                 torso.clearExternalForces()
-            tilt = math.acos(cos_tilt if cos_tilt < 1.0 else 1.0)
-            total += reward_step(com_v.item(0), tilt, effort, grounded)
+            reward(com_v, effort, grounded)
             if record:
                 recorder.take()
 
+        total, min_cos, last_x = kernel.total, kernel.min_cos, kernel.last_x
         if end is EndReason.MAX_LENGTH:
             survived = t + 1
         else:

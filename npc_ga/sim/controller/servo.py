@@ -44,14 +44,22 @@ class Servo:
     Args:
         inertia: (D,) effective inertia per DoF (effective_inertia).
         physics_dt: s per physics step.
+        scale: (D,) factors of `scaled`; zeros if None.
+
+    Attributes:
+        torques: torques(p, v) -> the (D,) torques for P terms `p` at velocities `v`;
+            the array returned is the same buffer at every call.
+        scaled: (D,) the last torques times `scale` (with 1 / limit: each torque's
+            share of its limit), rewritten by every call.
     """
 
-    def __init__(self, inertia: np.ndarray, physics_dt: float):
+    def __init__(self, inertia: np.ndarray, physics_dt: float, scale: np.ndarray | None = None):
         self._inertia = np.asarray(inertia, dtype=np.float64).copy()
         self._dt = float(physics_dt)
         n = len(self._inertia)
-        self._kernel = ServoKernel(np.zeros(n))
-        # torques(p, v) -> (D,) torques: the kernel's buffer, overwritten by the next call
+        scale = np.zeros(n) if scale is None else np.asarray(scale, dtype=np.float64)
+        self.scaled = np.zeros(n)
+        self._kernel = ServoKernel(np.zeros(n), self.scaled, scale)
         self.torques = self._kernel.torques
         self.set_gains(np.zeros(n), np.zeros(n), ())
 

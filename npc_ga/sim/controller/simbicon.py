@@ -112,6 +112,24 @@ class SimbiconPolicy:
         dof_names: the skeleton's DoF names, in its order.
         torque_limits: (D,) N m per DoF, 0 for the unactuated root.
         control_dt: seconds between calls of `act`.
+
+    Attributes:
+        act: act(q, com, com_vel, foot_l, foot_r, contact_l, contact_r, p_torque) -> bool,
+            one control step: q the (D,) generalized positions (float64, DART order);
+            com, com_vel, foot_l, foot_r (3,) float64 in world (the centre of mass,
+            its velocity, the feet's centres); contact_l, contact_r whether each foot
+            touches the ground. It writes the P torque of every actuated DoF into the
+            (D,) float64 `p_torque` (the root's stay 0) and returns True if the
+            stance changed (the caller then applies `gains()`).
+
+            The phase advances by control_dt; the stance switches at a touchdown of
+            the lifted swing foot after min_phase * T, or at 2T. The pelvis's yaw,
+            pitch and roll come from its rotation vector; the CoM's position ahead
+            of the stance foot and its velocity, in the heading frame, feed the swing
+            hip's targets; the stance hip holds the pelvis's pitch (pelvis_pitch),
+            roll (0) and yaw (0) in world; the swing foot is held at
+            swing_foot_pitch in world and both feet flat in roll; the other DoFs
+            follow `_fixed_servos` of this stance and phase half.
     """
 
     family = "simbicon"
@@ -149,6 +167,7 @@ class SimbiconPolicy:
         fixed = [[self._fixed_servos(stance, early) for early in (False, True)] for stance in (LEFT, RIGHT)]
         values = [p[name] for name in CORE_PARAMS] + [GAINS[name][0] for name in CORE_GAINS]
         self._core = SimbiconCore(len(dof_names), self.dt, values, self.legs, fixed)
+        self.act = self._core.act
         self.reset()
 
     def _fixed_servos(self, stance: int, early: bool) -> tuple:
@@ -224,28 +243,3 @@ class SimbiconPolicy:
         """Start a new episode: the left leg swings first, phase 0."""
         core = self._core
         core.stance, core.phase, core.lifted, core.steps = RIGHT, 0.0, 0, 0
-
-    def act(self, q, com, com_vel, feet, contact, p_torque: np.ndarray) -> bool:
-        """Compute the P torques of one control step into `p_torque`.
-
-        One step: the phase advances by control_dt; the stance switches at a
-        touchdown of the lifted swing foot after min_phase * T, or at 2T. The
-        pelvis's yaw, pitch and roll come from its rotation vector; the CoM's
-        position ahead of the stance foot and its velocity, in the heading frame,
-        feed the swing hip's targets; the stance hip holds the pelvis's pitch
-        (pelvis_pitch), roll (0) and yaw (0) in world; the swing foot is held at
-        swing_foot_pitch in world and both feet flat in roll; the other DoFs follow
-        `_fixed_servos` of this stance and phase half.
-
-        Args:
-            q: (D,) float64 generalized positions (DART order).
-            com: (3,) float64 centre of mass in world.
-            com_vel: (3,) float64 its velocity.
-            feet: (left foot centre, right foot centre), (3,) float64 each, world.
-            contact: (left touches, right touches), booleans.
-            p_torque: (D,) float64 array written in place, N m per DoF (the root's stay 0).
-
-        Returns:
-            True if the stance changed (the caller then applies `gains()`).
-        """
-        return self._core.act(q, com, com_vel, feet[0], feet[1], contact[0], contact[1], p_torque)

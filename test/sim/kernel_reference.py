@@ -1,8 +1,8 @@
-"""The SIMBICON control step written out in Python: the oracle of the compiled one.
+"""The compiled kernels' steps written out in Python: their oracles, bit for bit.
 
-It is the policy's step as npc_ga.sim.controller.simbicon documents it, on the
-tables a SimbiconPolicy builds, so that the compiled step (_simbicon.c) can be
-checked against it bit for bit.
+- ReferenceStep: the SIMBICON control step as npc_ga.sim.controller.simbicon
+  documents it, on the tables a SimbiconPolicy builds (_simbicon.c).
+- torso_cos_tilt: the torso's tilt from the generalized positions (_episode.c).
 """
 
 import math
@@ -71,3 +71,24 @@ class ReferenceStep:
         for i, kp, target in self.fixed[(self.stance, early)]:
             p_torque[i] = kp * (target - q[i])
         return switched
+
+
+def torso_cos_tilt(q) -> float:
+    """Return the cosine of the torso's angle from vertical, from the generalized positions.
+
+    The torso hangs on the pelvis (root rotation vector q[0:3]) by the waist's Euler
+    XYZ joint (q[6:9]) in a frame turned 90 deg about z: its z axis in the pelvis
+    frame is (cos b sin a, sin b, cos b cos a).
+    """
+    rx, ry, rz = q[0], q[1], q[2]
+    th = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if th > 1e-12:
+        kx, ky, kz = rx / th, ry / th, rz / th
+        c, s = math.cos(th), math.sin(th)
+        C = 1.0 - c
+        r20, r21, r22 = kz * kx * C - ky * s, kz * ky * C + kx * s, c + kz * kz * C
+    else:
+        r20, r21, r22 = 0.0, 0.0, 1.0
+    a, b = q[6], q[7]
+    cb = math.cos(b)
+    return r20 * cb * math.sin(a) + r21 * math.sin(b) + r22 * cb * math.cos(a)
