@@ -167,7 +167,12 @@ def expectation(results: Sequence[EpisodeResult]) -> EpisodeResult:
 
 
 def make_simulator(config):
-    """Return the simulator of `config`'s genome kind: the paper's Simulator, or a BehaviourSimulator."""
+    """Return the simulator of `config`: with sim.backend 'null' a NullSimulator, else by the
+    genome kind, the paper's Simulator or a BehaviourSimulator."""
+    if config.sim.backend == "null":
+        from npc_ga.sim.null import NullSimulator
+
+        return NullSimulator(config)
     if config.genome.kind == "controller":
         return BehaviourSimulator(config)
     from npc_ga.sim.episode import Simulator

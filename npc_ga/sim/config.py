@@ -10,6 +10,7 @@ from npc_ga.ranges import check_ranges, record_from_dict
 from npc_ga.sim.body import STANDING_PELVIS_HEIGHT
 
 ACTUATIONS = ("external_force", "joint_torque")
+BACKENDS = ("dart", "null")
 
 # Why each default is what it is: docs/sim.md, "Parameters".
 _RANGES = {
@@ -58,6 +59,9 @@ class SimConfig:
         max_speed: the state is 'unstable' when the norm of the velocity vector
             (all DoFs, rad/s and m/s) exceeds it, or any value is not finite.
         torque_*: N*m, torque of a gene value of +-100 in 'joint_torque' mode.
+        backend: 'dart' (physics) or 'null' (no physics: a score from the genome
+            alone, for measuring the rest of the system; npc_ga/sim/null.py). A
+            YAML null is the 'null' backend too.
     """
 
     actuation: str = "external_force"
@@ -79,10 +83,16 @@ class SimConfig:
     torque_hip: float = 150.0
     torque_knee: float = 150.0
     torque_ankle: float = 80.0
+    backend: str = "dart"
 
     def __post_init__(self):
         if self.actuation not in ACTUATIONS:
             raise ConfigError("sim.actuation", self.actuation, f"one of {ACTUATIONS}")
+        if self.backend is None:
+            # `backend: null` in YAML (and in a ROS parameter file) arrives as None
+            object.__setattr__(self, "backend", "null")
+        if self.backend not in BACKENDS:
+            raise ConfigError("sim.backend", self.backend, f"one of {BACKENDS}")
         check_ranges("sim", self, _RANGES, _INTEGER_FIELDS)
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:

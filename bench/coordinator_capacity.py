@@ -1,0 +1,149 @@
+"""How many evaluations/s one coordinator serves: null workers, so that the coordinator is the cost.
+
+A real coordinator and 4 real workers over DDS run the paper's mode (its config,
+50-gene genomes of 12 x 3 int-valued forces, recorded to a bag) on the `null`
+simulator backend (`sim.backend: null`, npc_ga/sim/null.py): a worker scores a
+genome in microseconds, so what limits the run is the coordinator's Python (build
+and send each genome, take each answer, record both) and DDS. At populations of
+100, 1,000 and 10,000 it measures, over the generations after the first (the
+steady state, without start-up and discovery):
+
+- evaluations/s: individuals evaluated / the wall time between the coordinator's
+  first and last generation;
+- us per individual: the coordinator process's CPU time (/proc/<pid>/stat, sampled
+  every 20 ms) over the same window / those individuals.
+
+Today's path, full genomes on the wire and in the bag, is the only one measured;
+the issue's target is >= 50,000 evaluations/s at population 1,000 (<= 20 us of
+coordinator CPU per individual).
+
+    .venv/bin/python bench/coordinator_capacity.py            # 1 round, about 50 s
+    .venv/bin/python bench/coordinator_capacity.py --long     # 3 rounds, the median of each
+
+Prints `RESULT evals_per_s_100=... evals_per_s_1000=... evals_per_s_10000=...
+us_per_individual_100=... us_per_individual_1000=... us_per_individual_10000=...
+target_evals_per_s_1000=50000 target_met=...` last.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import re
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import yaml
+
+REPO = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(REPO))
+
+from npc_ga.config import load_yaml  # noqa: E402
+from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env  # noqa: E402
+
+PAPER_RUN = REPO / "config" / "paper.yaml"
+# population: generations (enough for a steady state within the bench's minute)
+SIZES = {100: 40, 1000: 12, 10000: 4}
+WORKERS = 4
+TARGET = 50_000
+CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
+GENERATION_LINE = re.compile(r"\[INFO\] \[(\d+\.\d+)\] \[npc_ga_coordinator\]: generation (\d+):")
+
+
+def cpu_seconds(pid: int) -> float | None:
+    """Return the user + system CPU seconds of process `pid`, or None once it is gone."""
+    try:
+        fields = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()
+    except (OSError, IndexError):
+        return None
+    return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime (fields 14, 15 of stat)
+
+
+def workload(population: int, generations: int) -> dict:
+    """Return the paper's run config on the null backend, `generations` long, without its stop at 60."""
+    config = load_yaml(PAPER_RUN).to_dict()
+    config["sim"]["backend"] = "null"
+    config["ga"].update(population_size=population, target_fitness=None, max_generations=generations)
+    return config
+
+
+def at(samples: list, t: float) -> float:
+    """Return the CPU seconds at wall time `t`, linearly between the samples around it."""
+    for (t0, c0), (t1, c1) in zip(samples, samples[1:]):
+        if t0 <= t <= t1:
+            return c0 + (c1 - c0) * (t - t0) / (t1 - t0) if t1 > t0 else c1
+    raise SystemExit(f"no CPU sample around t={t:.3f}: the coordinator's log and its samples do not overlap")
+
+
+def run_once(tmp: Path, population: int, generations: int) -> dict:
+    """Run one evolution; return its steady-state evaluations/s and coordinator us per individual."""
+    tmp.mkdir(parents=True)
+    cfg = tmp / "run.yaml"
+    cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": workload(population, generations)}}))
+    samples = []
+    with RunProcesses(env=ros_env(pick_domain_id()), log_dir=tmp / "logs") as procs:
+        coordinator = procs.start_coordinator(cfg, {"coordinator.bag_path": str(tmp / "bag")})
+        for i in range(WORKERS):
+            procs.start_worker(f"w{i + 1}")
+        deadline = time.monotonic() + 600
+        while coordinator.poll() is None and time.monotonic() < deadline:
+            cpu = cpu_seconds(coordinator.pid)
+            if cpu is not None:
+                samples.append((time.time(), cpu))
+            time.sleep(0.02)
+    log = (tmp / "logs" / "coordinator.log").read_text(errors="replace")
+    if coordinator.returncode != 0:
+        raise SystemExit(f"the coordinator failed ({coordinator.returncode}):\n{log[-2000:]}")
+    told = [(float(t), int(g)) for t, g in GENERATION_LINE.findall(log)]
+    if len(told) != generations:
+        raise SystemExit(f"the coordinator logged {len(told)} of {generations} generations:\n{log[-2000:]}")
+    (t_first, _), (t_last, _) = told[0], told[-1]
+    individuals = population * (len(told) - 1)
+    cpu = at(samples, t_last) - at(samples, t_first)
+    return {"evals_per_s": individuals / (t_last - t_first), "us_per_individual": 1e6 * cpu / individuals}
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--long", action="store_true", help="3 rounds, the median of each figure")
+    parser.add_argument("--rounds", type=int, default=None)
+    args = parser.parse_args(argv)
+    rounds = args.rounds or (3 if args.long else 1)
+    runs: dict = {p: [] for p in SIZES}
+    with tempfile.TemporaryDirectory(prefix="npc_ga_capacity_") as tmp:
+        for r in range(rounds):
+            # the order of the sizes turns every round, so that none always meets a warm machine
+            order = list(SIZES) if r % 2 == 0 else list(SIZES)[::-1]
+            for population in order:
+                res = run_once(Path(tmp) / f"round{r}_{population}", population, SIZES[population])
+                runs[population].append(res)
+                print(
+                    f"round {r + 1}, population {population}: {res['evals_per_s']:,.0f} evaluations/s, "
+                    f"{res['us_per_individual']:.1f} us of coordinator CPU per individual",
+                    flush=True,
+                )
+    med = {
+        p: {k: statistics.median(x[k] for x in rs) for k in ("evals_per_s", "us_per_individual")}
+        for p, rs in runs.items()
+    }
+    for p, m in med.items():
+        spread = ", ".join(f"{x['evals_per_s']:,.0f}" for x in runs[p])
+        print(
+            f"population {p}: median {m['evals_per_s']:,.0f} evaluations/s ({spread}), "
+            f"{m['us_per_individual']:.1f} us per individual"
+        )
+    met = med[1000]["evals_per_s"] >= TARGET
+    print(
+        "RESULT "
+        + " ".join(f"evals_per_s_{p}={m['evals_per_s']:.0f}" for p, m in med.items())
+        + " "
+        + " ".join(f"us_per_individual_{p}={m['us_per_individual']:.1f}" for p, m in med.items())
+        + f" target_evals_per_s_1000={TARGET} target_met={'yes' if met else 'no'}"
+    )
+
+
+if __name__ == "__main__":
+    main()
