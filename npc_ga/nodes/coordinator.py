@@ -17,6 +17,7 @@ import os
 import time
 import uuid
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -28,10 +29,11 @@ from rclpy.task import Future
 import npc_ga
 from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
+from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
-from npc_ga.nodes.messages import check_evaluation, episode_evaluation, genome_msg, summary_msg
+from npc_ga.nodes.messages import check_evaluation, episode_evaluation, summary_msg
 from npc_ga.nodes.qos import (
     BEST_QOS,
     GENOME_QOS,
@@ -92,6 +94,16 @@ def run_config(params: dict) -> RunConfig:
     coordinator = dict(data["coordinator"], bag_path="", resume_bag="")
     coordinator.update(params.get("coordinator") or {})
     return RunConfig.from_dict({**data, "coordinator": coordinator})
+
+
+class _EvaluationBatch(NamedTuple):
+    evaluations: list  # cdr.EvaluationFields, read like Evaluation messages
+    episodes: list
+
+
+def read_evaluation_batch(data: bytes) -> _EvaluationBatch:
+    """Return an EvaluationBatch's evaluations and episodes, read from its CDR (cdr.evaluation_batch)."""
+    return _EvaluationBatch(*cdr.evaluation_batch(data))
 
 
 class CoordinatorNode(Node):
@@ -235,19 +247,18 @@ class CoordinatorNode(Node):
         self.dispatcher.start_generation(self.generation, count * per, order=order)
         self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
         self.recorded_genomes: list = [None] * count  # the serialized Genome recorded with it
-        self.episode_answers: dict = {}  # individual -> [(Evaluation, Genome bytes) or None] * per
-        self.sent: dict = {}  # (task, worker, attempt) -> serialized Genome
+        self.episode_answers: dict = {}  # individual -> [Evaluation or None] * per
 
-    def _authentic(self, data: bytes, msgtype, run_of) -> object | None:
+    def _authentic(self, data: bytes, msgtype, run_of, decode=None) -> object | None:
         """Return message `data` deserialized, or None if it is to be dropped (counted if it claims this run).
 
         In an authenticated run, a message must carry this run's HMAC, checked on the
         bytes first; one of another run (another key) is ignored, one of this run that
-        fails is counted and logged.
+        fails is counted and logged. `decode` reads the bytes in place of rclpy.
         """
         authentic = self.auth is None or self.auth.verify(data)
         try:
-            msg = deserialize_message(data, msgtype)
+            msg = deserialize_message(data, msgtype) if decode is None else decode(data)
         except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
             self.dispatcher.dropped += 1
             self.get_logger().warning(
@@ -345,16 +356,19 @@ class CoordinatorNode(Node):
 
     def _send(self, worker: str, assignments: list) -> None:
         per = self.per_individual
-        batch = GenomeBatch()
+        sends, episodes = [], []
         for a in assignments:
             individual, episode = divmod(a.individual, per)
-            msg = genome_msg(self.run_id, self.generation, self.candidates[individual], a.worker, a.attempt)
-            # Each genome's own bytes are what the bag records, if its answer is taken.
-            self.sent[(a.individual, a.worker, a.attempt)] = serialize_message(msg)
-            batch.genomes.append(msg)
+            sends.append((self.candidates[individual], a.worker, a.attempt))
             if per > 1:
-                batch.episodes.append(episode)
-        publish(self.genome_pubs[worker], batch, self.auth)
+                episodes.append(episode)
+        # CDR written directly (cdr.py): building message objects for rclpy to convert
+        # cost more than everything else the coordinator does per genome.
+        auth = self.auth
+        data = cdr.genome_batch(
+            self.run_id, self.generation, sends, episodes, nonce=0 if auth is None else auth.nonce()
+        )
+        self.genome_pubs[worker].publish(data if auth is None else auth.sign(data))
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""
@@ -370,7 +384,12 @@ class CoordinatorNode(Node):
         self.dispatch()
 
     def _collect_batch(self, data: bytes) -> None:
-        batch = self._authentic(data, EvaluationBatch, lambda b: b.evaluations[0].run_id if b.evaluations else "")
+        batch = self._authentic(
+            data,
+            EvaluationBatch,
+            lambda b: b.evaluations[0].run_id if b.evaluations else "",
+            decode=read_evaluation_batch,  # rclpy's message objects cost more than the rest of an answer
+        )
         if batch is None:
             return
         evaluations, episodes = batch.evaluations, batch.episodes
@@ -410,14 +429,15 @@ class CoordinatorNode(Node):
                 f"episode {episode} from {msg.worker}"
             )
             return
-        genome = self.sent[(task, msg.worker, msg.attempt)]
         if per > 1:
             answers = self.episode_answers.setdefault(msg.individual, [None] * per)
-            answers[episode] = (msg, genome)
+            answers[episode] = msg
             if any(a is None for a in answers):
                 return
             del self.episode_answers[msg.individual]
-            msg, genome = episode_evaluation([a for a, _ in answers]), answers[0][1]
+            msg = episode_evaluation(answers)  # episode 0's worker and attempt
+        # The bag records the genome as it was sent to the worker whose answer counts.
+        genome = cdr.genome(self.run_id, self.generation, self.candidates[msg.individual], msg.worker, msg.attempt)
         self.evaluations[msg.individual] = msg
         self.recorded_genomes[msg.individual] = genome
         self._record_answer(msg, genome)
@@ -506,7 +526,7 @@ class CoordinatorNode(Node):
         now = time.time_ns()
         try:
             self.bag.write(TOPIC_GENOMES, genome, now)
-            self.bag.write(TOPIC_EVALUATIONS, serialize_message(msg), now)
+            self.bag.write(TOPIC_EVALUATIONS, cdr.evaluation(msg), now)
         except OSError as exc:
             self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started

@@ -1,0 +1,247 @@
+"""CDR of the coordinator's hot messages, written and read directly: Genome, GenomeBatch, Evaluation(Batch).
+
+The coordinator sends and records every individual's genome and records every
+answer. Built as rclpy message objects and serialized by rclpy, each costs tens of
+microseconds of Python-to-C conversion per message (bench/coordinator_capacity.py);
+written here with struct and the genome's raw bytes, the same bytes cost a few.
+They are the bytes rclpy writes, to the byte (test/nodes/test_cdr.py checks it
+against serialize_message): the bag and the wire are unchanged.
+
+The encoding is ROS 2's: little-endian plain CDR (XCDR1) after the encapsulation
+header 00 01 00 00. Every primitive is aligned to its size from the start of the
+data (after the header), strings are a uint32 length counting a closing NUL,
+then the UTF-8 bytes and the NUL, and sequences a uint32 count, then the elements.
+A nested message has no alignment of its own: its fields align from the same
+start, so a Genome inside a batch is laid out by where it falls.
+"""
+
+from __future__ import annotations
+
+import struct
+from typing import NamedTuple
+
+import numpy as np
+
+HEADER = b"\x00\x01\x00\x00"  # little-endian CDR, as rmw writes it
+_U32 = struct.Struct("<I")
+_U32X2 = struct.Struct("<II")
+_U32X3 = struct.Struct("<III")
+_U64 = struct.Struct("<Q")
+_U64_U32 = struct.Struct("<QI")
+_PARENTS = [struct.Struct(f"<I{k}i") for k in range(3)]  # count, then none, one or two parents
+_F64X2 = struct.Struct("<dd")
+_ZERO = bytes(8)
+UINT64_MAX = 2**64 - 1
+
+
+def _pad(buf: bytearray, align: int) -> None:
+    """Pad `buf` (header included) so that the next field starts at a multiple of `align` of the data."""
+    gap = -(len(buf) - 4) % align
+    if gap:
+        buf += _ZERO[:gap]
+
+
+def _string(buf: bytearray, text: bytes) -> None:
+    _pad(buf, 4)
+    buf += _U32.pack(len(text) + 1)
+    buf += text
+    buf += b"\x00"
+
+
+class _Strings(dict):
+    """A string's CDR (length, bytes, NUL) by text, padded to 4 bytes if `padded`: a run has few distinct ones."""
+
+    def __init__(self, padded: bool):
+        super().__init__()
+        self.padded = padded
+
+    def __missing__(self, text: str) -> bytes:
+        raw = text.encode()
+        out = _U32.pack(len(raw) + 1) + raw + b"\x00"
+        if self.padded:
+            out += _ZERO[: -len(out) % 4]
+        self[text] = out
+        return out
+
+
+_STRINGS = _Strings(padded=True)  # strings followed by a 4-byte field
+_LAST_STRINGS = _Strings(padded=False)  # a message's last field: no padding after it
+
+
+def _genome(buf: bytearray, run_id: str, generation: int, candidate, worker: str, attempt: int) -> None:
+    """Append one Genome (the fields genome_msg sets) at the end of `buf`.
+
+    A string padded for the 4-byte field after it is a whole number of 4-byte
+    words, so after the first field only the uint64 growth seed can need padding.
+    """
+    genome = candidate.genome
+    if genome.dtype != np.float32 or not genome.flags.c_contiguous:
+        genome = np.ascontiguousarray(genome, dtype=np.float32)
+    genes, size = genome.shape
+    strings = _STRINGS
+    _pad(buf, 4)
+    buf += strings[run_id]
+    buf += _U32X2.pack(generation, candidate.index)
+    buf += strings[worker]
+    buf += _U32X3.pack(attempt, genes, size // 3)  # body_count: 0 for a controller, one parameter per gene
+    if (len(buf) - 4) % 8:
+        buf += _ZERO[:4]
+    buf += _U64_U32.pack(int(candidate.growth_seed) & UINT64_MAX, genome.size)
+    buf += genome.data
+    parents = candidate.parents
+    buf += _PARENTS[len(parents)].pack(len(parents), *parents)
+    buf += _LAST_STRINGS[candidate.operator]
+
+
+def genome(run_id: str, generation: int, candidate, worker: str, attempt: int) -> bytes:
+    """Return the CDR of the Genome message that sends `candidate` to `worker` (messages.genome_msg)."""
+    buf = bytearray(HEADER)
+    _genome(buf, run_id, int(generation), candidate, worker, int(attempt))
+    return bytes(buf)
+
+
+def genome_batch(run_id: str, generation: int, sends, episodes=(), nonce: int = 0) -> bytes:
+    """Return the CDR of a GenomeBatch of genomes, with nothing revoked and an empty mac.
+
+    Args:
+        run_id, generation: the run and generation of every genome.
+        sends: (candidate, worker, attempt) per genome, in order.
+        episodes: the episode of each genome (episode tasks), or none.
+        nonce: the batch's nonce (an authenticated run signs the bytes afterwards).
+    """
+    buf = bytearray(HEADER)
+    buf += _U32.pack(len(sends))
+    for candidate, worker, attempt in sends:
+        _genome(buf, run_id, generation, candidate, worker, attempt)
+    _pad(buf, 4)
+    buf += _U32.pack(len(episodes))
+    if episodes:
+        buf += struct.pack(f"<{len(episodes)}I", *episodes)
+    buf += _U32.pack(0)  # revoked: none
+    _pad(buf, 8)
+    buf += _U64.pack(nonce)
+    buf += _U32.pack(0)  # mac: empty
+    return bytes(buf)
+
+
+def evaluation(msg) -> bytes:
+    """Return the CDR of an Evaluation message (rclpy's serialize_message of it)."""
+    buf = bytearray(HEADER)
+    _string(buf, msg.run_id.encode())
+    _pad(buf, 4)
+    buf += _U32X2.pack(msg.generation, msg.individual)
+    _string(buf, msg.worker.encode())
+    _pad(buf, 4)
+    buf += _U32.pack(msg.attempt)
+    _pad(buf, 8)
+    buf += _F64X2.pack(msg.fitness, msg.distance)
+    buf += _U32X2.pack(msg.steps, msg.genes_appended)
+    _string(buf, msg.end_reason.encode())
+    _pad(buf, 8)
+    buf += _F64X2.pack(msg.sim_time, msg.wall_time)
+    return bytes(buf)
+
+
+class EvaluationFields(NamedTuple):
+    """An Evaluation message's fields, read from its CDR (what the coordinator reads of an answer)."""
+
+    run_id: str
+    generation: int
+    individual: int
+    worker: str
+    attempt: int
+    fitness: float
+    distance: float
+    steps: int
+    genes_appended: int
+    end_reason: str
+    sim_time: float
+    wall_time: float
+
+
+_EVAL_IDS = struct.Struct("<II")
+_EVAL_NUMBERS = struct.Struct("<ddII")
+_EVAL_TIMES = struct.Struct("<dd")
+# the fewest bytes an Evaluation can take: three empty strings and its numbers
+_EVAL_MIN = 3 * 5 + 4 * 4 + 4 * 8
+
+
+class _Reader:
+    """Reads CDR fields in order from `data`, checking every length against what is left."""
+
+    def __init__(self, data: bytes):
+        if len(data) < 8 or data[:2] != HEADER[:2]:
+            raise ValueError("not little-endian CDR")
+        self.data, self.pos = data, 4
+
+    def align(self, size: int) -> None:
+        self.pos += -(self.pos - 4) % size
+
+    def take(self, st: struct.Struct) -> tuple:
+        """Read a struct of 4-byte fields."""
+        self.align(4)
+        out = st.unpack_from(self.data, self.pos)
+        self.pos += st.size
+        return out
+
+    def u32(self) -> int:
+        self.align(4)
+        (value,) = _U32.unpack_from(self.data, self.pos)
+        self.pos += 4
+        return value
+
+    def string(self, field: str) -> str:
+        n = self.u32()
+        end = self.pos + n
+        if n < 1 or end > len(self.data) or self.data[end - 1] != 0:
+            raise ValueError(f"{field}: a string of {n} bytes does not fit or does not end in NUL")
+        text = self.data[self.pos : end - 1].decode()
+        self.pos = end
+        return text
+
+
+def evaluation_batch(data: bytes) -> tuple[list, list]:
+    """Return (evaluations, episodes) of an EvaluationBatch's CDR; the nonce and mac are left to auth.
+
+    Each evaluation is an EvaluationFields, which the coordinator uses as it used
+    the message object. Bytes that are no EvaluationBatch raise ValueError or
+    struct.error (the coordinator drops and counts them).
+    """
+    r = _Reader(bytes(data))
+    count = r.u32()
+    if count * _EVAL_MIN > len(r.data) - r.pos:
+        raise ValueError(f"evaluations: {count} cannot fit in {len(r.data)} bytes")
+    out = []
+    for _ in range(count):
+        run_id = r.string("run_id")
+        generation, individual = r.take(_EVAL_IDS)
+        worker = r.string("worker")
+        attempt = r.u32()
+        r.align(8)
+        fitness, distance, steps, appended = _EVAL_NUMBERS.unpack_from(r.data, r.pos)
+        r.pos += _EVAL_NUMBERS.size
+        end_reason = r.string("end_reason")
+        r.align(8)
+        sim_time, wall_time = _EVAL_TIMES.unpack_from(r.data, r.pos)
+        r.pos += _EVAL_TIMES.size
+        out.append(
+            EvaluationFields(
+                run_id,
+                generation,
+                individual,
+                worker,
+                attempt,
+                fitness,
+                distance,
+                steps,
+                appended,
+                end_reason,
+                sim_time,
+                wall_time,
+            )
+        )
+    n = r.u32()
+    if 4 * n > len(r.data) - r.pos:
+        raise ValueError(f"episodes: {n} cannot fit in {len(r.data)} bytes")
+    episodes = list(struct.unpack_from(f"<{n}I", r.data, r.pos))
+    return out, episodes

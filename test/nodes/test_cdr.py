@@ -1,0 +1,132 @@
+"""The coordinator's hand-written CDR is rclpy's, to the byte, for every shape of message it sends.
+
+rclpy leaves alignment padding uninitialized (whatever its buffer held), where
+the hand-written CDR writes zeros: a byte may differ only where ours is padding.
+"""
+
+import struct
+
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+
+from npc_ga.ga.engine import Candidate
+from npc_ga.nodes import cdr
+from npc_ga.nodes.messages import evaluation_msg, genome_msg
+from npc_ga.sim.result import EndReason, EpisodeResult
+from npc_ga_msgs.msg import Evaluation, GenomeBatch
+
+
+def assert_same_cdr(ours: bytes, msg) -> None:
+    """Assert `ours` is serialize_message(msg) but for padding, and reads back as `msg`."""
+    ref = serialize_message(msg)
+    assert len(ours) == len(ref)
+    differ = [i for i, (a, b) in enumerate(zip(ours, ref)) if a != b]
+    assert all(ours[i] == 0 for i in differ), f"bytes {differ[:8]} differ and are not padding"
+    assert len(differ) <= 7 * (len(ours) // 64 + 4)  # padding only: a few bytes per field, not whole values
+    assert deserialize_message(ours, type(msg)) == msg
+
+
+def candidates(rng, count=12):
+    """Return candidates of every shape: force tapes of any length (int8 and float32 codes),
+    controller genomes, no, one or two parents, run ids and names of any length."""
+    out = []
+    for i in range(count):
+        if i % 3 == 2:
+            genome = rng.uniform(0, 1, (23, 1)).astype(np.float32)
+        else:
+            dtype = np.int8 if i % 2 else np.float32
+            genome = rng.integers(-100, 101, (int(rng.integers(1, 60)), 36)).astype(dtype)
+        parents = tuple(int(p) for p in rng.integers(0, 1000, int(rng.integers(0, 3))))
+        seed = int(rng.integers(0, 2**63)) * 2 + int(rng.integers(2))
+        out.append(Candidate(int(rng.integers(0, 2**20)), i, genome, parents, "base+reset"[: i + 1], seed))
+    return out
+
+
+def test_genome_is_serialize_message_of_genome_msg(rng):
+    for c in candidates(rng):
+        for run_id, worker in (("147d0209a6aa", "w1"), ("r", "worker_with_a_long_name_7"), ("", "w")):
+            assert_same_cdr(
+                cdr.genome(run_id, c.generation, c, worker, 3), genome_msg(run_id, c.generation, c, worker, 3)
+            )
+
+
+@pytest.mark.parametrize("episodes", [False, True])
+def test_genome_batch_is_serialize_message_of_the_batch(rng, episodes):
+    for size in (0, 1, 2, 5):
+        cs = candidates(rng, size)
+        sends = [(c, f"w{k % 3}", k) for k, c in enumerate(cs)]
+        eps = [k % 4 for k in range(size)] if episodes else []
+        batch = GenomeBatch()
+        batch.genomes = [genome_msg("run7", 11, c, w, a) for c, w, a in sends]
+        batch.episodes = eps
+        batch.nonce = 123456789012345
+        assert_same_cdr(cdr.genome_batch("run7", 11, sends, eps, nonce=123456789012345), batch)
+
+
+def test_evaluation_is_serialize_message(rng):
+    for k, reason in enumerate(EndReason):
+        genome = genome_msg("a" * (k + 1), 4, candidates(rng, 1)[0], "w" + "x" * k, k)
+        result = EpisodeResult(
+            fitness=float(rng.normal()),
+            distance=float(rng.uniform()),
+            steps=k * 7,
+            end_reason=reason,
+            genes_appended=k,
+            sim_time=0.02 * k,
+            wall_time=1e-5 * k,
+        )
+        msg = evaluation_msg(genome, genome.worker, result)
+        assert_same_cdr(cdr.evaluation(msg), msg)
+    nan = Evaluation(run_id="r", worker="w", end_reason="fall", fitness=float("nan"))  # NaN != NaN: by field
+    back = deserialize_message(cdr.evaluation(nan), Evaluation)
+    assert np.isnan(back.fitness) and (back.run_id, back.worker, back.end_reason) == ("r", "w", "fall")
+    assert len(cdr.evaluation(nan)) == len(serialize_message(nan))
+
+
+def test_evaluation_batch_reads_what_rclpy_writes(rng):
+    from npc_ga_msgs.msg import EvaluationBatch
+
+    for count, episodes in ((0, False), (1, False), (4, False), (3, True)):
+        batch = EvaluationBatch()
+        for k in range(count):
+            genome = genome_msg("r" * (k + 1), 9, candidates(rng, 1)[0], "w" + "q" * k, k)
+            result = EpisodeResult(
+                fitness=float(rng.normal()),
+                distance=float(rng.normal()),
+                steps=k,
+                end_reason=list(EndReason)[k % 4],
+                genes_appended=2 * k,
+                sim_time=0.5 * k,
+                wall_time=0.25 * k,
+            )
+            batch.evaluations.append(evaluation_msg(genome, genome.worker, result))
+        batch.episodes = [k % 2 for k in range(count)] if episodes else []
+        batch.nonce = 77
+        evals, eps = cdr.evaluation_batch(serialize_message(batch))
+        assert eps == list(batch.episodes)
+        for got, msg in zip(evals, batch.evaluations, strict=True):
+            assert got == tuple(getattr(msg, f) for f in cdr.EvaluationFields._fields)
+
+
+def test_evaluation_batch_refuses_every_truncation_and_garbage(rng):
+    from npc_ga_msgs.msg import EvaluationBatch
+
+    batch = EvaluationBatch()
+    genome = genome_msg("run", 1, candidates(rng, 1)[0], "w1", 0)
+    end = EpisodeResult(
+        fitness=1.0, distance=0.5, steps=3, end_reason=EndReason.FALL, genes_appended=0, sim_time=0.1, wall_time=0.0
+    )
+    batch.evaluations = [evaluation_msg(genome, "w1", end)] * 2
+    data = serialize_message(batch)
+    # the nonce (8 bytes, maybe after 4 of padding) and the mac (4) are not read here
+    for cut in range(len(data) - 16):
+        with pytest.raises((ValueError, struct.error)):
+            cdr.evaluation_batch(data[:cut])
+    for junk in (b"", b"\x01\x00\x00\x00" + bytes(8), b"\x00\x01\x00\x00\xff\xff\xff\xff" + bytes(16)):
+        with pytest.raises((ValueError, struct.error)):
+            cdr.evaluation_batch(junk)
+    bad = bytearray(data)
+    bad[8:11] = b"\xff\xfe\xfd"  # not UTF-8 inside the first run id
+    with pytest.raises(ValueError):
+        cdr.evaluation_batch(bytes(bad))
