@@ -124,6 +124,7 @@ class WorkerNode(Node):
         )
         self._queue: deque = deque()  # genome batches received, in arrival order
         self._newest = -1  # newest generation of the current run seen in a genome
+        self._finished = -1  # newest generation of the current run whose summary came
         self._revoked: set = set()  # (generation, individual, attempt) taken back by the coordinator
         self.skipped = 0
         # Heartbeats come from a thread of their own: an episode paced at real time
@@ -173,6 +174,7 @@ class WorkerNode(Node):
         self._coordinator_seen = False
         self._configured_at = time.monotonic()
         self._newest = -1
+        self._finished = -1
         self._revoked = set()
         # The coordinator's liveness timeout is set against the run's heartbeat period.
         self.heartbeat_period = config.coordinator.heartbeat_period
@@ -180,7 +182,10 @@ class WorkerNode(Node):
         self.publish_status()
 
     def on_summary(self, msg: GenerationSummary) -> None:
-        """Note that a run stopped; if it is the one served, end serving it."""
+        """Note a generation of the run served finished; note that a run stopped, and if it is
+        the one served, end serving it."""
+        if msg.run_id == self.run_id:
+            self._finished = max(self._finished, msg.generation)
         if not msg.stop_reason or len(msg.run_id) > 64:
             return
         self._waiting_runs.pop(msg.run_id, None)
@@ -317,9 +322,11 @@ class WorkerNode(Node):
         for msg, episode in tasks:
             if self._stopping.is_set():
                 break  # leaving: the coordinator re-sends what is unanswered
-            if msg.run_id == self.run_id and msg.generation < self._newest:
-                # The coordinator has moved on (another worker answered it first):
-                # its answer would be dropped as stale.
+            if msg.run_id == self.run_id and msg.generation < self._newest and msg.generation <= self._finished:
+                # The coordinator has moved on (another worker answered it first): its
+                # answer would be dropped as stale. Both its summary of the generation and
+                # a genome of a later one say so; one message alone (a genome of a generation
+                # far ahead, say) never makes this worker skip real genomes.
                 self.skipped += 1
                 continue
             key = (msg.generation, msg.individual, msg.attempt, episode or 0)

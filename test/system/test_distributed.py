@@ -182,6 +182,8 @@ class Injector:
             genome(body_count=11),
             genome(gene_count=100000, forces=[0.0] * 72),
             genome(worker="someone_else"),
+            # valid, but of a generation far ahead: the worker must not skip the real ones
+            genome(generation=10**6),
         ]
 
     def bad_revocations(self):
