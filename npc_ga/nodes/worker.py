@@ -95,7 +95,7 @@ class WorkerNode(Node):
         self._coordinator_seen = False  # the current run's coordinator was seen on this worker's genome topic
         self._configured_at = 0.0  # monotonic time the current run was configured
         self._waiting_runs: dict = {}  # run id -> the latest description of a run not served yet
-        self._stopped_runs: set = set()  # runs whose stop summary came: never joined again
+        self._stopped_runs: set = set()  # runs that reported their stop and whose coordinator went: never joined again
         refuse_parameter_changes(self)
         self._secret = load_secret()
         self.auth = None  # the current run's RunAuth, in an authenticated run
@@ -125,6 +125,8 @@ class WorkerNode(Node):
         self._queue: deque = deque()  # genome batches received, in arrival order
         self._newest = -1  # newest generation of the current run seen in a genome
         self._finished = -1  # newest generation of the current run whose summary came
+        self._stop_reported = ""  # the stop reason of the current run's last summary, once it came
+        self._stop_reported_at = self._last_genome_at = 0.0  # monotonic s
         self._revoked: set = set()  # (generation, individual, attempt) taken back by the coordinator
         self.skipped = 0
         # Heartbeats come from a thread of their own: an episode paced at real time
@@ -175,6 +177,8 @@ class WorkerNode(Node):
         self._configured_at = time.monotonic()
         self._newest = -1
         self._finished = -1
+        self._stop_reported = ""
+        self._stop_reported_at = self._last_genome_at = 0.0
         self._revoked = set()
         # The coordinator's liveness timeout is set against the run's heartbeat period.
         self.heartbeat_period = config.coordinator.heartbeat_period
@@ -182,16 +186,23 @@ class WorkerNode(Node):
         self.publish_status()
 
     def on_summary(self, msg: GenerationSummary) -> None:
-        """Note a generation of the run served finished; note that a run stopped, and if it is
-        the one served, end serving it."""
-        if msg.run_id == self.run_id:
+        """Note a generation of the run served finished, or that it stopped; forget a waiting run that stopped.
+
+        The run served ends when its coordinator has gone (check_coordinator), which a
+        coordinator does right after its last summary: a stop summary alone, which
+        anyone in the domain can publish, never takes this worker from its run.
+        """
+        if self.run_id and msg.run_id == self.run_id:
             self._finished = max(self._finished, msg.generation)
-        if not msg.stop_reason or len(msg.run_id) > 64:
+            if msg.stop_reason and not self._stop_reported:
+                self._stop_reported = msg.stop_reason[:80]
+                self._stop_reported_at = time.monotonic()
+                self.get_logger().info(
+                    f"run {self.run_id} reports its stop ({self._stop_reported}): serving it until its coordinator goes"
+                )
             return
-        self._waiting_runs.pop(msg.run_id, None)
-        if msg.run_id == self.run_id:
-            self._stopped_runs.add(msg.run_id)
-            self._end_run(f"run {self.run_id} stopped: {msg.stop_reason}")
+        if msg.stop_reason and len(msg.run_id) <= 64:
+            self._waiting_runs.pop(msg.run_id, None)
 
     def _serving(self) -> bool:
         """Return whether the current run still holds this worker: not stopped, and its coordinator
@@ -208,9 +219,24 @@ class WorkerNode(Node):
         return time.monotonic() - self._configured_at < grace
 
     def check_coordinator(self) -> None:
-        """End the current run once its coordinator is gone (its last summary may be lost)."""
-        if self.run_id and not self._serving():
-            self._end_run(f"the coordinator of run {self.run_id} is gone")
+        """End the current run once its coordinator is gone (its last summary may be lost), or once
+        it reported its stop and no genome of it came for longer than a genome may take."""
+        if not self.run_id:
+            return
+        if self._stop_reported and not self._busy and not self._queue:
+            coord = self.config.coordinator
+            quiet = time.monotonic() - max(self._stop_reported_at, self._last_genome_at)
+            if quiet > coord.eval_deadline + coord.worker_timeout:
+                # a publisher still on the genome topic is not this run's coordinator, which sends nothing more
+                self._stopped_runs.add(self.run_id)
+                self._end_run(f"run {self.run_id} ended ({self._stop_reported}): no genome since {quiet:.0f} s")
+                return
+        if not self._serving():
+            stopped = ""
+            if self._stop_reported:
+                stopped = f" after its stop ({self._stop_reported})"
+                self._stopped_runs.add(self.run_id)
+            self._end_run(f"run {self.run_id} ended: its coordinator is gone{stopped}")
 
     def _end_run(self, why: str) -> None:
         """The current run has ended: exit (exit_when_run_ends), or join a run that waits."""
@@ -279,6 +305,7 @@ class WorkerNode(Node):
         for msg in genomes:
             if msg.run_id == self.run_id and msg.worker == self.worker_name:
                 newest = max(newest, msg.generation)
+                self._last_genome_at = time.monotonic()
         if newest != self._newest:
             self._newest = newest
             self._revoked = set()  # they named genomes of an older generation, skipped anyway

@@ -123,7 +123,7 @@ def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
 class Injector:
     """A node in this test process that floods the run's topics with bad messages."""
 
-    def __init__(self, domain: int, run_id: str = ""):
+    def __init__(self, domain: int, run_id: str = "", genome_topic: bool = True):
         import rclpy
         import rclpy.executors
 
@@ -153,7 +153,8 @@ class Injector:
         self.max_rejected = 0
         self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
         self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
-        self.genome_pub = self.node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
+        if genome_topic:  # a publisher there keeps w1 on the run until it reports its stop
+            self.genome_pub = self.node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
         self.eval_pub = self.node.create_publisher(EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS)
         self.status_pub = self.node.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
         self.WorkerStatus = WorkerStatus
@@ -271,6 +272,46 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
     assert injector.max_rejected > 0, "the worker reported no rejected genome"
     raw = BagReader(bag).summaries()
     assert sum(s["dropped"] for s in raw) > 0, "the coordinator dropped no injected evaluation"
+    assert_same_outcome(reference, outcome(bag))
+
+
+def test_forged_stop_summaries_never_take_a_worker_from_its_run(reference, tmp_path, monkeypatch):
+    """Workers that exit when their run ends (as evolve.launch.py starts them) serve on through
+    summaries of the live run that claim it stopped, and exit when it really ends."""
+    from npc_ga.nodes.qos import RESULTS_QOS, TOPIC_GENERATIONS
+    from npc_ga_msgs.msg import GenerationSummary
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = private_domain()
+    run_id = "forgedstop01"
+    injector = Injector(domain, run_id, genome_topic=False)
+    summaries = injector.node.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
+    stop = threading.Event()
+
+    def forge():
+        while not stop.is_set():
+            injector.executor.spin_once(timeout_sec=0.05)
+            for g in (0, 1, 10**6):
+                summaries.publish(GenerationSummary(run_id=run_id, generation=g, stop_reason="max_generations"))
+
+    thread = threading.Thread(target=forge, daemon=True)
+    thread.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
+        with procs:
+            deadline = time.monotonic() + 30
+            while summaries.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            worker = procs.start_worker("w1", exit_when_run_ends=True, run_id=run_id)
+            code = wait_coordinator(procs)
+            worker_code = worker.wait(timeout=30)
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        injector.close()
+    assert (code, worker_code) == (0, 0)
+    log = (tmp_path / "run_logs" / "w1.log").read_text()
+    assert "reports its stop" in log and "its coordinator is gone" in log
     assert_same_outcome(reference, outcome(bag))
 
 

@@ -28,7 +28,9 @@ def test_worker_exits_when_its_run_stops(tmp_path):
         assert_clean_exit(procs.workers["once"], procs.log_dir / "once.log", timeout=15)
         time.sleep(1.5)  # past the once-a-second look at the coordinator
         assert procs.workers["always"].poll() is None, "a worker without exit_when_run_ends left"
-    assert "stopped: max_generations: exiting (exit_when_run_ends)" in (procs.log_dir / "once.log").read_text()
+    # it leaves once the coordinator that reported the stop is gone: a stop summary alone may be forged
+    log = (procs.log_dir / "once.log").read_text()
+    assert "its coordinator is gone after its stop (max_generations): exiting (exit_when_run_ends)" in log
 
 
 def test_worker_exits_when_the_coordinator_leaves_without_a_final_summary(tmp_path):
