@@ -10,7 +10,12 @@ PACKAGE = "npc_ga"
 # that they compute the IEEE double operations their Python forms would, bit for bit.
 KERNEL_FLAGS = ["-O2", "-ffp-contract=off", "-fno-fast-math"]
 KERNELS = [
-    Extension(f"{PACKAGE}.sim.controller.{n}", [f"{PACKAGE}/sim/controller/{n}.c"], extra_compile_args=KERNEL_FLAGS)
+    Extension(
+        f"{PACKAGE}.sim.controller.{n}",
+        [f"{PACKAGE}/sim/controller/{n}.c"],
+        depends=[f"{PACKAGE}/sim/controller/_buffers.h"],
+        extra_compile_args=KERNEL_FLAGS,
+    )
     for n in ("_servo", "_simbicon", "_episode")
 ]
 

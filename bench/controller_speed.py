@@ -34,17 +34,22 @@ from npc_ga.sim.model import FOOT_BODIES
 WALKER = Path(__file__).resolve().parents[1] / "docs" / "walk_results" / "cma_seed2_final.json"
 
 
-def bare_episode(sim: ControllerSimulator, cond, torques: np.ndarray) -> float:
-    """Replay recorded torques (one row per physics step) under `cond`; return the wall seconds."""
-    world, skel = sim.world, sim.skeleton
-    step, set_forces = world.step, skel.setForces
+def push_window(sim: ControllerSimulator, cond) -> tuple:
+    """Return (torso, first, last): the physics steps [first, last) of `cond`'s push (-1, -1: none)."""
     substeps = sim.cfg.substeps
-    torso = skel.getBodyNode("torso")
-    set_push, push = torso.setExtForce, cond.push_force
     first = last = -1
     if cond.pushed:
         first = int(round(cond.push_start / sim.cfg.control_dt)) * substeps
         last = first + max(1, int(round(cond.push_duration / sim.cfg.control_dt))) * substeps
+    return sim.skeleton.getBodyNode("torso"), first, last
+
+
+def bare_episode(sim: ControllerSimulator, cond, torques: np.ndarray) -> float:
+    """Replay recorded torques (one row per physics step) under `cond`; return the wall seconds."""
+    world, skel = sim.world, sim.skeleton
+    step, set_forces = world.step, skel.setForces
+    torso, first, last = push_window(sim, cond)
+    set_push, push = torso.setExtForce, cond.push_force
     start = time.perf_counter()
     sim.reset(cond)
     for n, tau in enumerate(torques):
@@ -71,12 +76,8 @@ def reads_episode(sim: ControllerSimulator, cond, torques: np.ndarray) -> float:
     foot_l, foot_r = (skel.getBodyNode(n).getCOM for n in FOOT_BODIES)
     last_collisions = world.getLastCollisionResult
     substeps = sim.cfg.substeps
-    torso = skel.getBodyNode("torso")
+    torso, first, last = push_window(sim, cond)
     set_push, push = torso.setExtForce, cond.push_force
-    first = last = -1
-    if cond.pushed:
-        first = int(round(cond.push_start / sim.cfg.control_dt)) * substeps
-        last = first + max(1, int(round(cond.push_duration / sim.cfg.control_dt))) * substeps
     start = time.perf_counter()
     sim.reset(cond)
     for n, tau in enumerate(torques):

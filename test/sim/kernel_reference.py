@@ -33,16 +33,8 @@ class ReferenceStep:
         early = self.phase < p["knee_switch"] * T
         st, sw = self.legs[self.stance], self.legs[swing]
         side = 1.0 if swing == LEFT else -1.0
-        rx, ry, rz = q[0], q[1], q[2]
-        th = math.sqrt(rx * rx + ry * ry + rz * rz)
-        if th > 1e-12:
-            kx, ky, kz = rx / th, ry / th, rz / th
-            c, s = math.cos(th), math.sin(th)
-            C = 1.0 - c
-            r00, r10 = c + kx * kx * C, ky * kx * C + kz * s
-            r02, r12, r22 = kx * kz * C + ky * s, ky * kz * C - kx * s, c + kz * kz * C
-        else:
-            r00, r10, r02, r12, r22 = 1.0, 0.0, 0.0, 0.0, 1.0
+        r = pelvis_rotation(q)
+        r00, r10, r02, r12, r22 = r["00"], r["10"], r["02"], r["12"], r["22"]
         yaw = math.atan2(r10, r00)
         cy, sy = math.cos(yaw), math.sin(yaw)
         pitch = math.atan2(cy * r02 + sy * r12, r22)
@@ -80,15 +72,29 @@ def torso_cos_tilt(q) -> float:
     XYZ joint (q[6:9]) in a frame turned 90 deg about z: its z axis in the pelvis
     frame is (cos b sin a, sin b, cos b cos a).
     """
-    rx, ry, rz = q[0], q[1], q[2]
-    th = math.sqrt(rx * rx + ry * ry + rz * rz)
-    if th > 1e-12:
-        kx, ky, kz = rx / th, ry / th, rz / th
-        c, s = math.cos(th), math.sin(th)
-        C = 1.0 - c
-        r20, r21, r22 = kz * kx * C - ky * s, kz * ky * C + kx * s, c + kz * kz * C
-    else:
-        r20, r21, r22 = 0.0, 0.0, 1.0
+    r = pelvis_rotation(q)
+    r20, r21, r22 = r["20"], r["21"], r["22"]
     a, b = q[6], q[7]
     cb = math.cos(b)
     return r20 * cb * math.sin(a) + r21 * math.sin(b) + r22 * cb * math.cos(a)
+
+
+def pelvis_rotation(q) -> dict:
+    """Return the pelvis's rotation matrix entries ("00" ... "22") from its rotation vector q[0:3]
+    (Rodrigues), each written as the kernels compute it."""
+    rx, ry, rz = q[0], q[1], q[2]
+    th = math.sqrt(rx * rx + ry * ry + rz * rz)
+    if not th > 1e-12:
+        return {"00": 1.0, "10": 0.0, "02": 0.0, "12": 0.0, "20": 0.0, "21": 0.0, "22": 1.0}
+    kx, ky, kz = rx / th, ry / th, rz / th
+    c, s = math.cos(th), math.sin(th)
+    C = 1.0 - c
+    return {
+        "00": c + kx * kx * C,
+        "10": ky * kx * C + kz * s,
+        "02": kx * kz * C + ky * s,
+        "12": ky * kz * C - kx * s,
+        "20": kz * kx * C - ky * s,
+        "21": kz * ky * C + kx * s,
+        "22": c + kz * kz * C,
+    }

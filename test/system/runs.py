@@ -102,3 +102,22 @@ def assert_same_outcome(a: dict, b: dict) -> None:
         assert len(a["genomes"][g]) == len(b["genomes"][g])
         for x, y in zip(a["genomes"][g], b["genomes"][g]):
             assert np.array_equal(x, y)
+
+
+def local_outcome(config: dict) -> dict:
+    """Return the in-process run of `config` (npc_ga.local), as `outcome` reads a bag: every
+    generation's genomes and (fitness, steps, genes_appended, end_reason), and its summaries'
+    (generation, best, mean, best index, diversity); `engine` is the engine at the end."""
+    from npc_ga.config import RunConfig
+    from npc_ga.local import evolve_local
+
+    local = {"genomes": {}, "fitness": {}, "summaries": []}
+
+    def keep(gen):
+        g = gen.stats.generation
+        local["genomes"][g] = [np.asarray(c.genome, dtype=np.float32) for c in gen.candidates]
+        local["fitness"][g] = [(r.fitness, r.steps, r.genes_appended, r.end_reason.value) for r in gen.results]
+        local["summaries"].append((g, gen.stats.best, gen.stats.mean, gen.stats.best_index, gen.stats.diversity))
+
+    local["engine"] = evolve_local(RunConfig.from_dict(config), on_generation=keep)
+    return local

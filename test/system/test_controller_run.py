@@ -8,11 +8,9 @@ import re
 import numpy as np
 import pytest
 
-from npc_ga.config import RunConfig
-from npc_ga.local import evolve_local
 from npc_ga.record import BagReader
 
-from .runs import outcome, run_evolution
+from .runs import local_outcome, outcome, run_evolution
 
 CONTROLLER = {
     "seed": 11,
@@ -45,14 +43,7 @@ def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer
     }
     bag = run_evolution(tmp_path, workers=2, config=config)
     over_ros = outcome(bag)
-    local = {"fitness": {}, "genomes": {}}
-
-    def keep(gen):
-        g = gen.stats.generation
-        local["genomes"][g] = [np.asarray(c.genome, dtype=np.float32) for c in gen.candidates]
-        local["fitness"][g] = [(r.fitness, r.steps, r.genes_appended, r.end_reason.value) for r in gen.results]
-
-    evolve_local(RunConfig.from_dict(config), on_generation=keep)
+    local = local_outcome(config)
     assert over_ros["fitness"] == local["fitness"]
     for g, genomes in local["genomes"].items():
         assert all(a.shape == (23, 1) for a in over_ros["genomes"][g])

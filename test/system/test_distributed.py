@@ -18,6 +18,7 @@ from .runs import (
     SMALL,
     assert_same_outcome,
     generations_logged,
+    local_outcome,
     outcome,
     private_domain,
     run_evolution,
@@ -44,18 +45,8 @@ def test_short_run_completes_with_every_generation(reference):
 def test_the_run_over_ros_is_the_in_process_reference_loop(reference):
     import numpy as np
 
-    from npc_ga.config import RunConfig
-    from npc_ga.local import evolve_local
-
-    local = {"genomes": {}, "fitness": {}, "summaries": []}
-
-    def keep(gen):
-        g = gen.stats.generation
-        local["genomes"][g] = [np.asarray(c.genome, dtype=np.float32) for c in gen.candidates]
-        local["fitness"][g] = [(r.fitness, r.steps, r.genes_appended, r.end_reason.value) for r in gen.results]
-        local["summaries"].append((g, gen.stats.best, gen.stats.mean, gen.stats.best_index, gen.stats.diversity))
-
-    engine = evolve_local(RunConfig.from_dict(SMALL), on_generation=keep)
+    local = local_outcome(SMALL)
+    engine = local["engine"]
     assert engine.stop_reason == "max_generations"
     assert local["fitness"] == reference["fitness"]
     assert local["genomes"].keys() == reference["genomes"].keys()

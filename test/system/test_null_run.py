@@ -4,10 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from npc_ga.config import RunConfig
-from npc_ga.local import evolve_local
-
-from .runs import outcome, run_evolution
+from .runs import local_outcome, outcome, run_evolution
 
 NULL_RUN = {
     "seed": 5,
@@ -20,14 +17,7 @@ NULL_RUN = {
 def test_a_null_backend_run_over_ros_equals_the_in_process_run(tmp_path):
     bag = run_evolution(tmp_path, workers=4, config=NULL_RUN)
     over_ros = outcome(bag)
-    local = {"fitness": {}, "genomes": {}}
-
-    def keep(gen):
-        g = gen.stats.generation
-        local["genomes"][g] = [np.asarray(c.genome, dtype=np.float32) for c in gen.candidates]
-        local["fitness"][g] = [(r.fitness, r.steps, r.genes_appended, r.end_reason.value) for r in gen.results]
-
-    evolve_local(RunConfig.from_dict(NULL_RUN), on_generation=keep)
+    local = local_outcome(NULL_RUN)
     assert len(local["fitness"]) == 8
     assert over_ros["fitness"] == local["fitness"]
     for g, genomes in local["genomes"].items():

@@ -10,8 +10,7 @@
  * where numpy's dot may not; it only decides whether a state far beyond any
  * physical one (MAX_POSITION_NORM, max_speed) is one. */
 
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "_buffers.h"
 #include <math.h>
 #include <stddef.h>
 #include <structmember.h>
@@ -34,16 +33,6 @@ typedef struct {
     /* the last state observed, committed by reward() once the step is acted */
     double cos_tilt, x;
 } EpisodeKernel;
-
-static int get_doubles(PyObject *o, Py_ssize_t n, Py_buffer *view, const char *what) {
-    if (PyObject_GetBuffer(o, view, PyBUF_C_CONTIGUOUS | PyBUF_FORMAT) < 0) return -1;
-    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0 || view->len < n * 8) {
-        PyErr_Format(PyExc_ValueError, "%s: expected at least %zd contiguous float64 values", what, n);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
 
 /* EpisodeKernel(dofs, max_v2, max_q2, fall_height, flight_height, cos_fall,
  *               target, progress, track, alive, upright, effort) */
@@ -103,8 +92,8 @@ static PyObject *EpisodeKernel_observe(EpisodeKernel *self, PyObject *const *arg
         return NULL;
     }
     Py_buffer bq, bv;
-    if (get_doubles(args[0], self->dofs, &bq, "q") < 0) return NULL;
-    if (get_doubles(args[1], self->dofs, &bv, "v") < 0) {
+    if (get_doubles(args[0], self->dofs, &bq, "q", 0, 0) < 0) return NULL;
+    if (get_doubles(args[1], self->dofs, &bv, "v", 0, 0) < 0) {
         PyBuffer_Release(&bq);
         return NULL;
     }
@@ -138,7 +127,7 @@ static PyObject *EpisodeKernel_reward(EpisodeKernel *self, PyObject *const *args
         return NULL;
     }
     Py_buffer bv;
-    if (get_doubles(args[0], 1, &bv, "com_vel") < 0) return NULL;
+    if (get_doubles(args[0], 1, &bv, "com_vel", 0, 0) < 0) return NULL;
     double speed = ((const double *)bv.buf)[0];
     PyBuffer_Release(&bv);
     double effort = PyFloat_AsDouble(args[1]);

@@ -7,8 +7,7 @@
  * the same IEEE double operations in the same order as the numpy form it replaces
  * (built with -ffp-contract=off, so no fused multiply-add), hence bit for bit. */
 
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "_buffers.h"
 
 #define MAX_PAIRS 8
 
@@ -27,20 +26,9 @@ typedef struct {
 } ServoKernel;
 
 /* Borrow `o` as n contiguous float64 values; `what` names it in the error. */
-static int get_doubles(PyObject *o, Py_ssize_t n, Py_buffer *view, const char *what, int writable) {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(o, view, flags) < 0) return -1;
-    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0 || view->len != n * 8) {
-        PyErr_Format(PyExc_ValueError, "%s: expected %zd contiguous float64 values", what, n);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
-
 static int copy_doubles(PyObject *o, Py_ssize_t n, double *dst, const char *what) {
     Py_buffer view;
-    if (get_doubles(o, n, &view, what, 0) < 0) return -1;
+    if (get_doubles(o, n, &view, what, 0, 1) < 0) return -1;
     memcpy(dst, view.buf, (size_t)n * sizeof(double));
     PyBuffer_Release(&view);
     return 0;
@@ -65,7 +53,7 @@ static int ServoKernel_init(ServoKernel *self, PyObject *args, PyObject *kwds) {
     }
     Py_ssize_t n = view.len / 8;
     Py_buffer sview;
-    if (get_doubles(scaled, n, &sview, "scaled", 1) < 0) {
+    if (get_doubles(scaled, n, &sview, "scaled", 1, 1) < 0) {
         PyBuffer_Release(&view);
         return -1;
     }
@@ -152,8 +140,8 @@ static PyObject *ServoKernel_torques(ServoKernel *self, PyObject *const *args, P
     }
     Py_buffer pv, vv;
     Py_ssize_t n = self->n;
-    if (get_doubles(args[0], n, &pv, "p", 0) < 0) return NULL;
-    if (get_doubles(args[1], n, &vv, "v", 0) < 0) {
+    if (get_doubles(args[0], n, &pv, "p", 0, 1) < 0) return NULL;
+    if (get_doubles(args[1], n, &vv, "v", 0, 1) < 0) {
         PyBuffer_Release(&pv);
         return NULL;
     }

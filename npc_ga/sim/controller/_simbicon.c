@@ -7,8 +7,7 @@
  * it replaces (built with -ffp-contract=off, so no fused multiply-add): an episode is
  * the same bit for bit. */
 
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
+#include "_buffers.h"
 #include <math.h>
 #include <stddef.h>
 #include <structmember.h>
@@ -59,17 +58,6 @@ typedef struct {
     int lifted;
     int steps;
 } SimbiconCore;
-
-static int get_doubles(PyObject *o, Py_ssize_t n, Py_buffer *view, const char *what, int writable) {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(o, view, flags) < 0) return -1;
-    if (view->itemsize != 8 || view->format == NULL || strcmp(view->format, "d") != 0 || view->len != n * 8) {
-        PyErr_Format(PyExc_ValueError, "%s: expected %zd contiguous float64 values", what, n);
-        PyBuffer_Release(view);
-        return -1;
-    }
-    return 0;
-}
 
 static int check_dof(int i, int dofs, const char *what) {
     if (i < 0 || i >= dofs) {
@@ -167,12 +155,12 @@ static PyObject *SimbiconCore_act(SimbiconCore *self, PyObject *const *args, Py_
     Py_buffer bq, bcom, bcv, bfl, bfr, bpt;
     int contact[2];
     if ((contact[0] = PyObject_IsTrue(args[5])) < 0 || (contact[1] = PyObject_IsTrue(args[6])) < 0) return NULL;
-    if (get_doubles(args[0], self->dofs, &bq, "q", 0) < 0) return NULL;
-    if (get_doubles(args[1], 3, &bcom, "com", 0) < 0) goto release_q;
-    if (get_doubles(args[2], 3, &bcv, "com_vel", 0) < 0) goto release_com;
-    if (get_doubles(args[3], 3, &bfl, "foot_l", 0) < 0) goto release_cv;
-    if (get_doubles(args[4], 3, &bfr, "foot_r", 0) < 0) goto release_fl;
-    if (get_doubles(args[7], self->dofs, &bpt, "p_torque", 1) < 0) goto release_fr;
+    if (get_doubles(args[0], self->dofs, &bq, "q", 0, 1) < 0) return NULL;
+    if (get_doubles(args[1], 3, &bcom, "com", 0, 1) < 0) goto release_q;
+    if (get_doubles(args[2], 3, &bcv, "com_vel", 0, 1) < 0) goto release_com;
+    if (get_doubles(args[3], 3, &bfl, "foot_l", 0, 1) < 0) goto release_cv;
+    if (get_doubles(args[4], 3, &bfr, "foot_r", 0, 1) < 0) goto release_fl;
+    if (get_doubles(args[7], self->dofs, &bpt, "p_torque", 1, 1) < 0) goto release_fr;
 
     const double *q = bq.buf, *com = bcom.buf, *com_vel = bcv.buf;
     double *pt = bpt.buf;
