@@ -35,6 +35,11 @@ COMPRESSIONS = (None, "zstd")
 # A Chunk record: opcode (1), record length (8), message start and end time and
 # uncompressed size (8 each), then the uncompressed CRC-32 (4) (the MCAP spec).
 CHUNK_CRC_OFFSET = 1 + 8 + 3 * 8
+# A Message record: opcode 0x05, record length, channel id, sequence (0, as rosbags
+# writes it), log time and publish time, then the data.
+_MESSAGE = struct.Struct("<BQHIQQ")
+_MESSAGE_FIELDS = 2 + 4 + 8 + 8
+CHUNK_LIMIT = 2**20  # bytes: rosbags closes a chunk past this
 
 
 def _write_chunk_crcs(store) -> None:
@@ -95,6 +100,8 @@ class BagWriter:
             self._writer.set_compression(mode, CompressionFormat.ZSTD)
         self._writer.open()
         self._store = self._writer.storage
+        # uncompressed per message (MCAP compresses whole chunks): records written here
+        self._fast_mcap = storage == "mcap"
         if storage == "mcap":
             _write_chunk_crcs(self._store)
         if storage == "sqlite3":
@@ -126,12 +133,45 @@ class BagWriter:
         if self.storage == "mcap" and topic == TOPIC_GENERATIONS and self._store.chunk.msgs:
             # summaries get chunks of their own: a reader of summaries skips the genomes
             self._store.close_chunk()
-        self._writer.write(conn, t_ns, data)
+        if self._fast_mcap:
+            self._write_mcap_message(conn, t_ns, data)
+        else:
+            self._writer.write(conn, t_ns, data)
         self._counts[topic] += 1
         if t_ns < self._start:
             self._start = t_ns
         if t_ns > self._end:
             self._end = t_ns
+
+    def _write_mcap_message(self, conn, t_ns: int, data: bytes) -> None:
+        """Append one Message record to the open chunk: rosbags' Writer.write and MCAP write,
+        to the byte (test_writer checks it), in one pack instead of a dozen small writes.
+
+        The coordinator writes two records per individual; through rosbags they cost it
+        more than building the genome's message."""
+        store = self._store
+        chunk = store.chunk
+        if t_ns < store.message_start_time:
+            store.message_start_time = t_ns
+        if t_ns > store.message_end_time:
+            store.message_end_time = t_ns
+        store.channel_stats[conn.id] += 1
+        if t_ns < chunk.message_start_time:
+            chunk.message_start_time = t_ns
+        if t_ns > chunk.message_end_time:
+            chunk.message_end_time = t_ns
+        bio = chunk.bio
+        chunk.msgs[conn.id].append((t_ns, bio.tell()))
+        bio.write(_MESSAGE.pack(0x05, _MESSAGE_FIELDS + len(data), conn.id, 0, t_ns, t_ns))
+        bio.write(data)
+        writer = self._writer
+        writer.counts[conn.id] += 1
+        if t_ns < writer.min_timestamp:
+            writer.min_timestamp = t_ns
+        if t_ns > writer.max_timestamp:
+            writer.max_timestamp = t_ns
+        if bio.tell() > CHUNK_LIMIT:
+            store.close_chunk()
 
     def end_generation(self) -> None:
         """Make everything written so far survive a kill of this process from now on."""

@@ -139,3 +139,20 @@ def test_custom_data_counts_the_generation_summaries(tmp_path, storage):
     assert recorded() == 3
     repair_bag(path)
     assert recorded() == 3
+
+
+@pytest.mark.parametrize("compression", [None, "zstd"])
+def test_fast_mcap_messages_are_rosbags_own_records_to_the_byte(tmp_path, compression):
+    """BagWriter appends MCAP Message records itself: the file is the one rosbags' write makes,
+    chunk closes past 1 MiB included (200-gene genomes of 36 values: 28.8 KB each)."""
+    bags = []
+    for fast in (True, False):
+        path = tmp_path / f"fast_{fast}" / "bag"  # the same name: the file records it
+        path.parent.mkdir()
+        with BagWriter(path, "mcap", compression) as writer:
+            writer._fast_mcap = fast
+            write_run(writer, generations=3, population=30, genes=200)
+            chunks = len(writer._store.chunks)
+        bags.append(next(path.glob("*.mcap")).read_bytes())
+    assert chunks > 3 + 2  # past the size limit, not only the generations' own closes
+    assert bags[0] == bags[1]
