@@ -62,11 +62,16 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime (fields 14, 15 of stat)
 
 
-def workload(population: int, generations: int) -> dict:
-    """Return the paper's run config on the null backend, `generations` long, without its stop at 60."""
+def workload(population: int, generations: int, in_flight: int | None = None, batch: int | None = None) -> dict:
+    """Return the paper's run config on the null backend, `generations` long, without its stop at 60
+    (with `in_flight` genomes per worker in batches of `batch`, where given)."""
     config = load_yaml(PAPER_RUN).to_dict()
     config["sim"]["backend"] = "null"
     config["ga"].update(population_size=population, target_fitness=None, max_generations=generations)
+    if in_flight is not None:
+        config["coordinator"]["in_flight_per_worker"] = in_flight
+    if batch is not None:
+        config["coordinator"]["batch_size"] = batch
     return config
 
 
@@ -78,11 +83,12 @@ def at(samples: list, t: float) -> float:
     raise SystemExit(f"no CPU sample around t={t:.3f}: the coordinator's log and its samples do not overlap")
 
 
-def run_once(tmp: Path, population: int, generations: int) -> dict:
+def run_once(tmp: Path, population: int, generations: int, in_flight=None, batch=None) -> dict:
     """Run one evolution; return its steady-state evaluations/s and coordinator us per individual."""
     tmp.mkdir(parents=True)
     cfg = tmp / "run.yaml"
-    cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": workload(population, generations)}}))
+    config = workload(population, generations, in_flight, batch)
+    cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     samples = []
     with RunProcesses(env=ros_env(pick_domain_id()), log_dir=tmp / "logs") as procs:
         coordinator = procs.start_coordinator(cfg, {"coordinator.bag_path": str(tmp / "bag")})
@@ -110,6 +116,8 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--long", action="store_true", help="3 rounds, the median of each figure")
     parser.add_argument("--rounds", type=int, default=None)
+    parser.add_argument("--in-flight", type=int, default=None, help="coordinator.in_flight_per_worker (default 12)")
+    parser.add_argument("--batch", type=int, default=None, help="coordinator.batch_size (default half the window)")
     args = parser.parse_args(argv)
     rounds = args.rounds or (3 if args.long else 1)
     runs: dict = {p: [] for p in SIZES}
@@ -118,7 +126,9 @@ def main(argv=None) -> None:
             # the order of the sizes turns every round, so that none always meets a warm machine
             order = list(SIZES) if r % 2 == 0 else list(SIZES)[::-1]
             for population in order:
-                res = run_once(Path(tmp) / f"round{r}_{population}", population, SIZES[population])
+                res = run_once(
+                    Path(tmp) / f"round{r}_{population}", population, SIZES[population], args.in_flight, args.batch
+                )
                 runs[population].append(res)
                 print(
                     f"round {r + 1}, population {population}: {res['evals_per_s']:,.0f} evaluations/s, "
