@@ -1,0 +1,45 @@
+"""64 worker processes through a Fast DDS discovery server: the run is the in-process one, bit for bit."""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from npc_ga.discovery import SERVER_ENV, DiscoveryServer
+from npc_ga.launcher import RunProcesses, ros_env
+from npc_ga.record import BagReader
+
+from .runs import local_outcome, outcome, private_domain, wait_coordinator, write_config
+
+WORKERS = 64
+NULL_RUN = {
+    "seed": 9,
+    "sim": {"backend": "null"},
+    "ga": {"population_size": 256, "initial_genes": 30, "max_generations": 6, "target_fitness": None},
+    # 64 processes start on 2 cores: heartbeats come late while they do
+    "coordinator": {"heartbeat_period": 0.5, "worker_timeout": 15.0},
+}
+
+
+def test_64_workers_through_a_discovery_server_equal_the_in_process_run(tmp_path):
+    cfg = write_config(tmp_path / "run.yaml", NULL_RUN)
+    bag = tmp_path / "bag"
+    with DiscoveryServer(log=tmp_path / "server.log") as server:
+        time.sleep(0.5)
+        assert server.proc.poll() is None, (tmp_path / "server.log").read_text()
+        env = {**ros_env(private_domain()), SERVER_ENV: server.address}
+        with RunProcesses(env=env, log_dir=tmp_path / "logs") as procs:
+            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
+            for i in range(WORKERS):
+                procs.start_worker(f"w{i + 1}")
+            code = wait_coordinator(procs, timeout=400)
+            alive = server.proc.poll() is None
+    assert code == 0 and alive
+    local = local_outcome(NULL_RUN)
+    over_ros = outcome(bag)
+    assert over_ros["fitness"] == local["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, over_ros["genomes"][g], strict=True))
+    answered = {e["worker"] for e in BagReader(bag).evaluations()}
+    assert len(answered) >= WORKERS * 3 // 4, f"only {len(answered)} of {WORKERS} workers answered"
