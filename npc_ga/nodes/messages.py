@@ -88,7 +88,8 @@ def episode_evaluation(answers) -> Evaluation:
     The numbers are `expectation`'s, the same as one worker's `evaluate` of the
     whole genome; the worker and attempt are those of episode 0's answer.
     """
-    from npc_ga.sim.behaviour import episode_result, expectation
+    from npc_ga.sim.behaviour import episode_result
+    from npc_ga.sim.result import expectation
 
     first = answers[0]  # it carries the run, generation, individual and attempt, as a Genome does
     return evaluation_msg(first, first.worker, expectation([episode_result(a) for a in answers]))

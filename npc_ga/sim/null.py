@@ -12,7 +12,7 @@ genome's own numbers:
 so that selection has something to climb, and it is a pure function of the
 genome: a run stays a pure function of its seed on any number of workers. A
 controller genome's N episodes score alike; `evaluate` combines them with
-behaviour.expectation, as the coordinator combines episode tasks. Nothing is
+result.expectation, as the coordinator combines episode tasks. Nothing is
 simulated: no trajectory, no growth, and every episode runs to its length.
 """
 
@@ -23,7 +23,7 @@ import time
 import numpy as np
 
 from npc_ga.errors import ConfigError
-from npc_ga.sim.result import EndReason, EpisodeResult
+from npc_ga.sim.result import EndReason, EpisodeResult, expectation
 
 
 class NullSimulator:
@@ -83,8 +83,6 @@ class NullSimulator:
         genes = self._genes(genome)
         if self.episodes == 1:
             return self._episode(genes, start)
-        from npc_ga.sim.behaviour import expectation
-
         return expectation([self._episode(genes, start) for _ in range(self.episodes)])
 
     def evaluate_episode(self, genome, generation: int, episode: int) -> EpisodeResult:

@@ -6,8 +6,8 @@ import pytest
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.messages import episode_evaluation, evaluation_msg, genome_msg
-from npc_ga.sim.behaviour import BehaviourSimulator, expectation
-from npc_ga.sim.result import EndReason, EpisodeResult
+from npc_ga.sim.behaviour import BehaviourSimulator
+from npc_ga.sim.result import EndReason, EpisodeResult, expectation
 from npc_ga_msgs.msg import Evaluation
 
 CONFIG = RunConfig.from_dict(

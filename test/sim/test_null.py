@@ -5,9 +5,9 @@ import pytest
 
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
-from npc_ga.sim.behaviour import expectation, make_simulator
+from npc_ga.sim.behaviour import make_simulator
 from npc_ga.sim.null import NullSimulator
-from npc_ga.sim.result import EndReason
+from npc_ga.sim.result import EndReason, expectation
 
 PAPER_NULL = {"seed": 3, "sim": {"backend": "null"}}
 CONTROLLER_NULL = {
