@@ -22,6 +22,14 @@ NULL_RUN = {
 }
 
 
+def waiting(log) -> bool:
+    """Return whether a worker's log says it is up and waiting for a run."""
+    try:
+        return "waiting for a run" in log.read_text(errors="replace")
+    except OSError:
+        return False
+
+
 def test_64_workers_through_a_discovery_server_equal_the_in_process_run(tmp_path):
     cfg = write_config(tmp_path / "run.yaml", NULL_RUN)
     bag = tmp_path / "bag"
@@ -29,11 +37,19 @@ def test_64_workers_through_a_discovery_server_equal_the_in_process_run(tmp_path
         time.sleep(0.5)
         assert server.proc.poll() is None, (tmp_path / "server.log").read_text()
         env = {**ros_env(private_domain()), SERVER_ENV: server.address}
-        with RunProcesses(env=env, log_dir=tmp_path / "logs") as procs:
-            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
+        logs = tmp_path / "logs"
+        with RunProcesses(env=env, log_dir=logs) as procs:
+            # All workers up first, so that the run meets all of them (64 processes take
+            # a minute to start on 2 cores; a null generation takes milliseconds).
             for i in range(WORKERS):
                 procs.start_worker(f"w{i + 1}")
-            code = wait_coordinator(procs, timeout=400)
+            deadline = time.monotonic() + 300
+            while (
+                time.monotonic() < deadline and sum(waiting(logs / f"w{i + 1}.log") for i in range(WORKERS)) < WORKERS
+            ):
+                time.sleep(0.5)
+            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
+            code = wait_coordinator(procs, timeout=300)
             alive = server.proc.poll() is None
     assert code == 0 and alive
     local = local_outcome(NULL_RUN)
