@@ -16,9 +16,11 @@ WORKERS = 64
 NULL_RUN = {
     "seed": 9,
     "sim": {"backend": "null"},
-    "ga": {"population_size": 256, "initial_genes": 30, "max_generations": 6, "target_fitness": None},
-    # 64 processes start on 2 cores: heartbeats come late while they do
-    "coordinator": {"heartbeat_period": 0.5, "worker_timeout": 15.0},
+    "ga": {"population_size": 256, "initial_genes": 30, "max_generations": 30, "target_fitness": None},
+    # 64 processes start on 2 cores: heartbeats come late while they do. Two genomes
+    # in flight per worker spread each generation over every worker already matched,
+    # and 30 generations give the last ones seconds to be.
+    "coordinator": {"heartbeat_period": 0.5, "worker_timeout": 15.0, "in_flight_per_worker": 2, "batch_size": 1},
 }
 
 
