@@ -94,8 +94,13 @@ def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
     from npc_ga.record import BagReader
 
     # Paced episodes (time_scale changes nothing else) make a generation last long
-    # enough that the kill surely lands while the worker holds genomes.
-    paced = {**SMALL, "coordinator": {**SMALL["coordinator"], "time_scale": 4.0}}
+    # enough that the kill surely lands while the worker holds genomes. One genome in
+    # flight per worker: with two, an idle worker may take over the dead one's queue
+    # at the tail before its heartbeats time out, and nothing is re-sent.
+    paced = {
+        **SMALL,
+        "coordinator": {**SMALL["coordinator"], "time_scale": 4.0, "in_flight_per_worker": 1, "batch_size": 1},
+    }
     procs, bag, _ = start_run(tmp_path, workers=3, config=paced)
     with procs:
         log = procs.log_dir / "coordinator.log"
