@@ -32,7 +32,7 @@ from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
-from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import check_evaluation, episode_evaluation, summary_msg
 from npc_ga.nodes.qos import (
     BEST_QOS,
@@ -63,8 +63,6 @@ from npc_ga_msgs.msg import (
     WorkerStatus,
 )
 
-# s between two warnings of one kind: a flood of bad messages must not make a node spend its time logging
-WARN_EVERY = 5.0
 NON_CONFIG_PARAMETERS = ("use_sim_time", "run_id", "start_type_description_service")
 
 

@@ -31,7 +31,7 @@ from npc_ga.affinity import pin_process
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.auth import RunAuth, load_secret, publish
-from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
 from npc_ga.nodes.qos import (
     GENOME_QOS,
@@ -51,8 +51,6 @@ from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, GenomeBa
 
 MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
 MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a few genomes at a tail
-# s between two warnings of one kind: a flood of bad messages must not make a node spend its time logging
-WARN_EVERY = 5.0
 MAX_WAITING_RUNS = 16  # descriptions of other runs kept while one is served
 JOIN_GRACE = 5.0  # s a new run's coordinator has to appear on this worker's genome topic
 
