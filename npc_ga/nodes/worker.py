@@ -50,6 +50,7 @@ from npc_ga.nodes.qos import (
 from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, GenomeBatch, RunDescription, WorkerStatus
 
 MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
+MAX_TAKE = 64  # batches taken between two tasks, the rest on the next task or callback
 MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a few genomes at a tail
 MAX_WAITING_RUNS = 16  # descriptions of other runs kept while one is served
 JOIN_GRACE = 5.0  # s a new run's coordinator has to appear on this worker's genome topic
@@ -313,27 +314,38 @@ class WorkerNode(Node):
 
     def _note_revocations(self, revoked) -> None:
         """Remember the genomes the coordinator took back; refuse, and count, any that name nothing held here."""
+        bad, first = 0, None
         for ref in revoked:
             # A revocation follows its genome on the same topic: it names a genome of the
             # newest generation sent here. Anything else names nothing this worker holds.
-            if ref.run_id != self.run_id:
-                fault = f"run {ref.run_id!r} is not the current run {self.run_id!r}"
-            elif ref.generation != self._newest:
-                fault = f"generation {ref.generation} is not the newest one sent here ({self._newest})"
-            elif len(self._revoked) >= MAX_REVOKED:
-                fault = f"{MAX_REVOKED} genomes of this generation are revoked already"
+            if ref.run_id != self.run_id or ref.generation != self._newest or len(self._revoked) >= MAX_REVOKED:
+                bad += 1
+                if first is None:
+                    first = ref
             else:
                 self._revoked.add((ref.generation, ref.individual, ref.attempt, ref.episode))
-                continue
-            self.rejected += 1
+        if bad:
+            # counted one by one, said once per batch: a flood of them must not cost a log line each
+            self.rejected += bad
+            if first.run_id != self.run_id:
+                fault = f"run {first.run_id!r} is not the current run {self.run_id!r}"
+            elif first.generation != self._newest:
+                fault = f"generation {first.generation} is not the newest one sent here ({self._newest})"
+            else:
+                fault = f"{MAX_REVOKED} genomes of this generation are revoked already"
+            more = f" (and {bad - 1} more of the batch)" if bad > 1 else ""
             self.get_logger().warning(
-                f"rejected revocation of gen {ref.generation} ind {ref.individual}: {fault}",
+                f"rejected revocation of gen {first.generation} ind {first.individual}: {fault}{more}",
                 throttle_duration_sec=WARN_EVERY,
             )
 
     def _take_waiting(self) -> None:
-        """Queue the batches that arrived meanwhile, to learn of a newer generation."""
-        while True:
+        """Queue the batches that arrived meanwhile, to learn of a newer generation.
+
+        At most MAX_TAKE per call: under a flood of messages on this worker's topic,
+        taking until none is left would never return to the genomes already queued.
+        """
+        for _ in range(MAX_TAKE):
             with self.genome_sub.handle:
                 taken = self.genome_sub.handle.take_message(GenomeBatch, True)
             if taken is None:

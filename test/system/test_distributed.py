@@ -666,3 +666,58 @@ def test_worker_skips_a_revoked_genome_but_not_its_resend_nor_a_foreign_revocati
         assert "rejected revocation of gen 0 ind 2" in log and "someotherrun" in log
     finally:
         coordinator.close()
+
+
+def test_spoofed_revocations_of_real_genomes_cost_a_worker_timeout_not_a_deadline(reference, tmp_path, monkeypatch):
+    """Revocations of every real genome of the run, attempts 0-2, flooded onto w1's topic: w1 skips
+    the genomes they name and says it is idle with nothing queued, so the coordinator sends them
+    again after worker_timeout (1 s here), not after eval_deadline (300 s here); and the flood
+    never keeps w1 from the genomes it holds."""
+    from npc_ga.record import BagReader
+    from npc_ga_msgs.msg import GenomeRef
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = private_domain()
+    run_id = "spoofrevoke1"
+    injector = Injector(domain, run_id)
+    count, generations = SMALL["ga"]["population_size"], SMALL["ga"]["max_generations"]
+    spoofs = [
+        injector.GenomeBatch(
+            revoked=[
+                GenomeRef(run_id=run_id, generation=g, individual=i, attempt=a) for i in range(count) for a in range(3)
+            ]
+        )
+        for g in range(generations)
+    ]
+    stop = threading.Event()
+
+    def spoof():
+        while not stop.is_set():
+            injector.executor.spin_once(timeout_sec=0.05)
+            for batch in spoofs:
+                injector.genome_pub.publish(batch)
+                injector.sent += 1
+
+    thread = threading.Thread(target=spoof, daemon=True)
+    thread.start()
+    try:
+        config = {**SMALL, "coordinator": {**SMALL["coordinator"], "eval_deadline": 300.0}}
+        procs, bag, _ = start_run(tmp_path, workers=0, config=config, domain=domain, run_id=run_id)
+        with procs:
+            deadline = time.monotonic() + 30
+            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)  # the coordinator is up
+            started = time.monotonic()
+            procs.start_worker("w1")
+            code = wait_coordinator(procs, timeout=280)
+            elapsed = time.monotonic() - started
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        injector.close()
+    assert code == 0
+    summaries = BagReader(bag).summaries()
+    assert sum(s["resent"] for s in summaries) >= count, "the spoofed revocations made w1 skip nothing"
+    assert elapsed < 200, f"{elapsed:.0f} s: a generation waited for eval_deadline"
+    assert injector.sent > 100
+    assert_same_outcome(reference, outcome(bag))
