@@ -12,17 +12,19 @@ Simulator loops, i.e. what the distribution alone costs. On both sides each
 simulating process is pinned to a core of its own.
 
     .venv/bin/python bench/distributed_throughput.py [--long] [--parameter-services on|off|compare]
-                                                     [--auth on|off|compare]
+                                                     [--auth on|off|compare] [--audit on|off|compare]
 
 The nodes run with rclpy's parameter services (their default); `off` runs them
 without, and `compare` runs the system both ways in every round, alternating
 which goes first (about 1.5 times as long as the default). `--auth` runs it as
 an open run (default), an authenticated one (a shared secret: every genome
-batch, answer and heartbeat signed and checked), or both.
+batch, answer and heartbeat signed and checked), or both. `--audit` runs it with
+the coordinator's live audit at its defaults (on: every new best of the run and
+1 % of the answers simulated again by the coordinator), without it (off), or both.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
-(with a compare also `system_evals_per_s_services_off=... services_cost=...` or
-`system_evals_per_s_auth=... auth_cost=...`).
+(with a compare also `system_evals_per_s_services_off=... services_cost=...`,
+`system_evals_per_s_auth=... auth_cost=...` or `system_evals_per_s_no_audit=... audit_cost=...`).
 """
 
 from __future__ import annotations
@@ -49,6 +51,7 @@ from npc_ga.nodes.lifecycle import PARAMETER_SERVICES_ENV  # noqa: E402
 from npc_ga.sim import SimConfig  # noqa: E402
 
 PAPER_RUN = REPO / "config" / "paper_series2.yaml"
+SIDES = {"auth": "authenticated", "no_audit": "the live audit off"}
 GENERATIONS = 30
 
 
@@ -74,8 +77,8 @@ def workload(paper_dt: bool = False) -> dict:
 def run_system(tmp: Path, config: dict, workers: int, side: str = "on") -> tuple[float, int, Path]:
     """Run the evolution over ROS; return (seconds, evaluations, bag).
 
-    `side`: the parameter services 'on' or 'off' (an open run), or 'auth' (services on,
-    an authenticated run).
+    `side`: the parameter services 'on' or 'off' (an open run), 'auth' (services on,
+    an authenticated run), or 'no_audit' (services on, an open run, the live audit off).
     """
     from npc_ga.nodes.auth import SECRET_ENV
     from npc_ga.record import BagReader
@@ -84,7 +87,10 @@ def run_system(tmp: Path, config: dict, workers: int, side: str = "on") -> tuple
     cfg = tmp / "bench.yaml"
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     bag = tmp / "bag"
-    services = "on" if side == "auth" else side
+    if side == "no_audit":
+        config = {**config, "coordinator": {**config["coordinator"], "audit_best": False, "audit_rate": 0.0}}
+        cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
+    services = "on" if side in ("auth", "no_audit") else side
     env = {**ros_env(random.SystemRandom().randint(150, 230)), PARAMETER_SERVICES_ENV: services}
     env.pop(SECRET_ENV, None)
     if side == "auth":
@@ -176,7 +182,7 @@ def measure(
 ) -> tuple[dict, float, float, int]:
     """Return ({side: system evals/s}, bare-DART evals/s, Simulator evals/s, generations) of one workload.
 
-    A side is the parameter services' setting, 'on' or 'off'. System and bound
+    A side is a way of running the system (see run_system). System and bound
     alternate, `rounds` times each (and the sides swap their order every round):
     on a shared machine the load drifts (the same run varies by 5-10 % from
     minute to minute here), so each keeps its best round (for the bound, the strictest).
@@ -190,9 +196,7 @@ def measure(
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
-    runs = "; ".join(
-        f"system (services {side}) {', '.join(f'{t:.2f}' for t in times)} s" for side, times in system.items()
-    )
+    runs = "; ".join(f"system ({side}) {', '.join(f'{t:.2f}' for t in times)} s" for side, times in system.items())
     print(
         f"  rounds: {runs}; bare DART {', '.join(f'{b:.2f}' for b in bare)} s; "
         f"Simulator {', '.join(f'{b:.2f}' for b in simulated)} s"
@@ -224,12 +228,22 @@ def main() -> None:
         default="off",
         help="an authenticated run (on), an open one (off, the default), or both (compare)",
     )
+    parser.add_argument(
+        "--audit",
+        choices=("on", "off", "compare"),
+        default="on",
+        help="the coordinator's live audit at its defaults (on, the default), off, or both (compare)",
+    )
     args = parser.parse_args()
     sides = ("off", "on") if args.parameter_services == "compare" else (args.parameter_services,)
     if args.auth == "on":
         sides = ("auth",)
     elif args.auth == "compare":
         sides = ("on", "auth")
+    if args.audit == "off":
+        sides = ("no_audit",)
+    elif args.audit == "compare":
+        sides = ("no_audit", "on")
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
@@ -243,7 +257,7 @@ def main() -> None:
         for side, rate in rates.items():
             print(
                 f"  system:    {rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers "
-                f"over ROS 2, {'authenticated' if side == 'auth' else 'parameter services ' + side})"
+                f"over ROS 2, {SIDES.get(side, 'parameter services ' + side)})"
             )
         system_rate = rates[sides[-1]]
         print(
@@ -257,6 +271,11 @@ def main() -> None:
     if "auth" in rates and "on" in rates:
         system_rate = rates["on"]
         extra += f" system_evals_per_s_auth={rates['auth']:.1f} auth_cost={1 - rates['auth'] / rates['on']:+.3f}"
+    if "no_audit" in rates and "on" in rates:
+        extra += (
+            f" system_evals_per_s_no_audit={rates['no_audit']:.1f}"
+            f" audit_cost={1 - rates['on'] / rates['no_audit']:+.3f}"
+        )
     if "off" in rates and "on" in rates:
         extra += (
             f" system_evals_per_s_services_off={rates['off']:.1f} services_cost={1 - rates['on'] / rates['off']:+.3f}"

@@ -23,6 +23,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GenomeRef.msg"
   "msg/GenomeBatch.msg"
   "msg/EvaluationBatch.msg"
+  "msg/AuditFinding.msg"
   DEPENDENCIES builtin_interfaces
 )
 

@@ -53,6 +53,12 @@ class CoordinatorConfig:
     # A controller genome's N episodes as N tasks, each on whichever worker is free,
     # so that a generation's tail is one episode long, not N; results never change.
     episode_tasks: bool = False
+    # Answers the coordinator simulates again before the run uses them (nodes/audit.py):
+    # every one that would be a new best of the run, and this share of the others, drawn
+    # from the run seed. An answer its genome does not reproduce is replaced by the
+    # coordinator's own result, and its worker's answers are all checked from then on.
+    audit_best: bool = True
+    audit_rate: float = 0.01
 
     def __post_init__(self):
         _check_int(self, "in_flight_per_worker", 1, 64)
@@ -80,7 +86,10 @@ class CoordinatorConfig:
             raise ConfigError("coordinator.storage", self.storage, f"one of {STORAGES}")
         if self.compression not in ("", "zstd"):
             raise ConfigError("coordinator.compression", self.compression, "'' or 'zstd'")
-        for name in ("record", "publish_best", "exit_when_done", "episode_tasks"):
+        rate = self.audit_rate
+        if not isinstance(rate, (int, float)) or isinstance(rate, bool) or not 0 <= rate <= 1:
+            raise ConfigError("coordinator.audit_rate", rate, "a share of the answers in [0, 1]")
+        for name in ("record", "publish_best", "exit_when_done", "episode_tasks", "audit_best"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"coordinator.{name}", getattr(self, name), "true or false")
         for name in ("bag_dir", "bag_path", "initial_genome", "resume_bag"):

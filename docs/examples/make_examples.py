@@ -87,7 +87,7 @@ def _summaries(name: str) -> list[dict]:
 class _CsvReader:
     """What format_report reads of a BagReader, from a run's CSV."""
 
-    def __init__(self, summaries: list[dict], seed: int):
+    def __init__(self, summaries: list[dict], config):
         import npc_ga
 
         run_id = summaries[0]["run_id"]
@@ -99,7 +99,8 @@ class _CsvReader:
         self._runs = [
             {
                 "run_id": run_id,
-                "seed": seed,
+                "seed": config.seed,
+                "config_json": config.to_json(),
                 "start_generation": 0,
                 "body_count": 12,
                 "npc_ga_version": npc_ga.__version__,
@@ -113,6 +114,9 @@ class _CsvReader:
     def runs(self):
         return self._runs
 
+    def audit_findings(self):
+        return []  # a CSV holds no findings; an honest run has none
+
 
 def paper_report() -> str:
     """Return the report example of config/paper.yaml, seed 1."""
@@ -125,7 +129,7 @@ def paper_report() -> str:
             "config/paper.yaml is no longer config/paper_series2.yaml, whose run "
             "docs/results/series2_seed1.csv is: the paper_report example needs a new source"
         )
-    reader = _CsvReader(_summaries("series2_seed1"), paper.seed)
+    reader = _CsvReader(_summaries("series2_seed1"), paper)
     bag = reader.path
     lines = [f"$ npc-ga report {bag}"]
     lines += format_report(reader).rstrip("\n").split("\n")

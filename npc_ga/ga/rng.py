@@ -13,6 +13,7 @@ BASE = 4
 MUTATE = 5
 GROWTH = 6
 PLAN = 7
+AUDIT = 8  # which answers the coordinator checks (never an engine draw)
 
 
 def keyed(seed: int, generation: int, purpose: int) -> np.random.Generator:

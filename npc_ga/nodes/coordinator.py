@@ -30,10 +30,11 @@ import npc_ga
 from npc_ga.config import RunConfig, unflatten
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
+from npc_ga.nodes.audit import AUDITOR, LiveAudit
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
-from npc_ga.nodes.messages import check_evaluation, episode_evaluation, summary_msg
+from npc_ga.nodes.messages import check_evaluation, episode_evaluation, evaluation_msg, summary_msg
 from npc_ga.nodes.qos import (
     BEST_QOS,
     GENOME_QOS,
@@ -42,6 +43,7 @@ from npc_ga.nodes.qos import (
     RESULTS_QOS,
     RUN_QOS,
     STATUS_QOS,
+    TOPIC_AUDIT,
     TOPIC_BEST,
     TOPIC_EVALUATION_BATCHES,
     TOPIC_EVALUATIONS,
@@ -53,6 +55,7 @@ from npc_ga.nodes.qos import (
     worker_genome_topic,
 )
 from npc_ga_msgs.msg import (
+    AuditFinding,
     Evaluation,
     EvaluationBatch,
     GenerationSummary,
@@ -104,6 +107,13 @@ def read_evaluation_batch(data: bytes) -> _EvaluationBatch:
     return _EvaluationBatch(*cdr.evaluation_batch(data))
 
 
+def as_message(answer) -> Evaluation:
+    """Return an answer (an Evaluation, or the EvaluationFields read from one) as an Evaluation message."""
+    if isinstance(answer, Evaluation):
+        return answer
+    return Evaluation(**answer._asdict())
+
+
 class CoordinatorNode(Node):
     """Runs one evolution over whatever workers announce themselves."""
 
@@ -149,6 +159,12 @@ class CoordinatorNode(Node):
         self.run_pub = self.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
         self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
         self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
+        self.audit = LiveAudit(self.config, lambda claimed, result: evaluation_msg(claimed, AUDITOR, result))
+        if self.audit.enabled:
+            self.audit.prepare()  # before the workers wait on this process
+        else:
+            self.audit = None
+        self.audit_pub = self.create_publisher(AuditFinding, TOPIC_AUDIT, RESULTS_QOS)
         self.genome_pubs: dict = {}
         secret = load_secret()
         self.auth = None if secret is None else RunAuth(secret, self.run_id)
@@ -245,7 +261,12 @@ class CoordinatorNode(Node):
         self.dispatcher.start_generation(self.generation, count * per, order=order)
         self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
         self.recorded_genomes: list = [None] * count  # the serialized Genome recorded with it
+        self.answers: list = [None] * count  # the answers it was made of: one per episode task, or itself
         self.episode_answers: dict = {}  # individual -> [Evaluation or None] * per
+        self.findings: list = []  # the generation's AuditFindings, serialized, for the bag
+        self.best_used = self.engine.best_fitness  # the highest fitness the run has taken (NaN for none)
+        if self.audit is not None:
+            self.audit.start_generation(self.generation, count)
 
     def _authentic(self, data: bytes, msgtype, run_of, decode=None) -> object | None:
         """Return message `data` deserialized, or None if it is to be dropped (counted if it claims this run).
@@ -305,7 +326,9 @@ class CoordinatorNode(Node):
                 GenomeBatch, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER
             )
         # Volatile samples published before the subscription matches are lost.
-        self.dispatcher.set_ready(msg.name, pub.get_subscription_count() > 0)
+        self.dispatcher.set_ready(
+            msg.name, pub.get_subscription_count() > 0 and self._may_work(msg.name, time.monotonic())
+        )
         self.dispatch()
 
     def dispatch(self) -> None:
@@ -433,14 +456,93 @@ class CoordinatorNode(Node):
             if any(a is None for a in answers):
                 return
             del self.episode_answers[msg.individual]
-            msg = episode_evaluation(answers)  # episode 0's worker and attempt
-        # The bag records the genome as it was sent to the worker whose answer counts.
-        genome = cdr.genome(self.run_id, self.generation, self.candidates[msg.individual], msg.worker, msg.attempt)
-        self.evaluations[msg.individual] = msg
-        self.recorded_genomes[msg.individual] = genome
-        self._record_answer(msg, genome)
+        else:
+            answers = [msg]
+        self._take(msg.individual, answers)
         if self.dispatcher.done:
             self._finish_generation()
+
+    def _take(self, individual: int, answers: list, reason: str | None = None) -> None:
+        """Keep an individual's complete answers as its evaluation, once the audit has passed them."""
+        msg = episode_evaluation(answers) if self.per_individual > 1 else answers[0]  # episode 0's worker, attempt
+        audit = self.audit
+        if audit is not None:
+            reason = reason or audit.reason(individual, [a.worker for a in answers], msg.fitness, self.best_used)
+            if reason is not None:
+                answers, msg = self._check(individual, answers, reason, msg)
+        if not msg.fitness <= self.best_used and msg.fitness == msg.fitness:
+            self.best_used = msg.fitness
+        # The bag records the genome as it was sent to the worker whose answer counts.
+        candidate = self.candidates[individual]
+        self.recorded_genomes[individual] = cdr.genome(self.run_id, self.generation, candidate, msg.worker, msg.attempt)
+        self.evaluations[individual] = msg
+        self.answers[individual] = answers
+
+    def _check(self, individual: int, answers: list, reason: str, msg: Evaluation):
+        """Simulate an individual's answers again; return the answers and evaluation to use."""
+        audit = self.audit
+        before = set(audit.untrusted)
+        candidate = self.candidates[individual]
+        genome = np.asarray(candidate.genome, dtype=np.float32)  # as the workers get it
+        used, findings = audit.check(
+            genome, candidate.growth_seed, self.generation, answers, self.per_individual > 1, reason
+        )
+        if not findings:
+            return answers, msg
+        for finding in findings:
+            self._report_finding(finding)
+        msg = episode_evaluation(used) if self.per_individual > 1 else used[0]
+        for worker in sorted(set(audit.untrusted) - before):
+            self._distrust(worker, individual)
+        return used, msg
+
+    def _report_finding(self, finding) -> None:
+        self.get_logger().warning(
+            f"audit: {finding.describe()}; the run uses the simulated result", throttle_duration_sec=WARN_EVERY
+        )
+        out = AuditFinding()
+        out.run_id = self.run_id
+        out.generation = finding.generation
+        out.individual = finding.individual
+        out.episode = finding.episode
+        out.worker = finding.worker
+        out.reason = finding.reason
+        out.claimed = as_message(finding.claimed)
+        out.found = as_message(finding.found)
+        out.stamp = stamp_now()
+        self.findings.append(serialize_message(out))
+        self.audit_pub.publish(out)
+
+    def _distrust(self, worker: str, checking: int) -> None:
+        """Stop trusting `worker`: check its other answers of the generation, and send it no more work."""
+        self.get_logger().warning(
+            f"audit: worker {worker[:64]!r} sent an answer its genome does not reproduce: every answer of it "
+            "is checked from now on, and it gets no work while a trusted worker is alive"
+        )
+        lost = self.dispatcher.release(worker)
+        if lost:
+            self.get_logger().info(f"re-sending {lost} genomes in flight to {worker[:64]!r}")
+        for individual, answers in enumerate(self.answers):
+            if individual != checking and answers is not None and any(a.worker == worker for a in answers):
+                self.answers[individual] = None
+                self._take(individual, answers, reason="untrusted")
+        self._update_readiness()
+
+    def _may_work(self, worker: str, now: float) -> bool:
+        """Whether `worker` may get work: it is trusted, or no trusted worker is alive (a forger of
+        the only worker's name must slow the run, never stop it)."""
+        untrusted = self.audit.untrusted if self.audit is not None else {}
+        if worker not in untrusted:
+            return True
+        return all(name in untrusted for name in self.dispatcher.alive(now))
+
+    def _update_readiness(self) -> None:
+        now = time.monotonic()
+        for name in list(self.dispatcher.workers):
+            pub = self.genome_pubs.get(name)
+            self.dispatcher.set_ready(
+                name, pub is not None and pub.get_subscription_count() > 0 and self._may_work(name, now)
+            )
 
     def on_tick(self) -> None:
         """Re-send the genomes of silent workers; nudge dispatch; report waiting."""
@@ -450,9 +552,7 @@ class CoordinatorNode(Node):
         requeued = self.dispatcher.expire(now)
         if requeued:
             self.get_logger().warning(f"re-sending {len(requeued)} genomes of silent workers")
-        for name in list(self.dispatcher.workers):
-            pub = self.genome_pubs.get(name)
-            self.dispatcher.set_ready(name, pub is not None and pub.get_subscription_count() > 0)
+        self._update_readiness()
         self.dispatch()
         if not self.dispatcher.alive(now) and now - self._last_wait_log > 10:
             self._last_wait_log = now
@@ -463,7 +563,7 @@ class CoordinatorNode(Node):
         wall = end - (self.gen_started or end)
         self.gen_started = end
         self.elapsed += wall
-        evals = self.evaluations
+        evals, genomes, findings = self.evaluations, self.recorded_genomes, self.findings
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)
         appended = [int(e.genes_appended) for e in evals]
         stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
@@ -471,7 +571,7 @@ class CoordinatorNode(Node):
         best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
         best_genome = None
         if self.config.coordinator.publish_best and best_eval is not None:
-            best_genome = self.recorded_genomes[best_eval.individual]
+            best_genome = genomes[best_eval.individual]
         # What the summary reports of this generation, read before the next one resets it.
         resent, dropped = self.dispatcher.resent, self.dispatcher.dropped
         alive = len(self.dispatcher.alive(time.monotonic()))
@@ -494,6 +594,7 @@ class CoordinatorNode(Node):
             evaluations=len(evals),
             stop_reason=self.stop_reason,
         )
+        self._record_answers(evals, genomes, findings)
         self._record(summary)
         self.summary_pub.publish(summary)
         if best_genome is not None:
@@ -508,23 +609,35 @@ class CoordinatorNode(Node):
                 f"stopped: {self.stop_reason} ({done} generations in {self.elapsed:.3f} s of evolution, "
                 f"{self.record_seconds:.3f} s of it recording)"
             )
+            if self.audit is not None:
+                false = sum(self.audit.untrusted.values())
+                who = ", ".join(f"{w[:64]!r} {n}" for w, n in sorted(self.audit.untrusted.items()))
+                self.get_logger().info(
+                    f"audit: {self.audit.checked} answers simulated again, {false} of them false"
+                    + (f" (untrusted workers: {who})" if who else "")
+                )
             self.close()
             self.finished.set_result(self.stop_reason)
 
-    def _record_answer(self, msg: Evaluation, genome: bytes) -> None:
-        """Write an accepted evaluation and its genome (serialized) to the bag at once.
+    def _record_answers(self, evaluations: list, genomes: list, findings: list) -> None:
+        """Write a generation's evaluations and genomes (serialized), by index, and its audit findings.
 
-        Spread over the generation, the writes cost the workers nothing; readers
-        and repair take a generation only once its summary is in, so a kill still
-        loses at most the generation in progress.
+        Written once the generation is complete, so that the audit can still replace
+        an answer, and after the next generation is sent, so that the workers do not
+        wait for it. Readers and repair take a generation only once its summary is
+        in, so a kill still loses at most the generation in progress.
         """
         if self.bag is None:
             return
         started = time.perf_counter()
         now = time.time_ns()
         try:
-            self.bag.write(TOPIC_GENOMES, genome, now)
-            self.bag.write(TOPIC_EVALUATIONS, cdr.evaluation(msg), now)
+            write = self.bag.write
+            for msg, genome in zip(evaluations, genomes):
+                write(TOPIC_GENOMES, genome, now)
+                write(TOPIC_EVALUATIONS, cdr.evaluation(msg), now)
+            for data in findings:
+                write(TOPIC_AUDIT, data, now)
         except OSError as exc:
             self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started

@@ -141,6 +141,19 @@ class Dispatcher:
             self._queued |= set(individuals)
             self._pending = deque(sorted(self._queued, key=self._rank.__getitem__))
 
+    def release(self, name: str) -> int:
+        """Queue again the genomes in flight to worker `name` (it is no longer trusted); return how many.
+
+        Its answers to them still count if they come first: the coordinator checks them.
+        """
+        slot = self.workers.get(name)
+        if slot is None:
+            return 0
+        lost = [i for i in slot.in_flight if i not in self._done]
+        slot.in_flight.clear()
+        self._requeue(lost)
+        return len(lost)
+
     def set_ready(self, name: str, ready: bool) -> None:
         """Mark whether sends to worker `name` can be delivered now."""
         if name in self.workers:

@@ -10,6 +10,7 @@ from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallba
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from npc_ga.record.topics import (  # noqa: F401
+    TOPIC_AUDIT,
     TOPIC_EVALUATIONS,
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,

@@ -14,6 +14,7 @@ from npc_ga.record.errors import BagError
 from npc_ga.record.msgtypes import decode, get_npc_typestore
 from npc_ga.record.storage import McapStore, SqliteStore
 from npc_ga.record.topics import (
+    TOPIC_AUDIT,
     TOPIC_EVALUATIONS,
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,
@@ -326,6 +327,12 @@ class BagReader:
         """Yield every recorded Evaluation as a dict, in time order (any generation, any run)."""
         for _, data in self._iter(TOPIC_EVALUATIONS):
             yield self._decode(data, TOPIC_EVALUATIONS)
+
+    def audit_findings(self) -> list[dict]:
+        """Return every recorded AuditFinding (answers the live audit found false) as dicts, in time order."""
+        if TOPIC_AUDIT not in self.conns:
+            return []  # a bag of an older run, or of a run whose audit found nothing
+        return [self._decode(data, TOPIC_AUDIT) for _, data in self._iter(TOPIC_AUDIT)]
 
     def messages(self, topics=None):
         """Yield (topic, msgtype, t_ns, cdr_bytes) of `topics` (default: all npc_ga topics) in time order."""

@@ -58,6 +58,7 @@ def format_report(reader) -> str:
         f"best fitness: {best['best_fitness']:.4f} in generation {best['generation']}, individual "
         f"{best['best_individual']} (distance {best['best_distance']:.3f} m, {best['best_steps']} steps)",
         f"wall time: {wall:.1f} s, {wall / len(summaries) * 1000 / 60:.1f} min per 1000 generations",
+        *audit_lines(reader.audit_findings(), audited(runs)),
         "",
         "key generations (best fitness changed):",
         f"{'generation':>10}  {'best fitness':>12}  {'individual':>10}  {'distance':>9}  {'steps':>6}",
@@ -68,6 +69,39 @@ def format_report(reader) -> str:
             f"{s['best_distance']:>9.3f}  {s['best_steps']:>6}"
         )
     return "\n".join(lines) + "\n"
+
+
+def audited(runs: list[dict]) -> bool:
+    """Whether any of the bag's runs checked its workers' answers (coordinator.audit_best or audit_rate)."""
+    for run in runs:
+        try:
+            coord = json.loads(run["config_json"]).get("coordinator", {})
+        except (ValueError, AttributeError):
+            continue
+        if coord.get("audit_best") or coord.get("audit_rate"):
+            return True
+    return False
+
+
+def audit_lines(findings: list[dict], audited: bool) -> list[str]:
+    """Return the report's lines on the answers the live audit found false: per worker, and the first few."""
+    if not findings:
+        return ["audit: every answer checked matched its genome"] if audited else []
+    by_worker: dict = {}
+    for f in findings:
+        by_worker.setdefault(f["worker"], []).append(f)
+    lines = [f"audit: {len(findings)} false answers found and replaced by the coordinator's simulation"]
+    for worker, found in sorted(by_worker.items()):
+        gens = sorted({f["generation"] for f in found})
+        span = f"generation {gens[0]}" if len(gens) == 1 else f"generations {gens[0]}..{gens[-1]}"
+        lines.append(f"  worker {worker!r}: {len(found)} false answers ({span})")
+    for f in findings[:5]:
+        claimed, got = f["claimed"], f["found"]
+        lines.append(
+            f"  generation {f['generation']} individual {f['individual']} ({f['reason']}): worker {f['worker']!r} "
+            f"claimed fitness {claimed['fitness']:.4f}, simulated {got['fitness']:.4f}"
+        )
+    return lines
 
 
 def write_csv(summaries: list[dict], path) -> None:

@@ -37,12 +37,14 @@ TOPIC_GENOMES = "/npc_ga/genomes"
 TOPIC_EVALUATIONS = "/npc_ga/evaluations"
 TOPIC_GENERATIONS = "/npc_ga/generations"
 TOPIC_WORKERS = "/npc_ga/workers"
+TOPIC_AUDIT = "/npc_ga/audit"
 
 TYPE_RUN = f"{PACKAGE}/msg/RunDescription"
 TYPE_GENOME = f"{PACKAGE}/msg/Genome"
 TYPE_EVALUATION = f"{PACKAGE}/msg/Evaluation"
 TYPE_SUMMARY = f"{PACKAGE}/msg/GenerationSummary"
 TYPE_WORKER_STATUS = f"{PACKAGE}/msg/WorkerStatus"
+TYPE_AUDIT_FINDING = f"{PACKAGE}/msg/AuditFinding"
 
 QOS_LATCHED = QosSpec("reliable", "transient_local", "keep_last", 1)
 QOS_DATA = QosSpec("reliable", "volatile", "keep_last", 1000)
@@ -56,10 +58,12 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(TOPIC_EVALUATIONS, TYPE_EVALUATION, QOS_DATA),
         TopicSpec(TOPIC_GENERATIONS, TYPE_SUMMARY, QOS_DATA),
         TopicSpec(TOPIC_WORKERS, TYPE_WORKER_STATUS, QOS_HEARTBEAT, required=False),
+        # answers that the coordinator's audit found false (nodes/audit.py); bags of older runs have none
+        TopicSpec(TOPIC_AUDIT, TYPE_AUDIT_FINDING, QOS_DATA, required=False),
     )
 }
 
-MSG_NAMES = ("RunDescription", "Genome", "Evaluation", "GenerationSummary", "WorkerStatus")
+MSG_NAMES = ("RunDescription", "Genome", "Evaluation", "GenerationSummary", "WorkerStatus", "AuditFinding")
 
 
 def rosbags_qos(topic: str):

@@ -1,0 +1,169 @@
+"""Check workers' answers before the run uses them: the coordinator simulates some of them again.
+
+An episode is a pure function of (config, genome, growth seed, generation,
+episode), so an answer can be checked by simulating its task once more. Which
+answers the coordinator checks:
+
+- every answer that would be a new best of the run ('best'): a lie cannot become
+  the run's best;
+- every failed episode, a NaN fitness ('failed'): rare in an honest run, and
+  the cheapest way to sink an individual;
+- a share `coordinator.audit_rate` of the others, drawn from (run seed,
+  generation), so the same answers are checked whoever sends them ('sample');
+- every answer of a worker that sent one that did not match ('untrusted').
+
+An answer that does not match is replaced by the coordinator's own result, so the
+run goes on exactly as the honest run would. Its worker is untrusted for the rest
+of the run: its other answers of the generation are checked too, and it gets no
+more work while a trusted worker is alive. Each mismatch is a Finding, recorded in
+the bag (/npc_ga/audit) and named by `npc-ga report`.
+
+No ROS here: the coordinator node feeds it answers (Evaluation messages or any
+object with their fields) and records what it returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from npc_ga.ga import rng as keys
+
+BEST, FAILED, SAMPLE, UNTRUSTED = "best", "failed", "sample", "untrusted"
+AUDITOR = "npc_ga_coordinator"  # the worker name of an answer the coordinator computed itself
+CHECKED = ("fitness", "distance", "steps", "end_reason")  # and genes_appended, for a whole genome
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One answer that its task does not reproduce."""
+
+    generation: int
+    individual: int
+    episode: int
+    worker: str
+    reason: str
+    fields: tuple  # the differing fields
+    claimed: object  # the answer as received
+    found: object  # the coordinator's result, as an answer of the same task
+
+    def describe(self) -> str:
+        diffs = ", ".join(
+            f"{k} {getattr(self.claimed, k)!r} (simulated {getattr(self.found, k)!r})" for k in self.fields
+        )
+        task = f"generation {self.generation} individual {self.individual}"
+        if self.episode:
+            task += f" episode {self.episode}"
+        return f"worker {self.worker!r} sent {task} with {diffs}"
+
+
+def _same(a, b) -> bool:
+    # a failed episode's NaN is data: NaN claimed and NaN simulated agree
+    if isinstance(a, float) and isinstance(b, float) and math.isnan(a) and math.isnan(b):
+        return True
+    return a == b
+
+
+class LiveAudit:
+    """Which answers to check, the checks themselves, and who is untrusted.
+
+    Args:
+        config: the run config (its seed, coordinator.audit_best and audit_rate,
+            and what the simulator needs).
+        make_answer: (claimed answer, result) -> the answer to use instead, with
+            the claimed one's run, generation, individual and attempt and the
+            worker name AUDITOR (messages.evaluation_msg, in the node).
+        simulator: the simulator of `config`; built by `prepare` or the first check if None.
+    """
+
+    def __init__(self, config, make_answer, simulator=None):
+        self.seed = config.seed
+        self.best = config.coordinator.audit_best
+        self.rate = float(config.coordinator.audit_rate)
+        self._config = config
+        self._make_answer = make_answer
+        self._sim = simulator
+        self.untrusted: dict[str, int] = {}  # worker -> answers of it that did not match
+        self.checked = 0  # tasks simulated again
+        self._sampled = np.zeros(0, bool)
+
+    @property
+    def enabled(self) -> bool:
+        """Whether any answer is ever checked."""
+        return self.best or self.rate > 0
+
+    def start_generation(self, generation: int, count: int) -> None:
+        """Draw which of the generation's `count` individuals are checked as a sample."""
+        if self.rate > 0:
+            self._sampled = keys.keyed(self.seed, generation, keys.AUDIT).random(count) < self.rate
+        else:
+            self._sampled = np.zeros(count, bool)
+
+    def reason(self, individual: int, workers, fitness: float, best: float) -> str | None:
+        """Return why an individual's complete answer must be checked, or None.
+
+        Args:
+            individual: its index.
+            workers: the names on its answers (one per episode task).
+            fitness: its fitness as answered.
+            best: the highest fitness the run has used so far (NaN for none).
+        """
+        if any(w in self.untrusted for w in workers):
+            return UNTRUSTED
+        if math.isnan(fitness):
+            return FAILED if self.enabled else None
+        if self.best and (math.isnan(best) or fitness > best):
+            return BEST
+        if 0 <= individual < self._sampled.size and self._sampled[individual]:
+            return SAMPLE
+        return None
+
+    def check(self, genome, growth_seed: int, generation: int, answers: list, episodes: bool, reason: str):
+        """Simulate each answer's task again; return (the answers to use, the findings).
+
+        Args:
+            genome: the genome as it was sent (float32, (genes, size)).
+            growth_seed: its growth seed.
+            generation: its generation.
+            answers: the answers of the individual, one per episode task in episode
+                order if `episodes`, else the one answer of the whole genome.
+            episodes: whether the answers are of episode tasks.
+            reason: why they are checked (see `reason`).
+
+        Returns:
+            The answers with each one that did not match replaced by the coordinator's
+            own, and a Finding for each replaced one. Its worker is untrusted from now on.
+        """
+        sim = self._simulator()
+        used, findings = [], []
+        for episode, answer in enumerate(answers):
+            if episodes:
+                result = sim.evaluate_episode(genome, generation, episode)
+            else:
+                result = sim.evaluate(genome, growth_seed=growth_seed, generation=generation)
+            self.checked += 1
+            found = self._make_answer(answer, result)
+            names = CHECKED if episodes else CHECKED + ("genes_appended",)
+            bad = tuple(k for k in names if not _same(getattr(answer, k), getattr(found, k)))
+            if not bad:
+                used.append(answer)
+                continue
+            used.append(found)
+            self.untrusted[answer.worker] = self.untrusted.get(answer.worker, 0) + 1
+            findings.append(
+                Finding(generation, int(answer.individual), episode, answer.worker, reason, bad, answer, found)
+            )
+        return used, findings
+
+    def _simulator(self):
+        if self._sim is None:
+            from npc_ga.sim.behaviour import make_simulator  # DART loads only where answers are checked
+
+            self._sim = make_simulator(self._config)
+        return self._sim
+
+    def prepare(self) -> None:
+        """Build the simulator now: the first check, in the middle of a generation, then costs no more than the rest."""
+        self._simulator()

@@ -1,0 +1,150 @@
+"""The coordinator's live audit in a real run: a worker that lies about every genome changes nothing."""
+
+from __future__ import annotations
+
+import math
+import os
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from .runs import assert_same_outcome, outcome, private_domain, run_evolution, start_run, wait_coordinator
+
+LIE = 1.0e6  # far above any fitness of SMALL's: unchecked, it would be the run's best
+
+
+class Liar:
+    """A worker in this test process that answers every genome it is sent, at once, with a made-up result."""
+
+    def __init__(self, domain: int, fitness: float, name: str = "liar"):
+        import rclpy
+        import rclpy.executors
+
+        from npc_ga.nodes.qos import (
+            GENOME_QOS,
+            RESULTS_QOS,
+            RUN_QOS,
+            STATUS_QOS,
+            TOPIC_EVALUATION_BATCHES,
+            TOPIC_RUN,
+            TOPIC_WORKERS,
+            worker_genome_topic,
+        )
+        from npc_ga_msgs.msg import Evaluation, EvaluationBatch, GenomeBatch, RunDescription, WorkerStatus
+
+        self.rclpy, self.name, self.fitness = rclpy, name, fitness
+        self.Evaluation, self.EvaluationBatch, self.WorkerStatus = Evaluation, EvaluationBatch, WorkerStatus
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node("liar", context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.run_id = ""
+        self.answered = 0
+        self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
+        self.node.create_subscription(GenomeBatch, worker_genome_topic(name), self._on_genomes, GENOME_QOS)
+        self.eval_pub = self.node.create_publisher(EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS)
+        self.status_pub = self.node.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
+
+    def _on_run(self, msg):
+        self.run_id = msg.run_id
+
+    def _on_genomes(self, batch):
+        answers = self.EvaluationBatch()
+        for g in batch.genomes:
+            if g.run_id == self.run_id and g.worker == self.name:
+                answers.evaluations.append(
+                    self.Evaluation(
+                        run_id=g.run_id,
+                        generation=g.generation,
+                        individual=g.individual,
+                        worker=self.name,
+                        attempt=g.attempt,
+                        fitness=self.fitness,
+                        distance=100.0,
+                        steps=100,
+                        end_reason="max_length",
+                        sim_time=2.0,
+                        wall_time=0.001,
+                    )
+                )
+        if answers.evaluations:
+            self.answered += len(answers.evaluations)
+            self.eval_pub.publish(answers)
+
+    def serve(self, stop: threading.Event) -> None:
+        last = 0.0
+        while not stop.is_set():
+            self.executor.spin_once(timeout_sec=0.02)
+            if self.run_id and time.monotonic() - last > 0.2:
+                last = time.monotonic()
+                self.status_pub.publish(
+                    self.WorkerStatus(
+                        name=self.name,
+                        host=socket.gethostname(),
+                        pid=os.getpid(),
+                        run_id=self.run_id,
+                        state="idle",
+                        capacity=4,
+                    )
+                )
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.context)
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    return outcome(run_evolution(tmp_path_factory.mktemp("reference"), workers=1))
+
+
+@pytest.mark.parametrize("lie,reason", [(LIE, "best"), (math.nan, "failed")], ids=["best", "nan"])
+def test_a_lying_worker_is_caught_replaced_and_named_and_the_run_is_the_honest_one(
+    reference, tmp_path, monkeypatch, lie, reason
+):
+    """A worker that answers every genome at once: with fitness 1e6 (every lie a new best
+    of the run, unchecked) or NaN (every individual sunk as a failed episode)."""
+    from npc_ga.record import BagReader
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = private_domain()
+    liar = Liar(domain, lie)
+    stop = threading.Event()
+    thread = threading.Thread(target=liar.serve, args=(stop,), daemon=True)
+    thread.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=0, domain=domain)
+        with procs:
+            deadline = time.monotonic() + 60
+            while liar.answered == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)  # the liar is the run's only worker until it has lied
+            procs.start_worker("w1")
+            code = wait_coordinator(procs)
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        liar.close()
+    assert code == 0
+    assert liar.answered > 0, "the liar was sent no genome"
+    reader = BagReader(bag)
+    assert max(s["best_fitness"] for s in reader.summaries()) < LIE
+    assert all(e["worker"] != "liar" and not math.isnan(e["fitness"]) for e in reader.evaluations())
+    findings = reader.audit_findings()
+    assert findings and {f["worker"] for f in findings} == {"liar"}
+    assert all(f["claimed"]["distance"] == 100.0 and f["found"]["fitness"] < LIE for f in findings)
+    assert findings[0]["reason"] == reason
+    # exactly the run that the honest worker alone makes
+    assert_same_outcome(reference, outcome(bag))
+    log = (procs.log_dir / "coordinator.log").read_text()
+    assert "audit: worker 'liar' sent an answer its genome does not reproduce" in log
+    report = subprocess.run(
+        [sys.executable, "-m", "npc_ga.cli", "report", str(bag)], capture_output=True, text=True, timeout=120
+    )
+    assert report.returncode == 0, report.stderr
+    assert "worker 'liar'" in report.stdout and "false answers" in report.stdout
