@@ -122,6 +122,9 @@ class WorkerNode(Node):
             raw=True,
         )
         self._queue: deque = deque()  # genome batches received, in arrival order
+        # what on_batch left queued goes on from this timer, started only then
+        self._more = self.create_timer(0.001, self._drain_more)
+        self._more.cancel()
         self._newest = -1  # newest generation of the current run seen in a genome
         self._finished = -1  # newest generation of the current run whose summary came
         self._stop_reported = ""  # the stop reason of the current run's last summary, once it came
@@ -254,12 +257,26 @@ class WorkerNode(Node):
         self._stopping.set()
 
     def on_batch(self, data: bytes) -> None:
-        """Queue a batch of genomes, then simulate everything queued, batch by batch."""
+        """Queue a batch of genomes, then simulate what is queued, batch by batch."""
         self._enqueue(data)
-        while self._queue and not self._stopping.is_set():
+        self._drain()
+
+    def _drain(self) -> None:
+        # At most MAX_TAKE batches per callback: a flood that keeps the queue full must
+        # not keep the executor from the run description, summaries and timers. What is
+        # left goes on from a timer, after them.
+        for _ in range(MAX_TAKE):
+            if not self._queue or self._stopping.is_set():
+                return
             # busy before the batch leaves the queue: a heartbeat never shows a held batch as idle
             self._busy = True
             self._work(self._queue.popleft())
+        if self._queue:
+            self._more.reset()
+
+    def _drain_more(self) -> None:
+        self._more.cancel()
+        self._drain()
 
     def _enqueue(self, data: bytes) -> None:
         if self.auth is not None and not self.auth.verify(data):
@@ -309,8 +326,32 @@ class WorkerNode(Node):
             self._newest = newest
             self._revoked = set()  # they named genomes of an older generation, skipped anyway
         self._note_revocations(revoked)
-        if genomes:
-            self._queue.append(list(zip(genomes, episodes)) if len(episodes) else [(g, None) for g in genomes])
+        tasks = list(zip(genomes, episodes)) if len(episodes) else [(g, None) for g in genomes]
+        tasks = self._own(tasks)
+        if tasks:
+            self._queue.append(tasks)
+
+    def _own(self, tasks: list) -> list:
+        """Return the tasks of this worker in the current run; count the others as rejected, said once per batch.
+
+        Refused on arrival, not queued: a flood of genomes of another run (or of none
+        yet) must not fill the queue that the run's own genomes wait in.
+        """
+        run, name = self.run_id, self.worker_name
+        own = [t for t in tasks if run and t[0].run_id == run and t[0].worker == name]
+        if len(own) < len(tasks):
+            bad = next(t[0] for t in tasks if not (run and t[0].run_id == run and t[0].worker == name))
+            self.rejected += len(tasks) - len(own)
+            if not self.run_id or bad.run_id != self.run_id:
+                fault = ConfigError("Genome.run_id", bad.run_id, f"the current run {self.run_id!r}")
+            else:
+                fault = ConfigError("Genome.worker", bad.worker, f"this worker's name {self.worker_name!r}")
+            more = f" (and {len(tasks) - len(own) - 1} more of the batch)" if len(tasks) - len(own) > 1 else ""
+            self.get_logger().warning(
+                f"rejected genome (gen {bad.generation} ind {bad.individual}): {fault}{more}",
+                throttle_duration_sec=WARN_EVERY,
+            )
+        return own
 
     def _note_revocations(self, revoked) -> None:
         """Remember the genomes the coordinator took back; refuse, and count, any that name nothing held here."""

@@ -721,3 +721,79 @@ def test_spoofed_revocations_of_real_genomes_cost_a_worker_timeout_not_a_deadlin
     assert elapsed < 200, f"{elapsed:.0f} s: a generation waited for eval_deadline"
     assert injector.sent > 100
     assert_same_outcome(reference, outcome(bag))
+
+
+@pytest.mark.parametrize("secured", ["authenticated", "audited"])
+def test_injected_genomes_of_real_individuals_never_change_the_run(reference, tmp_path, monkeypatch, secured):
+    """Valid genomes of the live run, under real individuals, w1's name and attempts 0-2, flooded
+    onto w1's topic: w1 would answer them as its own. An authenticated run drops them unread; an
+    open run with every answer audited (audit_rate 1) replaces each answer they produced."""
+    import numpy as np
+
+    from npc_ga.ga.engine import Candidate
+    from npc_ga.nodes.auth import SECRET_ENV
+    from npc_ga.nodes.messages import genome_msg
+    from npc_ga.record import BagReader
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    config = SMALL
+    if secured == "authenticated":
+        monkeypatch.setenv(SECRET_ENV, "a run secret of more than sixteen bytes")
+    else:
+        monkeypatch.delenv(SECRET_ENV, raising=False)
+        config = {**SMALL, "coordinator": {**SMALL["coordinator"], "audit_rate": 1.0}}
+    domain = private_domain()
+    run_id = f"inject{secured[:6]}"
+    injector = Injector(domain, run_id)
+    count, generations = SMALL["ga"]["population_size"], SMALL["ga"]["max_generations"]
+    size = 12 * 3
+    rng = np.random.default_rng(0)
+    fakes = [
+        injector.GenomeBatch(
+            genomes=[
+                genome_msg(
+                    run_id,
+                    g,
+                    Candidate(g, i, rng.integers(-100, 101, (15, size)).astype(np.int8), (), "random", i),
+                    "w1",
+                    a,
+                )
+                for i in range(count)
+            ]
+        )
+        for g in range(generations)
+        for a in range(3)
+    ]
+    stop = threading.Event()
+
+    def inject():
+        while not stop.is_set():
+            injector.executor.spin_once(timeout_sec=0.05)
+            for batch in fakes:
+                injector.genome_pub.publish(batch)
+                injector.sent += len(batch.genomes)
+
+    thread = threading.Thread(target=inject, daemon=True)
+    thread.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=0, config=config, domain=domain, run_id=run_id)
+        with procs:
+            deadline = time.monotonic() + 30
+            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)  # the coordinator is up
+            procs.start_worker("w1")
+            code = wait_coordinator(procs, timeout=240)
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        injector.close()
+    assert code == 0
+    assert injector.sent >= 1000
+    reader = BagReader(bag)
+    if secured == "authenticated":
+        log = (procs.log_dir / "w1.log").read_text()
+        assert "rejected a genome batch without the current run's HMAC" in log
+    else:
+        # w1 answered injected genomes, and each such answer was replaced
+        assert reader.audit_findings(), "no injected genome was ever answered"
+    assert_same_outcome(reference, outcome(bag))
