@@ -24,6 +24,7 @@ from npc_ga.sim.config import SimConfig
 from npc_ga.sim.controller.config import ControllerConfig
 
 STORAGES = ("mcap", "sqlite3")
+AUDIT_BY = ("workers", "coordinator")
 SECTIONS = ("seed", "genome", "sim", "ga", "coordinator", "controller")
 
 
@@ -59,6 +60,11 @@ class CoordinatorConfig:
     # coordinator's own result, and its worker's answers are all checked from then on.
     audit_best: bool = True
     audit_rate: float = 0.01
+    # Who checks: 'workers' sends the task to a second trusted worker (the coordinator
+    # simulates only where the two disagree, or where no second worker is free), so the
+    # coordinator's cost stays what it is with thousands of workers; 'coordinator'
+    # simulates every check itself.
+    audit_by: str = "workers"
 
     def __post_init__(self):
         _check_int(self, "in_flight_per_worker", 1, 64)
@@ -89,6 +95,8 @@ class CoordinatorConfig:
         rate = self.audit_rate
         if not isinstance(rate, (int, float)) or isinstance(rate, bool) or not 0 <= rate <= 1:
             raise ConfigError("coordinator.audit_rate", rate, "a share of the answers in [0, 1]")
+        if self.audit_by not in AUDIT_BY:
+            raise ConfigError("coordinator.audit_by", self.audit_by, f"one of {AUDIT_BY}")
         for name in ("record", "publish_best", "exit_when_done", "episode_tasks", "audit_best"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"coordinator.{name}", getattr(self, name), "true or false")

@@ -10,7 +10,8 @@ uint32 individual             # its individual
 uint32 episode                # its episode task (0 where genomes run all their episodes)
 string worker                 # the worker whose name the answer carries
 string reason                 # why it was checked: 'best' (a new best of the run), 'failed' (NaN),
-                              # 'sample' or 'untrusted' (its worker sent a false answer before)
+                              # 'sample', 'untrusted' (its worker sent a false answer before), or
+                              # 'check' (it was a second worker's answer, checking another's)
 Evaluation claimed            # the answer as received
 Evaluation found              # the coordinator's simulation of the same task
 builtin_interfaces/Time stamp

@@ -32,6 +32,7 @@ import numpy as np
 from npc_ga.ga import rng as keys
 
 BEST, FAILED, SAMPLE, UNTRUSTED = "best", "failed", "sample", "untrusted"
+CHECK = "check"  # the finding is of the answer of a worker that was checking another's
 AUDITOR = "npc_ga_coordinator"  # the worker name of an answer the coordinator computed itself
 CHECKED = ("fitness", "distance", "steps", "end_reason")  # and genes_appended, for a whole genome
 
@@ -120,6 +121,51 @@ class LiveAudit:
             return SAMPLE
         return None
 
+    @staticmethod
+    def differs(a, b, episodes: bool) -> tuple:
+        """Return the fields in which two answers of the same task differ."""
+        names = CHECKED if episodes else CHECKED + ("genes_appended",)
+        return tuple(k for k in names if not _same(getattr(a, k), getattr(b, k)))
+
+    def _simulate(self, genome, growth_seed: int, generation: int, episode: int, episodes: bool, like):
+        """Return the coordinator's own answer to a task, as an answer like `like`."""
+        sim = self._simulator()
+        if episodes:
+            result = sim.evaluate_episode(genome, generation, episode)
+        else:
+            result = sim.evaluate(genome, growth_seed=growth_seed, generation=generation)
+        self.checked += 1
+        return self._make_answer(like, result)
+
+    def _false(self, answer, found, episode: int, episodes: bool, reason: str, findings: list) -> bool:
+        """Record a Finding if `answer` is not the `found` one; return whether it was false."""
+        bad = self.differs(answer, found, episodes)
+        if bad:
+            self.untrusted[answer.worker] = self.untrusted.get(answer.worker, 0) + 1
+            task = (int(answer.generation), int(answer.individual), episode)
+            findings.append(Finding(*task, answer.worker, reason, bad, answer, found))
+        return bool(bad)
+
+    def judge(self, genome, growth_seed: int, generation: int, claims: list, checks: list, episodes: bool, reason: str):
+        """Compare each answer with another worker's answer to the same task; where they differ,
+        the coordinator's own simulation decides. Return (the answers to use, the findings).
+
+        Args:
+            claims: the answers checked, one per task (see `check`).
+            checks: another worker's answers to the same tasks, in the same order.
+            reason: why the claims were checked; a false check answer's reason is CHECK.
+        """
+        used, findings = [], []
+        for episode, (claim, second) in enumerate(zip(claims, checks)):
+            if not self.differs(claim, second, episodes):
+                used.append(claim)
+                continue
+            found = self._simulate(genome, growth_seed, generation, episode, episodes, claim)
+            self._false(claim, found, episode, episodes, reason, findings)
+            self._false(second, found, episode, episodes, CHECK, findings)
+            used.append(found)
+        return used, findings
+
     def check(self, genome, growth_seed: int, generation: int, answers: list, episodes: bool, reason: str):
         """Simulate each answer's task again; return (the answers to use, the findings).
 
@@ -136,25 +182,10 @@ class LiveAudit:
             The answers with each one that did not match replaced by the coordinator's
             own, and a Finding for each replaced one. Its worker is untrusted from now on.
         """
-        sim = self._simulator()
         used, findings = [], []
         for episode, answer in enumerate(answers):
-            if episodes:
-                result = sim.evaluate_episode(genome, generation, episode)
-            else:
-                result = sim.evaluate(genome, growth_seed=growth_seed, generation=generation)
-            self.checked += 1
-            found = self._make_answer(answer, result)
-            names = CHECKED if episodes else CHECKED + ("genes_appended",)
-            bad = tuple(k for k in names if not _same(getattr(answer, k), getattr(found, k)))
-            if not bad:
-                used.append(answer)
-                continue
-            used.append(found)
-            self.untrusted[answer.worker] = self.untrusted.get(answer.worker, 0) + 1
-            findings.append(
-                Finding(generation, int(answer.individual), episode, answer.worker, reason, bad, answer, found)
-            )
+            found = self._simulate(genome, growth_seed, generation, episode, episodes, answer)
+            used.append(found if self._false(answer, found, episode, episodes, reason, findings) else answer)
         return used, findings
 
     def _simulator(self):

@@ -165,6 +165,7 @@ class CoordinatorNode(Node):
         else:
             self.audit = None
         self.audit_pub = self.create_publisher(AuditFinding, TOPIC_AUDIT, RESULTS_QOS)
+        self.sent_checks = 0  # tasks sent to a second worker to check an answer
         self.genome_pubs: dict = {}
         secret = load_secret()
         self.auth = None if secret is None else RunAuth(secret, self.run_id)
@@ -264,6 +265,8 @@ class CoordinatorNode(Node):
         self.answers: list = [None] * count  # the answers it was made of: one per episode task, or itself
         self.episode_answers: dict = {}  # individual -> [Evaluation or None] * per
         self.findings: list = []  # the generation's AuditFindings, serialized, for the bag
+        self.held: dict = {}  # individual -> (its answers, why checked): sent to another worker to check
+        self.check_answers: dict = {}  # individual -> [the other worker's answer or None] per task
         self.best_used = self.engine.best_fitness  # the highest fitness the run has taken (NaN for none)
         if self.audit is not None:
             self.audit.start_generation(self.generation, count)
@@ -450,25 +453,29 @@ class CoordinatorNode(Node):
                 f"episode {episode} from {msg.worker}"
             )
             return
-        if per > 1:
+        if msg.individual in self.held:
+            self._checked(msg.individual, episode, msg)
+        elif per > 1:
             answers = self.episode_answers.setdefault(msg.individual, [None] * per)
             answers[episode] = msg
             if any(a is None for a in answers):
                 return
             del self.episode_answers[msg.individual]
+            self._take(msg.individual, answers)
         else:
-            answers = [msg]
-        self._take(msg.individual, answers)
+            self._take(msg.individual, [msg])
         if self.dispatcher.done:
             self._finish_generation()
 
-    def _take(self, individual: int, answers: list, reason: str | None = None) -> None:
+    def _take(self, individual: int, answers: list, reason: str | None = None, checked: bool = False) -> None:
         """Keep an individual's complete answers as its evaluation, once the audit has passed them."""
         msg = episode_evaluation(answers) if self.per_individual > 1 else answers[0]  # episode 0's worker, attempt
         audit = self.audit
-        if audit is not None:
+        if audit is not None and not checked:
             reason = reason or audit.reason(individual, [a.worker for a in answers], msg.fitness, self.best_used)
             if reason is not None:
+                if self._send_check(individual, answers, reason):
+                    return  # taken once another worker's answers are in (_checked)
                 answers, msg = self._check(individual, answers, reason, msg)
         if not msg.fitness <= self.best_used and msg.fitness == msg.fitness:
             self.best_used = msg.fitness
@@ -477,6 +484,55 @@ class CoordinatorNode(Node):
         self.recorded_genomes[individual] = cdr.genome(self.run_id, self.generation, candidate, msg.worker, msg.attempt)
         self.evaluations[individual] = msg
         self.answers[individual] = answers
+
+    def _send_check(self, individual: int, answers: list, reason: str) -> bool:
+        """Send an individual's tasks to another trusted worker, whose answers check these;
+        False if the coordinator checks them itself (coordinator.audit_by, or no such worker)."""
+        if self.config.coordinator.audit_by != "workers":
+            return False
+        untrusted = self.audit.untrusted
+        exclude = {a.worker for a in answers} | set(untrusted)
+        now = time.monotonic()
+        slots = self.dispatcher.workers
+        if not any(slots[n].ready for n in self.dispatcher.alive(now) if n not in exclude):
+            return False
+        self.held[individual] = (answers, reason)
+        self.check_answers[individual] = [None] * len(answers)
+        self.evaluations[individual] = self.recorded_genomes[individual] = self.answers[individual] = None
+        per = self.per_individual
+        for episode in range(len(answers)):
+            self.dispatcher.check(individual * per + episode, exclude)
+        self.sent_checks += len(answers)
+        return True
+
+    def _checked(self, individual: int, episode: int, msg) -> None:
+        """Take another worker's answer to a task being checked; judge the individual once all are in."""
+        got = self.check_answers[individual]
+        got[episode] = msg
+        if any(a is None for a in got):
+            return
+        self._judge(individual, got)
+
+    def _judge(self, individual: int, checks: list | None) -> None:
+        """Take a held individual: its answers where the checking worker agrees, else the coordinator's
+        own simulation (all of them if `checks` is None: no other worker could take them)."""
+        answers, reason = self.held.pop(individual)
+        del self.check_answers[individual]
+        candidate = self.candidates[individual]
+        genome = np.asarray(candidate.genome, dtype=np.float32)
+        before = set(self.audit.untrusted)
+        episodes = self.per_individual > 1
+        if checks is None:
+            used, findings = self.audit.check(genome, candidate.growth_seed, self.generation, answers, episodes, reason)
+        else:
+            used, findings = self.audit.judge(
+                genome, candidate.growth_seed, self.generation, answers, checks, episodes, reason
+            )
+        for finding in findings:
+            self._report_finding(finding)
+        self._take(individual, used, checked=True)
+        for worker in sorted(set(self.audit.untrusted) - before):
+            self._distrust(worker, individual)
 
     def _check(self, individual: int, answers: list, reason: str, msg: Evaluation):
         """Simulate an individual's answers again; return the answers and evaluation to use."""
@@ -528,6 +584,17 @@ class CoordinatorNode(Node):
                 self._take(individual, answers, reason="untrusted")
         self._update_readiness()
 
+    def _resolve_unservable(self) -> None:
+        """Check held individuals that no worker may check now (say, the only other one left) here."""
+        per = self.per_individual
+        for task in self.dispatcher.unservable(time.monotonic()):
+            individual = task // per
+            if individual not in self.held:
+                continue
+            for episode in range(per if per > 1 else 1):
+                self.dispatcher.withdraw(individual * per + episode)
+            self._judge(individual, None)
+
     def _may_work(self, worker: str, now: float) -> bool:
         """Whether `worker` may get work: it is trusted, or no trusted worker is alive (a forger of
         the only worker's name must slow the run, never stop it)."""
@@ -553,6 +620,11 @@ class CoordinatorNode(Node):
         if requeued:
             self.get_logger().warning(f"re-sending {len(requeued)} genomes of silent workers")
         self._update_readiness()
+        if self.held:
+            self._resolve_unservable()
+            if self.dispatcher.done:
+                self._finish_generation()
+                return
         self.dispatch()
         if not self.dispatcher.alive(now) and now - self._last_wait_log > 10:
             self._last_wait_log = now
@@ -613,8 +685,8 @@ class CoordinatorNode(Node):
                 false = sum(self.audit.untrusted.values())
                 who = ", ".join(f"{w[:64]!r} {n}" for w, n in sorted(self.audit.untrusted.items()))
                 self.get_logger().info(
-                    f"audit: {self.audit.checked} answers simulated again, {false} of them false"
-                    + (f" (untrusted workers: {who})" if who else "")
+                    f"audit: {self.sent_checks} answers checked by a second worker, {self.audit.checked} "
+                    f"simulated again here, {false} false" + (f" (untrusted workers: {who})" if who else "")
                 )
             self.close()
             self.finished.set_result(self.stop_reason)

@@ -64,6 +64,8 @@ class Dispatcher:
         self.stolen = 0
         self._stolen: set[int] = set()
         self._revoked: dict[str, list[tuple[int, int]]] = {}
+        self._audits: deque[int] = deque()  # answered tasks sent again to check the answer, in order
+        self._exclude: dict[int, frozenset] = {}  # such a task -> the workers it must not go to
 
     def start_generation(self, generation: int, count: int, order=None) -> None:
         """Forget the last generation and queue individuals 0..count-1.
@@ -90,6 +92,8 @@ class Dispatcher:
         self.stolen = 0
         self._stolen = set()
         self._revoked = {}
+        self._audits = deque()
+        self._exclude = {}
         for slot in self.workers.values():
             slot.in_flight.clear()
 
@@ -136,10 +140,38 @@ class Dispatcher:
 
     def _requeue(self, individuals: list[int]) -> None:
         """Queue `individuals` again, in the generation's own order (never timing's)."""
+        checks = [i for i in individuals if i in self._exclude]
+        if checks:
+            self._audits.extend(i for i in checks if i not in self._audits)
+            individuals = [i for i in individuals if i not in self._exclude]
         if individuals:
             self.resent += len(individuals)
             self._queued |= set(individuals)
             self._pending = deque(sorted(self._queued, key=self._rank.__getitem__))
+
+    def check(self, individual: int, exclude) -> None:
+        """Send an answered task again, to a worker not in `exclude`, to check the answer it got.
+
+        The task counts as not done until that second answer is accepted; it goes
+        before the queue, to the first free worker it may go to, and is never moved
+        at a tail (a thief could be one it must not go to).
+        """
+        self._done.discard(individual)
+        self._exclude[individual] = frozenset(exclude)
+        if individual not in self._audits:
+            self._audits.append(individual)
+
+    def unservable(self, now: float) -> list[int]:
+        """Return the queued checks that no ready live worker may take (say, all are excluded)."""
+        live = [s.name for s in self.workers.values() if s.ready and now - s.last_seen <= self.worker_timeout]
+        return [i for i in self._audits if all(name in self._exclude[i] for name in live)]
+
+    def withdraw(self, individual: int) -> None:
+        """Take a queued check back: its task is done (the coordinator checks the answer itself)."""
+        if individual in self._audits:
+            self._audits.remove(individual)
+        self._exclude.pop(individual, None)
+        self._done.add(individual)
 
     def release(self, name: str) -> int:
         """Queue again the genomes in flight to worker `name` (it is no longer trusted); return how many.
@@ -187,6 +219,36 @@ class Dispatcher:
         live = [s for s in self.workers.values() if s.ready and now - s.last_seen <= self.worker_timeout]
         if not live:
             return []
+        if self._audits:
+            return self._assign_checks(live, now) + self.assign_queued(live, now)
+        return self.assign_queued(live, now)
+
+    def _assign_checks(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
+        """Give each queued check to the least loaded free worker it may go to."""
+        out = []
+        for individual in list(self._audits):
+            free = [
+                s
+                for s in live
+                if s.name not in self._exclude[individual]
+                and len(s.in_flight) < min(s.capacity, self.in_flight_per_worker)
+            ]
+            if not free:
+                continue
+            slot = min(free, key=lambda s: len(s.in_flight))
+            self._audits.remove(individual)
+            out.append(self._issue(individual, slot, now))
+        return out
+
+    def _issue(self, individual: int, slot: WorkerSlot, now: float) -> Assignment:
+        attempt = self._attempts.get(individual, -1) + 1
+        self._attempts[individual] = attempt
+        self._issued.add((individual, slot.name, attempt))
+        slot.in_flight[individual] = (attempt, now)
+        return Assignment(individual, slot.name, attempt)
+
+    def assign_queued(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
+        """Fill the free in-flight slots of `live` workers from the queue (or, if it is empty, steal)."""
         if not self._pending:
             return self._steal(live, now)
         slots = live
@@ -206,11 +268,7 @@ class Dispatcher:
                     continue
                 individual = self._pending.popleft()
                 self._queued.discard(individual)
-                attempt = self._attempts.get(individual, -1) + 1
-                self._attempts[individual] = attempt
-                self._issued.add((individual, slot.name, attempt))
-                slot.in_flight[individual] = (attempt, now)
-                given[slot.name].append(Assignment(individual, slot.name, attempt))
+                given[slot.name].append(self._issue(individual, slot, now))
                 progressed = True
             if not progressed:
                 break
@@ -246,17 +304,13 @@ class Dispatcher:
                 break
             if victim is None:
                 break
-            queued = [i for i in reversed(victim.in_flight) if i not in self._stolen]
+            queued = [i for i in reversed(victim.in_flight) if i not in self._stolen and i not in self._exclude]
             take = queued[: min(len(victim.in_flight) // 2, self.batch_size, thief.capacity)]
             for individual in take:
                 victim_attempt, _sent_at = victim.in_flight.pop(individual)
                 self._revoked.setdefault(victim.name, []).append((individual, victim_attempt))
-                attempt = self._attempts.get(individual, -1) + 1
-                self._attempts[individual] = attempt
-                self._issued.add((individual, thief.name, attempt))
-                thief.in_flight[individual] = (attempt, now)
                 self._stolen.add(individual)
-                out.append(Assignment(individual, thief.name, attempt))
+                out.append(self._issue(individual, thief, now))
             self.stolen += len(take)
             for k, slot in ((victim_at, victim), (thief_at, thief)):
                 if len(slot.in_flight) >= 2:
@@ -279,6 +333,7 @@ class Dispatcher:
             self.dropped += 1
             return verdict
         self._done.add(individual)
+        self._exclude.pop(individual, None)
         slot = self.workers.get(worker)
         if slot is not None:
             slot.in_flight.pop(individual, None)
@@ -290,6 +345,8 @@ class Dispatcher:
         if individual in self._queued:
             self._queued.discard(individual)
             self._pending.remove(individual)
+        if individual in self._audits:
+            self._audits.remove(individual)
         return ACCEPTED
 
     def _judge(self, generation: int, individual: int, worker: str, attempt: int) -> str:
@@ -297,8 +354,8 @@ class Dispatcher:
             return STALE
         if not 0 <= individual < self._count:
             return OUT_OF_RANGE
-        if individual in self._done:
-            return DUPLICATE
+        if individual in self._done or worker in self._exclude.get(individual, ()):
+            return DUPLICATE  # an answer of a worker whose answer to it is being checked is no check
         if (individual, worker, attempt) not in self._issued:
             return UNASSIGNED
         return ACCEPTED

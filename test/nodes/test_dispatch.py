@@ -273,3 +273,59 @@ def test_each_idle_worker_takes_from_the_then_busiest_and_answers_cost_no_scan()
     first = moved[0]
     assert d.accept(0, first.individual, "c", 1) == ACCEPTED
     assert all(first.individual not in s.in_flight for s in d.workers.values())
+
+
+def test_a_check_goes_to_another_worker_and_the_task_waits_for_it():
+    d = make(count=3, in_flight=4)
+    ready(d, "a")
+    ready(d, "b", capacity=1)
+    sent = {x.individual: x for x in d.assign(0.0)}
+    first = sent[0]
+    assert d.accept(0, 0, first.worker, first.attempt) == ACCEPTED
+    claimer = first.worker
+    d.check(0, {claimer})
+    assert not d.done and d.results == 0
+    # the claimer's second answer to it is no check
+    assert d.accept(0, 0, claimer, first.attempt) == DUPLICATE
+    for x in sent.values():
+        if x.individual != 0:
+            assert d.accept(0, x.individual, x.worker, x.attempt) == ACCEPTED
+    out = d.assign(1.0)
+    assert [(x.individual, x.worker) for x in out] == [(0, "b" if claimer == "a" else "a")]
+    assert out[0].attempt == first.attempt + 1
+    assert not d.done
+    assert d.accept(0, 0, out[0].worker, out[0].attempt) == ACCEPTED
+    assert d.done
+
+
+def test_a_check_no_live_worker_may_take_is_unservable_and_can_be_withdrawn():
+    d = make(count=1)
+    ready(d, "a")
+    (x,) = d.assign(0.0)
+    d.accept(0, 0, "a", x.attempt)
+    d.check(0, {"a"})
+    assert d.assign(0.5) == []  # only the claimer is alive: it never gets its own check
+    assert d.unservable(0.5) == [0]
+    ready(d, "b", now=0.6)
+    assert d.unservable(0.6) == []
+    d.withdraw(0)
+    assert d.done and d.assign(0.7) == []
+
+
+def test_a_check_is_never_moved_at_a_tail_and_goes_back_to_the_checks_when_its_worker_goes():
+    d = make(count=2, in_flight=4, timeout=3.0)
+    ready(d, "a")
+    ready(d, "b")
+    sent = d.assign(0.0)
+    for x in sent:
+        d.accept(0, x.individual, x.worker, x.attempt)
+    d.check(0, {"a"})
+    d.check(1, {"a"})
+    out = d.assign(0.1)
+    assert sorted((x.individual, x.worker) for x in out) == [(0, "b"), (1, "b")]
+    ready(d, "c", now=0.2)
+    assert d.assign(0.2) == []  # c is idle, b holds two: checks stay where they are
+    d.heartbeat("a", 8, 10.0)
+    d.heartbeat("c", 8, 10.0)
+    assert sorted(d.expire(10.0)) == [0, 1]  # b went silent: its checks are queued again
+    assert sorted(x.worker for x in d.assign(10.0)) == ["c", "c"]

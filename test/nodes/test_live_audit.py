@@ -7,7 +7,7 @@ import pytest
 
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
-from npc_ga.nodes.audit import AUDITOR, BEST, FAILED, SAMPLE, UNTRUSTED, LiveAudit
+from npc_ga.nodes.audit import AUDITOR, BEST, CHECK, FAILED, SAMPLE, UNTRUSTED, LiveAudit
 from npc_ga.nodes.messages import evaluation_msg
 from npc_ga.sim.behaviour import make_simulator
 from npc_ga_msgs.msg import Evaluation
@@ -123,3 +123,23 @@ def test_the_sample_is_drawn_from_the_seed_and_generation():
 def test_a_bad_audit_rate_is_refused_by_name(rate):
     with pytest.raises(ConfigError, match="coordinator.audit_rate"):
         config(audit_rate=rate)
+
+
+def test_a_second_workers_answer_checks_and_the_coordinator_decides_where_they_differ():
+    cfg = config()
+    sim = make_simulator(cfg)
+    genome = genome_of(cfg)
+    true = sim.evaluate(genome, growth_seed=5, generation=2)
+    audit = make(cfg)
+    claim, second = answer(true, worker="w1"), answer(true, worker="w2")
+    used, findings = audit.judge(genome, 5, 2, [claim], [second], episodes=False, reason=BEST)
+    assert used == [claim] and findings == [] and audit.checked == 0  # agreeing workers: nothing simulated here
+    lie = answer(true, worker="w1", fitness=1e9)
+    used, findings = audit.judge(genome, 5, 2, [lie], [second], episodes=False, reason=BEST)
+    assert [(f.worker, f.reason) for f in findings] == [("w1", BEST)] and audit.checked == 1
+    assert used[0].fitness == true.fitness and used[0].worker == AUDITOR
+    # the checker can be the liar too
+    used, findings = audit.judge(genome, 5, 2, [claim], [answer(true, worker="w3", steps=1)], False, SAMPLE)
+    assert [(f.worker, f.reason) for f in findings] == [("w3", CHECK)]
+    assert used[0].fitness == true.fitness
+    assert audit.untrusted == {"w1": 1, "w3": 1}

@@ -12,7 +12,16 @@ import time
 
 import pytest
 
-from .runs import assert_same_outcome, outcome, private_domain, run_evolution, start_run, wait_coordinator
+from .runs import (
+    SMALL,
+    assert_same_outcome,
+    generations_logged,
+    outcome,
+    private_domain,
+    run_evolution,
+    start_run,
+    wait_coordinator,
+)
 
 LIE = 1.0e6  # far above any fitness of SMALL's: unchecked, it would be the run's best
 
@@ -99,9 +108,17 @@ class Liar:
         self.rclpy.shutdown(context=self.context)
 
 
+LONGER = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 8}}
+
+
 @pytest.fixture(scope="module")
 def reference(tmp_path_factory):
     return outcome(run_evolution(tmp_path_factory.mktemp("reference"), workers=1))
+
+
+@pytest.fixture(scope="module")
+def reference_longer(tmp_path_factory):
+    return outcome(run_evolution(tmp_path_factory.mktemp("reference_longer"), workers=1, config=LONGER))
 
 
 @pytest.mark.parametrize("lie,reason", [(LIE, "best"), (math.nan, "failed")], ids=["best", "nan"])
@@ -148,3 +165,43 @@ def test_a_lying_worker_is_caught_replaced_and_named_and_the_run_is_the_honest_o
     )
     assert report.returncode == 0, report.stderr
     assert "worker 'liar'" in report.stdout and "false answers" in report.stdout
+
+
+@pytest.mark.parametrize("lie", [LIE, math.nan], ids=["best", "nan"])
+def test_a_liar_that_joins_a_running_run_is_caught_by_the_honest_worker_checking_it(
+    reference_longer, tmp_path, monkeypatch, lie
+):
+    """The honest worker runs first; the liar joins after a generation. Its answers are sent to the
+    honest worker to check (coordinator.audit_by: workers), the two differ, the coordinator's own
+    simulation decides, and the run is still the honest worker's alone."""
+    from npc_ga.record import BagReader
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain = private_domain()
+    procs, bag, _ = start_run(tmp_path, workers=1, config=LONGER, domain=domain)
+    log = procs.log_dir / "coordinator.log"
+    stop = threading.Event()
+    liar = None
+    try:
+        with procs:
+            deadline = time.monotonic() + 60
+            while generations_logged(log) < 1 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            liar = Liar(domain, lie)
+            thread = threading.Thread(target=liar.serve, args=(stop,), daemon=True)
+            thread.start()
+            code = wait_coordinator(procs)
+            stop.set()
+            thread.join(timeout=5)
+    finally:
+        stop.set()
+        if liar is not None:
+            liar.close()
+    assert code == 0
+    assert liar.answered > 0, "the liar joined too late to be sent a genome"
+    findings = BagReader(bag).audit_findings()
+    assert findings and {f["worker"] for f in findings} == {"liar"}
+    text = log.read_text()
+    checked = int(text.split("audit: ")[-1].split(" answers checked by a second worker")[0])
+    assert checked > 0, "no answer was checked by a second worker"
+    assert_same_outcome(reference_longer, outcome(bag))
