@@ -116,6 +116,10 @@ def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
     assert_same_outcome(reference, outcome(bag))
 
 
+# worker names that no topic can carry, or that are too long for one
+BAD_NAMES = ("bad name", "", "9x", "a" * 300, "a" * 250, "w__1", "w1_", "\u00e9t\u00e9")
+
+
 class Injector:
     """A node in this test process that floods the run's topics with bad messages."""
 
@@ -203,10 +207,22 @@ class Injector:
             E(run_id=self.run_id, generation=0, individual=3, worker="w1", fitness=1.0, wall_time=-1.0),
         ]
 
-    def flood(self, stop: threading.Event):
+    def flood(self, stop: threading.Event, case: str = "all"):
+        """Publish bad messages, ~10 rounds a second: all kinds, or one ('future': genomes of a
+        generation far ahead; 'names': heartbeats of the live run under names no topic can carry)."""
         while not stop.is_set():
-            self.executor.spin_once(timeout_sec=0.1)  # a flood of ~10 rounds a second
-            if self.run_id:
+            self.executor.spin_once(timeout_sec=0.1)
+            if self.run_id and case == "future":
+                future = self.bad_genomes()[-1]
+                for g in (10**3, 10**6, 2**32 - 1):
+                    future.generation = g
+                    self.genome_pub.publish(self.GenomeBatch(genomes=[future]))
+                    self.sent += 1
+            elif self.run_id and case == "names":
+                for name in BAD_NAMES:
+                    self.status_pub.publish(self.WorkerStatus(name=name, run_id=self.run_id, capacity=4))
+                    self.sent += 1
+            elif self.run_id:
                 bad = self.bad_genomes()
                 for msg in bad:
                     self.genome_pub.publish(self.GenomeBatch(genomes=[msg]))
@@ -219,7 +235,7 @@ class Injector:
                 # Heartbeats of the live run under names that no topic can carry; now and then,
                 # so that the real worker's heartbeats still reach this node's small queue.
                 if self.sent % 25 == 0:
-                    for name in ("bad name", "", "9x", "a" * 300, "a" * 250, "w__1", "w1_", "\u00e9t\u00e9"):
+                    for name in BAD_NAMES:
                         self.status_pub.publish(self.WorkerStatus(name=name, run_id=self.run_id, capacity=4))
                 self.sent += 1
 
@@ -238,15 +254,18 @@ def run_under_flood(procs, injector) -> int:
     return wait_coordinator(procs)
 
 
-def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path, monkeypatch):
+@pytest.mark.parametrize("case", ["all", "future", "names"])
+def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path, monkeypatch, case):
+    """Every kind of bad message at once; genomes of a generation far ahead alone (the worker
+    must not skip the real ones); heartbeats of the live run under bad names alone."""
     from npc_ga.record import BagReader
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     domain = private_domain()
-    run_id = "injected0run"
+    run_id = f"injected{case[:4]}"
     injector = Injector(domain, run_id)
     stop = threading.Event()
-    thread = threading.Thread(target=injector.flood, args=(stop,), daemon=True)
+    thread = threading.Thread(target=injector.flood, args=(stop, case), daemon=True)
     thread.start()
     try:
         procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
@@ -255,7 +274,7 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
             # A short run may end before the worker's next heartbeat reports its
             # rejections: it stays configured for the run, so keep flooding until it does.
             deadline = time.monotonic() + 15
-            while injector.max_rejected == 0 and time.monotonic() < deadline:
+            while case == "all" and injector.max_rejected == 0 and time.monotonic() < deadline:
                 time.sleep(0.1)
             # The worker keeps running after the bad messages: it still answers heartbeats.
             assert procs.workers["w1"].poll() is None
@@ -265,9 +284,13 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
         injector.close()
     assert code == 0
     assert injector.sent > 0
-    assert injector.max_rejected > 0, "the worker reported no rejected genome"
+    if case == "all":
+        assert injector.max_rejected > 0, "the worker reported no rejected genome"
     raw = BagReader(bag).summaries()
-    assert sum(s["dropped"] for s in raw) > 0, "the coordinator dropped no injected evaluation"
+    # the bad evaluations, the answers to genomes far ahead (stale), or the bad heartbeats
+    assert sum(s["dropped"] for s in raw) > 0, "the coordinator dropped nothing injected"
+    if case == "names":
+        assert "dropped the heartbeats of a worker named" in (procs.log_dir / "coordinator.log").read_text()
     assert_same_outcome(reference, outcome(bag))
 
 
