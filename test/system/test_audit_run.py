@@ -108,7 +108,8 @@ class Liar:
         self.rclpy.shutdown(context=self.context)
 
 
-LONGER = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 8}}
+# long enough for a liar that joins after generation 0 to be discovered and sent genomes
+LONGER = {**SMALL, "ga": {**SMALL["ga"], "max_generations": 30}}
 
 
 @pytest.fixture(scope="module")
