@@ -328,10 +328,7 @@ class CoordinatorNode(Node):
             pub = self.genome_pubs[msg.name] = self.create_publisher(
                 GenomeBatch, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER
             )
-        # Volatile samples published before the subscription matches are lost.
-        self.dispatcher.set_ready(
-            msg.name, pub.get_subscription_count() > 0 and self._may_work(msg.name, time.monotonic())
-        )
+        self._set_ready(msg.name, time.monotonic())
         self.dispatch()
 
     def dispatch(self) -> None:
@@ -474,9 +471,9 @@ class CoordinatorNode(Node):
         if audit is not None and not checked:
             reason = reason or audit.reason(individual, [a.worker for a in answers], msg.fitness, self.best_used)
             if reason is not None:
-                if self._send_check(individual, answers, reason):
-                    return  # taken once another worker's answers are in (_checked)
-                answers, msg = self._check(individual, answers, reason, msg)
+                if not self._send_check(individual, answers, reason):
+                    self._judge(individual, answers, reason)
+                return  # taken by _judge, now or once another worker's answers are in
         if not msg.fitness <= self.best_used and msg.fitness == msg.fitness:
             self.best_used = msg.fitness
         # The bag records the genome as it was sent to the worker whose answer counts.
@@ -511,15 +508,15 @@ class CoordinatorNode(Node):
         got[episode] = msg
         if any(a is None for a in got):
             return
-        self._judge(individual, got)
-
-    def _judge(self, individual: int, checks: list | None) -> None:
-        """Take a held individual: its answers where the checking worker agrees, else the coordinator's
-        own simulation (all of them if `checks` is None: no other worker could take them)."""
         answers, reason = self.held.pop(individual)
         del self.check_answers[individual]
+        self._judge(individual, answers, reason, got)
+
+    def _judge(self, individual: int, answers: list, reason: str, checks: list | None = None) -> None:
+        """Take checked answers: each where a second worker's answer (`checks`) agrees, else the
+        coordinator's own simulation of its task (of every task if `checks` is None)."""
         candidate = self.candidates[individual]
-        genome = np.asarray(candidate.genome, dtype=np.float32)
+        genome = np.asarray(candidate.genome, dtype=np.float32)  # as the workers get it
         before = set(self.audit.untrusted)
         episodes = self.per_individual > 1
         if checks is None:
@@ -533,24 +530,6 @@ class CoordinatorNode(Node):
         self._take(individual, used, checked=True)
         for worker in sorted(set(self.audit.untrusted) - before):
             self._distrust(worker, individual)
-
-    def _check(self, individual: int, answers: list, reason: str, msg: Evaluation):
-        """Simulate an individual's answers again; return the answers and evaluation to use."""
-        audit = self.audit
-        before = set(audit.untrusted)
-        candidate = self.candidates[individual]
-        genome = np.asarray(candidate.genome, dtype=np.float32)  # as the workers get it
-        used, findings = audit.check(
-            genome, candidate.growth_seed, self.generation, answers, self.per_individual > 1, reason
-        )
-        if not findings:
-            return answers, msg
-        for finding in findings:
-            self._report_finding(finding)
-        msg = episode_evaluation(used) if self.per_individual > 1 else used[0]
-        for worker in sorted(set(audit.untrusted) - before):
-            self._distrust(worker, individual)
-        return used, msg
 
     def _report_finding(self, finding) -> None:
         self.get_logger().warning(
@@ -591,9 +570,11 @@ class CoordinatorNode(Node):
             individual = task // per
             if individual not in self.held:
                 continue
-            for episode in range(per if per > 1 else 1):
+            for episode in range(per):
                 self.dispatcher.withdraw(individual * per + episode)
-            self._judge(individual, None)
+            answers, reason = self.held.pop(individual)
+            del self.check_answers[individual]
+            self._judge(individual, answers, reason)
 
     def _may_work(self, worker: str, now: float) -> bool:
         """Whether `worker` may get work: it is trusted, or no trusted worker is alive (a forger of
@@ -603,13 +584,16 @@ class CoordinatorNode(Node):
             return True
         return all(name in untrusted for name in self.dispatcher.alive(now))
 
+    def _set_ready(self, name: str, now: float) -> None:
+        # Volatile samples published before the subscription matches are lost.
+        pub = self.genome_pubs.get(name)
+        matched = pub is not None and pub.get_subscription_count() > 0
+        self.dispatcher.set_ready(name, matched and self._may_work(name, now))
+
     def _update_readiness(self) -> None:
         now = time.monotonic()
         for name in list(self.dispatcher.workers):
-            pub = self.genome_pubs.get(name)
-            self.dispatcher.set_ready(
-                name, pub is not None and pub.get_subscription_count() > 0 and self._may_work(name, now)
-            )
+            self._set_ready(name, now)
 
     def on_tick(self) -> None:
         """Re-send the genomes of silent workers; nudge dispatch; report waiting."""

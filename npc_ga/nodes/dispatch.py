@@ -64,7 +64,7 @@ class Dispatcher:
         self.stolen = 0
         self._stolen: set[int] = set()
         self._revoked: dict[str, list[tuple[int, int]]] = {}
-        self._audits: deque[int] = deque()  # answered tasks sent again to check the answer, in order
+        self._checks: deque[int] = deque()  # answered tasks sent again to check the answer, in order
         self._exclude: dict[int, frozenset] = {}  # such a task -> the workers it must not go to
 
     def start_generation(self, generation: int, count: int, order=None) -> None:
@@ -92,7 +92,7 @@ class Dispatcher:
         self.stolen = 0
         self._stolen = set()
         self._revoked = {}
-        self._audits = deque()
+        self._checks = deque()
         self._exclude = {}
         for slot in self.workers.values():
             slot.in_flight.clear()
@@ -142,7 +142,7 @@ class Dispatcher:
         """Queue `individuals` again, in the generation's own order (never timing's)."""
         checks = [i for i in individuals if i in self._exclude]
         if checks:
-            self._audits.extend(i for i in checks if i not in self._audits)
+            self._checks.extend(i for i in checks if i not in self._checks)
             individuals = [i for i in individuals if i not in self._exclude]
         if individuals:
             self.resent += len(individuals)
@@ -158,18 +158,18 @@ class Dispatcher:
         """
         self._done.discard(individual)
         self._exclude[individual] = frozenset(exclude)
-        if individual not in self._audits:
-            self._audits.append(individual)
+        if individual not in self._checks:
+            self._checks.append(individual)
 
     def unservable(self, now: float) -> list[int]:
         """Return the queued checks that no ready live worker may take (say, all are excluded)."""
-        live = [s.name for s in self.workers.values() if s.ready and now - s.last_seen <= self.worker_timeout]
-        return [i for i in self._audits if all(name in self._exclude[i] for name in live)]
+        live = [s.name for s in self._live(now)]
+        return [i for i in self._checks if all(name in self._exclude[i] for name in live)]
 
     def withdraw(self, individual: int) -> None:
         """Take a queued check back: its task is done (the coordinator checks the answer itself)."""
-        if individual in self._audits:
-            self._audits.remove(individual)
+        if individual in self._checks:
+            self._checks.remove(individual)
         self._exclude.pop(individual, None)
         self._done.add(individual)
 
@@ -216,17 +216,21 @@ class Dispatcher:
 
         Returns the assignments grouped by worker, in queue order within each.
         """
-        live = [s for s in self.workers.values() if s.ready and now - s.last_seen <= self.worker_timeout]
+        live = self._live(now)
         if not live:
             return []
-        if self._audits:
+        if self._checks:
             return self._assign_checks(live, now) + self.assign_queued(live, now)
         return self.assign_queued(live, now)
+
+    def _live(self, now: float) -> list[WorkerSlot]:
+        """Return the ready workers heard from within the timeout."""
+        return [s for s in self.workers.values() if s.ready and now - s.last_seen <= self.worker_timeout]
 
     def _assign_checks(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
         """Give each queued check to the least loaded free worker it may go to."""
         out = []
-        for individual in list(self._audits):
+        for individual in list(self._checks):
             free = [
                 s
                 for s in live
@@ -236,7 +240,7 @@ class Dispatcher:
             if not free:
                 continue
             slot = min(free, key=lambda s: len(s.in_flight))
-            self._audits.remove(individual)
+            self._checks.remove(individual)
             out.append(self._issue(individual, slot, now))
         return out
 
@@ -345,8 +349,8 @@ class Dispatcher:
         if individual in self._queued:
             self._queued.discard(individual)
             self._pending.remove(individual)
-        if individual in self._audits:
-            self._audits.remove(individual)
+        if individual in self._checks:
+            self._checks.remove(individual)
         return ACCEPTED
 
     def _judge(self, generation: int, individual: int, worker: str, attempt: int) -> str:

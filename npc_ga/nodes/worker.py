@@ -338,20 +338,24 @@ class WorkerNode(Node):
         yet) must not fill the queue that the run's own genomes wait in.
         """
         run, name = self.run_id, self.worker_name
-        own = [t for t in tasks if run and t[0].run_id == run and t[0].worker == name]
-        if len(own) < len(tasks):
-            bad = next(t[0] for t in tasks if not (run and t[0].run_id == run and t[0].worker == name))
-            self.rejected += len(tasks) - len(own)
-            if not self.run_id or bad.run_id != self.run_id:
-                fault = ConfigError("Genome.run_id", bad.run_id, f"the current run {self.run_id!r}")
+        own, foreign = [], []
+        for task in tasks:
+            (own if run and task[0].run_id == run and task[0].worker == name else foreign).append(task)
+        if foreign:
+            bad = foreign[0][0]
+            if not run or bad.run_id != run:
+                fault = ConfigError("Genome.run_id", bad.run_id, f"the current run {run!r}")
             else:
-                fault = ConfigError("Genome.worker", bad.worker, f"this worker's name {self.worker_name!r}")
-            more = f" (and {len(tasks) - len(own) - 1} more of the batch)" if len(tasks) - len(own) > 1 else ""
-            self.get_logger().warning(
-                f"rejected genome (gen {bad.generation} ind {bad.individual}): {fault}{more}",
-                throttle_duration_sec=WARN_EVERY,
-            )
+                fault = ConfigError("Genome.worker", bad.worker, f"this worker's name {name!r}")
+            self._refuse(len(foreign), f"genome (gen {bad.generation} ind {bad.individual})", fault)
         return own
+
+    def _refuse(self, count: int, first: str, fault) -> None:
+        """Count `count` refused items of one batch, and say the first of them once."""
+        # counted one by one, said once per batch: a flood of them must not cost a log line each
+        self.rejected += count
+        more = f" (and {count - 1} more of the batch)" if count > 1 else ""
+        self.get_logger().warning(f"rejected {first}: {fault}{more}", throttle_duration_sec=WARN_EVERY)
 
     def _note_revocations(self, revoked) -> None:
         """Remember the genomes the coordinator took back; refuse, and count, any that name nothing held here."""
@@ -366,19 +370,13 @@ class WorkerNode(Node):
             else:
                 self._revoked.add((ref.generation, ref.individual, ref.attempt, ref.episode))
         if bad:
-            # counted one by one, said once per batch: a flood of them must not cost a log line each
-            self.rejected += bad
             if first.run_id != self.run_id:
                 fault = f"run {first.run_id!r} is not the current run {self.run_id!r}"
             elif first.generation != self._newest:
                 fault = f"generation {first.generation} is not the newest one sent here ({self._newest})"
             else:
                 fault = f"{MAX_REVOKED} genomes of this generation are revoked already"
-            more = f" (and {bad - 1} more of the batch)" if bad > 1 else ""
-            self.get_logger().warning(
-                f"rejected revocation of gen {first.generation} ind {first.individual}: {fault}{more}",
-                throttle_duration_sec=WARN_EVERY,
-            )
+            self._refuse(bad, f"revocation of gen {first.generation} ind {first.individual}", fault)
 
     def _take_waiting(self) -> None:
         """Queue the batches that arrived meanwhile, to learn of a newer generation.
