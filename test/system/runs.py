@@ -121,3 +121,24 @@ def local_outcome(config: dict) -> dict:
 
     local["engine"] = evolve_local(RunConfig.from_dict(config), on_generation=keep)
     return local
+
+
+class Peer:
+    """A ROS node of this test process, in a context of its own on `domain`: another participant of the
+    run's graph (a flood, a liar, a stand-in coordinator). Subclasses add its topics; `close` ends it."""
+
+    def __init__(self, domain: int, name: str):
+        import rclpy
+        import rclpy.executors
+
+        self.rclpy = rclpy
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context, domain_id=domain)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self.rclpy.shutdown(context=self.context)

@@ -14,6 +14,7 @@ import pytest
 
 from .runs import (
     SMALL,
+    Peer,
     assert_same_outcome,
     generations_logged,
     outcome,
@@ -26,13 +27,10 @@ from .runs import (
 LIE = 1.0e6  # far above any fitness of SMALL's: unchecked, it would be the run's best
 
 
-class Liar:
+class Liar(Peer):
     """A worker in this test process that answers every genome it is sent, at once, with a made-up result."""
 
     def __init__(self, domain: int, fitness: float, name: str = "liar"):
-        import rclpy
-        import rclpy.executors
-
         from npc_ga.nodes.qos import (
             GENOME_QOS,
             RESULTS_QOS,
@@ -45,13 +43,9 @@ class Liar:
         )
         from npc_ga_msgs.msg import Evaluation, EvaluationBatch, GenomeBatch, RunDescription, WorkerStatus
 
-        self.rclpy, self.name, self.fitness = rclpy, name, fitness
+        self.name, self.fitness = name, fitness
         self.Evaluation, self.EvaluationBatch, self.WorkerStatus = Evaluation, EvaluationBatch, WorkerStatus
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node("liar", context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain, "liar")
         self.run_id = ""
         self.answered = 0
         self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
@@ -101,11 +95,6 @@ class Liar:
                         capacity=4,
                     )
                 )
-
-    def close(self) -> None:
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
 
 
 # long enough for a liar that joins after generation 0 to be discovered and sent genomes

@@ -16,6 +16,7 @@ from npc_ga.launcher import RunProcesses, ros_env
 
 from .runs import (
     SMALL,
+    Peer,
     assert_same_outcome,
     generations_logged,
     local_outcome,
@@ -120,13 +121,10 @@ def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
 BAD_NAMES = ("bad name", "", "9x", "a" * 300, "a" * 250, "w__1", "w1_", "\u00e9t\u00e9")
 
 
-class Injector:
+class Injector(Peer):
     """A node in this test process that floods the run's topics with bad messages."""
 
     def __init__(self, domain: int, run_id: str = "", genome_topic: bool = True):
-        import rclpy
-        import rclpy.executors
-
         from npc_ga.nodes.qos import (
             GENOME_QOS,
             RESULTS_QOS,
@@ -139,14 +137,9 @@ class Injector:
         )
         from npc_ga_msgs.msg import Evaluation, EvaluationBatch, Genome, GenomeBatch, RunDescription, WorkerStatus
 
-        self.rclpy = rclpy
         self.Genome, self.Evaluation = Genome, Evaluation
         self.GenomeBatch, self.EvaluationBatch = GenomeBatch, EvaluationBatch
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node("injector", context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain, "injector")
         # Known in advance, the run id lets the flood begin with the run: a 4-generation
         # run can end before this node would have discovered its latched description.
         self.run_id = run_id
@@ -238,11 +231,6 @@ class Injector:
                     for name in BAD_NAMES:
                         self.status_pub.publish(self.WorkerStatus(name=name, run_id=self.run_id, capacity=4))
                 self.sent += 1
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
 
 
 def run_under_flood(procs, injector) -> int:
@@ -578,13 +566,10 @@ def test_ctrl_c_stops_the_whole_run_cleanly(tmp_path):
         assert not os.path.exists(f"/proc/{pid}") or open(f"/proc/{pid}/stat").read().split()[2] == "Z"
 
 
-class StandInCoordinator:
+class StandInCoordinator(Peer):
     """A node in this test process that announces a run and sends one worker genome batches."""
 
     def __init__(self, domain: int, run_id: str, config: dict):
-        import rclpy
-        import rclpy.executors
-
         from npc_ga.config import RunConfig
         from npc_ga.nodes.qos import (
             GENOME_QOS,
@@ -598,14 +583,10 @@ class StandInCoordinator:
         )
         from npc_ga_msgs.msg import EvaluationBatch, GenomeBatch, RunDescription, WorkerStatus
 
-        self.rclpy, self.GenomeBatch = rclpy, GenomeBatch
+        self.GenomeBatch = GenomeBatch
         self.config = RunConfig.from_dict(config)
         self.run_id = run_id
-        self.context = rclpy.context.Context()
-        rclpy.init(context=self.context, domain_id=domain)
-        self.node = rclpy.create_node("stand_in", context=self.context)
-        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
+        super().__init__(domain, "stand_in")
         self.answers: list[tuple[int, int, int]] = []  # (generation, individual, attempt)
         self.status = None
         self.node.create_subscription(
@@ -651,11 +632,6 @@ class StandInCoordinator:
         while not predicate() and time.monotonic() < deadline:
             self.executor.spin_once(timeout_sec=0.05)
         return predicate()
-
-    def close(self):
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self.rclpy.shutdown(context=self.context)
 
 
 def test_worker_skips_a_revoked_genome_but_not_its_resend_nor_a_foreign_revocation(tmp_path, monkeypatch):
