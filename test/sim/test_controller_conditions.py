@@ -88,3 +88,21 @@ def test_the_push_curriculum_scales_training_pushes_by_generation_only():
         assert np.array_equal(train.pose_noise, plain.pose_noise) and train.push_start == plain.push_start
         # held-out trials always get the whole push
         assert np.linalg.norm(conditions.draw(cfg, 3, g, 0, 29, conditions.TEST).push_force) == pytest.approx(full)
+
+
+def test_train_push_factor_scales_training_pushes_only():
+    cfg = ControllerConfig(push_from_generation=10, push_ramp_generations=4, train_push_factor=1.5)
+    assert [cfg.push_scale(g) for g in (9, 10, 13, 50)] == [0.0, 0.375, 1.5, 1.5]
+    full = cfg.push_impulse / cfg.push_duration
+    assert np.linalg.norm(conditions.draw(cfg, 3, 50, 0, 29).push_force) == pytest.approx(1.5 * full)
+    for purpose in (conditions.VALIDATE, conditions.TEST):
+        assert np.linalg.norm(conditions.draw(cfg, 3, 50, 0, 29, purpose).push_force) == pytest.approx(full)
+    # at 1 (the default) the curriculum is unchanged bit for bit
+    plain = ControllerConfig(push_from_generation=10, push_ramp_generations=4)
+    assert [plain.push_scale(g) for g in (10, 11, 13)] == [0.25, 0.5, 1.0]
+
+
+def test_a_bad_train_push_factor_is_named():
+    with pytest.raises(ConfigError) as err:
+        ControllerConfig(train_push_factor=-1.0)
+    assert err.value.field == "controller.train_push_factor"

@@ -31,6 +31,7 @@ _RANGES = {
     "pose_noise": (0.0, 0.5, False),
     "velocity_noise": (0.0, 5.0, False),
     "push_impulse": (0.0, 1e3, False),
+    "train_push_factor": (0.0, 100.0, False),
     "push_duration": (0.0, 10.0, True),
     "push_start_min": (0.0, 3600.0, False),
     "push_start_max": (0.0, 3600.0, False),
@@ -72,6 +73,10 @@ class ControllerConfig:
         push_ramp_generations: from push_from_generation on, the push grows
             linearly to push_impulse over this many generations (0: at once).
             Held-out trials always get the whole push_impulse.
+        train_push_factor: training pushes end the curriculum at this times
+            push_impulse, held-out ones stay at push_impulse: above 1, a
+            controller is trained on harder pushes than it is tested on, for a
+            margin.
         push_start_min, push_start_max: s, the push starts uniformly in this window.
         friction_low, friction_high: the ground and feet's friction coefficient
             of a randomized episode, log-uniform in this range.
@@ -97,6 +102,7 @@ class ControllerConfig:
     push_duration: float = 0.2
     push_from_generation: int = 0
     push_ramp_generations: int = 0
+    train_push_factor: float = 1.0
     push_start_min: float = 1.0
     push_start_max: float = 4.0
     friction_low: float = 0.8
@@ -121,12 +127,13 @@ class ControllerConfig:
             raise ConfigError(f"{PREFIX}.friction_high", self.friction_high, f">= friction_low={self.friction_low}")
 
     def push_scale(self, generation: int) -> float:
-        """Return the share of push_impulse that training episodes of `generation` get (the curriculum)."""
+        """Return the multiple of push_impulse that training episodes of `generation` get (the curriculum)."""
         if generation < self.push_from_generation:
             return 0.0
         if self.push_ramp_generations == 0:
-            return 1.0
-        return min(1.0, (generation - self.push_from_generation + 1) / self.push_ramp_generations)
+            return self.train_push_factor
+        ramp = min(1.0, (generation - self.push_from_generation + 1) / self.push_ramp_generations)
+        return ramp * self.train_push_factor
 
     @property
     def substeps(self) -> int:
