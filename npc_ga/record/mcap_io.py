@@ -9,6 +9,7 @@ accepts it again.
 
 from __future__ import annotations
 
+import bisect
 import heapq
 import struct
 import zlib
@@ -241,19 +242,49 @@ def build_index(data: bytes) -> dict[int, list[tuple[int, int]]]:
     return index
 
 
-def iter_messages(bio: BinaryIO, chunks: list[Chunk], channel_ids: set[int], start=None, stop=None):
+class ChunkTimes:
+    """The chunks of a file ordered by start time, to find the ones that overlap a time
+    window in O(log n): a reader that asks for every generation of a long bag in turn
+    would otherwise look at every chunk for each one, quadratic in the bag's length."""
+
+    def __init__(self, chunks: list[Chunk]):
+        self.chunks = chunks
+        self.order = sorted(range(len(chunks)), key=lambda i: chunks[i].start_time)
+        self.starts = [chunks[i].start_time for i in self.order]
+        self.max_end = []  # the latest end time among the chunks up to each position
+        latest = -1
+        for i in self.order:
+            latest = max(latest, chunks[i].end_time)
+            self.max_end.append(latest)
+
+    def overlapping(self, start=None, stop=None) -> list[int]:
+        """Return the indices of the chunks with start_time < stop and end_time >= start, by start time."""
+        lo = 0 if start is None else bisect.bisect_left(self.max_end, start)
+        hi = len(self.order) if stop is None else bisect.bisect_left(self.starts, stop)
+        chunks = self.chunks
+        return [i for i in self.order[lo:hi] if start is None or chunks[i].end_time >= start]
+
+
+def iter_messages(
+    bio: BinaryIO,
+    chunks: list[Chunk],
+    channel_ids: set[int],
+    start=None,
+    stop=None,
+    times: ChunkTimes | None = None,
+):
     """Yield (channel id, log time, data) of `channel_ids` in time order (write order on ties).
 
     Chunks are opened lazily in order of their start time, so memory stays at a
-    few chunks however long the file is.
+    few chunks however long the file is. `times`, the ChunkTimes of `chunks`, finds
+    the chunks of a window without looking at the others.
     """
+    times = times or ChunkTimes(chunks)
     wanted = [
-        (c.start_time, i, c)
-        for i, c in enumerate(chunks)
-        if c.index is None or any(cid in c.index for cid in channel_ids)
+        (chunks[i].start_time, i, chunks[i])
+        for i in times.overlapping(start, stop)
+        if chunks[i].index is None or any(cid in chunks[i].index for cid in channel_ids)
     ]
-    wanted = [w for w in wanted if (stop is None or w[0] < stop) and (start is None or w[2].end_time >= start)]
-    wanted.sort()
     heap: list = []
     pos = 0
 

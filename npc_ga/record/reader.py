@@ -200,11 +200,16 @@ class BagReader:
             raise BagError(self.path, f"corrupt message on {topic}: {type(exc).__name__}: {exc}") from None
 
     def _iter(self, topic, start=None, stop=None):
-        conn = self.conns.get(topic)
-        if conn is None:
-            return
-        for _, t, data in self._store.messages([conn.id], start, stop):
+        for _, t, data in self._iter_topics((topic,), start, stop):
             yield t, data
+
+    def _iter_topics(self, topics, start=None, stop=None):
+        """Yield (topic, t, data) of several topics in one pass over the storage, in time order."""
+        names = {self.conns[t].id: t for t in topics if t in self.conns}
+        if not names:
+            return
+        for cid, t, data in self._store.messages(list(names), start, stop):
+            yield names[cid], t, data
 
     def _load(self) -> None:
         self._runs = [self._decode(d, TOPIC_RUN) for _, d in self._iter(TOPIC_RUN)]
@@ -304,23 +309,24 @@ class BagReader:
 
     def _collect(self, g, run_id, start, stop):
         genomes, evaluations = {}, {}
-        for _, data in self._iter(TOPIC_GENOMES, start, stop):
-            m = self._decode(data, TOPIC_GENOMES)
-            if m["generation"] == g and m["run_id"] == run_id:
-                width = m["body_count"] * 3 or 1  # body_count 0: a controller, one parameter per gene
-                if m["forces"].size != m["gene_count"] * width:
-                    raise BagError(
-                        self.path,
-                        f"corrupt genome {g}/{m['individual']}: {m['forces'].size} forces for "
-                        f"gene_count={m['gene_count']} x body_count={m['body_count']} x 3",
-                    )
-                m["forces"] = m["forces"].reshape(m["gene_count"], width)
-                m["parents"] = [int(p) for p in m["parents"]]
-                genomes[m["individual"]] = m  # a re-sent genome: the later copy wins
-        for _, data in self._iter(TOPIC_EVALUATIONS, start, stop):
-            m = self._decode(data, TOPIC_EVALUATIONS)
-            if m["generation"] == g and m["run_id"] == run_id:
+        # one pass over the window's chunks for both topics: each is decompressed once
+        for topic, _, data in self._iter_topics((TOPIC_GENOMES, TOPIC_EVALUATIONS), start, stop):
+            m = self._decode(data, topic)
+            if m["generation"] != g or m["run_id"] != run_id:
+                continue
+            if topic == TOPIC_EVALUATIONS:
                 evaluations[m["individual"]] = m
+                continue
+            width = m["body_count"] * 3 or 1  # body_count 0: a controller, one parameter per gene
+            if m["forces"].size != m["gene_count"] * width:
+                raise BagError(
+                    self.path,
+                    f"corrupt genome {g}/{m['individual']}: {m['forces'].size} forces for "
+                    f"gene_count={m['gene_count']} x body_count={m['body_count']} x 3",
+                )
+            m["forces"] = m["forces"].reshape(m["gene_count"], width)
+            m["parents"] = [int(p) for p in m["parents"]]
+            genomes[m["individual"]] = m  # a re-sent genome: the later copy wins
         return [genomes[i] for i in sorted(genomes)], [evaluations[i] for i in sorted(evaluations)]
 
     def evaluations(self):

@@ -44,6 +44,7 @@ class McapStore:
             for cid, (sid, topic, _, _) in sorted(self.scan.channels.items())
         ]
         self.clean = self.scan.data_end_found and self.scan.footer_ok
+        self._times = mcap_io.ChunkTimes(self.scan.chunks)
 
     @property
     def readable_bytes(self) -> int:
@@ -61,7 +62,7 @@ class McapStore:
     def messages(self, ids, start=None, stop=None):
         """Yield (connection id, t_ns, data) of connections `ids` in time order."""
         try:
-            yield from mcap_io.iter_messages(self.bio, self.scan.chunks, set(ids), start, stop)
+            yield from mcap_io.iter_messages(self.bio, self.scan.chunks, set(ids), start, stop, self._times)
         except (mcap_io.McapFormatError, struct.error, zstd.ZstdError) as exc:
             raise BagError(self.file, f"corrupt chunk: {exc}") from None
 
