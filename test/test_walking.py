@@ -31,7 +31,8 @@ def test_every_run_has_its_files_and_figure(make_tables):
 
 
 def test_every_cma_run_has_its_selection_without_machine_paths(make_tables):
-    for name in make_tables.cma_runs():
+    assert make_tables.cma_runs() and make_tables.setting_runs()
+    for name in make_tables.cma_runs() + make_tables.setting_runs():
         for suffix in ("_select.txt", "_selected.json", "_selected_gait.json", "_selected_gait.txt"):
             path = WALKING / f"{name}{suffix}"
             assert path.is_file(), name + suffix

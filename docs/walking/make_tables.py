@@ -65,7 +65,17 @@ def search_of(row: dict) -> str:
         return "open-loop forces (the paper's mode), the paper's GA"
     if "walk_ga" in config:
         return "controller, the paper's GA operators"
+    if config in SETTINGS:
+        return f"controller, CMA-ES, {SETTINGS[config]}"
     return "controller, CMA-ES"
+
+
+# The training settings compared with config/walk.yaml's: config -> what it sets.
+SETTINGS = {
+    "config/walk_push15.yaml": "training pushes 30 N s; 2 episodes, lambda 24",
+    "config/walk_push15_n3.yaml": "training pushes 30 N s; 3 episodes, lambda 16",
+}
+MAIN_SETTING = "training pushes 20 N s, as the trials'; 2 episodes, lambda 24"
 
 
 def _num(x, digits=2) -> str:
@@ -178,7 +188,56 @@ def table_selection() -> str:
 
 
 def cma_runs() -> list:
+    """The CMA-ES runs of config/walk.yaml: the ones the targets are checked on."""
     return [n for n, r in runs().items() if search_of(r) == "controller, CMA-ES"]
+
+
+def setting_runs() -> list:
+    """The CMA-ES runs of the training settings that config/walk.yaml is compared with."""
+    return [n for n, r in runs().items() if r["config"] in SETTINGS]
+
+
+def table_setting_totals() -> str:
+    """Per training setting, over its seeds: validation episodes and trials walked."""
+    lines = [
+        "| training setting | select's picks: validation walked | best's trials walked "
+        "| select's picks' trials walked |",
+        "|---|---|---|---|",
+    ]
+    rows = runs()
+    groups: dict[str, list] = {}
+    for name in cma_runs() + setting_runs():
+        groups.setdefault(rows[name]["config"], []).append(name)
+    for config, names in groups.items():
+        validation = [validation_walked(n) for n in names]
+        picks = [selected(n) for n in names]
+        trials = sum(gait(n).get("trials", 0) for n in names)
+        lines.append(
+            f"| `{config}` | {sum(w for w, _ in validation)} of {sum(of for _, of in validation)} "
+            f"| {sum(gait(n).get('trials_walked', 0) for n in names)} of {trials} "
+            f"| {sum(p.get('trials_walked', 0) for p in picks)} of {sum(p.get('trials', 0) for p in picks)} |"
+        )
+    return "\n".join(lines)
+
+
+def table_settings() -> str:
+    """Per training setting and seed: the best's trials and `npc-ga select`'s pick."""
+    lines = [
+        "| training setting | seed | best from gen | its nominal 20 s | its trials walked "
+        "| select's pick: validation walked | its trials walked |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    rows = runs()
+    for name in cma_runs() + setting_runs():
+        best, pick = gait(name), selected(name)
+        walked, of = validation_walked(name)
+        setting = SETTINGS.get(rows[name]["config"], MAIN_SETTING)
+        lines.append(
+            f"| {setting} | {rows[name]['seed']} | {best_generation(best)} "
+            f"| {best['end_reason']}, {best['distance']:.2f} m | {best.get('trials_walked', 0)} of 10 "
+            f"| {walked} of {of} | {pick.get('trials_walked', 0)} of {pick.get('trials', 0)} |"
+        )
+    return "\n".join(lines)
 
 
 def table_targets() -> str:
@@ -228,11 +287,18 @@ def text_block(filename: str) -> str:
 
 def render() -> dict:
     """Return {table name: markdown} from the files alone."""
-    out = {"runs": table_runs(), "targets": table_targets(), "selection": table_selection()}
+    out = {
+        "runs": table_runs(),
+        "targets": table_targets(),
+        "selection": table_selection(),
+        "settings": table_settings(),
+        "setting_totals": table_setting_totals(),
+    }
     for name in runs():
-        out[f"generations_{name}"] = table_generations(name)
+        if name not in setting_runs():
+            out[f"generations_{name}"] = table_generations(name)
         out[f"gait_{name}"] = text_block(f"{name}_gait.txt")
-    for name in cma_runs():
+    for name in cma_runs() + setting_runs():
         if selected(name) is not None:
             out[f"select_{name}"] = text_block(f"{name}_select.txt")
     return out

@@ -1,4 +1,4 @@
-"""Remake every run of docs/WALKING.md: about 75 minutes on 2 cores, one run after the other.
+"""Remake every run of docs/WALKING.md: about 2.5 hours on 2 cores, one run after the other.
 
     python docs/walking/run_all.py                  # all runs; bags under runs/walking/
     python docs/walking/run_all.py cma_seed2        # one run
@@ -32,6 +32,8 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 
+# run name prefix: config, of the training settings compared with config/walk.yaml
+SETTINGS = {"push15": "config/walk_push15.yaml", "push15_n3": "config/walk_push15_n3.yaml"}
 # name: (config, seed)
 RUNS = {
     "cma_seed1": ("config/walk.yaml", 1),
@@ -40,6 +42,8 @@ RUNS = {
     "ga_seed1": ("config/walk_ga.yaml", 1),
     "paper_mode_seed1": ("config/walk_paper_mode.yaml", 1),
 }
+# the training settings that config/walk.yaml is compared with (WALKING.md, "Training settings")
+RUNS.update({f"{prefix}_cma_seed{s}": (config, s) for prefix, config in SETTINGS.items() for s in (1, 2, 3)})
 FIELDS = ("name", "config", "seed", "command", "wall_s", "load_at_start")
 
 
@@ -121,7 +125,7 @@ def run(name: str, bags: Path) -> dict:
         stdout=subprocess.DEVNULL,
     )
     gait(name, bag)
-    if name.startswith("cma_"):
+    if "cma_" in name:
         select(name, bag)
     command = f"npc-ga evolve --config {config} --seed {seed} --workers 2"
     return {
@@ -156,7 +160,7 @@ def main(argv=None) -> None:
     if args.gait_only:
         for name in names:
             gait(name, bags / name)
-            if name.startswith("cma_"):
+            if "cma_" in name:
                 select(name, bags / name)
         return
     for name in names:
