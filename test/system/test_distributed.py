@@ -117,6 +117,8 @@ def test_worker_killed_mid_generation_changes_nothing(reference, tmp_path):
     assert_same_outcome(reference, outcome(bag))
 
 
+FAR_AHEAD = 10**3  # the nearest generation of the flood's genomes far ahead
+
 # worker names that no topic can carry, or that are too long for one
 BAD_NAMES = ("bad name", "", "9x", "a" * 300, "a" * 250, "w__1", "w1_", "\u00e9t\u00e9")
 
@@ -124,7 +126,9 @@ BAD_NAMES = ("bad name", "", "9x", "a" * 300, "a" * 250, "w__1", "w1_", "\u00e9t
 class Injector(Peer):
     """A node in this test process that floods the run's topics with bad messages."""
 
-    def __init__(self, domain: int, run_id: str = "", genome_topic: bool = True):
+    def __init__(self, domain: int, run_id: str = "", genome_topic: bool = True, watch_answers: bool = False):
+        import rclpy.qos
+
         from npc_ga.nodes.qos import (
             GENOME_QOS,
             RESULTS_QOS,
@@ -146,6 +150,14 @@ class Injector(Peer):
         self.max_rejected = 0
         self.node.create_subscription(RunDescription, TOPIC_RUN, self._on_run, RUN_QOS)
         self.node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
+        # w1's answers to the genomes far ahead: proof that they reached it and were simulated.
+        # Best effort: a reliable reader that this slow node acknowledges late would hold up
+        # the writers of the run's answers.
+        self.future_answers = 0
+        if watch_answers:
+            self.node.create_subscription(
+                EvaluationBatch, TOPIC_EVALUATION_BATCHES, self._on_answers, rclpy.qos.qos_profile_sensor_data
+            )
         if genome_topic:  # a publisher there keeps w1 on the run until it reports its stop
             self.genome_pub = self.node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
         self.eval_pub = self.node.create_publisher(EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS)
@@ -159,6 +171,9 @@ class Injector(Peer):
     def _on_status(self, msg):
         if msg.name == "w1":  # not this node's own heartbeats
             self.max_rejected = max(self.max_rejected, msg.rejected)
+
+    def _on_answers(self, msg):
+        self.future_answers += sum(1 for e in msg.evaluations if e.worker == "w1" and e.generation >= FAR_AHEAD)
 
     def bad_genomes(self):
         def genome(**fields):
@@ -204,10 +219,13 @@ class Injector(Peer):
         """Publish bad messages, ~10 rounds a second: all kinds, or one ('future': genomes of a
         generation far ahead; 'names': heartbeats of the live run under names no topic can carry)."""
         while not stop.is_set():
-            self.executor.spin_once(timeout_sec=0.1)
+            # a round every 0.1 s however many callbacks come (w1's answers, when watched)
+            end = time.monotonic() + 0.1
+            while not stop.is_set() and time.monotonic() < end:
+                self.executor.spin_once(timeout_sec=max(0.0, end - time.monotonic()))
             if self.run_id and case == "future":
                 future = self.bad_genomes()[-1]
-                for g in (10**3, 10**6, 2**32 - 1):
+                for g in (FAR_AHEAD, 10**6, 2**32 - 1):
                     future.generation = g
                     self.genome_pub.publish(self.GenomeBatch(genomes=[future]))
                     self.sent += 1
@@ -251,7 +269,7 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     domain = private_domain()
     run_id = f"injected{case[:4]}"
-    injector = Injector(domain, run_id)
+    injector = Injector(domain, run_id, watch_answers=case == "future")
     stop = threading.Event()
     thread = threading.Thread(target=injector.flood, args=(stop, case), daemon=True)
     thread.start()
@@ -264,6 +282,10 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
             deadline = time.monotonic() + 15
             while case == "all" and injector.max_rejected == 0 and time.monotonic() < deadline:
                 time.sleep(0.1)
+            # Likewise, on a loaded machine the flood's publisher may meet w1 only as the run
+            # ends: keep on until w1 has answered a genome far ahead, so the attack is real.
+            while case == "future" and injector.future_answers == 0 and time.monotonic() < deadline:
+                time.sleep(0.1)
             # The worker keeps running after the bad messages: it still answers heartbeats.
             assert procs.workers["w1"].poll() is None
     finally:
@@ -275,8 +297,13 @@ def test_malformed_messages_are_rejected_and_change_nothing(reference, tmp_path,
     if case == "all":
         assert injector.max_rejected > 0, "the worker reported no rejected genome"
     raw = BagReader(bag).summaries()
-    # the bad evaluations, the answers to genomes far ahead (stale), or the bad heartbeats
-    assert sum(s["dropped"] for s in raw) > 0, "the coordinator dropped nothing injected"
+    if case == "future":
+        # w1 simulated them; its answers are stale to the coordinator (dropped, if they came
+        # before the last summary), and the run below is the reference's all the same
+        assert injector.future_answers > 0, "no genome far ahead reached the worker"
+    else:
+        # the bad evaluations or the bad heartbeats
+        assert sum(s["dropped"] for s in raw) > 0, "the coordinator dropped nothing injected"
     if case == "names":
         assert "dropped the heartbeats of a worker named" in (procs.log_dir / "coordinator.log").read_text()
     assert_same_outcome(reference, outcome(bag))
