@@ -197,6 +197,11 @@ def setting_runs() -> list:
     return [n for n, r in runs().items() if r["config"] in SETTINGS]
 
 
+def compared_runs() -> list:
+    """The CMA-ES runs of config/walk.yaml, then those of the settings it is compared with."""
+    return cma_runs() + setting_runs()
+
+
 def table_setting_totals() -> str:
     """Per training setting, over its seeds: validation episodes and trials walked."""
     lines = [
@@ -206,15 +211,14 @@ def table_setting_totals() -> str:
     ]
     rows = runs()
     groups: dict[str, list] = {}
-    for name in cma_runs() + setting_runs():
+    for name in compared_runs():
         groups.setdefault(rows[name]["config"], []).append(name)
     for config, names in groups.items():
         validation = [validation_walked(n) for n in names]
-        picks = [selected(n) for n in names]
-        trials = sum(gait(n).get("trials", 0) for n in names)
+        bests, picks = [gait(n) for n in names], [selected(n) for n in names]
         lines.append(
             f"| `{config}` | {sum(w for w, _ in validation)} of {sum(of for _, of in validation)} "
-            f"| {sum(gait(n).get('trials_walked', 0) for n in names)} of {trials} "
+            f"| {sum(b.get('trials_walked', 0) for b in bests)} of {sum(b.get('trials', 0) for b in bests)} "
             f"| {sum(p.get('trials_walked', 0) for p in picks)} of {sum(p.get('trials', 0) for p in picks)} |"
         )
     return "\n".join(lines)
@@ -228,7 +232,7 @@ def table_settings() -> str:
         "|---|---|---|---|---|---|---|",
     ]
     rows = runs()
-    for name in cma_runs() + setting_runs():
+    for name in compared_runs():
         best, pick = gait(name), selected(name)
         walked, of = validation_walked(name)
         setting = SETTINGS.get(rows[name]["config"], MAIN_SETTING)
@@ -298,7 +302,7 @@ def render() -> dict:
         if name not in setting_runs():
             out[f"generations_{name}"] = table_generations(name)
         out[f"gait_{name}"] = text_block(f"{name}_gait.txt")
-    for name in cma_runs() + setting_runs():
+    for name in compared_runs():
         if selected(name) is not None:
             out[f"select_{name}"] = text_block(f"{name}_select.txt")
     return out
