@@ -1,7 +1,7 @@
 # Series 1 of the paper at its full length ([Results]: 11,458 generations, best
 # fitness 29.77, Table 1): config/paper_series1.yaml with the stop at fitness 60
 # off, so the run goes all 11,458 generations as the paper's did. One seed.
-# About 3.5 hours on 2 workers at series 2's pace (docs/RESULTS.md, "The series at full length").
+# About 4 hours on 2 workers (docs/RESULTS.md, "The series at full length").
 # Every parameter of the paper, each with where the paper states it:
 #   Vynogradov V.V., Shumova L.O., Biloborodova T.O., "Behavior model of an
 #   intelligent agent based on a genetic algorithm", Herald of NTU "KhPI",

@@ -205,6 +205,12 @@ def render_runs() -> str:
     )
 
 
+def with_full(series: str) -> list[str]:
+    """The short runs of a series, then its full-length run if runs.csv holds it."""
+    full = full_runs().get(series)
+    return SERIES[series]["runs"] + ([full] if full else [])
+
+
 def render_paper_vs_ours() -> str:
     """The headline figures beside the paper's."""
     meta = runs()
@@ -235,7 +241,7 @@ def render_paper_vs_ours() -> str:
         ["series 1 (paper, Unity, time scale 2.0)", "11458", "29.77", "30", "about 17", "about 3.2 h", "-"],
         *[
             [f"series 1, {n} (ours, unpaced)", str(g), f"{b:.2f}", str(k), f"{m:.1f}", f"{w:.1f} s", paced(p, 2.0)]
-            for n, g, b, m, w, k, p in ours(SERIES["series1"]["runs"])
+            for n, g, b, m, w, k, p in ours(with_full("series1"))
         ],
         [
             "series 2 (paper, Unity, time scale 1.0)",
@@ -248,7 +254,7 @@ def render_paper_vs_ours() -> str:
         ],
         *[
             [f"series 2, {n} (ours, unpaced)", str(g), f"{b:.2f}", str(k), f"{m:.1f}", f"{w:.1f} s", paced(p, 1.0)]
-            for n, g, b, m, w, k, p in ours(SERIES["series2"]["runs"])
+            for n, g, b, m, w, k, p in ours(with_full("series2"))
         ],
     ]
     return table(
