@@ -11,6 +11,8 @@ from npc_ga.sim.body import STANDING_PELVIS_HEIGHT
 
 ACTUATIONS = ("external_force", "joint_torque")
 BACKENDS = ("dart", "null")
+# a force genome's episode score: the paper's R = L x T (eq. 18), or L alone (an ablation)
+FITNESSES = ("distance_x_steps", "distance")
 
 # Why each default is what it is: docs/sim.md, "Parameters".
 _RANGES = {
@@ -62,6 +64,9 @@ class SimConfig:
         backend: 'dart' (physics) or 'null' (no physics: a score from the genome
             alone, for measuring the rest of the system; npc_ga/sim/null.py). A
             YAML null is the 'null' backend too.
+        fitness: a force genome's episode score: 'distance_x_steps' (the paper's
+            R = L x T) or 'distance' (L alone). Controllers have their own
+            (ControllerConfig.fitness).
     """
 
     actuation: str = "external_force"
@@ -84,6 +89,7 @@ class SimConfig:
     torque_knee: float = 150.0
     torque_ankle: float = 80.0
     backend: str = "dart"
+    fitness: str = "distance_x_steps"
 
     def __post_init__(self):
         if self.actuation not in ACTUATIONS:
@@ -93,6 +99,8 @@ class SimConfig:
             object.__setattr__(self, "backend", "null")
         if self.backend not in BACKENDS:
             raise ConfigError("sim.backend", self.backend, f"one of {BACKENDS}")
+        if self.fitness not in FITNESSES:
+            raise ConfigError("sim.fitness", self.fitness, f"one of {FITNESSES}")
         check_ranges("sim", self, _RANGES, _INTEGER_FIELDS)
         ratio = self.control_dt / self.physics_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio:

@@ -280,7 +280,10 @@ class Simulator:
         else:
             survived = t  # the step in which the ending was seen does not count
         distance = max(0.0, last_q.item(3) - self._q0.item(3))
-        fitness = 0.0 if end is EndReason.UNSTABLE else distance * survived
+        if end is EndReason.UNSTABLE:
+            fitness = 0.0
+        else:
+            fitness = distance * survived if cfg.fitness == "distance_x_steps" else distance
         trajectory = recorder.trajectory() if record else None
         return EpisodeResult(
             fitness=fitness,

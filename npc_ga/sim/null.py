@@ -7,7 +7,7 @@ genome's own numbers:
 
     L = (mean gene value - low) / (high - low)   in [0, 1], the genome's range
     T = the genome's length in genes
-    fitness = L x T
+    fitness = L x T    (L alone with sim.fitness: distance)
 
 so that selection has something to climb, and it is a pure function of the
 genome: a run stays a pure function of its seed on any number of workers. A
@@ -37,6 +37,7 @@ class NullSimulator:
         self.config = config
         self.spec = config.genome
         self.control_dt = config.sim.control_dt
+        self._times_steps = config.sim.fitness == "distance_x_steps"  # else L alone, as DART's
         if self.spec.kind == "controller":
             from npc_ga.sim.controller.policies import family
 
@@ -62,7 +63,7 @@ class NullSimulator:
         length = len(genes)
         share = (float(genes.mean(dtype=np.float64)) - spec.low) / (spec.high - spec.low)
         return EpisodeResult(
-            fitness=share * length,
+            fitness=share * length if self._times_steps else share,
             distance=share,
             steps=length,
             end_reason=EndReason.MAX_LENGTH,

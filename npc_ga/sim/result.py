@@ -26,7 +26,8 @@ class EpisodeResult:
     """The outcome of one episode.
 
     Attributes:
-        fitness: R = L * T (the paper's eq. 18); 0 when the episode is 'unstable'.
+        fitness: R = L * T (the paper's eq. 18), or L with sim.fitness 'distance'; 0 when
+            the episode is 'unstable'.
         distance: L, forward (+x) displacement of the pelvis in metres, clamped at 0.
         steps: T, control steps survived (the step in which the ending was seen
             is not counted; for 'flight' the count stops at the last step on the ground).

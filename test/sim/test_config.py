@@ -51,6 +51,7 @@ def test_whole_numbers_are_accepted_for_floats_and_ints():
         ("max_speed", 0.0),
         ("torque_hip", "strong"),
         ("actuation", "magic"),
+        ("fitness", "reward"),
     ],
 )
 def test_bad_value_names_field_value_and_range(key, value):

@@ -33,6 +33,16 @@ def test_fall_forward_scores_distance_times_steps(sim):
     assert res.sim_time == pytest.approx((res.steps + 1) * 0.02)
 
 
+def test_distance_fitness_scores_the_same_episode_by_l_alone(sim):
+    genome = constant_genome(100, ALL_FORWARD)
+    times = sim.evaluate(genome)
+    alone = Simulator(SimConfig(fitness="distance")).evaluate(genome)
+    # the same episode, scored by L instead of L x T
+    assert (alone.distance, alone.steps, alone.end_reason) == (times.distance, times.steps, times.end_reason)
+    assert alone.fitness == times.distance > 0.1
+    assert times.fitness == times.distance * times.steps != alone.fitness
+
+
 def test_flight_when_lifted_never_scores_the_air(sim):
     res = sim.evaluate(constant_genome(100, ALL_UP), record=True)
     assert res.end_reason is EndReason.FLIGHT

@@ -39,6 +39,14 @@ def test_a_force_genome_scores_its_share_of_the_range_times_its_length():
     assert sim.evaluate(genome[:20]).fitness < r.fitness  # shorter scores less
 
 
+def test_a_force_genome_scores_its_share_alone_with_distance_fitness():
+    genome = np.full((40, 36), 50, np.float32)
+    times = NullSimulator(RunConfig.from_dict(PAPER_NULL)).evaluate(genome)
+    alone = NullSimulator(RunConfig.from_dict({**PAPER_NULL, "sim": {"backend": "null", "fitness": "distance"}}))
+    r = alone.evaluate(genome)
+    assert r.fitness == r.distance == times.distance == times.fitness / 40
+
+
 def test_controller_episodes_combine_as_episode_tasks_do(rng):
     sim = NullSimulator(RunConfig.from_dict(CONTROLLER_NULL))
     genome = rng.uniform(0, 1, (23, 1)).astype(np.float32)
