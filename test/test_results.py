@@ -63,3 +63,29 @@ def test_a_full_length_run_gets_its_key_and_block_tables(make_tables, tmp_path):
     assert tables[f"key_{name}"].splitlines()[2].startswith("| 1 | 1 | 6.72 |")  # the paper's first key generation
     block = tables[f"blocks_{name}"].splitlines()[2]
     assert block.startswith(f"| 1-{n} |") and block.endswith("| 90.0 | 9.0 | 0.0 | 1.0 |")
+
+
+def test_an_ablation_run_is_compared_with_the_base_runs_first_generations(make_tables, tmp_path):
+    """An ablation in runs.csv gets a row beside the full run's first ABLATION_LENGTH generations."""
+    copy = tmp_path / "results"
+    shutil.copytree(RESULTS, copy)
+    name = next(iter(make_tables.ABLATIONS))
+    rows = (copy / "series2_seed3.csv").read_text(encoding="utf8")
+    (copy / f"{name}.csv").write_text(rows, encoding="utf8")
+    n = len(rows.strip().splitlines()) - 1
+    ends = ["generation,fall,flight,unstable,max_length"] + [f"{g},3,1,0,0" for g in range(n)]
+    (copy / f"{name}_ends.csv").write_text("\n".join(ends) + "\n", encoding="utf8")
+    with open(copy / "runs.csv", "a", encoding="utf8") as f:
+        f.write(f"{name},config/paper_series2_elitism1.yaml,1,2,10.0,1.0,100.0\n")
+    make_tables.HERE = copy
+    lines = make_tables.render()["ablations"].splitlines()
+    base, ablation = lines[2], lines[-1]
+    assert base.startswith(f"| `{make_tables.ABLATION_BASE}` (generations 1-{make_tables.ABLATION_LENGTH}) |")
+    cells = [c.strip() for c in ablation.strip("|").split("|")]
+    assert cells[0] == f"`{name}`" and cells[2] == str(n)
+    # the best's L x T is recomputed from L and T, whatever the run's fitness was
+    best = max(make_tables.read_csv(name), key=lambda r: float(r["best_distance"]) * int(r["best_steps"]))
+    assert (
+        cells[3] == f"{float(best['best_distance']) * int(best['best_steps']):.2f} (gen {int(best['generation']) + 1})"
+    )
+    assert cells[-1] == "75.0"  # fall share of the endings

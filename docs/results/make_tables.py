@@ -98,6 +98,17 @@ SERIES = {
 # The series at the paper's full generation counts (config/paper_series*_full.yaml), one seed each.
 FULL_RUNS = {"series1": "series1_full_seed1", "series2": "series2_full_seed1"}
 FULL_BLOCK = 500  # generations per row of a full run's table
+# Ablations of series 2 at its full-length settings (config/paper_series2_<change>.yaml),
+# each beside the first ABLATION_LENGTH generations of the full run, which shares
+# every other setting and the seed.
+ABLATION_BASE = "series2_full_seed1"
+ABLATION_LENGTH = 1000
+ABLATIONS = {
+    "series2_elitism1_seed1": "elitism 1: the best individual kept unchanged",
+    "series2_mutation20_seed1": "mutation 20 % per value (the paper's top; series 2: 4 %)",
+    "series2_distance_seed1": "fitness L alone (the paper: R = L x T)",
+}
+ABLATION_SETTLED = 30  # generations after which a run's generation bests are taken as its plateau
 END_REASONS = ("fall", "flight", "unstable", "max_length")
 TIMESCALE_RUNS = ["timescale0", "timescale1", "timescale2", "timescale3"]
 # Columns that measure the machine, not the run: left out of the identity check.
@@ -384,6 +395,63 @@ def render_timescale() -> str:
     )
 
 
+def ablation_runs() -> dict[str, str]:
+    """Return {run name: its change} of the ablations that runs.csv holds."""
+    meta = runs()
+    return {name: change for name, change in ABLATIONS.items() if name in meta}
+
+
+def render_ablations() -> str:
+    """The baseline's first ABLATION_LENGTH generations and each ablation: what a change does to the method.
+
+    The best individual of a generation is compared by its L, its T and L x T, which
+    every fitness records, so a run scored by L alone compares with the others.
+    """
+    from statistics import median
+
+    body = []
+    for name, change in {ABLATION_BASE: "none: series 2 as the paper", **ablation_runs()}.items():
+        rows = read_csv(name)[:ABLATION_LENGTH]
+        ends = read_csv(f"{name}_ends")[:ABLATION_LENGTH]
+        settle = min(ABLATION_SETTLED, len(rows) - 1)  # a run shorter than the climb: its last row
+        settled = rows[settle:]
+        lt = [float(r["best_distance"]) * int(r["best_steps"]) for r in rows]
+        top = max(range(len(rows)), key=lambda i: lt[i])
+        total = sum(int(e[k]) for e in ends for k in END_REASONS) or 1
+        body.append(
+            [
+                f"`{name}`" + (f" (generations 1-{len(rows)})" if name == ABLATION_BASE else ""),
+                change,
+                str(len(rows)),
+                f"{lt[top]:.2f} (gen {top + 1})",
+                f"{median(lt[settle:]):.2f}",
+                f"{median(float(r['best_distance']) for r in settled):.2f}",
+                f"{median(int(r['best_steps']) for r in settled) * 0.02:.2f}",
+                f"{max(int(r['best_steps']) for r in rows) * 0.02:.2f}",
+                f"{float(rows[-1]['genes_mean']):.0f}",
+                f"{median(float(r['diversity']) for r in settled):.3f}",
+                f"{100 * sum(int(e['fall']) for e in ends) / total:.1f}",
+            ]
+        )
+    return table(
+        [
+            "run",
+            "change",
+            "generations",
+            "best L x T (gen)",
+            f"median best's L x T (gen {ABLATION_SETTLED + 1} on)",
+            "median best L m",
+            "median best T s",
+            "longest best T s",
+            "genes at the end",
+            "diversity (median)",
+            "fall %",
+        ],
+        body,
+        "llrrrrrrrrr",
+    )
+
+
 def render_datafiles() -> str:
     """Every committed CSV with its row count and SHA-256 (of its text with LF line ends).
 
@@ -411,6 +479,7 @@ def render() -> dict[str, str]:
             for series, name in full_runs().items()
         },
         **{f"blocks_{name}": render_full_blocks(name) for name in full_runs().values()},
+        **({"ablations": render_ablations()} if ABLATION_BASE in runs() else {}),
     }
 
 
