@@ -16,7 +16,7 @@ KERNELS = [
         depends=[f"{PACKAGE}/sim/controller/_buffers.h"],
         extra_compile_args=KERNEL_FLAGS,
     )
-    for n in ("_servo", "_simbicon", "_episode")
+    for n in ("_servo", "_simbicon", "_episode", "_mlp")
 ]
 
 setup(

@@ -27,6 +27,22 @@ def test_shipped_configs_load(tmp_path):
     paper_mode = load_yaml("config/walk_paper_mode.yaml")
     assert paper_mode.sim == paper.sim and paper_mode.genome == paper.genome
     assert paper_mode.ga.target_fitness is None and paper_mode.ga.wall_time == walk.ga.wall_time
+    walk_mlp = load_yaml("config/walk_mlp.yaml")
+    assert walk_mlp.controller.family == "mlp" and walk_mlp.ga.initial_genes == 252 and walk_mlp.ga.cma_mean == "center"
+    assert walk_mlp.controller.episodes == walk.controller.episodes and walk_mlp.ga.wall_time == walk.ga.wall_time
+    # each ablation is series 2's full-length run with one change and 1,000 generations
+    full2 = load_yaml("config/paper_series2_full.yaml")
+    changes = {
+        "elitism1": lambda c: c.ga.elitism == 1,
+        "mutation20": lambda c: c.ga.mutation.rate == 0.2,
+        "distance": lambda c: c.sim.fitness == "distance",
+    }
+    for name, changed in changes.items():
+        ablation = load_yaml(f"config/paper_series2_{name}.yaml")
+        assert changed(ablation) and not changed(full2) and ablation.ga.max_generations == 1000
+        assert ablation.genome == full2.genome and ablation.seed == full2.seed
+        same = [ablation.ga.selection == full2.ga.selection, ablation.ga.crossover == full2.ga.crossover]
+        assert all(same) and (name == "distance" or ablation.sim == full2.sim)
 
 
 def test_json_round_trip_is_exact():

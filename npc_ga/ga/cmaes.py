@@ -73,6 +73,8 @@ class CMAEngine:
             if arr.shape != (self.size, 1):
                 raise ConfigError("initial.shape", arr.shape, f"({self.size}, 1): one value per parameter")
             self._start(arr[:, 0].astype(np.float64))
+        elif config.cma_mean == "center":
+            self._start(np.full(self.size, 0.5))
         elif config.cma_batch == 0:
             self._start(keys.keyed(self.seed, 0, keys.INIT).uniform(0.0, 1.0, self.size))
 
@@ -102,9 +104,12 @@ class CMAEngine:
         """Return the candidates of the current generation (the same list until `tell`).
 
         A random batch of `cma_batch` genomes while no search runs (the first
-        generation and after a restart), else CMA-ES's population_size samples.
+        generation and after a restart; with cma_mean 'center' a search starts at
+        0.5 instead), else CMA-ES's population_size samples.
         """
         if self._candidates is None:
+            if self._es is None and self.config.cma_mean == "center":
+                self._start(np.full(self.size, 0.5))  # a restart: the centre again, with new draws
             if self._es is None:
                 draws = keys.keyed(self.seed, self.generation, keys.INIT)
                 self._solutions = list(draws.uniform(0.0, 1.0, (self.config.cma_batch, self.size)))

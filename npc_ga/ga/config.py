@@ -12,6 +12,7 @@ from npc_ga.ga.operators.registry import is_int, is_number, lookup
 
 PREFIX = "ga"
 OPTIMIZERS = ("ga", "cmaes")
+CMA_MEANS = ("random", "center")  # where a CMA-ES search starts: a random batch, or 0.5 everywhere
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,9 @@ class GAConfig:
     # and restarts from a fresh batch when its best has not risen by cma_min_gain for
     # cma_stall generations or its step size fell below cma_min_sigma.
     cma_batch: int = 48
+    # 'center': every search (the first, and each after a restart) starts at 0.5 in
+    # every gene instead of from random genomes (the mlp family's zero network)
+    cma_mean: str = "random"
     cma_stall: int = 25
     cma_min_gain: float = 0.05
     cma_min_sigma: float = 0.02
@@ -129,6 +133,8 @@ class GAConfig:
             raise ConfigError(f"{PREFIX}.cma_sigma", self.cma_sigma, "a number in (0, 1] (genes span [0, 1])")
         if not is_int(self.cma_batch) or not (self.cma_batch == 0 or 2 <= self.cma_batch <= 100_000):
             raise ConfigError(f"{PREFIX}.cma_batch", self.cma_batch, "0 or an integer in [2, 100000]")
+        if self.cma_mean not in CMA_MEANS:
+            raise ConfigError(f"{PREFIX}.cma_mean", self.cma_mean, f"one of {CMA_MEANS}")
         if not is_int(self.cma_stall) or self.cma_stall < 1:
             raise ConfigError(f"{PREFIX}.cma_stall", self.cma_stall, "an integer >= 1")
         if not is_number(self.cma_min_gain) or not 0.0 <= self.cma_min_gain < math.inf:

@@ -100,3 +100,18 @@ def test_without_a_batch_the_first_generation_samples_a_random_mean():
     assert len(eng.ask()) == 10 and eng.ask()[0].operator == "cmaes"
     with pytest.raises(ConfigError, match="ga.cma_batch"):
         GAConfig(cma_batch=1)
+
+
+def test_a_centred_search_starts_and_restarts_at_one_half():
+    eng = make_engine(config(cma_mean="center", cma_sigma=0.05, cma_stall=1, max_generations=None), SPEC, seed=6)
+    first = eng.ask()
+    assert len(first) == 10 and {c.operator for c in first} == {"cmaes"}  # no random batch
+    genes = np.array([c.genome[:, 0] for c in first])
+    assert np.abs(genes - 0.5).max() < 0.05 * 6  # sampled around 0.5 at sigma 0.05
+    eng.tell(fitness(first))
+    eng.tell([-10.0] * 10)  # no gain for cma_stall generations: a restart
+    assert eng.restarts == 1
+    again = np.array([c.genome[:, 0] for c in eng.ask()])
+    assert np.abs(again - 0.5).max() < 0.05 * 6 and not np.array_equal(again, genes)  # the centre, new draws
+    with pytest.raises(ConfigError, match="ga.cma_mean"):
+        GAConfig(cma_mean="best")

@@ -3,10 +3,13 @@
 - ReferenceStep: the SIMBICON control step as npc_ga.sim.controller.simbicon
   documents it, on the tables a SimbiconPolicy builds (_simbicon.c).
 - torso_cos_tilt: the torso's tilt from the generalized positions (_episode.c).
+- MlpReference: the neural-network policy's control step as npc_ga.sim.controller.mlp
+  documents it, from its parameter vector (_mlp.c).
 """
 
 import math
 
+from npc_ga.sim.controller import mlp
 from npc_ga.sim.controller.simbicon import GAINS, LEFT, RIGHT
 
 
@@ -98,3 +101,72 @@ def pelvis_rotation(q) -> dict:
         "21": kz * ky * C + kx * s,
         "22": c + kz * kz * C,
     }
+
+
+class MlpReference:
+    """The observation, layers, P torques and touchdowns of the mlp family, in Python floats."""
+
+    RATE_SCALE, OFFSET_SCALE = 0.3, 3.0
+
+    def __init__(self, params, dof_names, dt):
+        p = [float(v) for v in params]
+        n_in, hidden = len(mlp.INPUTS), mlp.HIDDEN
+        self.dt, self.omega = dt, 2.0 * math.pi / p[0]
+        k = 1
+        self.w1, self.b1 = [], []
+        for _ in range(hidden):
+            self.w1.append(p[k : k + n_in])
+            self.b1.append(p[k + n_in])
+            k += n_in + 1
+        self.w2, self.b2 = [], []
+        for _ in mlp.OUTPUTS:
+            self.w2.append(p[k : k + hidden])
+            self.b2.append(p[k + hidden])
+            k += hidden + 1
+        self.idx = {n: i for i, n in enumerate(dof_names)}
+        self.t, self.last, self.up, self.steps = 0.0, None, [False, False], 0
+
+    def act(self, q, com, com_vel, feet, contact, p_torque) -> list:
+        """Write the P torques; return the observation."""
+        r = pelvis_rotation(q)
+        yaw = math.atan2(r["10"], r["00"])
+        cy, sy = math.cos(yaw), math.sin(yaw)
+        pitch = math.atan2(cy * r["02"] + sy * r["12"], r["22"])
+        roll = math.atan2(sy * r["02"] - cy * r["12"], r["22"])
+        if self.last is None:
+            self.last = (pitch, roll)
+        x = [pitch, roll, self.RATE_SCALE * (pitch - self.last[0]) / self.dt]
+        x.append(self.RATE_SCALE * (roll - self.last[1]) / self.dt)
+        self.last = (pitch, roll)
+        x += [cy * com_vel[0] + sy * com_vel[1], -sy * com_vel[0] + cy * com_vel[1]]
+        for foot in feet:
+            dx, dy = com[0] - foot[0], com[1] - foot[1]
+            x += [self.OFFSET_SCALE * (cy * dx + sy * dy), self.OFFSET_SCALE * (-sy * dx + cy * dy)]
+        x += [1.0 if contact[0] else 0.0, 1.0 if contact[1] else 0.0]
+        phase = self.omega * self.t
+        x += [math.sin(phase), math.cos(phase)]
+        x += [q[self.idx[n]] for n in mlp.SENSED]
+        h = []
+        for w, b in zip(self.w1, self.b1):
+            a = b
+            for wi, xi in zip(w, x):
+                a += wi * xi
+            h.append(math.tanh(a))
+        for (dof, centre, amplitude, kp, _), w, b in zip(mlp.OUTPUTS, self.w2, self.b2):
+            a = b
+            for wj, hj in zip(w, h):
+                a += wj * hj
+            target = centre + amplitude * math.tanh(a)
+            if dof.startswith("knee") and target < 0.0:
+                target = 0.0
+            d = self.idx[dof]
+            p_torque[d] = kp * (target - q[d])
+        for dof, target, kp, _ in mlp.FIXED:
+            d = self.idx[dof]
+            p_torque[d] = kp * (target - q[d])
+        for side in (0, 1):
+            if contact[side] and self.up[side]:
+                self.steps += 1
+            self.up[side] = not contact[side]
+        self.t += self.dt
+        return x

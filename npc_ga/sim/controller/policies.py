@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 from npc_ga.errors import ConfigError
-from npc_ga.sim.controller import simbicon
+from npc_ga.sim.controller import mlp, simbicon
 
-FAMILY_TABLES = {"simbicon": (simbicon.PARAMETERS, simbicon.SimbiconPolicy)}
+FAMILY_TABLES = {
+    "simbicon": (simbicon.PARAMETERS, simbicon.SimbiconPolicy),
+    "mlp": (mlp.PARAMETERS, mlp.MlpPolicy),
+}
 
 
 def family(name: str):
