@@ -45,19 +45,26 @@ def test_a_changed_csv_makes_the_tables_differ(make_tables, tmp_path):
     assert after["key_series2"] == before["key_series2"]  # diversity is in no other table
 
 
-def test_a_full_length_run_gets_its_key_and_block_tables(make_tables, tmp_path):
-    """A full-length run in runs.csv gets the paper-format key table and the block table of endings."""
+def add_run(make_tables, tmp_path, name: str, source: str, ends: str, config: str) -> int:
+    """Copy the results to tmp_path with run `name` made of `source`'s rows and `ends` per generation
+    (fall, flight, unstable, max_length), point make_tables there, and return the run's generation count."""
     copy = tmp_path / "results"
     shutil.copytree(RESULTS, copy)
-    name = make_tables.FULL_RUNS["series2"]
-    rows = (copy / "series2_seed1.csv").read_text(encoding="utf8")
+    rows = (copy / f"{source}.csv").read_text(encoding="utf8")
     (copy / f"{name}.csv").write_text(rows, encoding="utf8")
     n = len(rows.strip().splitlines()) - 1
-    ends = ["generation,fall,flight,unstable,max_length"] + [f"{g},90,9,0,1" for g in range(n)]
-    (copy / f"{name}_ends.csv").write_text("\n".join(ends) + "\n", encoding="utf8")
+    lines = ["generation,fall,flight,unstable,max_length"] + [f"{g},{ends}" for g in range(n)]
+    (copy / f"{name}_ends.csv").write_text("\n".join(lines) + "\n", encoding="utf8")
     with open(copy / "runs.csv", "a", encoding="utf8") as f:
-        f.write(f"{name},config/paper_series2_full.yaml,1,2,10.0,1.0,100.0\n")
+        f.write(f"{name},{config},1,2,10.0,1.0,100.0\n")
     make_tables.HERE = copy
+    return n
+
+
+def test_a_full_length_run_gets_its_key_and_block_tables(make_tables, tmp_path):
+    """A full-length run in runs.csv gets the paper-format key table and the block table of endings."""
+    name = make_tables.FULL_RUNS["series2"]
+    n = add_run(make_tables, tmp_path, name, "series2_seed1", "90,9,0,1", "config/paper_series2_full.yaml")
     tables = make_tables.render()
     assert f"key_{name}" in tables and f"blocks_{name}" in tables
     assert tables[f"key_{name}"].splitlines()[2].startswith("| 1 | 1 | 6.72 |")  # the paper's first key generation
@@ -67,19 +74,10 @@ def test_a_full_length_run_gets_its_key_and_block_tables(make_tables, tmp_path):
 
 def test_an_ablation_run_is_compared_with_the_base_runs_first_generations(make_tables, tmp_path):
     """An ablation in runs.csv gets a row beside the full run's first ABLATION_LENGTH generations."""
-    copy = tmp_path / "results"
-    shutil.copytree(RESULTS, copy)
     name = next(iter(make_tables.ABLATIONS))
-    rows = (copy / "series2_seed3.csv").read_text(encoding="utf8")
-    (copy / f"{name}.csv").write_text(rows, encoding="utf8")
-    n = len(rows.strip().splitlines()) - 1
-    ends = ["generation,fall,flight,unstable,max_length"] + [f"{g},3,1,0,0" for g in range(n)]
-    (copy / f"{name}_ends.csv").write_text("\n".join(ends) + "\n", encoding="utf8")
-    with open(copy / "runs.csv", "a", encoding="utf8") as f:
-        f.write(f"{name},config/paper_series2_elitism1.yaml,1,2,10.0,1.0,100.0\n")
-    make_tables.HERE = copy
+    n = add_run(make_tables, tmp_path, name, "series2_seed3", "3,1,0,0", "config/paper_series2_elitism1.yaml")
     lines = make_tables.render()["ablations"].splitlines()
-    base, ablation = lines[2], lines[-1]
+    base, ablation = lines[2], next(line for line in lines if line.startswith(f"| `{name}` |"))
     assert base.startswith(f"| `{make_tables.ABLATION_BASE}` (generations 1-{make_tables.ABLATION_LENGTH}) |")
     cells = [c.strip() for c in ablation.strip("|").split("|")]
     assert cells[0] == f"`{name}`" and cells[2] == str(n)

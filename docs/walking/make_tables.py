@@ -33,6 +33,9 @@ MIN_ALTERNATING = 24
 MIN_ROBUST = 8
 MAX_WALL = 900.0
 MAX_GENERATIONS = 150
+# `npc-ga select`'s rules, by the suffix of their files: NAME_select{suffix}.txt (its
+# table), NAME_selected{suffix}_gait.json/.txt (the pick's `npc-ga gait --trials 10`)
+SELECT_RULES = {"": "--top 10 --episodes 10", "30": "--top 20 --episodes 30"}
 
 
 def runs() -> dict:
@@ -138,25 +141,25 @@ def target_checks(name: str) -> list:
     ]
 
 
-def selected(name: str) -> dict | None:
-    """Return the gait facts of `npc-ga select`'s pick of a run, if it was made."""
-    path = HERE / f"{name}_selected_gait.json"
+def selected(name: str, rule: str = "") -> dict | None:
+    """Return the gait facts of `npc-ga select`'s pick of a run by a rule of SELECT_RULES, if it was made."""
+    path = HERE / f"{name}_selected{rule}_gait.json"
     return json.loads(path.read_text(encoding="utf8")) if path.exists() else None
 
 
-def validation_walked(name: str) -> tuple[int, int]:
-    """Return (validation episodes the pick walked, episodes) from NAME_select.txt's marked row."""
-    text = (HERE / f"{name}_select.txt").read_text(encoding="utf8")
+def validation_walked(name: str, rule: str = "") -> tuple[int, int]:
+    """Return (validation episodes the pick walked, episodes) from NAME_select{rule}.txt's marked row."""
+    text = (HERE / f"{name}_select{rule}.txt").read_text(encoding="utf8")
     of = int(re.search(r"walked of (\d+)", text).group(1))
     row = next(line for line in text.splitlines() if line.endswith("<- picked"))
     return int(row.split()[4]), of
 
 
-def selection_check(name: str) -> tuple:
-    """The robustness target, met or not by the pick of `npc-ga select` (the run's best otherwise)."""
-    facts = selected(name)
+def selection_check(name: str, rule: str = "") -> tuple:
+    """The robustness target, met or not by the pick of `npc-ga select` by a rule of SELECT_RULES."""
+    facts = selected(name, rule)
     return (
-        f"... by `npc-ga select`'s pick of the 10 best: walks 10 s in >= {MIN_ROBUST} of the same 10 trials",
+        f"... by `npc-ga select {SELECT_RULES[rule]}`'s pick: walks 10 s in >= {MIN_ROBUST} of the same 10 trials",
         facts is not None and facts.get("trials_walked", 0) >= MIN_ROBUST,
         "not made"
         if facts is None
@@ -244,9 +247,31 @@ def table_settings() -> str:
     return "\n".join(lines)
 
 
+def table_select_rules() -> str:
+    """Per compared run with picks by both rules: each pick's validation and trials walked."""
+    wide = next(r for r in SELECT_RULES if r)
+    lines = [
+        f"| run | `{SELECT_RULES['']}`: pick | validation walked | trials walked "
+        f"| `{SELECT_RULES[wide]}`: pick | validation walked | trials walked |",
+        "|---|---|---|---|---|---|---|",
+    ]
+    for name in compared_runs():
+        cells = []
+        for rule in ("", wide):
+            pick = selected(name, rule)
+            if pick is None:
+                break
+            walked, of = validation_walked(name, rule)
+            g = re.search(r"generation (\d+) individual (\d+)", pick["source"])
+            cells += [f"{g.group(1)}/{g.group(2)}", f"{walked} of {of}", f"{pick['trials_walked']} of {pick['trials']}"]
+        if len(cells) == 6:
+            lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    return "\n".join(lines)
+
+
 def table_targets() -> str:
     names = cma_runs()
-    checks = {n: target_checks(n) + [selection_check(n)] for n in names}
+    checks = {n: target_checks(n) + [selection_check(n, rule) for rule in SELECT_RULES] for n in names}
     lines = ["| target | " + " | ".join(names) + " |", "|---|" + "---|" * len(names)]
     for i, (label, _, _) in enumerate(checks[names[0]]):
         cells = []
@@ -297,14 +322,16 @@ def render() -> dict:
         "selection": table_selection(),
         "settings": table_settings(),
         "setting_totals": table_setting_totals(),
+        "select_rules": table_select_rules(),
     }
     for name in runs():
         if name not in setting_runs():
             out[f"generations_{name}"] = table_generations(name)
         out[f"gait_{name}"] = text_block(f"{name}_gait.txt")
     for name in compared_runs():
-        if selected(name) is not None:
-            out[f"select_{name}"] = text_block(f"{name}_select.txt")
+        for rule in SELECT_RULES:
+            if selected(name, rule) is not None:
+                out[f"select{rule}_{name}"] = text_block(f"{name}_select{rule}.txt")
     return out
 
 

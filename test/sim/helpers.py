@@ -1,4 +1,4 @@
-"""Constructed genomes and a bit-exact fingerprint of a result, shared by the sim tests."""
+"""Constructed genomes, random policy states and a bit-exact fingerprint of a result, shared by the sim tests."""
 
 import hashlib
 
@@ -24,3 +24,17 @@ def fingerprint(result) -> str:
         for name in ("times", "positions", "orientations", "joint_positions"):
             h.update(getattr(result.trajectory, name).tobytes())
     return h.hexdigest()
+
+
+def random_policy_states(rng, q0: np.ndarray, count: int):
+    """Yield `count` random (q, com, com_vel, feet, contact) inputs of a policy's act, around pose q0.
+
+    One in twenty has an upright pelvis (q[:3] = 0), the kernels' special case.
+    """
+    for _ in range(count):
+        q = q0 + rng.normal(0, 0.4, len(q0))
+        if rng.uniform() < 0.05:
+            q[:3] = 0.0
+        com, com_v = rng.normal(0, 0.2, 3), rng.normal(0, 1.0, 3)
+        feet = (rng.normal(0, 0.2, 3), rng.normal(0, 0.2, 3))
+        yield q, com, com_v, feet, (bool(rng.integers(2)), bool(rng.integers(2)))

@@ -10,6 +10,7 @@ from npc_ga.sim.controller.config import ControllerConfig
 from npc_ga.sim.controller.reward import Reward
 from npc_ga.sim.controller.servo import Servo
 
+from .helpers import random_policy_states
 from .kernel_reference import ReferenceStep, torso_cos_tilt
 
 
@@ -71,13 +72,7 @@ def test_simbicon_step_equals_the_python_reference(csim, rng):
         policy = csim.policy(rng.uniform(0, 1, len(csim.table)))
         ref = ReferenceStep(policy)
         got, want = np.zeros(d), np.zeros(d)
-        for _ in range(150):
-            q = csim._q0 + rng.normal(0, 0.4, d)
-            if rng.uniform() < 0.05:
-                q[:3] = 0.0  # the upright pelvis's special case
-            com, com_v = rng.normal(0, 0.2, 3), rng.normal(0, 1.0, 3)
-            feet = (rng.normal(0, 0.2, 3), rng.normal(0, 0.2, 3))
-            contact = (bool(rng.integers(2)), bool(rng.integers(2)))
+        for q, com, com_v, feet, contact in random_policy_states(rng, csim._q0, 150):
             switched = policy.act(q, com, com_v, *feet, *contact, got)
             assert switched == ref.act(q.tolist(), com, com_v, feet, contact, want)
             assert got.tobytes() == want.tobytes()

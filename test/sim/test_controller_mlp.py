@@ -17,6 +17,7 @@ from npc_ga.sim.controller.params import decode
 from npc_ga.sim.controller.policies import family
 from npc_ga.sim.controller.runner import ControllerSimulator
 
+from .helpers import random_policy_states
 from .kernel_reference import MlpReference
 from .test_controller_policy import fingerprint
 
@@ -47,13 +48,7 @@ def test_mlp_step_equals_the_python_reference(msim, rng):
         policy = mlp.MlpPolicy(params, msim.dof_names, msim.torque_limits, 0.02)
         ref = MlpReference(params, msim.dof_names, 0.02)
         got, want = np.zeros(d), np.zeros(d)
-        for _ in range(100):
-            q = msim._q0 + rng.normal(0, 0.4, d)
-            if rng.uniform() < 0.05:
-                q[:3] = 0.0  # the upright pelvis's special case
-            com, com_v = rng.normal(0, 0.2, 3), rng.normal(0, 1.0, 3)
-            feet = (rng.normal(0, 0.2, 3), rng.normal(0, 0.2, 3))
-            contact = (bool(rng.integers(2)), bool(rng.integers(2)))
+        for q, com, com_v, feet, contact in random_policy_states(rng, msim._q0, 100):
             assert policy.act(q, com, com_v, *feet, *contact, got) is False
             x = ref.act(q.tolist(), com, com_v, feet, contact, want)
             assert got.tobytes() == want.tobytes()

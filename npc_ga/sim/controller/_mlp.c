@@ -6,7 +6,7 @@
  * sums run in index order, with no fused multiply-add (-ffp-contract=off), so an
  * episode is the same bit for bit in every process. */
 
-#include "_buffers.h"
+#include "_act_args.h"
 #include <math.h>
 #include <stddef.h>
 #include <structmember.h>
@@ -134,23 +134,12 @@ static int MlpCore_init(MlpCore *self, PyObject *args, PyObject *kwds) {
 
 /* act(q, com, com_vel, foot_l, foot_r, contact_l, contact_r, p_torque) -> False */
 static PyObject *MlpCore_act(MlpCore *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 8) {
-        PyErr_SetString(PyExc_TypeError, "act(q, com, com_vel, foot_l, foot_r, contact_l, contact_r, p_torque)");
-        return NULL;
-    }
-    Py_buffer bq, bcom, bcv, bfl, bfr, bpt;
-    int contact[2];
-    if ((contact[0] = PyObject_IsTrue(args[5])) < 0 || (contact[1] = PyObject_IsTrue(args[6])) < 0) return NULL;
-    if (get_doubles(args[0], self->dofs, &bq, "q", 0, 1) < 0) return NULL;
-    if (get_doubles(args[1], 3, &bcom, "com", 0, 1) < 0) goto release_q;
-    if (get_doubles(args[2], 3, &bcv, "com_vel", 0, 1) < 0) goto release_com;
-    if (get_doubles(args[3], 3, &bfl, "foot_l", 0, 1) < 0) goto release_cv;
-    if (get_doubles(args[4], 3, &bfr, "foot_r", 0, 1) < 0) goto release_fl;
-    if (get_doubles(args[7], self->dofs, &bpt, "p_torque", 1, 1) < 0) goto release_fr;
-
-    const double *q = bq.buf, *com = bcom.buf, *cv = bcv.buf;
-    const double *feet[2] = {bfl.buf, bfr.buf};
-    double *pt = bpt.buf, *x = self->x;
+    ActArgs a;
+    if (get_act_args(args, nargs, self->dofs, &a) < 0) return NULL;
+    const int *contact = a.contact;
+    const double *q = a.q.buf, *com = a.com.buf, *cv = a.com_vel.buf;
+    const double *feet[2] = {a.foot_l.buf, a.foot_r.buf};
+    double *pt = a.p_torque.buf, *x = self->x;
 
     /* ---- pelvis orientation from its rotation vector (Rodrigues), as _simbicon.c takes it */
     double rx = q[0], ry = q[1], rz = q[2];
@@ -223,25 +212,8 @@ static PyObject *MlpCore_act(MlpCore *self, PyObject *const *args, Py_ssize_t na
     }
     self->t += self->dt;
 
-    PyBuffer_Release(&bpt);
-    PyBuffer_Release(&bfr);
-    PyBuffer_Release(&bfl);
-    PyBuffer_Release(&bcv);
-    PyBuffer_Release(&bcom);
-    PyBuffer_Release(&bq);
+    release_act_args(&a);
     Py_RETURN_FALSE;
-
-release_fr:
-    PyBuffer_Release(&bfr);
-release_fl:
-    PyBuffer_Release(&bfl);
-release_cv:
-    PyBuffer_Release(&bcv);
-release_com:
-    PyBuffer_Release(&bcom);
-release_q:
-    PyBuffer_Release(&bq);
-    return NULL;
 }
 
 static PyObject *MlpCore_reset(MlpCore *self, PyObject *Py_UNUSED(ignored)) {

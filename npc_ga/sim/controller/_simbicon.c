@@ -7,7 +7,7 @@
  * it replaces (built with -ffp-contract=off, so no fused multiply-add): an episode is
  * the same bit for bit. */
 
-#include "_buffers.h"
+#include "_act_args.h"
 #include <math.h>
 #include <stddef.h>
 #include <structmember.h>
@@ -148,22 +148,11 @@ static int SimbiconCore_init(SimbiconCore *self, PyObject *args, PyObject *kwds)
 
 /* act(q, com, com_vel, foot_l, foot_r, contact_l, contact_r, p_torque) -> switched */
 static PyObject *SimbiconCore_act(SimbiconCore *self, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 8) {
-        PyErr_SetString(PyExc_TypeError, "act(q, com, com_vel, foot_l, foot_r, contact_l, contact_r, p_torque)");
-        return NULL;
-    }
-    Py_buffer bq, bcom, bcv, bfl, bfr, bpt;
-    int contact[2];
-    if ((contact[0] = PyObject_IsTrue(args[5])) < 0 || (contact[1] = PyObject_IsTrue(args[6])) < 0) return NULL;
-    if (get_doubles(args[0], self->dofs, &bq, "q", 0, 1) < 0) return NULL;
-    if (get_doubles(args[1], 3, &bcom, "com", 0, 1) < 0) goto release_q;
-    if (get_doubles(args[2], 3, &bcv, "com_vel", 0, 1) < 0) goto release_com;
-    if (get_doubles(args[3], 3, &bfl, "foot_l", 0, 1) < 0) goto release_cv;
-    if (get_doubles(args[4], 3, &bfr, "foot_r", 0, 1) < 0) goto release_fl;
-    if (get_doubles(args[7], self->dofs, &bpt, "p_torque", 1, 1) < 0) goto release_fr;
-
-    const double *q = bq.buf, *com = bcom.buf, *com_vel = bcv.buf;
-    double *pt = bpt.buf;
+    ActArgs a;
+    if (get_act_args(args, nargs, self->dofs, &a) < 0) return NULL;
+    const int *contact = a.contact;
+    const double *q = a.q.buf, *com = a.com.buf, *com_vel = a.com_vel.buf;
+    double *pt = a.p_torque.buf;
     const double *p = self->p;
     double T = p[P_STEP_TIME];
 
@@ -207,7 +196,7 @@ static PyObject *SimbiconCore_act(SimbiconCore *self, PyObject *const *args, Py_
     double roll = atan2(sy * r02 - cy * r12, r22);
 
     /* ---- centre of mass against the stance foot, heading frame */
-    const double *foot = self->stance == LEFT ? (const double *)bfl.buf : (const double *)bfr.buf;
+    const double *foot = self->stance == LEFT ? (const double *)a.foot_l.buf : (const double *)a.foot_r.buf;
     double dx = com[0] - foot[0], dy = com[1] - foot[1];
     double d_fwd = cy * dx + sy * dy;
     double d_lat = (-sy * dx + cy * dy) * side;
@@ -240,25 +229,8 @@ static PyObject *SimbiconCore_act(SimbiconCore *self, PyObject *const *args, Py_
     const Fixed *f = &self->fixed[self->stance][early];
     for (int k = 0; k < f->n; k++) pt[f->dof[k]] = f->kp[k] * (f->target[k] - q[f->dof[k]]);
 
-    PyBuffer_Release(&bpt);
-    PyBuffer_Release(&bfr);
-    PyBuffer_Release(&bfl);
-    PyBuffer_Release(&bcv);
-    PyBuffer_Release(&bcom);
-    PyBuffer_Release(&bq);
+    release_act_args(&a);
     return PyBool_FromLong(switched);
-
-release_fr:
-    PyBuffer_Release(&bfr);
-release_fl:
-    PyBuffer_Release(&bfl);
-release_cv:
-    PyBuffer_Release(&bcv);
-release_com:
-    PyBuffer_Release(&bcom);
-release_q:
-    PyBuffer_Release(&bq);
-    return NULL;
 }
 
 static PyMethodDef SimbiconCore_methods[] = {

@@ -110,15 +110,8 @@ PARAMETERS = _parameters()
 class MlpPolicy:
     """The network of one parameter vector; `act` fills the P torques of one control step.
 
-    Args:
-        params: the PARAMETERS values in their physical units (see params.decode).
-        dof_names: the skeleton's DoF names, in its order.
-        torque_limits: (D,) N m per DoF, 0 for the unactuated root.
-        control_dt: seconds between calls of `act`.
-
-    Attributes:
-        act: act(q, com, com_vel, foot_l, foot_r, contact_l, contact_r, p_torque) -> bool,
-            as SimbiconPolicy.act; the gains never change, so it returns False.
+    Built and called as every family's policy (SimbiconPolicy documents the arguments
+    and `act`); its gains never change, so `act` returns False.
     """
 
     family = "mlp"
