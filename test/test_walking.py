@@ -41,6 +41,13 @@ def test_every_cma_run_has_its_selection_without_machine_paths(make_tables):
         assert make_tables.selected(name)["trials"] == 10
         walked, of = make_tables.validation_walked(name)
         assert of == 10 and 0 <= walked <= 10
+        # the wider rule's files, where it was run: the same checks
+        if make_tables.selected(name, "30") is not None:
+            for suffix in ("_select30.txt", "_selected30.json", "_selected30_gait.json", "_selected30_gait.txt"):
+                text = (WALKING / f"{name}{suffix}").read_text(encoding="utf8")
+                assert "/tmp" not in text and "/work" not in text and "/home" not in text, name + suffix
+            assert make_tables.selected(name, "30")["trials"] == 10
+            assert make_tables.validation_walked(name, "30")[1] == 30
 
 
 def test_the_selection_row_reads_as_not_met_below_the_target(make_tables, tmp_path):

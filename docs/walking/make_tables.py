@@ -68,6 +68,8 @@ def search_of(row: dict) -> str:
         return "open-loop forces (the paper's mode), the paper's GA"
     if "walk_ga" in config:
         return "controller, the paper's GA operators"
+    if "walk_mlp" in config:
+        return "neural-network controller (mlp), CMA-ES"
     if config in SETTINGS:
         return f"controller, CMA-ES, {SETTINGS[config]}"
     return "controller, CMA-ES"

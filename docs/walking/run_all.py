@@ -1,4 +1,4 @@
-"""Remake every run of docs/WALKING.md: about 2.5 hours on 2 cores, one run after the other.
+"""Remake every run of docs/WALKING.md: about 3.5 hours on 2 cores, one run after the other.
 
     python docs/walking/run_all.py                  # all runs; bags under runs/walking/
     python docs/walking/run_all.py cma_seed2        # one run
@@ -11,10 +11,12 @@ of `npc-ga gait --best --seconds 20 --trials 10`; a force tape runs its own
 episode and has no trials), NAME_gait.txt (its text) and
 a row of runs.csv (the
 command, the wall time measured around evolve, the load average at its start).
-For a CMA-ES run also NAME_select.txt (`npc-ga select --top 10 --episodes 10`:
-the 10 best distinct controllers on 10 held-out pushed episodes),
-NAME_selected.json (its pick, a genome file) and NAME_selected_gait.json/.txt
-(`npc-ga gait` of the pick, with the same 10 trials as the best's).
+For a CMA-ES run also, per rule of SELECT_RULES, NAME_select{suffix}.txt
+(`npc-ga select --top 10 --episodes 10`: the 10 best distinct controllers on 10
+held-out pushed episodes; suffix 30: `--top 20 --episodes 30`),
+NAME_selected{suffix}.json (its pick, a genome file) and
+NAME_selected{suffix}_gait.json/.txt (`npc-ga gait` of the pick, with the same 10
+trials as the best's).
 Run it on a quiet machine: the budget is wall time.
 """
 
@@ -41,10 +43,13 @@ RUNS = {
     "cma_seed3": ("config/walk.yaml", 3),
     "ga_seed1": ("config/walk_ga.yaml", 1),
     "paper_mode_seed1": ("config/walk_paper_mode.yaml", 1),
+    "mlp_seed1": ("config/walk_mlp.yaml", 1),
 }
 # the training settings that config/walk.yaml is compared with (WALKING.md, "Training settings")
 RUNS.update({f"{prefix}_cma_seed{s}": (config, s) for prefix, config in SETTINGS.items() for s in (1, 2, 3)})
 FIELDS = ("name", "config", "seed", "command", "wall_s", "load_at_start")
+# `npc-ga select` rules by file suffix: (--top, --episodes)
+SELECT_RULES = {"": (10, 10), "30": (20, 30)}
 
 
 def npc_ga() -> str:
@@ -78,19 +83,20 @@ def gait(name: str, bag: Path) -> None:
     write_gait(name, out.stdout, bag)
 
 
-def select(name: str, bag: Path) -> None:
-    """Pick the most robust of a controller run's 10 best on 10 validation episodes; gait the pick."""
-    pick = HERE / f"{name}_selected.json"
+def select(name: str, bag: Path, rule: str = "") -> None:
+    """Pick the most robust of a controller run's best by a rule of SELECT_RULES; gait the pick."""
+    top, episodes = SELECT_RULES[rule]
+    pick = HERE / f"{name}_selected{rule}.json"
     pick.unlink(missing_ok=True)
     out = subprocess.run(
-        [npc_ga(), "select", str(bag), "--top", "10", "--episodes", "10", "-o", str(pick)],
+        [npc_ga(), "select", str(bag), "--top", str(top), "--episodes", str(episodes), "-o", str(pick)],
         cwd=ROOT,
         check=True,
         capture_output=True,
         text=True,
     )
     lines = [line for line in out.stdout.strip().splitlines() if not line.startswith(("wrote ", "{"))]
-    (HERE / f"{name}_select.txt").write_text("\n".join(lines) + "\n", encoding="utf8")
+    (HERE / f"{name}_select{rule}.txt").write_text("\n".join(lines) + "\n", encoding="utf8")
     # the genome file names the bag it came from, a path of this machine: the run's name instead
     doc = json.loads(pick.read_text(encoding="utf8"))
     config = json.loads(doc["config_json"])
@@ -104,7 +110,7 @@ def select(name: str, bag: Path) -> None:
         capture_output=True,
         text=True,
     )
-    write_gait(f"{name}_selected", out.stdout.replace(str(pick), f"{name}_selected.json"), bag)
+    write_gait(f"{name}_selected{rule}", out.stdout.replace(str(pick), pick.name), bag)
 
 
 def run(name: str, bags: Path) -> dict:
@@ -126,7 +132,8 @@ def run(name: str, bags: Path) -> dict:
     )
     gait(name, bag)
     if "cma_" in name:
-        select(name, bag)
+        for rule in SELECT_RULES:
+            select(name, bag, rule)
     command = f"npc-ga evolve --config {config} --seed {seed} --workers 2"
     return {
         "name": name,
@@ -161,7 +168,8 @@ def main(argv=None) -> None:
         for name in names:
             gait(name, bags / name)
             if "cma_" in name:
-                select(name, bags / name)
+                for rule in SELECT_RULES:
+                    select(name, bags / name, rule)
         return
     for name in names:
         print(f"{name}: {' '.join(map(str, RUNS[name]))}", flush=True)

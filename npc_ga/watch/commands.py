@@ -102,7 +102,7 @@ def cmd_select(args) -> int:
         raise FileExistsError(f"{args.output} exists (never overwritten)")
     reader = BagReader(args.bag)
     config = RunConfig.from_json(reader.last_run_description()["config_json"])
-    finalists = select(reader, config, top=args.top, episodes=args.episodes, seconds=args.seconds)
+    finalists = select(reader, config, top=args.top, episodes=args.episodes, seconds=args.seconds, jobs=args.jobs)
     for line in table_lines(finalists, args.episodes, args.seconds):
         print(line)
     pick = finalists[0]
@@ -218,6 +218,9 @@ def add_watch_commands(sub) -> None:
         "--episodes", type=int, default=10, metavar="V", help="validation episodes of 10 s each (default 10)"
     )
     sl.add_argument("--seconds", type=positive_float, default=20.0, help="length of the nominal episode (default 20)")
+    sl.add_argument(
+        "--jobs", type=int, default=1, metavar="N", help="processes that run the finalists side by side (default 1)"
+    )
     sl.add_argument("-o", "--output", help="write the pick as a genome file (.json, never overwritten)")
     sl.set_defaults(func=cmd_select)
 

@@ -70,8 +70,12 @@ def top_distinct(reader, top: int) -> list[tuple[int, int, float, np.ndarray]]:
     return out
 
 
-def select(reader, config, top: int = 10, episodes: int = 10, seconds: float = 20.0) -> list[Finalist]:
+def select(reader, config, top: int = 10, episodes: int = 10, seconds: float = 20.0, jobs: int = 1) -> list[Finalist]:
     """Run the `top` best distinct controllers of the run in `reader` on the selection episodes.
+
+    Args:
+        jobs: processes that run the finalists side by side; the result is the same
+            for any count, each finalist's episodes being a pure function of its genes.
 
     Returns:
         The finalists, the pick first (best `Finalist.rank`), then the others by rank.
@@ -79,36 +83,63 @@ def select(reader, config, top: int = 10, episodes: int = 10, seconds: float = 2
     Raises:
         ConfigError: not a controller run, or a bad count.
     """
-    from npc_ga.sim.behaviour import BehaviourSimulator
-    from npc_ga.sim.controller import conditions
-    from npc_ga.sim.controller.gait import gait_facts
-    from npc_ga.watch.gait import TRIAL_SECONDS, trial_episodes, walked
+    from npc_ga.watch.gait import TRIAL_SECONDS
 
     if config.genome.kind != "controller":
         raise ConfigError("genome.kind", config.genome.kind, "'controller': selection runs randomized episodes")
-    for name, value in (("--top", top), ("--episodes", episodes)):
+    for name, value in (("--top", top), ("--episodes", episodes), ("--jobs", jobs)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ConfigError(name, value, "an integer >= 1")
     if not seconds >= TRIAL_SECONDS:
         raise ConfigError("--seconds", seconds, f"a number >= {TRIAL_SECONDS:g}")
-    sim = BehaviourSimulator(config)
-    target = config.controller.target_speed
-    finalists = []
-    for g, i, fitness, genes in top_distinct(reader, top):
-        nominal = sim.nominal(genes, seconds)
-        nominal_walked = walked(gait_facts(nominal.trajectory), nominal.end_reason.value, target, seconds)
-        trials = trial_episodes(sim, genes, episodes, conditions.VALIDATE)
-        finalists.append(
-            Finalist(
-                generation=g,
-                individual=i,
-                fitness=fitness,
-                nominal_walked=nominal_walked,
-                walked=sum(t["walked"] for t in trials),
-                mean_reward=float(np.mean([t["reward"] for t in trials])),
-            )
-        )
+    tasks = [(g, i, fitness, genes, episodes, seconds) for g, i, fitness, genes in top_distinct(reader, top)]
+    if jobs == 1 or len(tasks) < 2:
+        _start_process(config.to_json())
+        finalists = [_run_finalist(t) for t in tasks]
+    else:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawn: a DART world does not survive a fork of a process that has one
+        context = multiprocessing.get_context("spawn")
+        with ProcessPoolExecutor(
+            min(jobs, len(tasks)), mp_context=context, initializer=_start_process, initargs=(config.to_json(),)
+        ) as pool:
+            finalists = list(pool.map(_run_finalist, tasks))
     return sorted(finalists, key=lambda f: f.rank, reverse=True)
+
+
+_SIM = None  # this process's simulator of the run being selected from
+
+
+def _start_process(config_json: str) -> None:
+    global _SIM
+    from npc_ga.config import RunConfig
+    from npc_ga.sim.behaviour import BehaviourSimulator
+
+    _SIM = BehaviourSimulator(RunConfig.from_json(config_json))
+
+
+def _run_finalist(task) -> Finalist:
+    """One finalist's nominal episode and validation episodes, on this process's simulator."""
+    from npc_ga.sim.controller import conditions
+    from npc_ga.sim.controller.gait import gait_facts
+    from npc_ga.watch.gait import trial_episodes, walked
+
+    g, i, fitness, genes, episodes, seconds = task
+    sim = _SIM
+    nominal = sim.nominal(genes, seconds)
+    target = sim.config.controller.target_speed
+    nominal_walked = walked(gait_facts(nominal.trajectory), nominal.end_reason.value, target, seconds)
+    trials = trial_episodes(sim, genes, episodes, conditions.VALIDATE)
+    return Finalist(
+        generation=g,
+        individual=i,
+        fitness=fitness,
+        nominal_walked=nominal_walked,
+        walked=sum(t["walked"] for t in trials),
+        mean_reward=float(np.mean([t["reward"] for t in trials])),
+    )
 
 
 def table_lines(finalists: list[Finalist], episodes: int, seconds: float) -> list[str]:

@@ -70,8 +70,18 @@ def test_select_picks_the_walker_over_a_fitter_faller_and_writes_it(tmp_path, ca
     assert main(argv) == 2 and "exists (never overwritten)" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize(("flag", "value"), [("--top", "0"), ("--episodes", "-1")])
+@pytest.mark.parametrize(("flag", "value"), [("--top", "0"), ("--episodes", "-1"), ("--jobs", "0")])
 def test_select_refuses_bad_counts_by_name(tmp_path, capsys, flag, value):
     bag, _ = controller_bag(tmp_path / "bag")
     assert main(["select", str(bag), flag, value]) != 0
     assert flag in capsys.readouterr().err
+
+
+def test_select_gives_the_same_table_on_any_number_of_processes(tmp_path, capsys):
+    bag, _ = controller_bag(tmp_path / "bag")
+    argv = ["select", str(bag), "--top", "3", "--episodes", "2", "--seconds", "10"]
+    outputs = []
+    for jobs in ("1", "2"):
+        assert main([*argv, "--jobs", jobs]) == 0
+        outputs.append(capsys.readouterr().out)
+    assert outputs[0] == outputs[1] and "<- picked" in outputs[0]
