@@ -665,6 +665,11 @@ class CoordinatorNode(Node):
                 f"stopped: {self.stop_reason} ({done} generations in {self.elapsed:.3f} s of evolution, "
                 f"{self.record_seconds:.3f} s of it recording)"
             )
+            if self.auth is not None:
+                self.get_logger().info(
+                    f"authentication: dropped {self.unauthenticated} messages of this run without its HMAC "
+                    "or with a replayed nonce"
+                )
             if self.audit is not None:
                 false = sum(self.audit.untrusted.values())
                 who = ", ".join(f"{w[:64]!r} {n}" for w, n in sorted(self.audit.untrusted.items()))

@@ -244,7 +244,9 @@ class WorkerNode(Node):
         """The current run has ended: exit (exit_when_run_ends), or join a run that waits."""
         if self.exit_when_run_ends:
             if not self.finished.done():
-                self.get_logger().info(f"{why}: exiting (exit_when_run_ends)")
+                self.get_logger().info(
+                    f"{why}: exiting (exit_when_run_ends); {self.rejected} messages rejected since it started"
+                )
                 self.finished.set_result(why)
             return
         if self._waiting_runs:

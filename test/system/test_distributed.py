@@ -395,6 +395,49 @@ def test_an_authenticated_run_drops_every_forgery_and_equals_the_open_run(refere
     assert_same_outcome(reference, outcome(bag))
 
 
+FORGED = 25  # of each kind in the next test
+
+
+def test_an_authenticated_run_counts_every_forgery_it_drops(reference, tmp_path, monkeypatch):
+    """Forged answers to the coordinator and forged genome batches to a worker, each kind sent once its
+    reader is matched (reliable topics): every one is counted, none is lost, and the run is undisturbed."""
+    from npc_ga.nodes.auth import SECRET_ENV
+
+    monkeypatch.setenv(SECRET_ENV, "a run secret of more than sixteen bytes")
+    domain = private_domain()
+    run_id = "authcount001"
+    injector = Injector(domain, run_id)
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
+        with procs:
+            deadline = time.monotonic() + 30
+            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            for i in range(FORGED):  # the run waits for its worker meanwhile
+                liar = injector.Evaluation(run_id=run_id, generation=0, individual=i % 12, worker="w1", fitness=1e9)
+                injector.eval_pub.publish(injector.EvaluationBatch(evaluations=[liar]))
+                time.sleep(0.02)
+            procs.start_worker("w1", exit_when_run_ends=True)
+            deadline = time.monotonic() + 30
+            while injector.genome_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
+            genome = injector.bad_genomes()[-1]  # well formed, of this run, for w1: only its HMAC is missing
+            genome.generation = 0
+            for _ in range(FORGED):
+                injector.genome_pub.publish(injector.GenomeBatch(genomes=[genome]))
+                time.sleep(0.02)
+            code = wait_coordinator(procs)
+            injector.node.destroy_publisher(injector.genome_pub)  # else w1 stays on the run: a peer is on its topic
+            procs.workers["w1"].wait(timeout=60)
+    finally:
+        injector.close()
+    assert code == 0
+    log = (procs.log_dir / "coordinator.log").read_text()
+    assert f"authentication: dropped {FORGED} messages of this run without its HMAC" in log
+    assert f"{FORGED} messages rejected since it started" in (procs.log_dir / "w1.log").read_text()
+    assert_same_outcome(reference, outcome(bag))
+
+
 # CDR that no GenomeBatch deserializes from: a sequence claiming 2**31 - 1 genomes
 GARBAGE_CDR = b"\x00\x01\x00\x00\xff\xff\xff\x7f" + b"\xab" * 40
 
