@@ -175,7 +175,7 @@ def main(argv=None) -> None:
         print(f"{name}: {' '.join(map(str, RUNS[name]))}", flush=True)
         rows[name] = run(name, bags)
         with open(table, "w", newline="", encoding="utf8") as fh:
-            w = csv.DictWriter(fh, fieldnames=FIELDS)
+            w = csv.DictWriter(fh, fieldnames=FIELDS, lineterminator="\n")
             w.writeheader()
             for n in RUNS:
                 if n in rows:
