@@ -771,13 +771,17 @@ def test_spoofed_revocations_of_real_genomes_cost_a_worker_timeout_not_a_deadlin
     thread.start()
     try:
         config = {**SMALL, "coordinator": {**SMALL["coordinator"], "eval_deadline": 300.0}}
-        procs, bag, _ = start_run(tmp_path, workers=0, config=config, domain=domain, run_id=run_id)
+        cfg, bag = write_config(tmp_path / "run.yaml", config), tmp_path / "run_bag"
+        procs = RunProcesses(env=ros_env(domain), log_dir=tmp_path / "run_logs")
         with procs:
+            # w1 first, and the run only once the spoofs reach it: a short run whose worker
+            # is discovered late would end before any spoof arrived
+            procs.start_worker("w1", run_id=run_id)
             deadline = time.monotonic() + 30
-            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-                time.sleep(0.05)  # the coordinator is up
+            while injector.genome_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
+                time.sleep(0.05)
             started = time.monotonic()
-            procs.start_worker("w1")
+            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag), "run_id": run_id})
             code = wait_coordinator(procs, timeout=280)
             elapsed = time.monotonic() - started
     finally:
