@@ -13,7 +13,7 @@ KERNELS = [
     Extension(
         f"{PACKAGE}.sim.controller.{n}",
         [f"{PACKAGE}/sim/controller/{n}.c"],
-        depends=[f"{PACKAGE}/sim/controller/_buffers.h", f"{PACKAGE}/sim/controller/_act_args.h"],
+        depends=[f"{PACKAGE}/sim/controller/{h}" for h in ("_buffers.h", "_act_args.h", "_pelvis.h")],
         extra_compile_args=KERNEL_FLAGS,
     )
     for n in ("_servo", "_simbicon", "_episode", "_mlp")

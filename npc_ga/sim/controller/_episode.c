@@ -11,6 +11,7 @@
  * physical one (MAX_POSITION_NORM, max_speed) is one. */
 
 #include "_buffers.h"
+#include "_pelvis.h"
 #include <math.h>
 #include <stddef.h>
 #include <structmember.h>
@@ -67,22 +68,10 @@ static PyObject *EpisodeKernel_reset(EpisodeKernel *self, PyObject *x0) {
 
 /* The cosine of the torso's angle from vertical: runner.torso_cos_tilt. */
 static double torso_cos_tilt(const double *q) {
-    double rx = q[0], ry = q[1], rz = q[2];
-    double th = sqrt(rx * rx + ry * ry + rz * rz);
-    double r20, r21, r22;
-    if (th > 1e-12) {
-        double kx = rx / th, ky = ry / th, kz = rz / th;
-        double c = cos(th), s = sin(th);
-        double C = 1.0 - c;
-        r20 = kz * kx * C - ky * s;
-        r21 = kz * ky * C + kx * s;
-        r22 = c + kz * kz * C;
-    } else {
-        r20 = 0.0, r21 = 0.0, r22 = 1.0;
-    }
+    PelvisRotation r = pelvis_rotation(q);
     double a = q[6], b = q[7];
     double cb = cos(b);
-    return r20 * cb * sin(a) + r21 * sin(b) + r22 * cb * cos(a);
+    return r.r20 * cb * sin(a) + r.r21 * sin(b) + r.r22 * cb * cos(a);
 }
 
 /* observe(q, v) -> OK, UNSTABLE, FALL or FLIGHT, from the state alone (contacts are the caller's) */

@@ -8,6 +8,7 @@
  * the same bit for bit. */
 
 #include "_act_args.h"
+#include "_pelvis.h"
 #include <math.h>
 #include <stddef.h>
 #include <structmember.h>
@@ -174,26 +175,9 @@ static PyObject *SimbiconCore_act(SimbiconCore *self, PyObject *const *args, Py_
     const int *st = self->legs[self->stance], *sw = self->legs[swing];
     double side = swing == LEFT ? 1.0 : -1.0;
 
-    /* ---- pelvis orientation from its rotation vector (Rodrigues), in the heading frame */
-    double rx = q[0], ry = q[1], rz = q[2];
-    double th = sqrt(rx * rx + ry * ry + rz * rz);
-    double r00, r10, r02, r12, r22;
-    if (th > 1e-12) {
-        double kx = rx / th, ky = ry / th, kz = rz / th;
-        double c = cos(th), s = sin(th);
-        double C = 1.0 - c;
-        r00 = c + kx * kx * C;
-        r10 = ky * kx * C + kz * s;
-        r02 = kx * kz * C + ky * s;
-        r12 = ky * kz * C - kx * s;
-        r22 = c + kz * kz * C;
-    } else {
-        r00 = 1.0, r10 = 0.0, r02 = 0.0, r12 = 0.0, r22 = 1.0;
-    }
-    double yaw = atan2(r10, r00);
-    double cy = cos(yaw), sy = sin(yaw);
-    double pitch = atan2(cy * r02 + sy * r12, r22);
-    double roll = atan2(sy * r02 - cy * r12, r22);
+    /* ---- pelvis orientation in the heading frame */
+    Heading hd = pelvis_heading(q);
+    double yaw = hd.yaw, cy = hd.cy, sy = hd.sy, pitch = hd.pitch, roll = hd.roll;
 
     /* ---- centre of mass against the stance foot, heading frame */
     const double *foot = self->stance == LEFT ? (const double *)a.foot_l.buf : (const double *)a.foot_r.buf;
