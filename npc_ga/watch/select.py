@@ -94,8 +94,10 @@ def select(reader, config, top: int = 10, episodes: int = 10, seconds: float = 2
         raise ConfigError("--seconds", seconds, f"a number >= {TRIAL_SECONDS:g}")
     tasks = [(g, i, fitness, genes, episodes, seconds) for g, i, fitness, genes in top_distinct(reader, top)]
     if jobs == 1 or len(tasks) < 2:
-        _start_process(config.to_json())
-        finalists = [_run_finalist(t) for t in tasks]
+        from npc_ga.sim.behaviour import BehaviourSimulator
+
+        sim = BehaviourSimulator(config)
+        finalists = [_run_finalist(sim, t) for t in tasks]
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor
@@ -105,11 +107,11 @@ def select(reader, config, top: int = 10, episodes: int = 10, seconds: float = 2
         with ProcessPoolExecutor(
             min(jobs, len(tasks)), mp_context=context, initializer=_start_process, initargs=(config.to_json(),)
         ) as pool:
-            finalists = list(pool.map(_run_finalist, tasks))
+            finalists = list(pool.map(_pooled_finalist, tasks))
     return sorted(finalists, key=lambda f: f.rank, reverse=True)
 
 
-_SIM = None  # this process's simulator of the run being selected from
+_SIM = None  # a pool process's simulator of the run being selected from
 
 
 def _start_process(config_json: str) -> None:
@@ -120,14 +122,17 @@ def _start_process(config_json: str) -> None:
     _SIM = BehaviourSimulator(RunConfig.from_json(config_json))
 
 
-def _run_finalist(task) -> Finalist:
-    """One finalist's nominal episode and validation episodes, on this process's simulator."""
+def _pooled_finalist(task) -> Finalist:
+    return _run_finalist(_SIM, task)
+
+
+def _run_finalist(sim, task) -> Finalist:
+    """One finalist's nominal episode and validation episodes, on `sim` (the run's BehaviourSimulator)."""
     from npc_ga.sim.controller import conditions
     from npc_ga.sim.controller.gait import gait_facts
     from npc_ga.watch.gait import trial_episodes, walked
 
     g, i, fitness, genes, episodes, seconds = task
-    sim = _SIM
     nominal = sim.nominal(genes, seconds)
     target = sim.config.controller.target_speed
     nominal_walked = walked(gait_facts(nominal.trajectory), nominal.end_reason.value, target, seconds)

@@ -1,10 +1,5 @@
 """The neural-network policy family: its table, its compiled step against the reference, its episodes."""
 
-import json
-import os
-import subprocess
-import sys
-
 import numpy as np
 import pytest
 
@@ -19,7 +14,7 @@ from npc_ga.sim.controller.runner import ControllerSimulator
 
 from .helpers import random_policy_states
 from .kernel_reference import MlpReference
-from .test_controller_policy import fingerprint
+from .test_controller_policy import fingerprint, fingerprint_in_child
 
 SHORT = {"family": "mlp", "episode_time": 1.0}
 N_PARAMS = 1 + mlp.HIDDEN * (len(mlp.INPUTS) + 1) + len(mlp.OUTPUTS) * (mlp.HIDDEN + 1)
@@ -128,25 +123,8 @@ def test_an_mlp_run_config_needs_the_familys_gene_count():
         RunConfig.from_dict({**section, "ga": {"optimizer": "cmaes", "initial_genes": 23}})
 
 
-_CHILD = """
-import json, sys, numpy as np
-sys.path.insert(0, {test_dir!r})
-from test_controller_policy import fingerprint
-from npc_ga.sim.controller import conditions
-from npc_ga.sim.controller.config import ControllerConfig
-from npc_ga.sim.controller.runner import ControllerSimulator
-sim = ControllerSimulator(ControllerConfig(**{short!r}))
-genes = np.array(json.loads(sys.argv[1]))
-print(fingerprint(sim.run(sim.policy(genes), conditions.draw(sim.cfg, 3, 2, 1, sim.dofs), record=True)))
-"""
-
-
 def test_mlp_episode_is_deterministic_across_processes(msim, rng):
     genes = np.clip(0.5 + 0.1 * rng.standard_normal(N_PARAMS), 0, 1)
     here = msim.run(msim.policy(genes), conditions.draw(msim.cfg, 3, 2, 1, msim.dofs), record=True)
     assert here.steps > 5
-    code = _CHILD.format(test_dir=os.path.dirname(__file__), short=SHORT)
-    out = subprocess.run(
-        [sys.executable, "-c", code, json.dumps(list(genes))], capture_output=True, text=True, timeout=120, check=True
-    )
-    assert out.stdout.strip() == fingerprint(here)
+    assert fingerprint_in_child(genes, SHORT) == fingerprint(here)

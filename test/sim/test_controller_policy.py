@@ -137,16 +137,22 @@ print(fingerprint(sim.run(sim.policy(genes), conditions.draw(sim.cfg, 3, 2, 1, s
 """
 
 
-def test_policy_is_deterministic_across_processes(csim):
+def fingerprint_in_child(genes, config: dict) -> str:
+    """The fingerprint of episode (seed 3, generation 2, episode 1) of `genes`, simulated in a new
+    process by a ControllerSimulator of ControllerConfig(**config)."""
     import os
 
-    genes = simbicon_walker_guess()
-    here = csim.run(csim.policy(genes), conditions.draw(csim.cfg, 3, 2, 1, csim.dofs), record=True)
-    code = _CHILD.format(test_dir=os.path.dirname(__file__), short=SHORT)
+    code = _CHILD.format(test_dir=os.path.dirname(__file__), short=config)
     out = subprocess.run(
         [sys.executable, "-c", code, json.dumps(list(genes))], capture_output=True, text=True, timeout=120, check=True
     )
-    assert out.stdout.strip() == fingerprint(here)
+    return out.stdout.strip()
+
+
+def test_policy_is_deterministic_across_processes(csim):
+    genes = simbicon_walker_guess()
+    here = csim.run(csim.policy(genes), conditions.draw(csim.cfg, 3, 2, 1, csim.dofs), record=True)
+    assert fingerprint_in_child(genes, SHORT) == fingerprint(here)
 
 
 def simbicon_walker_guess() -> np.ndarray:
