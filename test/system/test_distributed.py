@@ -251,11 +251,16 @@ class Injector(Peer):
                 self.sent += 1
 
 
+def wait_for_reader(publisher, timeout: float = 30.0) -> None:
+    """Wait until `publisher` has matched a reader (a node just started), for at most `timeout` s."""
+    deadline = time.monotonic() + timeout
+    while publisher.get_subscription_count() == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+
+
 def run_under_flood(procs, injector) -> int:
     """Start worker w1 once the flood reaches the coordinator (the run waits for its worker); wait for the end."""
-    deadline = time.monotonic() + 30
-    while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_for_reader(injector.eval_pub)
     procs.start_worker("w1")
     return wait_coordinator(procs)
 
@@ -333,9 +338,7 @@ def test_forged_stop_summaries_never_take_a_worker_from_its_run(reference, tmp_p
     try:
         procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
         with procs:
-            deadline = time.monotonic() + 30
-            while summaries.get_subscription_count() == 0 and time.monotonic() < deadline:
-                time.sleep(0.05)
+            wait_for_reader(summaries)
             worker = procs.start_worker("w1", exit_when_run_ends=True, run_id=run_id)
             code = wait_coordinator(procs)
             worker_code = worker.wait(timeout=30)
@@ -410,17 +413,13 @@ def test_an_authenticated_run_counts_every_forgery_it_drops(reference, tmp_path,
     try:
         procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
         with procs:
-            deadline = time.monotonic() + 30
-            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-                time.sleep(0.05)
+            wait_for_reader(injector.eval_pub)
             for i in range(FORGED):  # the run waits for its worker meanwhile
                 liar = injector.Evaluation(run_id=run_id, generation=0, individual=i % 12, worker="w1", fitness=1e9)
                 injector.eval_pub.publish(injector.EvaluationBatch(evaluations=[liar]))
                 time.sleep(0.02)
             procs.start_worker("w1", exit_when_run_ends=True)
-            deadline = time.monotonic() + 30
-            while injector.genome_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-                time.sleep(0.05)
+            wait_for_reader(injector.genome_pub)
             genome = injector.bad_genomes()[-1]  # well formed, of this run, for w1: only its HMAC is missing
             genome.generation = 0
             for _ in range(FORGED):
@@ -777,9 +776,7 @@ def test_spoofed_revocations_of_real_genomes_cost_a_worker_timeout_not_a_deadlin
             # w1 first, and the run only once the spoofs reach it: a short run whose worker
             # is discovered late would end before any spoof arrived
             procs.start_worker("w1", run_id=run_id)
-            deadline = time.monotonic() + 30
-            while injector.genome_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-                time.sleep(0.05)
+            wait_for_reader(injector.genome_pub)
             started = time.monotonic()
             procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag), "run_id": run_id})
             code = wait_coordinator(procs, timeout=280)
@@ -851,9 +848,7 @@ def test_injected_genomes_of_real_individuals_never_change_the_run(reference, tm
     try:
         procs, bag, _ = start_run(tmp_path, workers=0, config=config, domain=domain, run_id=run_id)
         with procs:
-            deadline = time.monotonic() + 30
-            while injector.eval_pub.get_subscription_count() == 0 and time.monotonic() < deadline:
-                time.sleep(0.05)  # the coordinator is up
+            wait_for_reader(injector.eval_pub)  # the coordinator is up
             procs.start_worker("w1")
             code = wait_coordinator(procs, timeout=240)
     finally:
