@@ -110,6 +110,7 @@ ABLATIONS = {
 }
 ABLATION_SETTLED = 30  # generations after which a run's generation bests are taken as its plateau
 END_REASONS = ("fall", "flight", "unstable", "max_length")
+CONTROL_DT = 0.02  # s per gene, as every run of the paper's mode here
 TIMESCALE_RUNS = ["timescale0", "timescale1", "timescale2", "timescale3"]
 # Columns that measure the machine, not the run: left out of the identity check.
 WALL_COLUMNS = ("run_id", "wall_time", "evaluations_per_s")
@@ -317,6 +318,12 @@ def full_runs() -> dict[str, str]:
     return {series: name for series, name in FULL_RUNS.items() if name in meta}
 
 
+def end_shares(ends: list[dict]) -> dict[str, float]:
+    """Return {end reason: % of the evaluations} over rows of an _ends.csv (0 for none)."""
+    total = sum(int(e[k]) for e in ends for k in END_REASONS) or 1
+    return {k: 100 * sum(int(e[k]) for e in ends) / total for k in END_REASONS}
+
+
 def render_full_blocks(name: str) -> str:
     """A full-length run by blocks of FULL_BLOCK generations: fitness, survival, growth, diversity, endings."""
     rows = read_csv(name)
@@ -324,18 +331,17 @@ def render_full_blocks(name: str) -> str:
     body = []
     for start in range(0, len(rows), FULL_BLOCK):
         chunk, ending = rows[start : start + FULL_BLOCK], ends[start : start + FULL_BLOCK]
-        total = sum(int(e[k]) for e in ending for k in END_REASONS) or 1
         best = max(chunk, key=lambda r: float(r["best_fitness"]))
         body.append(
             [
                 f"{start + 1}-{start + len(chunk)}",
                 f"{float(best['best_fitness']):.2f} (gen {int(best['generation']) + 1})",
                 f"{sum(float(r['best_fitness']) for r in chunk) / len(chunk):.2f}",
-                f"{max(int(r['best_steps']) for r in chunk) * 0.02:.2f}",
+                f"{max(int(r['best_steps']) for r in chunk) * CONTROL_DT:.2f}",
                 f"{sum(float(r['genes_mean']) for r in chunk) / len(chunk):.1f}",
                 str(max(int(r["genes_max"]) for r in chunk)),
                 f"{sum(float(r['diversity']) for r in chunk) / len(chunk):.3f}",
-                *[f"{100 * sum(int(e[k]) for e in ending) / total:.1f}" for k in END_REASONS],
+                *[f"{share:.1f}" for share in end_shares(ending).values()],
             ]
         )
     return table(
@@ -417,7 +423,6 @@ def render_ablations() -> str:
         settled = rows[settle:]
         lt = [float(r["best_distance"]) * int(r["best_steps"]) for r in rows]
         top = max(range(len(rows)), key=lambda i: lt[i])
-        total = sum(int(e[k]) for e in ends for k in END_REASONS) or 1
         body.append(
             [
                 f"`{name}`" + (f" (generations 1-{len(rows)})" if name == ABLATION_BASE else ""),
@@ -426,11 +431,11 @@ def render_ablations() -> str:
                 f"{lt[top]:.2f} (gen {top + 1})",
                 f"{median(lt[settle:]):.2f}",
                 f"{median(float(r['best_distance']) for r in settled):.2f}",
-                f"{median(int(r['best_steps']) for r in settled) * 0.02:.2f}",
-                f"{max(int(r['best_steps']) for r in rows) * 0.02:.2f}",
+                f"{median(int(r['best_steps']) for r in settled) * CONTROL_DT:.2f}",
+                f"{max(int(r['best_steps']) for r in rows) * CONTROL_DT:.2f}",
                 f"{float(rows[-1]['genes_mean']):.0f}",
                 f"{median(float(r['diversity']) for r in settled):.3f}",
-                f"{100 * sum(int(e['fall']) for e in ends) / total:.1f}",
+                f"{end_shares(ends)['fall']:.1f}",
             ]
         )
     return table(

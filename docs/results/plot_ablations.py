@@ -15,7 +15,6 @@ import sys
 from pathlib import Path
 
 HERE = Path(__file__).resolve().parent
-CONTROL_DT = 0.02  # s per gene
 WINDOW = 25  # generations of the running mean
 
 
@@ -47,7 +46,7 @@ def plot() -> Path:
         rows = mt.read_csv(name)[: mt.ABLATION_LENGTH]
         gens = [int(r["generation"]) + 1 for r in rows]
         lt = [float(r["best_distance"]) * int(r["best_steps"]) for r in rows]
-        steps = [int(r["best_steps"]) * CONTROL_DT for r in rows]
+        steps = [int(r["best_steps"]) * mt.CONTROL_DT for r in rows]
         diversity = [float(r["diversity"]) for r in rows]
         for ax, values in zip(axes, (lt, steps, diversity)):
             ax.plot(gens, running_mean(values, WINDOW), label=label, linewidth=1.0)
