@@ -73,9 +73,7 @@ class CMAEngine:
             if arr.shape != (self.size, 1):
                 raise ConfigError("initial.shape", arr.shape, f"({self.size}, 1): one value per parameter")
             self._start(arr[:, 0].astype(np.float64))
-        elif config.cma_mean == "center":
-            self._start(np.full(self.size, 0.5))
-        elif config.cma_batch == 0:
+        elif config.cma_batch == 0 and config.cma_mean == "random":
             self._start(keys.keyed(self.seed, 0, keys.INIT).uniform(0.0, 1.0, self.size))
 
     def _start(self, mean: np.ndarray) -> None:
@@ -109,7 +107,7 @@ class CMAEngine:
         """
         if self._candidates is None:
             if self._es is None and self.config.cma_mean == "center":
-                self._start(np.full(self.size, 0.5))  # a restart: the centre again, with new draws
+                self._start(np.full(self.size, 0.5))  # the first search, or a restart with new draws
             if self._es is None:
                 draws = keys.keyed(self.seed, self.generation, keys.INIT)
                 self._solutions = list(draws.uniform(0.0, 1.0, (self.config.cma_batch, self.size)))
