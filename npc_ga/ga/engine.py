@@ -17,18 +17,15 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
+from npc_ga.ga.breed import RANDOM, SEEDED, SEEDED_MUTATED, Breeder, ParentPool, grown, parent_pool
 from npc_ga.ga.config import GAConfig
-from npc_ga.ga.operators import CROSSOVER, MUTATION, SELECTION, rank, sel_pool
-from npc_ga.ga.operators.base import base_levels, dequantize
-from npc_ga.ga.operators.crossover import SEGMENTS
-from npc_ga.ga.population import Population, code_dtype, splice
+from npc_ga.ga.genome_hash import population_hashes
+from npc_ga.ga.operators import MUTATION, rank, sel_pool
+from npc_ga.ga.population import Population, code_dtype
 from npc_ga.ga.stats import GenerationStats, diversity, fitness_summary
 from npc_ga.genes import GeneSpec
 
 STOP_REASONS = ("target_fitness", "max_generations", "max_evaluations", "wall_time", "stagnation")
-
-# How each individual came about; the engine stores codes, candidates show names.
-RANDOM, SEEDED, SEEDED_MUTATED, ELITE, MUTATED, CROSSED = range(6)
 
 
 class Candidate(NamedTuple):
@@ -76,6 +73,7 @@ class Engine:
         self.last_stats: GenerationStats | None = None
         self._candidates: list[Candidate] | None = None
         self._set_population(*self._initial(initial))
+        self._rebuild = "random" if initial is None else ""
 
     # ----- the loop -------------------------------------------------------------------------
 
@@ -139,7 +137,10 @@ class Engine:
         pool = sel_pool(
             fit, self.config.n_best, self.config.n_random, keys.keyed(self.seed, self.generation + 1, keys.SELECT)
         )
-        child = self._breed(pop, fit, order, pool)
+        parents = parent_pool(pop, fit, pool, order[: self.config.elitism], self.generation, genes_appended)
+        self.last_parents = parents
+        child = self._breeder.children(parents, self._fresh_codes)
+        self._rebuild = "bred"
         parents, operators = self._lineage_lists(*child[1:4])
         lineage = tuple(zip(parents, operators))
         lengths = pop.lengths
@@ -208,6 +209,7 @@ class Engine:
         engine.best_fitness, engine.best_generation = state.best_fitness, state.best_generation
         engine.since_improvement, engine.stop_reason = state.since_improvement, state.stop_reason
         engine.last_stats = None
+        engine._rebuild = ""  # bred by the recorded run, from parents not kept
         engine.best_genome = None
         if state.best is not None:
             best = engine._to_codes(state.best).copy()  # older states hold float32 genes
@@ -222,9 +224,9 @@ class Engine:
         self.config = config
         self.spec = spec
         self.seed = seed
-        self._cx = CROSSOVER[config.crossover.name]
         self._mut = MUTATION[config.mutation.name]
-        self._sel = SELECTION[config.selection.name]
+        self._breeder = Breeder(config, spec, seed)
+        self.last_parents: ParentPool | None = None  # what the last tell bred from
         self._op_names = (
             "random",
             "initial",
@@ -258,6 +260,7 @@ class Engine:
         self._lineage_cache = lineage
         self._seeds = keys.growth_seeds(self.seed, self.generation, pop.count)
         self._candidates = None
+        self._hashes = None
 
     def _fresh_codes(self, shape) -> np.ndarray:
         """Return a writable array of the gene dtype: last generation's if nothing else holds it."""
@@ -289,9 +292,8 @@ class Engine:
         rng = keys.keyed(self.seed, 0, keys.INIT)
         none = np.full(n, -1, np.int64)
         if initial is None:
-            genes = spec.draw(rng, n * cfg.initial_genes)
             return (
-                Population(genes, np.full(n, cfg.initial_genes, np.int64)),
+                self._breeder.initial(),
                 none,
                 none.copy(),
                 np.full(n, RANDOM, np.int8),
@@ -332,103 +334,19 @@ class Engine:
             raise ConfigError(f"tell.genes_appended[{i}]", int(counts[i]), "an integer >= 0")
         if not counts.any():
             return pop
-        genomes = pop.genomes()
-        seeds = self._seeds.tolist()
-        grown = [
-            np.concatenate((g, self.spec.growth_genes(seeds[i], int(k)))) if k else g
-            for i, (g, k) in enumerate(zip(genomes, counts.tolist()))
-        ]
-        return Population.from_genomes(grown, self.spec.size, self._code_dtype).frozen()
+        return grown(pop, self._seeds, counts, self.spec, self._code_dtype).frozen()
 
-    def _breed(self, pop: Population, fit: np.ndarray, order: np.ndarray, pool: np.ndarray):
-        cfg, spec, g = self.config, self.spec, self.generation + 1
-        n = cfg.population_size
-        n_elite = cfg.elitism
-        n_kids = n - n_elite
-        draw = self._sel.func
-        sel_kw = cfg.selection.kwargs
-        parents_rng = keys.keyed(self.seed, g, keys.PARENTS)
-        ia = pool[draw(fit[pool], n_kids, parents_rng, **sel_kw)]
-        cross = keys.keyed(self.seed, g, keys.CROSS).random(n_kids) < cfg.crossover.rate
-        cx_kw = cfg.crossover.kwargs
-        with_base = self._cx.partner == "base"
-        if with_base:
-            if cross.any():
-                mode, n_base = base_levels(
-                    pop, pool, spec, keys.keyed(self.seed, g, keys.BASE), length=cx_kw["length"], bins=cx_kw["bins"]
-                )
-                base = self._levels_to_codes(mode, cx_kw["bins"]).reshape(n_base, spec.size)
-            else:
-                base = pop.genome(int(pool[0]))  # unused: no pair crosses
-            partner = Population(base, np.array([base.shape[0]], np.int64))
-            ib = np.zeros(n_kids, np.int64)
-            plan_kw = {"cut": cx_kw["cut"], "indpb": cx_kw["indpb"]}
-            segments = SEGMENTS.get(cx_kw["cut"])
-        else:
-            partner = pop
-            ib = pool[draw(fit[pool], n_kids, parents_rng, **sel_kw)]
-            plan_kw = cx_kw
-            segments = SEGMENTS.get(self._cx.name)
-        elite = order[:n_elite]
-        all_a = np.concatenate((elite, ia))
-        all_b = np.concatenate((np.zeros(n_elite, np.int64), ib))
-        all_cross = np.concatenate((np.zeros(n_elite, bool), cross))
-        len_a, len_b = pop.lengths[all_a], partner.lengths[all_b]
-        plan_rng = keys.keyed(self.seed, g, keys.PLAN)
-        length = pop.uniform_length
-        if segments is not None and length is not None and partner.uniform_length == length:
-            # Equal lengths and a one-segment plan: copy whole parents, then patch the segments.
-            lengths, can, lo, hi, b_inside = segments(len_a, len_b, all_cross, plan_rng)
-            child = self._splice_segments(pop.genes, partner.genes, all_a, all_b, can, lo, hi, b_inside, length)
-            first = n_elite * length
-        else:
-            lengths, from_b = self._cx.func(len_a, len_b, all_cross, plan_rng, **plan_kw)
-            child = splice(pop, all_a, partner, all_b, lengths, from_b).genes
-            first = int(lengths[:n_elite].sum())
-        tail = child[first:]
-        self._mut.func(
-            tail, cfg.mutation.rate, keys.keyed(self.seed, g, keys.MUTATE), spec, **cfg.mutation.kwargs, out=tail
-        )
-        parent_b = np.full(n, -1, np.int64)
-        if not with_base:
-            parent_b[n_elite:] = np.where(cross, ib, -1)
-        ops = np.full(n, MUTATED, np.int8)
-        ops[:n_elite] = ELITE
-        ops[n_elite:][cross] = CROSSED
-        lengths = np.asarray(lengths, dtype=np.int64)
-        return Population(child, lengths), all_a.astype(np.int64), parent_b, ops
+    @property
+    def rebuildable(self) -> str:
+        """How others can rebuild the current generation (recipes.Rebuilder): 'random' from the
+        seed (generation 0), 'bred' from `last_parents`, '' only from the genomes themselves."""
+        return self._rebuild
 
-    def _levels_to_codes(self, mode: np.ndarray, bins: int) -> np.ndarray:
-        spec = self.spec
-        if spec.encoding == "int":
-            return (mode + int(spec.low)).astype(self._code_dtype)
-        return dequantize(mode, spec, bins)
-
-    def _splice_segments(self, codes, partner_codes, ia, ib, can, lo, hi, b_inside, length) -> np.ndarray:
-        """Children of equal-length parents: a copy of a, with genes [lo, hi) from b (b_inside) or the rest from b."""
-        size = self.spec.size
-        cols = length * size
-        src = codes.reshape(-1, cols)
-        other = partner_codes.reshape(-1, cols)
-        child = self._fresh_codes((ia.size * length, size))
-        rows = child.reshape(ia.size, cols)
-        np.take(src, ia, axis=0, out=rows, mode="clip")  # indices are valid; 'clip' avoids a buffered copy
-        crossing = np.flatnonzero(can)
-        if crossing.size:
-            for k, j, a, b, inside in zip(
-                crossing.tolist(),
-                ib[crossing].tolist(),
-                (lo[crossing] * size).tolist(),
-                (hi[crossing] * size).tolist(),
-                b_inside[crossing].tolist(),
-            ):
-                row, partner = rows[k], other[j]
-                if inside:
-                    row[a:b] = partner[a:b]
-                else:
-                    row[:a] = partner[:a]
-                    row[b:] = partner[b:]
-        return child
+    def hashes(self) -> np.ndarray:
+        """Return the (population_size,) uint64 hash of each current genome (genome_hash.py)."""
+        if self._hashes is None:
+            self._hashes = population_hashes(self._pop)
+        return self._hashes
 
     @property
     def population(self) -> list[np.ndarray]:

@@ -261,7 +261,7 @@ def test_from_bytes_rejects_garbage():
     "spec", [GeneSpec(), GeneSpec(low=-1000, high=1000), GeneSpec(encoding="float")], ids=["int8", "int16", "float"]
 )
 def test_segment_fast_path_matches_general_splice(monkeypatch, cfg_kw, spec):
-    import npc_ga.ga.engine as engine_module
+    import npc_ga.ga.breed as breed_module
 
     def history(eng):
         out = []
@@ -272,7 +272,7 @@ def test_segment_fast_path_matches_general_splice(monkeypatch, cfg_kw, spec):
         return out
 
     fast = history(Engine(small(**cfg_kw), spec, seed=21))
-    monkeypatch.setattr(engine_module, "SEGMENTS", {})  # every plan through cx_* + splice
+    monkeypatch.setattr(breed_module, "SEGMENTS", {})  # every plan through cx_* + splice
     slow = history(Engine(small(**cfg_kw), spec, seed=21))
     for (ga, la), (gb, lb) in zip(fast, slow):
         np.testing.assert_array_equal(ga, gb)
