@@ -11,18 +11,24 @@ steady state, without start-up and discovery):
 - evaluations/s: individuals evaluated / the wall time between the coordinator's
   first and last generation;
 - us per individual: the coordinator process's CPU time (/proc/<pid>/stat, sampled
-  every 20 ms) over the same window / those individuals.
+  every 20 ms) over the same window / those individuals;
+- bytes per individual: what the coordinator sent its workers of genomes (full
+  GenomeBatches), or of parents and recipes (coordinator.genomes_on_wire: recipes,
+  a latched ParentPool counted once per reader), over the whole run / its
+  individuals, from the coordinator's own count at its stop.
 
-Today's path, full genomes on the wire and in the bag, is the only one measured;
-the issue's target is >= 50,000 evaluations/s at population 1,000 (<= 20 us of
-coordinator CPU per individual).
+Both ways of sending genomes are measured in the same run, turn about: `full`
+(today's default) and `recipes`. The targets: >= 50,000 evaluations/s at
+population 1,000 (<= 20 us of coordinator CPU per individual), and recipes'
+bytes per individual <= 1 % of full genomes'.
 
-    .venv/bin/python bench/coordinator_capacity.py            # 1 round, about 50 s
-    .venv/bin/python bench/coordinator_capacity.py --long     # 3 rounds, the median of each
+    .venv/bin/python bench/coordinator_capacity.py            # populations 100 and 1,000, about 45 s
+    .venv/bin/python bench/coordinator_capacity.py --long     # and 10,000; 3 rounds, the median of each
 
-Prints `RESULT evals_per_s_100=... evals_per_s_1000=... evals_per_s_10000=...
-us_per_individual_100=... us_per_individual_1000=... us_per_individual_10000=...
-target_evals_per_s_1000=50000 target_met=...` last.
+Prints `RESULT evals_per_s_1000=... evals_per_s_1000_recipes=... us_per_individual_1000=...
+us_per_individual_1000_recipes=... bytes_per_individual_1000=... bytes_per_individual_1000_recipes=...
+bytes_ratio_1000=... target_evals_per_s_1000=50000 target_met=... bytes_target_met=...` last,
+with the same fields for the other populations measured.
 """
 
 from __future__ import annotations
@@ -47,10 +53,13 @@ from npc_ga.launcher import RunProcesses, pick_domain_id, ros_env  # noqa: E402
 PAPER_RUN = REPO / "config" / "paper.yaml"
 # population: generations (enough for a steady state within the bench's minute)
 SIZES = {100: 40, 1000: 12, 10000: 4}
+DEFAULT_SIZES = (100, 1000)
+WIRES = ("full", "recipes")
 WORKERS = 4
 TARGET = 50_000
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
 GENERATION_LINE = re.compile(r"\[INFO\] \[(\d+\.\d+)\] \[npc_ga_coordinator\]: generation (\d+):")
+WIRE_LINE = re.compile(r"wire: (\d+) bytes of genomes, parents and recipes sent to workers")
 
 
 def cpu_seconds(pid: int) -> float | None:
@@ -62,11 +71,14 @@ def cpu_seconds(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / CLOCK_TICKS  # utime, stime (fields 14, 15 of stat)
 
 
-def workload(population: int, generations: int, in_flight: int | None = None, batch: int | None = None) -> dict:
+def workload(
+    population: int, generations: int, in_flight: int | None = None, batch: int | None = None, wire: str = "full"
+) -> dict:
     """Return the paper's run config on the null backend, `generations` long, without its stop at 60
-    (with `in_flight` genomes per worker in batches of `batch`, where given)."""
+    (with `in_flight` genomes per worker in batches of `batch`, where given), genomes sent `wire`."""
     config = load_yaml(PAPER_RUN).to_dict()
     config["sim"]["backend"] = "null"
+    config["coordinator"]["genomes_on_wire"] = wire
     config["ga"].update(population_size=population, target_fitness=None, max_generations=generations)
     if in_flight is not None:
         config["coordinator"]["in_flight_per_worker"] = in_flight
@@ -83,11 +95,11 @@ def at(samples: list, t: float) -> float:
     raise SystemExit(f"no CPU sample around t={t:.3f}: the coordinator's log and its samples do not overlap")
 
 
-def run_once(tmp: Path, population: int, generations: int, in_flight=None, batch=None) -> dict:
-    """Run one evolution; return its steady-state evaluations/s and coordinator us per individual."""
+def run_once(tmp: Path, population: int, generations: int, in_flight=None, batch=None, wire="full") -> dict:
+    """Run one evolution; return its steady-state evaluations/s, coordinator us and wire bytes per individual."""
     tmp.mkdir(parents=True)
     cfg = tmp / "run.yaml"
-    config = workload(population, generations, in_flight, batch)
+    config = workload(population, generations, in_flight, batch, wire)
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     samples = []
     with RunProcesses(env=ros_env(pick_domain_id()), log_dir=tmp / "logs") as procs:
@@ -109,49 +121,69 @@ def run_once(tmp: Path, population: int, generations: int, in_flight=None, batch
     (t_first, _), (t_last, _) = told[0], told[-1]
     individuals = population * (len(told) - 1)
     cpu = at(samples, t_last) - at(samples, t_first)
-    return {"evals_per_s": individuals / (t_last - t_first), "us_per_individual": 1e6 * cpu / individuals}
+    sent = WIRE_LINE.findall(log)
+    if not sent:
+        raise SystemExit(f"the coordinator did not log its wire bytes:\n{log[-2000:]}")
+    return {
+        "evals_per_s": individuals / (t_last - t_first),
+        "us_per_individual": 1e6 * cpu / individuals,
+        "bytes_per_individual": int(sent[-1]) / (population * generations),
+    }
 
 
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--long", action="store_true", help="3 rounds, the median of each figure")
+    parser.add_argument("--long", action="store_true", help="population 10,000 too; 3 rounds, the median of each")
     parser.add_argument("--rounds", type=int, default=None)
     parser.add_argument("--in-flight", type=int, default=None, help="coordinator.in_flight_per_worker (default 12)")
     parser.add_argument("--batch", type=int, default=None, help="coordinator.batch_size (default half the window)")
     args = parser.parse_args(argv)
     rounds = args.rounds or (3 if args.long else 1)
-    runs: dict = {p: [] for p in SIZES}
+    sizes = tuple(SIZES) if args.long else DEFAULT_SIZES
+    cases = [(p, w) for p in sizes for w in WIRES]
+    runs: dict = {c: [] for c in cases}
     with tempfile.TemporaryDirectory(prefix="npc_ga_capacity_") as tmp:
         for r in range(rounds):
-            # the order of the sizes turns every round, so that none always meets a warm machine
-            order = list(SIZES) if r % 2 == 0 else list(SIZES)[::-1]
-            for population in order:
+            # the order turns every round, so that no case always meets a warm machine
+            for population, wire in cases if r % 2 == 0 else cases[::-1]:
                 res = run_once(
-                    Path(tmp) / f"round{r}_{population}", population, SIZES[population], args.in_flight, args.batch
+                    Path(tmp) / f"round{r}_{population}_{wire}",
+                    population,
+                    SIZES[population],
+                    args.in_flight,
+                    args.batch,
+                    wire,
                 )
-                runs[population].append(res)
+                runs[(population, wire)].append(res)
                 print(
-                    f"round {r + 1}, population {population}: {res['evals_per_s']:,.0f} evaluations/s, "
-                    f"{res['us_per_individual']:.1f} us of coordinator CPU per individual",
+                    f"round {r + 1}, population {population}, {wire}: {res['evals_per_s']:,.0f} evaluations/s, "
+                    f"{res['us_per_individual']:.1f} us of coordinator CPU and "
+                    f"{res['bytes_per_individual']:,.0f} bytes per individual",
                     flush=True,
                 )
-    med = {
-        p: {k: statistics.median(x[k] for x in rs) for k in ("evals_per_s", "us_per_individual")}
-        for p, rs in runs.items()
-    }
-    for p, m in med.items():
-        spread = ", ".join(f"{x['evals_per_s']:,.0f}" for x in runs[p])
+    keys = ("evals_per_s", "us_per_individual", "bytes_per_individual")
+    med = {c: {k: statistics.median(x[k] for x in rs) for k in keys} for c, rs in runs.items()}
+    fields = []
+    for (p, wire), m in med.items():
+        spread = ", ".join(f"{x['evals_per_s']:,.0f}" for x in runs[(p, wire)])
         print(
-            f"population {p}: median {m['evals_per_s']:,.0f} evaluations/s ({spread}), "
-            f"{m['us_per_individual']:.1f} us per individual"
+            f"population {p}, {wire}: median {m['evals_per_s']:,.0f} evaluations/s ({spread}), "
+            f"{m['us_per_individual']:.1f} us and {m['bytes_per_individual']:,.0f} bytes per individual"
         )
-    met = med[1000]["evals_per_s"] >= TARGET
+        tag = "" if wire == "full" else "_recipes"
+        fields += [
+            f"evals_per_s_{p}{tag}={m['evals_per_s']:.0f}",
+            f"us_per_individual_{p}{tag}={m['us_per_individual']:.1f}",
+            f"bytes_per_individual_{p}{tag}={m['bytes_per_individual']:.0f}",
+        ]
+    ratios = {p: med[(p, "recipes")]["bytes_per_individual"] / med[(p, "full")]["bytes_per_individual"] for p in sizes}
+    fields += [f"bytes_ratio_{p}={ratio:.4f}" for p, ratio in ratios.items()]
+    best = max(med[(1000, w)]["evals_per_s"] for w in WIRES)
     print(
         "RESULT "
-        + " ".join(f"evals_per_s_{p}={m['evals_per_s']:.0f}" for p, m in med.items())
-        + " "
-        + " ".join(f"us_per_individual_{p}={m['us_per_individual']:.1f}" for p, m in med.items())
-        + f" target_evals_per_s_1000={TARGET} target_met={'yes' if met else 'no'}"
+        + " ".join(fields)
+        + f" target_evals_per_s_1000={TARGET} target_met={'yes' if best >= TARGET else 'no'}"
+        + f" bytes_target_met={'yes' if ratios[1000] <= 0.01 else 'no'}"
     )
 
 

@@ -24,6 +24,9 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/GenomeBatch.msg"
   "msg/EvaluationBatch.msg"
   "msg/AuditFinding.msg"
+  "msg/ParentPool.msg"
+  "msg/RecipeBatch.msg"
+  "msg/PoolRequest.msg"
   DEPENDENCIES builtin_interfaces
 )
 

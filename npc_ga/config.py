@@ -28,6 +28,9 @@ AUDIT_BY = ("workers", "coordinator")
 SECTIONS = ("seed", "genome", "sim", "ga", "coordinator", "controller")
 
 
+GENOMES_ON_WIRE = ("full", "recipes")
+
+
 @dataclass(frozen=True)
 class CoordinatorConfig:
     """How the coordinator dispatches, times out and records."""
@@ -65,6 +68,12 @@ class CoordinatorConfig:
     # coordinator's cost stays what it is with thousands of workers; 'coordinator'
     # simulates every check itself.
     audit_by: str = "workers"
+    # How genomes travel to workers: 'full', each genome's genes in its Genome; or
+    # 'recipes', each generation's parents once (ParentPool) and then each genome as
+    # its index and hash (RecipeBatch), which workers rebuild with the engine's own
+    # operators (npc_ga/ga/recipes.py). A generation the GA did not breed (a seeded
+    # or resumed start, or any CMA-ES generation) travels in full either way.
+    genomes_on_wire: str = "full"
 
     def __post_init__(self):
         _check_int(self, "in_flight_per_worker", 1, 64)
@@ -97,6 +106,8 @@ class CoordinatorConfig:
             raise ConfigError("coordinator.audit_rate", rate, "a share of the answers in [0, 1]")
         if self.audit_by not in AUDIT_BY:
             raise ConfigError("coordinator.audit_by", self.audit_by, f"one of {AUDIT_BY}")
+        if self.genomes_on_wire not in GENOMES_ON_WIRE:
+            raise ConfigError("coordinator.genomes_on_wire", self.genomes_on_wire, f"one of {GENOMES_ON_WIRE}")
         for name in ("record", "publish_best", "exit_when_done", "episode_tasks", "audit_best"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"coordinator.{name}", getattr(self, name), "true or false")

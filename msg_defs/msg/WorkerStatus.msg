@@ -9,6 +9,7 @@ uint32 capacity               # genomes it wants in flight at once
 uint32 queued                 # genomes received but not yet evaluated
 uint64 evaluated              # genomes evaluated since it started
 uint64 rejected               # bad or foreign messages rejected since it started
+uint64 refused_rebuilds       # recipes refused since it started: the genome rebuilt here had another hash
 float64 episodes_per_s        # recent throughput
 builtin_interfaces/Time stamp
 uint64 nonce                  # authenticated runs (npc_ga/nodes/auth.py): above the sender's last; 0 in an open run

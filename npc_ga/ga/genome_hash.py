@@ -61,14 +61,19 @@ def population_hashes(pop: Population) -> np.ndarray:
         return np.zeros(0, np.uint64)
     words = _words(pop.genes)
     per_gene = words.shape[1]
-    t, _ = positions(pop.lengths)
-    pos = (t[:, None] * per_gene + np.arange(per_gene, dtype=np.int64)).ravel()
-    keys = _position_keys(int(pos.max()) + 1)
-    with np.errstate(over="ignore"):
-        products = words.ravel().astype(np.uint64) * keys[pos]
-        starts = np.zeros(pop.count, np.int64)
-        np.cumsum(pop.lengths[:-1] * per_gene, out=starts[1:])
-        sums = np.add.reduceat(products, starts)
+    length = pop.uniform_length
+    with np.errstate(over="ignore"):  # the sums wrap modulo 2^64
+        if length is not None:
+            rows = words.reshape(pop.count, length * per_gene).astype(np.uint64)
+            sums = np.einsum("ij,j->i", rows, _position_keys(length * per_gene))
+        else:
+            # per gene, the sum over its words times the keys of its position; then per genome
+            t, _ = positions(pop.lengths)
+            keys = _position_keys(int(pop.lengths.max()) * per_gene).reshape(-1, per_gene)
+            gene_sums = np.einsum("ij,ij->i", words.astype(np.uint64), keys[t])
+            starts = np.zeros(pop.count, np.int64)
+            np.cumsum(pop.lengths[:-1], out=starts[1:])
+            sums = np.add.reduceat(gene_sums, starts)
         return _mix(sums ^ (pop.lengths.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)))
 
 

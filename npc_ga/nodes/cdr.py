@@ -1,4 +1,4 @@
-"""CDR of the coordinator's hot messages, written and read directly: Genome, GenomeBatch, Evaluation(Batch).
+"""CDR of the coordinator's hot messages, written and read directly: genomes, recipes, evaluations.
 
 The coordinator sends and records every individual's genome and records every
 answer. Built as rclpy message objects and serialized by rclpy, each costs tens of
@@ -118,6 +118,30 @@ def genome_batch(run_id: str, generation: int, sends, episodes=(), nonce: int = 
     if episodes:
         buf += struct.pack(f"<{len(episodes)}I", *episodes)
     buf += _U32.pack(0)  # revoked: none
+    _pad(buf, 8)
+    buf += _U64.pack(nonce)
+    buf += _U32.pack(0)  # mac: empty
+    return bytes(buf)
+
+
+def recipe_batch(run_id: str, generation: int, individuals, attempts, episodes, hashes, nonce: int = 0) -> bytes:
+    """Return the CDR of a RecipeBatch (recipe_wire.recipe_message's fields), with an empty mac.
+
+    Args:
+        individuals, attempts, episodes: uint32 values (episodes may be empty).
+        hashes: uint64 values, one per individual.
+    """
+    buf = bytearray(HEADER)
+    _string(buf, run_id.encode())
+    _pad(buf, 4)
+    buf += _U32.pack(generation)
+    for values in (individuals, attempts, episodes):
+        buf += _U32.pack(len(values))
+        buf += np.asarray(values, dtype="<u4").tobytes()
+    buf += _U32.pack(len(hashes))
+    if len(hashes):
+        _pad(buf, 8)
+        buf += np.asarray(hashes, dtype="<u8").tobytes()
     _pad(buf, 8)
     buf += _U64.pack(nonce)
     buf += _U32.pack(0)  # mac: empty

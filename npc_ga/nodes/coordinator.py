@@ -54,6 +54,7 @@ from npc_ga.nodes.qos import (
     valid_worker_name,
     worker_genome_topic,
 )
+from npc_ga.nodes.recipe_wire import RecipeSender
 from npc_ga_msgs.msg import (
     AuditFinding,
     Evaluation,
@@ -181,6 +182,10 @@ class CoordinatorNode(Node):
             event_callbacks=HOT_SUBSCRIPTION,
         )
         self.create_subscription(WorkerStatus, TOPIC_WORKERS, self.on_status, STATUS_QOS, raw=True)
+        # coordinator.genomes_on_wire: recipes; `wire_recipes`: the current generation goes so
+        self.recipes = RecipeSender(self, self.run_id, self.auth) if coord.genomes_on_wire == "recipes" else None
+        self.genome_bytes = 0  # bytes of genomes sent in full
+        self.wire_recipes = False
         if self.auth is not None:
             self.get_logger().info("authenticated run: messages without this run's HMAC are dropped")
 
@@ -260,6 +265,7 @@ class CoordinatorNode(Node):
         longest_first = sorted(range(count), key=lambda i: (-len(self.candidates[i].genome), i))
         order = [i * per + e for i in longest_first for e in range(per)]
         self.dispatcher.start_generation(self.generation, count * per, order=order)
+        self.wire_recipes = self.recipes is not None and self.recipes.begin(self.engine)
         self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
         self.recorded_genomes: list = [None] * count  # the serialized Genome recorded with it
         self.answers: list = [None] * count  # the answers it was made of: one per episode task, or itself
@@ -328,6 +334,8 @@ class CoordinatorNode(Node):
             pub = self.genome_pubs[msg.name] = self.create_publisher(
                 GenomeBatch, worker_genome_topic(msg.name), GENOME_QOS, event_callbacks=HOT_PUBLISHER
             )
+            if self.recipes is not None:
+                self.recipes.add_worker(msg.name)
         self._set_ready(msg.name, time.monotonic())
         self.dispatch()
 
@@ -377,6 +385,11 @@ class CoordinatorNode(Node):
 
     def _send(self, worker: str, assignments: list) -> None:
         per = self.per_individual
+        if self.wire_recipes:
+            tasks = [divmod(a.individual, per) for a in assignments]
+            episodes = [e for _, e in tasks] if per > 1 else []
+            self.recipes.send(worker, [(i, a.attempt) for (i, _), a in zip(tasks, assignments)], episodes)
+            return
         sends, episodes = [], []
         for a in assignments:
             individual, episode = divmod(a.individual, per)
@@ -389,7 +402,9 @@ class CoordinatorNode(Node):
         data = cdr.genome_batch(
             self.run_id, self.generation, sends, episodes, nonce=0 if auth is None else auth.nonce()
         )
-        self.genome_pubs[worker].publish(data if auth is None else auth.sign(data))
+        data = data if auth is None else auth.sign(data)
+        self.genome_pubs[worker].publish(data)
+        self.genome_bytes += len(data)
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""
@@ -588,6 +603,8 @@ class CoordinatorNode(Node):
         # Volatile samples published before the subscription matches are lost.
         pub = self.genome_pubs.get(name)
         matched = pub is not None and pub.get_subscription_count() > 0
+        if self.recipes is not None:
+            matched = matched and self.recipes.matched(name)
         self.dispatcher.set_ready(name, matched and self._may_work(name, now))
 
     def _update_readiness(self) -> None:
@@ -670,6 +687,18 @@ class CoordinatorNode(Node):
                     f"authentication: dropped {self.unauthenticated} messages of this run without its HMAC "
                     "or with a replayed nonce"
                 )
+            if self.recipes is not None:
+                r = self.recipes
+                self.get_logger().info(
+                    f"recipes: {r.generations} generations sent as recipes, {r.requests} requests for "
+                    f"parents in full answered"
+                )
+            sent = self.genome_bytes + (0 if self.recipes is None else self.recipes.bytes)
+            individuals = max(1, done * self.config.ga.population_size)
+            self.get_logger().info(
+                f"wire: {sent} bytes of genomes, parents and recipes sent to workers, "
+                f"{sent / individuals:.1f} per individual"
+            )
             if self.audit is not None:
                 false = sum(self.audit.untrusted.values())
                 who = ", ".join(f"{w[:64]!r} {n}" for w, n in sorted(self.audit.untrusted.items()))

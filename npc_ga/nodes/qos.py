@@ -24,6 +24,11 @@ TOPIC_BEST = "/npc_ga/best"  # the best genome of each generation, for live watc
 # Workers answer in batches (EvaluationBatch); a bag holds each evaluation on its
 # own on TOPIC_EVALUATIONS, as it holds each genome on TOPIC_GENOMES.
 TOPIC_EVALUATION_BATCHES = "/npc_ga/evaluation_batches"
+# Runs with coordinator.genomes_on_wire: recipes (nodes/recipe_wire.py): each
+# generation's parents, latched for workers that join late; a worker's requests
+# for parents in full; and per worker, its recipes and the parents it asked for.
+TOPIC_PARENT_POOLS = "/npc_ga/parent_pools"
+TOPIC_POOL_REQUESTS = "/npc_ga/pool_requests"
 
 
 def profile(spec: QosSpec) -> QoSProfile:
@@ -44,6 +49,13 @@ RESULTS_QOS = profile(TOPICS[TOPIC_EVALUATIONS].qos)
 GENOME_QOS = profile(TOPICS[TOPIC_GENOMES].qos)
 STATUS_QOS = profile(TOPICS[TOPIC_WORKERS].qos)
 BEST_QOS = RUN_QOS
+POOL_QOS = RUN_QOS  # the newest generation's parents, kept for a worker that joins late
+REQUEST_QOS = QoSProfile(
+    depth=100,
+    reliability=ReliabilityPolicy.RELIABLE,
+    durability=DurabilityPolicy.VOLATILE,
+    history=HistoryPolicy.KEEP_LAST,
+)
 
 
 # rclpy adds every event handler of every endpoint to the wait set at each spin
@@ -57,6 +69,16 @@ HOT_SUBSCRIPTION = SubscriptionEventCallbacks(use_default_callbacks=False)
 def worker_genome_topic(worker: str) -> str:
     """Return the topic on which worker `worker` receives its genomes."""
     return f"/npc_ga/worker/{worker}/genomes"
+
+
+def worker_recipe_topic(worker: str) -> str:
+    """Return the topic on which worker `worker` receives its genomes as recipes."""
+    return f"/npc_ga/worker/{worker}/recipes"
+
+
+def worker_pool_topic(worker: str) -> str:
+    """Return the topic on which worker `worker` receives the parents in full that it asked for."""
+    return f"/npc_ga/worker/{worker}/parent_pools"
 
 
 # ROS topic tokens: no leading digit, no repeated or trailing underscore

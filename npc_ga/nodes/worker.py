@@ -37,17 +37,34 @@ from npc_ga.nodes.qos import (
     GENOME_QOS,
     HOT_PUBLISHER,
     HOT_SUBSCRIPTION,
+    POOL_QOS,
+    REQUEST_QOS,
     RESULTS_QOS,
     RUN_QOS,
     STATUS_QOS,
     TOPIC_EVALUATION_BATCHES,
     TOPIC_GENERATIONS,
+    TOPIC_PARENT_POOLS,
+    TOPIC_POOL_REQUESTS,
     TOPIC_RUN,
     TOPIC_WORKERS,
     valid_worker_name,
     worker_genome_topic,
+    worker_pool_topic,
+    worker_recipe_topic,
 )
-from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, GenomeBatch, RunDescription, WorkerStatus
+from npc_ga.nodes.recipe_wire import RecipeReceiver
+from npc_ga_msgs.msg import (
+    EvaluationBatch,
+    GenerationSummary,
+    Genome,
+    GenomeBatch,
+    ParentPool,
+    PoolRequest,
+    RecipeBatch,
+    RunDescription,
+    WorkerStatus,
+)
 
 MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
 MAX_TAKE = 64  # batches taken between two tasks, the rest on the next task or callback
@@ -104,6 +121,8 @@ class WorkerNode(Node):
         self.simulator = None
         self.evaluated = 0
         self.rejected = 0
+        self.refused_rebuilds = 0  # of `rejected`: recipes whose rebuild here had another hash
+        self.recipes: RecipeReceiver | None = None  # the current run's, if its genomes travel as recipes
         self._recent = deque(maxlen=50)  # wall-clock ends of recent episodes, for throughput
         self._busy = False
 
@@ -121,6 +140,19 @@ class WorkerNode(Node):
             event_callbacks=HOT_SUBSCRIPTION,
             raw=True,
         )
+        # coordinator.genomes_on_wire: recipes (nodes/recipe_wire.py)
+        self.recipe_sub = self.create_subscription(
+            RecipeBatch,
+            worker_recipe_topic(name),
+            self.on_recipes,
+            GENOME_QOS,
+            event_callbacks=HOT_SUBSCRIPTION,
+            raw=True,
+        )
+        self.create_subscription(ParentPool, TOPIC_PARENT_POOLS, self.on_pool, POOL_QOS, raw=True)
+        self.create_subscription(ParentPool, worker_pool_topic(name), self.on_pool, POOL_QOS, raw=True)
+        self.request_pub = self.create_publisher(PoolRequest, TOPIC_POOL_REQUESTS, REQUEST_QOS)
+        self.create_timer(0.1, self._ask_for_parents)
         self._queue: deque = deque()  # genome batches received, in arrival order
         # what on_batch left queued goes on from this timer, started only then
         self._more = self.create_timer(0.001, self._drain_more)
@@ -175,6 +207,8 @@ class WorkerNode(Node):
         self.auth = None if self._secret is None else RunAuth(self._secret, msg.run_id)
         self._genome_nonce = 0
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
+        recipes = config.coordinator.genomes_on_wire == "recipes"
+        self.recipes = RecipeReceiver(self, config, msg.seed, msg.run_id, self.auth) if recipes else None
         self._coordinator_seen = False
         self._configured_at = time.monotonic()
         self._newest = -1
@@ -302,7 +336,10 @@ class WorkerNode(Node):
                 self.get_logger().warning("rejected a replayed genome batch", throttle_duration_sec=WARN_EVERY)
                 return
             self._genome_nonce = batch.nonce
-        genomes, revoked, episodes = batch.genomes, batch.revoked, batch.episodes
+        self._accept(batch.genomes, batch.revoked, batch.episodes)
+
+    def _accept(self, genomes, revoked, episodes) -> None:
+        """Queue the genomes of this worker in the current run, note the revocations; refuse the rest."""
         if len(genomes) > MAX_BATCH or len(revoked) > MAX_BATCH or not (genomes or revoked):
             self.rejected += 1
             self.get_logger().warning(
@@ -332,6 +369,41 @@ class WorkerNode(Node):
         tasks = self._own(tasks)
         if tasks:
             self._queue.append(tasks)
+
+    def on_pool(self, data: bytes) -> None:
+        """Rebuild a generation from its parents; simulate the recipes that waited for it."""
+        if self.recipes is not None:
+            self._queue_recipes(self.recipes.on_pool(data))
+
+    def on_recipes(self, data: bytes) -> None:
+        """Queue the genomes of a batch of recipes (or keep them until their generation is rebuilt)."""
+        self._take_recipes(data)
+        self._drain()
+
+    def _take_recipes(self, data: bytes) -> None:
+        if self.recipes is None:
+            self.rejected += 1
+            self.get_logger().warning(
+                f"rejected a recipe batch: run {self.run_id!r} does not send recipes", throttle_duration_sec=WARN_EVERY
+            )
+            return
+        generation, tasks = self.recipes.on_recipes(data)
+        if generation > self._newest:
+            self._newest = generation
+            self._revoked = set()
+        if generation >= 0:
+            self._last_genome_at = time.monotonic()
+        self._queue_recipes(tasks, drain=False)
+
+    def _queue_recipes(self, tasks: list, drain: bool = True) -> None:
+        if tasks:
+            self._queue.append(tasks)
+            if drain:
+                self._drain()
+
+    def _ask_for_parents(self) -> None:
+        if self.recipes is not None:
+            self.recipes.ask(self.request_pub, self.worker_name)
 
     def _own(self, tasks: list) -> list:
         """Return the tasks of this worker in the current run; count the others as rejected, said once per batch.
@@ -390,8 +462,16 @@ class WorkerNode(Node):
             with self.genome_sub.handle:
                 taken = self.genome_sub.handle.take_message(GenomeBatch, True)
             if taken is None:
-                return
+                break
             self._enqueue(taken[0])
+        if self.recipes is None:
+            return
+        for _ in range(MAX_TAKE):
+            with self.recipe_sub.handle:
+                taken = self.recipe_sub.handle.take_message(RecipeBatch, True)
+            if taken is None:
+                return
+            self._take_recipes(taken[0])
 
     def _work(self, tasks) -> None:
         """Simulate one batch's tasks: (Genome, None) for a whole genome, (Genome, e) for its episode e."""
@@ -472,7 +552,8 @@ class WorkerNode(Node):
         self._stopping.set()
         self._heartbeat.join(timeout=2)
         self.get_logger().info(
-            f"evaluated {self.evaluated} tasks, rejected {self.rejected} messages, skipped {self.skipped} tasks"
+            f"evaluated {self.evaluated} tasks, rejected {self.rejected} messages "
+            f"({self.refused_rebuilds} recipes of another hash), skipped {self.skipped} tasks"
         )
         super().destroy_node()
 
@@ -488,6 +569,7 @@ class WorkerNode(Node):
         msg.queued = sum(len(batch) for batch in list(self._queue))
         msg.evaluated = self.evaluated
         msg.rejected = self.rejected
+        msg.refused_rebuilds = self.refused_rebuilds
         msg.episodes_per_s = self._throughput()
         now = time.time()
         msg.stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))

@@ -130,3 +130,32 @@ def test_evaluation_batch_refuses_every_truncation_and_garbage(rng):
     bad[8:11] = b"\xff\xfe\xfd"  # not UTF-8 inside the first run id
     with pytest.raises(ValueError):
         cdr.evaluation_batch(bytes(bad))
+
+
+@pytest.mark.parametrize("episodes", [False, True])
+def test_recipe_batch_is_serialize_message_of_recipe_message(rng, episodes):
+    from npc_ga.nodes.recipe_wire import recipe_message
+
+    hashes = rng.integers(0, 2**64, 2000, dtype=np.uint64)
+    for run_id in ("147d0209a6aa", "r", ""):
+        for size in (1, 2, 5, 64):
+            tasks = [(int(i), int(a)) for i, a in zip(rng.choice(2000, size, replace=False), rng.integers(0, 9, size))]
+            eps = [k % 4 for k in range(size)] if episodes else []
+            msg = recipe_message(run_id, 77, tasks, eps, hashes)
+            ours = cdr.recipe_batch(
+                run_id, 77, [i for i, _ in tasks], [a for _, a in tasks], eps, hashes[[i for i, _ in tasks]]
+            )
+            assert_same_cdr(ours, msg)
+            msg.nonce = 2**40 + 3
+            assert_same_cdr(
+                cdr.recipe_batch(
+                    run_id,
+                    77,
+                    [i for i, _ in tasks],
+                    [a for _, a in tasks],
+                    eps,
+                    hashes[[i for i, _ in tasks]],
+                    2**40 + 3,
+                ),
+                msg,
+            )

@@ -1,0 +1,445 @@
+"""Genomes as recipes on the wire (coordinator.genomes_on_wire: recipes): the messages and both ends.
+
+Once per generation the coordinator latches what the generation was bred from, a
+ParentPool: the parents' indices in the generation before, their fitness and
+growth (or, for generation 0, only that it is drawn from the run seed). Each
+genome then goes to its worker as a recipe: its index, attempt and the 64-bit hash
+of its genes. A worker rebuilds the whole generation with the engine's own
+operators (npc_ga/ga/recipes.py), refuses a genome whose rebuild has another hash,
+and simulates the others as if their genes had come in a Genome.
+
+A worker that does not hold the generation before (it joined late, or missed one)
+asks for the parents in full (PoolRequest), and the coordinator answers on that
+worker's own topic: a generation's genes go to the workers that need them, not to
+all. A generation the GA did not breed (a seeded or resumed start, CMA-ES) travels
+in full, and the generation after it carries its parents' genes.
+"""
+
+from __future__ import annotations
+
+import array
+import time
+from collections import OrderedDict
+
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+
+from npc_ga.errors import ConfigError
+from npc_ga.ga import rng as keys
+from npc_ga.ga.engine import Candidate
+from npc_ga.ga.population import Population, code_dtype
+from npc_ga.ga.recipes import Parents, Rebuilder, parents_of
+from npc_ga.nodes import cdr
+from npc_ga.nodes.auth import NonceWindow, RunAuth, publish
+from npc_ga.nodes.lifecycle import WARN_EVERY
+from npc_ga.nodes.messages import genome_msg
+from npc_ga.nodes.qos import (
+    GENOME_QOS,
+    HOT_PUBLISHER,
+    POOL_QOS,
+    REQUEST_QOS,
+    TOPIC_PARENT_POOLS,
+    TOPIC_POOL_REQUESTS,
+    valid_worker_name,
+    worker_pool_topic,
+    worker_recipe_topic,
+)
+from npc_ga_msgs.msg import ParentPool, PoolRequest, RecipeBatch
+
+RANDOM, BRED = "random", "bred"
+MAX_RECIPES = 64  # recipes one message may carry (as genomes in a GenomeBatch)
+ASK_AFTER = 0.3  # s a worker waits for a generation's latched parents before it asks for them in full
+ASK_AGAIN = 2.0  # s before it asks again
+MAX_AHEAD = 4  # generations of recipes or parents a worker keeps while it cannot rebuild them yet
+
+
+def _u32(values) -> array.array:
+    return array.array("I", np.asarray(values, dtype=np.uint32).tobytes())
+
+
+def send(pub, msg, auth: RunAuth | None, fan_out: bool = False) -> int:
+    """Publish `msg` (signed in an authenticated run); return the bytes sent: times the
+    subscribers if `fan_out` (DDS sends a sample to each reader of a topic)."""
+    data = serialize_message(msg) if auth is None else auth.signed(msg)
+    pub.publish(data)
+    return len(data) * (max(1, pub.get_subscription_count()) if fan_out else 1)
+
+
+def pool_message(run_id: str, parents: Parents | None, inline: bool) -> ParentPool:
+    """Return the ParentPool of `parents` (None: generation 0, random), with the parents' genes if `inline`."""
+    msg = ParentPool(run_id=run_id)
+    if parents is None:
+        msg.generation, msg.kind = 0, RANDOM
+        return msg
+    msg.generation, msg.kind, msg.count = int(parents.generation), BRED, int(parents.count)
+    msg.uniform_length = int(parents.uniform_length)
+    msg.indices = _u32(parents.indices)
+    msg.genes_appended = _u32(parents.genes_appended)
+    msg.fitness = array.array("d", np.asarray(parents.fitness, dtype="<f8").tobytes())
+    msg.pool = _u32(parents.pool)
+    msg.elite = _u32(parents.elite)
+    if inline:
+        pop = parents.population
+        msg.lengths = _u32(pop.lengths)
+        genes = np.ascontiguousarray(pop.genes)
+        msg.genes = genes.astype(genes.dtype.newbyteorder("<"), copy=False).tobytes()
+    return msg
+
+
+def parents_from_message(msg: ParentPool, spec, max_genes: int) -> Parents | None:
+    """Return the Parents a ParentPool carries (None for generation 0, random).
+
+    Raises:
+        ConfigError: naming the field that does not fit (kind, sizes, lengths, genes).
+    """
+    if msg.kind == RANDOM:
+        if msg.generation != 0:
+            raise ConfigError("ParentPool.generation", msg.generation, "0 for kind 'random'")
+        return None
+    if msg.kind != BRED:
+        raise ConfigError("ParentPool.kind", msg.kind[:40], f"one of {(RANDOM, BRED)}")
+
+    def ints(name):
+        return np.frombuffer(bytes(getattr(msg, name)), dtype=np.uint32).astype(np.int64)
+
+    population = None
+    if len(msg.genes):
+        lengths = ints("lengths")
+        if np.any(lengths < 1) or np.any(lengths > max_genes):
+            raise ConfigError("ParentPool.lengths", "a length", f"in [1, {max_genes}]")
+        dtype = np.dtype(code_dtype(spec)).newbyteorder("<")
+        genes = np.frombuffer(bytes(msg.genes), dtype=np.uint8)
+        expected = int(lengths.sum()) * spec.size * dtype.itemsize
+        if genes.size != expected:
+            raise ConfigError("ParentPool.genes", f"{genes.size} bytes", f"sum(lengths) x {spec.size} genes' bytes")
+        values = genes.view(dtype).astype(code_dtype(spec)).reshape(-1, spec.size)
+        if spec.encoding == "int":
+            bad = (values < spec.low) | (values > spec.high)
+        else:
+            bad = ~np.isfinite(values) | (values < spec.low) | (values > spec.high)
+        if bad.any():
+            raise ConfigError("ParentPool.genes", "a value", f"within [{spec.low}, {spec.high}]")
+        population = Population(values, lengths)
+    return Parents(
+        generation=int(msg.generation),
+        count=int(msg.count),
+        uniform_length=int(msg.uniform_length),
+        indices=ints("indices"),
+        genes_appended=ints("genes_appended"),
+        fitness=np.frombuffer(bytes(msg.fitness), dtype="<f8").astype(np.float64),
+        pool=ints("pool"),
+        elite=ints("elite"),
+        population=population,
+    )
+
+
+def recipe_message(run_id: str, generation: int, tasks, episodes, hashes: np.ndarray) -> RecipeBatch:
+    """Return the RecipeBatch of `tasks` ((individual, attempt) per genome) of `generation`.
+
+    Args:
+        episodes: the episode task of each genome, or none.
+        hashes: the hash of every genome of the generation (Engine.hashes).
+    """
+    individuals = [i for i, _ in tasks]
+    msg = RecipeBatch(run_id=run_id, generation=int(generation))
+    msg.individuals = array.array("I", individuals)
+    msg.attempts = array.array("I", [a for _, a in tasks])
+    msg.episodes = array.array("I", episodes)
+    msg.hashes = array.array("Q", hashes[individuals].tobytes())
+    return msg
+
+
+class RecipeSender:
+    """The coordinator's end: latches each generation's parents, sends recipes, answers requests.
+
+    Args:
+        node: the coordinator node (its publishers, subscriptions and logger).
+        run_id: the run.
+        auth: the run's RunAuth, or None in an open run.
+    """
+
+    def __init__(self, node, run_id: str, auth: RunAuth | None):
+        self.node, self.run_id, self.auth = node, run_id, auth
+        self.pool_pub = node.create_publisher(ParentPool, TOPIC_PARENT_POOLS, POOL_QOS)
+        self.recipe_pubs: dict = {}
+        self.pool_pubs: dict = {}
+        node.create_subscription(PoolRequest, TOPIC_POOL_REQUESTS, self.on_request, REQUEST_QOS, raw=True)
+        self._nonces = NonceWindow()
+        self.generation = -1
+        self.active = False  # the current generation travels as recipes
+        self._parents: Parents | None = None
+        self._hashes = None
+        self._held_by_workers = False  # workers rebuilt the generation before this one
+        self._answered: dict = {}  # worker -> (generation, monotonic s) of its last answer
+        self.requests = 0  # requests answered
+        self.generations = 0  # generations sent as recipes
+        self.bytes = 0  # bytes of parents and recipes sent, each reader's copy counted
+        self.refused_requests = 0
+
+    def add_worker(self, name: str) -> None:
+        """Create worker `name`'s recipe and parents topics (a valid worker name)."""
+        if name not in self.recipe_pubs:
+            self.recipe_pubs[name] = self.node.create_publisher(
+                RecipeBatch, worker_recipe_topic(name), GENOME_QOS, event_callbacks=HOT_PUBLISHER
+            )
+            self.pool_pubs[name] = self.node.create_publisher(ParentPool, worker_pool_topic(name), POOL_QOS)
+
+    def matched(self, name: str) -> bool:
+        """Return whether worker `name`'s recipe topic has its subscriber (recipes sent before are lost)."""
+        pub = self.recipe_pubs.get(name)
+        return pub is not None and pub.get_subscription_count() > 0
+
+    def begin(self, engine) -> bool:
+        """Start a generation of `engine`; latch its parents; return whether it travels as recipes."""
+        self.generation = engine.generation
+        kind = getattr(engine, "rebuildable", "")
+        if kind == RANDOM:
+            self._parents, inline = None, False
+        elif kind == BRED:
+            self._parents, inline = parents_of(engine), not self._held_by_workers
+        else:
+            self.active = self._held_by_workers = False
+            return False
+        self._hashes = engine.hashes()
+        self.bytes += send(self.pool_pub, pool_message(self.run_id, self._parents, inline), self.auth, fan_out=True)
+        self.active = self._held_by_workers = True
+        self.generations += 1
+        return True
+
+    def send(self, worker: str, tasks, episodes) -> None:
+        """Send worker `worker` the recipes of `tasks` ((individual, attempt) each) of this generation."""
+        individuals = [i for i, _ in tasks]
+        # CDR written directly (cdr.py): a message object for rclpy to convert costs more
+        auth = self.auth
+        data = cdr.recipe_batch(
+            self.run_id,
+            self.generation,
+            individuals,
+            [a for _, a in tasks],
+            episodes,
+            self._hashes[individuals],
+            nonce=0 if auth is None else auth.nonce(),
+        )
+        data = data if auth is None else auth.sign(data)
+        self.recipe_pubs[worker].publish(data)
+        self.bytes += len(data)
+
+    def on_request(self, data: bytes) -> None:
+        """Answer a worker that asks for this generation's parents in full, on its own topic."""
+        if self.auth is not None and not self.auth.verify(data):
+            return  # another run's key, or a forgery: the coordinator's authentication counts those
+        try:
+            msg = deserialize_message(data, PoolRequest)
+        except Exception:  # noqa: BLE001 - a bad message must not kill the node
+            self.refused_requests += 1
+            return
+        if msg.run_id != self.run_id:
+            return
+        if (self.auth is not None and not self._nonces.fresh(msg.worker, msg.nonce)) or not valid_worker_name(
+            msg.worker
+        ):
+            self.refused_requests += 1
+            return
+        if not self.active or msg.generation != self.generation or msg.worker not in self.pool_pubs:
+            return  # a generation already over, not one of recipes, or a worker not heard from yet
+        now = time.monotonic()
+        last = self._answered.get(msg.worker)
+        if last is not None and last[0] == self.generation and now - last[1] < ASK_AGAIN / 2:
+            return  # asked again before its answer could arrive
+        self._answered[msg.worker] = (self.generation, now)
+        self.requests += 1
+        self.bytes += send(self.pool_pubs[msg.worker], pool_message(self.run_id, self._parents, inline=True), self.auth)
+
+
+class RecipeReceiver:
+    """A worker's end for one run: rebuilds generations, turns recipes into Genome messages.
+
+    Args:
+        node: the worker node (publishers, subscriptions, logger, and the counters
+            `rejected` and `refused_rebuilds`).
+        config: the run's RunConfig.
+        seed: the run seed.
+        run_id: the run.
+        auth: the run's RunAuth, or None.
+    """
+
+    def __init__(self, node, config, seed: int, run_id: str, auth: RunAuth | None):
+        self.node, self.config, self.run_id, self.auth = node, config, run_id, auth
+        self.seed = int(seed)
+        self.spec = config.genome
+        self.rebuilder = Rebuilder(config.ga, self.spec, seed)
+        self.max_genes = config.sim.max_genes
+        self._seeds = None
+        self._parents: OrderedDict = OrderedDict()  # generation -> Parents not rebuilt yet
+        self._pending: OrderedDict = OrderedDict()  # generation -> [RecipeBatch] waiting for it
+        self._waiting_since: dict = {}  # generation -> monotonic s its first recipe came
+        self._asked: dict = {}  # generation -> monotonic s it was last asked for
+        self._recipe_nonce = 0
+        self.asked = 0
+
+    # -- messages in --------------------------------------------------------------------------
+    def on_pool(self, data: bytes) -> list:
+        """Take a ParentPool (latched or asked for); return the tasks it makes ready."""
+        # no replay check: an old generation's parents are ignored, the current one's change nothing
+        msg = self._read(data, ParentPool, None)
+        if msg is None or msg.run_id != self.run_id:
+            return []
+        try:
+            parents = parents_from_message(msg, self.spec, self.max_genes)
+        except ConfigError as exc:
+            self._reject(f"parents of generation {msg.generation}", exc)
+            return []
+        generation = 0 if parents is None else parents.generation
+        if generation <= self.rebuilder.generation:
+            return []  # held already
+        if parents is None:
+            self._rebuild(0, None)
+        else:
+            self._keep(self._parents, generation, parents)
+        return self._advance()
+
+    def on_recipes(self, data: bytes) -> tuple[int, list]:
+        """Take a RecipeBatch; return (its generation, or -1 if refused; the tasks ready now)."""
+        msg = self._read(data, RecipeBatch, "_recipe_nonce")
+        if msg is None:
+            return -1, []
+        n = len(msg.individuals)
+        if not 1 <= n <= MAX_RECIPES or len(msg.attempts) != n or len(msg.hashes) != n:
+            self._reject(
+                "a recipe batch",
+                ConfigError(
+                    "RecipeBatch",
+                    f"{n} individuals, {len(msg.attempts)} attempts, {len(msg.hashes)} hashes",
+                    f"1 to {MAX_RECIPES} individuals, one attempt and one hash each",
+                ),
+                count=max(1, n),
+            )
+            return -1, []
+        if len(msg.episodes) not in (0, n):
+            self._reject(
+                "a recipe batch",
+                ConfigError("RecipeBatch.episodes", f"{len(msg.episodes)} values", f"none, or {n}: one per recipe"),
+                count=n,
+            )
+            return -1, []
+        if msg.run_id != self.run_id:
+            self._reject(
+                f"{n} recipes",
+                ConfigError("RecipeBatch.run_id", msg.run_id[:40], f"the current run {self.run_id!r}"),
+                count=n,
+            )
+            return -1, []
+        held = self.rebuilder.generation
+        if msg.generation == held:
+            return msg.generation, self._tasks(msg)
+        if msg.generation < held:
+            return msg.generation, []  # a generation over: its answers would be stale
+        self._waiting_since.setdefault(msg.generation, time.monotonic())
+        self._keep(self._pending, msg.generation, msg, append=True)
+        return msg.generation, self._advance()
+
+    def ask(self, request_pub, worker: str) -> None:
+        """Ask for the parents in full of each generation whose recipes wait too long (a timer's call)."""
+        now = time.monotonic()
+        for generation, since in list(self._waiting_since.items()):
+            if generation <= self.rebuilder.generation:
+                self._waiting_since.pop(generation)
+                continue
+            parents = self._parents.get(generation)
+            if parents is None and now - since < ASK_AFTER:
+                continue  # its latched parents may still be on their way
+            if now - self._asked.get(generation, -ASK_AGAIN) < ASK_AGAIN:
+                continue
+            self._asked[generation] = now
+            self.asked += 1
+            publish(request_pub, PoolRequest(run_id=self.run_id, worker=worker, generation=generation), self.auth)
+
+    # -- internals ----------------------------------------------------------------------------
+    def _advance(self) -> list:
+        """Rebuild every generation now possible, in order; return the tasks of the newest held."""
+        progressed = False
+        for generation in sorted(self._parents):
+            parents = self._parents[generation]
+            if generation <= self.rebuilder.generation:
+                self._parents.pop(generation)
+            elif self.rebuilder.can_breed(parents):
+                self._parents.pop(generation)
+                progressed = self._rebuild(generation, parents) or progressed
+        if not progressed and self.rebuilder.generation not in self._pending:
+            return []
+        held = self.rebuilder.generation
+        tasks = []
+        for generation in list(self._pending):
+            if generation < held:
+                self._pending.pop(generation)
+            elif generation == held:
+                for msg in self._pending.pop(generation):
+                    tasks += self._tasks(msg)
+        return tasks
+
+    def _rebuild(self, generation: int, parents: Parents | None) -> bool:
+        try:
+            if parents is None:
+                self.rebuilder.random()
+            else:
+                self.rebuilder.breed(parents)
+        except ConfigError as exc:
+            self._reject(f"parents of generation {generation}", exc)
+            return False
+        self._seeds = keys.growth_seeds(self.seed, generation, self.rebuilder.population.count).tolist()
+        self._waiting_since.pop(generation, None)
+        return True
+
+    def _tasks(self, msg: RecipeBatch) -> list:
+        """Return the (Genome, episode or None) of each recipe whose rebuild has its hash."""
+        rebuilder, node = self.rebuilder, self.node
+        count = rebuilder.population.count
+        hashes = rebuilder.hashes
+        episodes = list(msg.episodes) or [None] * len(msg.individuals)
+        out, refused, first = [], 0, None
+        for individual, attempt, expected, episode in zip(msg.individuals, msg.attempts, msg.hashes, episodes):
+            if individual >= count or int(hashes[individual]) != expected:
+                refused += 1
+                if first is None:
+                    first = individual
+                continue
+            genome, seed = rebuilder.genome(individual), self._seeds[individual]
+            candidate = Candidate(msg.generation, individual, genome, (), "", seed)
+            out.append((genome_msg(self.run_id, msg.generation, candidate, node.worker_name, attempt), episode))
+        if refused:
+            node.refused_rebuilds += refused
+            self._reject(
+                f"recipe of gen {msg.generation} ind {first}",
+                ConfigError("RecipeBatch.hashes", "the hash sent", "the hash of the genome rebuilt here"),
+                count=refused,
+            )
+        return out
+
+    def _keep(self, store: OrderedDict, generation: int, item, append: bool = False) -> None:
+        if append:
+            store.setdefault(generation, []).append(item)
+        else:
+            store[generation] = item
+        while len(store) > MAX_AHEAD:
+            store.popitem(last=False)
+
+    def _read(self, data: bytes, msgtype, nonce_attr: str | None):
+        """Return `data` deserialized, or None if refused (counted): a bad HMAC, replayed, or malformed."""
+        if self.auth is not None and not self.auth.verify(data):
+            self._reject(f"a {msgtype.__name__}", "without the current run's HMAC")
+            return None
+        try:
+            msg = deserialize_message(data, msgtype)
+        except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
+            self._reject(f"a {msgtype.__name__}", f"it does not deserialize: {exc}")
+            return None
+        if self.auth is not None and nonce_attr is not None:
+            if msg.nonce <= getattr(self, nonce_attr):
+                self._reject(f"a {msgtype.__name__}", "replayed")
+                return None
+            setattr(self, nonce_attr, msg.nonce)
+        return msg
+
+    def _reject(self, what: str, why, count: int = 1) -> None:
+        self.node.rejected += count
+        self.node.get_logger().warning(f"rejected {what}: {why}", throttle_duration_sec=WARN_EVERY)

@@ -1,0 +1,169 @@
+"""Genomes as recipes over DDS (coordinator.genomes_on_wire: recipes): the same run as full genomes."""
+
+from __future__ import annotations
+
+import re
+import threading
+
+import numpy as np
+import pytest
+
+from .runs import (
+    SMALL,
+    Peer,
+    assert_same_outcome,
+    generations_logged,
+    local_outcome,
+    outcome,
+    private_domain,
+    run_evolution,
+    start_run,
+    wait_coordinator,
+)
+
+RECIPES = {**SMALL, "coordinator": {**SMALL["coordinator"], "genomes_on_wire": "recipes"}}
+WORKER_END = re.compile(r"evaluated (\d+) tasks, rejected (\d+) messages \((\d+) recipes of another hash\)")
+RECIPES_END = re.compile(r"recipes: (\d+) generations sent as recipes, (\d+) requests for parents in full answered")
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory):
+    """SMALL with full genomes on one worker."""
+    return outcome(run_evolution(tmp_path_factory.mktemp("full"), workers=1))
+
+
+def worker_end(log_dir, name: str) -> tuple:
+    """Return (evaluated, rejected, recipes refused) from a worker's last log line."""
+    found = WORKER_END.findall((log_dir / f"{name}.log").read_text())
+    assert found, f"{name} did not log its end"
+    return tuple(int(x) for x in found[-1])
+
+
+def recipes_end(log_dir) -> tuple:
+    found = RECIPES_END.findall((log_dir / "coordinator.log").read_text())
+    assert found, "the coordinator did not log its recipes"
+    return tuple(int(x) for x in found[-1])
+
+
+def test_a_recipe_run_equals_the_full_run(reference, tmp_path):
+    procs, bag, _ = start_run(tmp_path, workers=2, config=RECIPES)
+    with procs:
+        assert wait_coordinator(procs) == 0
+    assert_same_outcome(reference, outcome(bag))
+    # every generation went as recipes, and both workers rebuilt them all faithfully
+    assert recipes_end(procs.log_dir)[0] == SMALL["ga"]["max_generations"]
+    ends = [worker_end(procs.log_dir, w) for w in ("w1", "w2")]
+    assert all(refused == 0 and rejected == 0 for _, rejected, refused in ends)
+    assert sum(evaluated for evaluated, _, _ in ends) >= SMALL["ga"]["population_size"] * 4
+
+
+def test_a_worker_that_joins_mid_run_asks_for_the_parents_and_changes_nothing(tmp_path):
+    # paced (time_scale changes nothing else), so that the run is still going when w2 joins
+    config = {
+        **RECIPES,
+        "ga": {**RECIPES["ga"], "max_generations": 8},
+        "coordinator": {**RECIPES["coordinator"], "time_scale": 5.0},
+    }
+    procs, bag, _ = start_run(tmp_path, workers=1, config=config)
+    with procs:
+        log = procs.log_dir / "coordinator.log"
+        deadline = threading.Event()
+        for _ in range(600):
+            if generations_logged(log) >= 2 or procs.coordinator.poll() is not None:
+                break
+            deadline.wait(0.1)
+        assert 2 <= generations_logged(log) < 7, "the run was not mid-way when w2 came"
+        procs.start_worker("w2")
+        assert wait_coordinator(procs, timeout=240) == 0
+    evaluated, rejected, refused = worker_end(procs.log_dir, "w2")
+    assert evaluated > 0 and refused == 0 and rejected == 0
+    assert recipes_end(procs.log_dir)[1] >= 1  # w2 held no generation before: it asked
+    local = local_outcome(config)
+    got = outcome(bag)
+    assert local["fitness"] == got["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+
+
+class RecipeForger(Peer):
+    """Sends w1 recipes of the live run whose hashes are wrong: genomes it must never simulate."""
+
+    def __init__(self, domain: int, run_id: str):
+        from npc_ga.nodes.qos import GENOME_QOS, worker_recipe_topic
+        from npc_ga_msgs.msg import RecipeBatch
+
+        super().__init__(domain, "recipe_forger")
+        self.RecipeBatch, self.run_id, self.sent = RecipeBatch, run_id, 0
+        self.pub = self.node.create_publisher(RecipeBatch, worker_recipe_topic("w1"), GENOME_QOS)
+
+    def forge(self, generation: int) -> None:
+        n = SMALL["ga"]["population_size"]
+        self.pub.publish(
+            self.RecipeBatch(
+                run_id=self.run_id,
+                generation=generation,
+                individuals=list(range(n)),
+                attempts=[0] * n,
+                hashes=[12345 + i for i in range(n)],
+            )
+        )
+        self.sent += n
+
+
+def test_recipes_whose_hash_differs_are_refused_and_change_nothing(reference, tmp_path):
+    domain, run_id = private_domain(), "recipeforge"
+    forger = RecipeForger(domain, run_id)
+    stop = threading.Event()
+
+    def flood():
+        while not stop.is_set():
+            for g in range(SMALL["ga"]["max_generations"]):
+                forger.forge(g)
+            stop.wait(0.05)
+
+    thread = threading.Thread(target=flood, daemon=True)
+    thread.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=1, config=RECIPES, domain=domain, run_id=run_id)
+        with procs:
+            assert wait_coordinator(procs) == 0
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        forger.close()
+    _, rejected, refused = worker_end(procs.log_dir, "w1")
+    assert refused > 0 and rejected >= refused
+    assert "rejected recipe of gen" in (procs.log_dir / "w1.log").read_text()
+    assert_same_outcome(reference, outcome(bag))
+
+
+def test_a_resumed_recipe_run_sends_its_first_generation_in_full_and_changes_nothing(tmp_path):
+    import os
+    import signal
+
+    from npc_ga.record import BagReader
+
+    config = {**RECIPES, "ga": {**RECIPES["ga"], "max_generations": 10}}
+    procs, first_bag, _ = start_run(tmp_path, workers=2, config=config, name="killed")
+    with procs:
+        log = procs.log_dir / "coordinator.log"
+        for _ in range(6000):
+            if generations_logged(log) >= 3:
+                break
+            threading.Event().wait(0.005)
+        os.killpg(procs.coordinator.pid, signal.SIGKILL)
+        procs.coordinator.wait(timeout=10)
+    done = len(BagReader(first_bag).complete_generations())
+    assert 3 <= done < 10, "the kill came too late to test resume"
+    resume = {**config, "coordinator": {**config["coordinator"], "resume_bag": str(first_bag)}}
+    procs, bag, _ = start_run(tmp_path, workers=2, config=resume, name="resumed")
+    with procs:
+        assert wait_coordinator(procs) == 0
+    # the resumed generation's parents are not known here: it goes in full, every later one as recipes
+    assert recipes_end(procs.log_dir)[0] == 10 - done - 1
+    assert all(worker_end(procs.log_dir, w)[1:] == (0, 0) for w in ("w1", "w2"))
+    local = local_outcome(config)
+    got = outcome(bag)
+    assert local["fitness"] == got["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
