@@ -71,8 +71,8 @@ class CoordinatorConfig:
     # How genomes travel to workers: 'full', each genome's genes in its Genome; or
     # 'recipes', each generation's parents once (ParentPool) and then each genome as
     # its index and hash (RecipeBatch), which workers rebuild with the engine's own
-    # operators (npc_ga/ga/recipes.py). A generation the GA did not breed (a seeded
-    # or resumed start, or any CMA-ES generation) travels in full either way.
+    # operators (npc_ga/ga/recipes.py). A generation the GA did not breed (the first
+    # of a run seeded from a genome file, any CMA-ES generation) travels in full.
     genomes_on_wire: str = "full"
 
     def __post_init__(self):

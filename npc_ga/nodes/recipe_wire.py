@@ -11,8 +11,8 @@ and simulates the others as if their genes had come in a Genome.
 A worker that does not hold the generation before (it joined late, or missed one)
 asks for the parents in full (PoolRequest), and the coordinator answers on that
 worker's own topic: a generation's genes go to the workers that need them, not to
-all. A generation the GA did not breed (a seeded or resumed start, CMA-ES) travels
-in full, and the generation after it carries its parents' genes.
+all. A generation the GA did not breed (the first of a run seeded from a genome
+file, CMA-ES) travels in full, and the pool after it carries its parents' genes.
 """
 
 from __future__ import annotations

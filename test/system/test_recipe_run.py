@@ -137,7 +137,7 @@ def test_recipes_whose_hash_differs_are_refused_and_change_nothing(reference, tm
     assert_same_outcome(reference, outcome(bag))
 
 
-def test_a_resumed_recipe_run_sends_its_first_generation_in_full_and_changes_nothing(tmp_path):
+def test_a_resumed_recipe_run_latches_its_first_parents_in_full_and_changes_nothing(tmp_path):
     import os
     import signal
 
@@ -159,8 +159,34 @@ def test_a_resumed_recipe_run_sends_its_first_generation_in_full_and_changes_not
     procs, bag, _ = start_run(tmp_path, workers=2, config=resume, name="resumed")
     with procs:
         assert wait_coordinator(procs) == 0
-    # the resumed generation's parents are not known here: it goes in full, every later one as recipes
-    assert recipes_end(procs.log_dir)[0] == 10 - done - 1
+    # resume replays the engine, so every generation left goes as recipes; the workers hold
+    # none of the first run's, so the first latched pool carries its parents' genes
+    assert recipes_end(procs.log_dir)[0] == 10 - done
+    assert all(worker_end(procs.log_dir, w)[1:] == (0, 0) for w in ("w1", "w2"))
+    local = local_outcome(config)
+    got = outcome(bag)
+    assert local["fitness"] == got["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+
+
+def test_a_run_seeded_from_a_genome_file_sends_generation_0_in_full_and_changes_nothing(tmp_path):
+    import subprocess
+    import sys
+
+    (tmp_path / "first").mkdir()
+    first = run_evolution(tmp_path / "first", workers=1, config=RECIPES)
+    genome = tmp_path / "best.json"
+    subprocess.run(
+        [sys.executable, "-m", "npc_ga.cli", "export", str(first), "--best", "-o", str(genome)], check=True, timeout=120
+    )
+    config = {**RECIPES, "coordinator": {**RECIPES["coordinator"], "initial_genome": str(genome)}}
+    (tmp_path / "seeded").mkdir()
+    procs, bag, _ = start_run(tmp_path / "seeded", workers=2, config=config)
+    with procs:
+        assert wait_coordinator(procs) == 0
+    # generation 0 is the file's genome and mutated copies: it goes in full, the rest as recipes
+    assert recipes_end(procs.log_dir)[0] == SMALL["ga"]["max_generations"] - 1
     assert all(worker_end(procs.log_dir, w)[1:] == (0, 0) for w in ("w1", "w2"))
     local = local_outcome(config)
     got = outcome(bag)
