@@ -74,6 +74,11 @@ class CoordinatorConfig:
     # operators (npc_ga/ga/recipes.py). A generation the GA did not breed (the first
     # of a run seeded from a genome file, any CMA-ES generation) travels in full.
     genomes_on_wire: str = "full"
+    # What the bag holds of each generation's genomes: 'full', every genome; or 'recipes',
+    # the ParentPool it was bred from and each genome's hash, which every reader of the
+    # bag rebuilds and checks (record/rebuild.py). Generations the GA did not breed are
+    # recorded in full either way.
+    record_genomes: str = "full"
 
     def __post_init__(self):
         _check_int(self, "in_flight_per_worker", 1, 64)
@@ -108,6 +113,8 @@ class CoordinatorConfig:
             raise ConfigError("coordinator.audit_by", self.audit_by, f"one of {AUDIT_BY}")
         if self.genomes_on_wire not in GENOMES_ON_WIRE:
             raise ConfigError("coordinator.genomes_on_wire", self.genomes_on_wire, f"one of {GENOMES_ON_WIRE}")
+        if self.record_genomes not in GENOMES_ON_WIRE:
+            raise ConfigError("coordinator.record_genomes", self.record_genomes, f"one of {GENOMES_ON_WIRE}")
         for name in ("record", "publish_best", "exit_when_done", "episode_tasks", "audit_best"):
             if not isinstance(getattr(self, name), bool):
                 raise ConfigError(f"coordinator.{name}", getattr(self, name), "true or false")

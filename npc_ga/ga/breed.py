@@ -26,6 +26,12 @@ from npc_ga.genes import GeneSpec
 RANDOM, SEEDED, SEEDED_MUTATED, ELITE, MUTATED, CROSSED = range(6)
 
 
+def operator_names(config: GAConfig) -> tuple[str, ...]:
+    """Return the name of each of the codes above in a run of `config` (a Genome's `origin`)."""
+    m, c = config.mutation.name, config.crossover.name
+    return ("random", "initial", f"initial+{m}", "elite", m, f"{c}+{m}")
+
+
 @dataclass(frozen=True)
 class ParentPool:
     """The individuals of one generation that can be parents of the next, and what breeding reads of them.

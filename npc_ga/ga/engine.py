@@ -17,7 +17,16 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
-from npc_ga.ga.breed import RANDOM, SEEDED, SEEDED_MUTATED, Breeder, ParentPool, grown, parent_pool
+from npc_ga.ga.breed import (
+    RANDOM,
+    SEEDED,
+    SEEDED_MUTATED,
+    Breeder,
+    ParentPool,
+    grown,
+    operator_names,
+    parent_pool,
+)
 from npc_ga.ga.config import GAConfig
 from npc_ga.ga.genome_hash import population_hashes
 from npc_ga.ga.operators import MUTATION, rank, sel_pool
@@ -227,14 +236,7 @@ class Engine:
         self._mut = MUTATION[config.mutation.name]
         self._breeder = Breeder(config, spec, seed)
         self.last_parents: ParentPool | None = None  # what the last tell bred from
-        self._op_names = (
-            "random",
-            "initial",
-            f"initial+{config.mutation.name}",
-            "elite",
-            config.mutation.name,
-            f"{config.crossover.name}+{config.mutation.name}",
-        )
+        self._op_names = operator_names(config)
         # The genes are kept, bred and handed out in one compact dtype ("codes": int8/int16
         # for the int encoding, else float32). A float32 copy of a 10,000-genome generation
         # would cost a sixth of a generation's time, and evaluators cast per genome anyway.

@@ -17,7 +17,7 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
-from npc_ga.ga.breed import Breeder, ParentPool, grown, subset
+from npc_ga.ga.breed import RANDOM, Breeder, ParentPool, grown, subset
 from npc_ga.ga.config import GAConfig
 from npc_ga.ga.genome_hash import population_hashes
 from npc_ga.ga.population import Population
@@ -70,6 +70,8 @@ class Rebuilder:
         generation: the generation held (-1 for none).
         population: its genomes, in the engine's codes.
         hashes: (count,) uint64, the hash of each (genome_hash.py).
+        lineage: (parent_a, parent_b, ops) of the generation held, as Breeder.children
+            returns them; None for one held from its genomes.
     """
 
     def __init__(self, config: GAConfig, spec: GeneSpec, seed: int):
@@ -78,10 +80,13 @@ class Rebuilder:
         self.generation = -1
         self.population: Population | None = None
         self.hashes: np.ndarray | None = None
+        self.lineage: tuple | None = None
 
     def random(self) -> None:
         """Rebuild generation 0 of a run that starts from random individuals."""
-        self._hold(0, self.breeder.initial())
+        none = np.full(self.config.population_size, -1, np.int64)
+        self.hold(0, self.breeder.initial())
+        self.lineage = (none, none.copy(), np.full(none.size, RANDOM, np.int8))
 
     def can_breed(self, parents: Parents) -> bool:
         """Return whether `parents` suffices: it carries the genes, or names the generation held."""
@@ -119,17 +124,21 @@ class Rebuilder:
             uniform_length=parents.uniform_length,
             appended=parents.genes_appended,
         )
-        children, *_ = self.breeder.children(pp)
-        self._hold(parents.generation, children)
+        children, *lineage = self.breeder.children(pp)
+        self.hold(parents.generation, children)
+        self.lineage = tuple(lineage)
 
     def genome(self, index: int) -> np.ndarray:
         """Return genome `index` of the generation held (a read-only view, in the engine's codes)."""
         return self.population.genome(index)
 
-    def _hold(self, generation: int, pop: Population) -> None:
+    def hold(self, generation: int, pop: Population) -> None:
+        """Hold generation `generation` as given (its genomes in the engine's codes): the next
+        one is rebuilt from it."""
         self.generation = generation
         self.population = pop.frozen()
         self.hashes = population_hashes(pop)
+        self.lineage = None
 
     def _check(self, parents: Parents) -> None:
         cfg = self.config

@@ -49,12 +49,13 @@ from npc_ga.nodes.qos import (
     TOPIC_EVALUATIONS,
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,
+    TOPIC_PARENT_POOLS,
     TOPIC_RUN,
     TOPIC_WORKERS,
     valid_worker_name,
     worker_genome_topic,
 )
-from npc_ga.nodes.recipe_wire import RecipeSender
+from npc_ga.nodes.recipe_wire import RecipeSender, recorded_pool
 from npc_ga_msgs.msg import (
     AuditFinding,
     Evaluation,
@@ -266,6 +267,9 @@ class CoordinatorNode(Node):
         order = [i * per + e for i in longest_first for e in range(per)]
         self.dispatcher.start_generation(self.generation, count * per, order=order)
         self.wire_recipes = self.recipes is not None and self.recipes.begin(self.engine)
+        # coordinator.record_genomes: recipes: the bag holds this, not the genomes, of a bred generation
+        recipes = self.bag is not None and self.config.coordinator.record_genomes == "recipes"
+        self.recorded_pool = recorded_pool(self.run_id, self.engine) if recipes else None
         self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
         self.recorded_genomes: list = [None] * count  # the serialized Genome recorded with it
         self.answers: list = [None] * count  # the answers it was made of: one per episode task, or itself
@@ -491,9 +495,12 @@ class CoordinatorNode(Node):
                 return  # taken by _judge, now or once another worker's answers are in
         if not msg.fitness <= self.best_used and msg.fitness == msg.fitness:
             self.best_used = msg.fitness
-        # The bag records the genome as it was sent to the worker whose answer counts.
-        candidate = self.candidates[individual]
-        self.recorded_genomes[individual] = cdr.genome(self.run_id, self.generation, candidate, msg.worker, msg.attempt)
+        if self.recorded_pool is None:
+            # The bag records the genome as it was sent to the worker whose answer counts.
+            candidate = self.candidates[individual]
+            self.recorded_genomes[individual] = cdr.genome(
+                self.run_id, self.generation, candidate, msg.worker, msg.attempt
+            )
         self.evaluations[individual] = msg
         self.answers[individual] = answers
 
@@ -636,7 +643,7 @@ class CoordinatorNode(Node):
         wall = end - (self.gen_started or end)
         self.gen_started = end
         self.elapsed += wall
-        evals, genomes, findings = self.evaluations, self.recorded_genomes, self.findings
+        evals, genomes, findings, pool = self.evaluations, self.recorded_genomes, self.findings, self.recorded_pool
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)
         appended = [int(e.genes_appended) for e in evals]
         stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
@@ -645,6 +652,9 @@ class CoordinatorNode(Node):
         best_genome = None
         if self.config.coordinator.publish_best and best_eval is not None:
             best_genome = genomes[best_eval.individual]
+            if best_genome is None:  # recorded as a recipe
+                best = self.candidates[best_eval.individual]
+                best_genome = cdr.genome(self.run_id, self.generation, best, best_eval.worker, best_eval.attempt)
         # What the summary reports of this generation, read before the next one resets it.
         resent, dropped = self.dispatcher.resent, self.dispatcher.dropped
         alive = len(self.dispatcher.alive(time.monotonic()))
@@ -667,7 +677,7 @@ class CoordinatorNode(Node):
             evaluations=len(evals),
             stop_reason=self.stop_reason,
         )
-        self._record_answers(evals, genomes, findings)
+        self._record_answers(evals, genomes, findings, pool)
         self._record(summary)
         self.summary_pub.publish(summary)
         if best_genome is not None:
@@ -709,8 +719,9 @@ class CoordinatorNode(Node):
             self.close()
             self.finished.set_result(self.stop_reason)
 
-    def _record_answers(self, evaluations: list, genomes: list, findings: list) -> None:
-        """Write a generation's evaluations and genomes (serialized), by index, and its audit findings.
+    def _record_answers(self, evaluations: list, genomes: list, findings: list, pool: bytes | None) -> None:
+        """Write a generation's evaluations and genomes (serialized; or the ParentPool `pool` they
+        were bred from, in place of the genomes), by index, and its audit findings.
 
         Written once the generation is complete, so that the audit can still replace
         an answer, and after the next generation is sent, so that the workers do not
@@ -723,8 +734,11 @@ class CoordinatorNode(Node):
         now = time.time_ns()
         try:
             write = self.bag.write
+            if pool is not None:
+                write(TOPIC_PARENT_POOLS, pool, now)
             for msg, genome in zip(evaluations, genomes):
-                write(TOPIC_GENOMES, genome, now)
+                if genome is not None:
+                    write(TOPIC_GENOMES, genome, now)
                 write(TOPIC_EVALUATIONS, cdr.evaluation(msg), now)
             for data in findings:
                 write(TOPIC_AUDIT, data, now)

@@ -14,6 +14,7 @@ from npc_ga.record.topics import (  # noqa: F401
     TOPIC_EVALUATIONS,
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,
+    TOPIC_PARENT_POOLS,
     TOPIC_RUN,
     TOPIC_WORKERS,
     TOPICS,
@@ -27,7 +28,6 @@ TOPIC_EVALUATION_BATCHES = "/npc_ga/evaluation_batches"
 # Runs with coordinator.genomes_on_wire: recipes (nodes/recipe_wire.py): each
 # generation's parents, latched for workers that join late; a worker's requests
 # for parents in full; and per worker, its recipes and the parents it asked for.
-TOPIC_PARENT_POOLS = "/npc_ga/parent_pools"
 TOPIC_POOL_REQUESTS = "/npc_ga/pool_requests"
 
 

@@ -86,6 +86,17 @@ def pool_message(run_id: str, parents: Parents | None, inline: bool) -> ParentPo
     return msg
 
 
+def recorded_pool(run_id: str, engine) -> bytes | None:
+    """Return the serialized ParentPool that a bag of coordinator.record_genomes: recipes holds for
+    the engine's current generation, with every genome's hash; None if the GA did not breed it."""
+    kind = getattr(engine, "rebuildable", "")
+    if kind not in (RANDOM, BRED):
+        return None
+    msg = pool_message(run_id, parents_of(engine) if kind == BRED else None, inline=False)
+    msg.hashes = array.array("Q", engine.hashes().tobytes())
+    return serialize_message(msg)
+
+
 def parents_from_message(msg: ParentPool, spec, max_genes: int) -> Parents | None:
     """Return the Parents a ParentPool carries (None for generation 0, random).
 

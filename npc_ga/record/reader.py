@@ -12,12 +12,14 @@ from npc_ga.errors import yaml_problem
 from npc_ga.record import metadata as bagmeta
 from npc_ga.record.errors import BagError
 from npc_ga.record.msgtypes import decode, get_npc_typestore
+from npc_ga.record.rebuild import GenerationChain
 from npc_ga.record.storage import McapStore, SqliteStore
 from npc_ga.record.topics import (
     TOPIC_AUDIT,
     TOPIC_EVALUATIONS,
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,
+    TOPIC_PARENT_POOLS,
     TOPIC_RUN,
     TOPICS,
 )
@@ -218,6 +220,7 @@ class BagReader:
             s = self._decode(d, TOPIC_GENERATIONS)
             by_gen[s["generation"]] = (t, s)  # a repeated summary: the later one wins
         self._summaries = {g: s for g, (_, s) in sorted(by_gen.items())}
+        self._chain = None  # the GenerationChain of generations recorded as recipes, once one is read
         # generation g's messages are stamped after the previous summary and up to its own
         times = sorted((t, g) for g, (t, _) in by_gen.items())
         self._window = {}
@@ -308,14 +311,18 @@ class BagReader:
         return RecordedIndividual(generation, individual, genome, evaluation, run)
 
     def _collect(self, g, run_id, start, stop):
-        genomes, evaluations = {}, {}
-        # one pass over the window's chunks for both topics: each is decompressed once
-        for topic, _, data in self._iter_topics((TOPIC_GENOMES, TOPIC_EVALUATIONS), start, stop):
+        genomes, evaluations, recipes = {}, {}, False
+        # one pass over the window's chunks for all topics: each is decompressed once
+        topics = (TOPIC_GENOMES, TOPIC_EVALUATIONS, TOPIC_PARENT_POOLS)
+        for topic, _, data in self._iter_topics(topics, start, stop):
             m = self._decode(data, topic)
             if m["generation"] != g or m["run_id"] != run_id:
                 continue
             if topic == TOPIC_EVALUATIONS:
                 evaluations[m["individual"]] = m
+                continue
+            if topic == TOPIC_PARENT_POOLS:
+                recipes = len(m["hashes"]) > 0  # recorded in place of the genomes (a live one has no hashes)
                 continue
             width = m["body_count"] * 3 or 1  # body_count 0: a controller, one parameter per gene
             if m["forces"].size != m["gene_count"] * width:
@@ -327,7 +334,37 @@ class BagReader:
             m["forces"] = m["forces"].reshape(m["gene_count"], width)
             m["parents"] = [int(p) for p in m["parents"]]
             genomes[m["individual"]] = m  # a re-sent genome: the later copy wins
-        return [genomes[i] for i in sorted(genomes)], [evaluations[i] for i in sorted(evaluations)]
+        evaluations = [evaluations[i] for i in sorted(evaluations)]
+        if recipes and not genomes:
+            return self._recipe_chain().genomes(g, run_id, evaluations), evaluations
+        return [genomes[i] for i in sorted(genomes)], evaluations
+
+    def _recipe_chain(self) -> GenerationChain:
+        """Return the chain that rebuilds generations recorded as recipes (record/rebuild.py)."""
+        if self._chain is None:
+            pools = {}
+            for _, data in self._iter(TOPIC_PARENT_POOLS):
+                m = self._decode(data, TOPIC_PARENT_POOLS)
+                summary = self._summaries.get(m["generation"])
+                if summary is not None and m["run_id"] == summary["run_id"] and len(m["hashes"]):
+                    pools[m["generation"]] = m
+            self._chain = GenerationChain(self.path, pools, self._recorded_genomes, self._run_of_generation)
+        return self._chain
+
+    def _recorded_genomes(self, g: int) -> list[dict]:
+        """Return the genomes the bag holds in full of complete generation g (none if it has none)."""
+        summary = self._summaries.get(g)
+        if summary is None:
+            return []
+        start, stop = self._window[g]
+        genomes, _ = self._collect(g, summary["run_id"], start, stop)
+        return genomes
+
+    def _run_of_generation(self, g: int) -> dict:
+        summary = self._summaries.get(g)
+        if summary is None:
+            raise BagError(self.path, f"generation {g} is needed to rebuild a later one, and it is not complete here")
+        return self.run_description(summary["run_id"])
 
     def evaluations(self):
         """Yield every recorded Evaluation as a dict, in time order (any generation, any run)."""

@@ -38,6 +38,7 @@ TOPIC_EVALUATIONS = "/npc_ga/evaluations"
 TOPIC_GENERATIONS = "/npc_ga/generations"
 TOPIC_WORKERS = "/npc_ga/workers"
 TOPIC_AUDIT = "/npc_ga/audit"
+TOPIC_PARENT_POOLS = "/npc_ga/parent_pools"
 
 TYPE_RUN = f"{PACKAGE}/msg/RunDescription"
 TYPE_GENOME = f"{PACKAGE}/msg/Genome"
@@ -45,6 +46,7 @@ TYPE_EVALUATION = f"{PACKAGE}/msg/Evaluation"
 TYPE_SUMMARY = f"{PACKAGE}/msg/GenerationSummary"
 TYPE_WORKER_STATUS = f"{PACKAGE}/msg/WorkerStatus"
 TYPE_AUDIT_FINDING = f"{PACKAGE}/msg/AuditFinding"
+TYPE_PARENT_POOL = f"{PACKAGE}/msg/ParentPool"
 
 QOS_LATCHED = QosSpec("reliable", "transient_local", "keep_last", 1)
 QOS_DATA = QosSpec("reliable", "volatile", "keep_last", 1000)
@@ -60,10 +62,21 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(TOPIC_WORKERS, TYPE_WORKER_STATUS, QOS_HEARTBEAT, required=False),
         # answers that the coordinator's audit found false (nodes/audit.py); bags of older runs have none
         TopicSpec(TOPIC_AUDIT, TYPE_AUDIT_FINDING, QOS_DATA, required=False),
+        # what each generation was bred from, latched live (nodes/recipe_wire.py); in a bag of
+        # coordinator.record_genomes: recipes, in place of the genomes of every bred generation
+        TopicSpec(TOPIC_PARENT_POOLS, TYPE_PARENT_POOL, QOS_LATCHED, required=False),
     )
 }
 
-MSG_NAMES = ("RunDescription", "Genome", "Evaluation", "GenerationSummary", "WorkerStatus", "AuditFinding")
+MSG_NAMES = (
+    "RunDescription",
+    "Genome",
+    "Evaluation",
+    "GenerationSummary",
+    "WorkerStatus",
+    "AuditFinding",
+    "ParentPool",
+)
 
 
 def rosbags_qos(topic: str):

@@ -21,7 +21,8 @@ from .runs import (
     wait_coordinator,
 )
 
-RECIPES = {**SMALL, "coordinator": {**SMALL["coordinator"], "genomes_on_wire": "recipes"}}
+# recipes on the wire and in the bag
+RECIPES = {**SMALL, "coordinator": {**SMALL["coordinator"], "genomes_on_wire": "recipes", "record_genomes": "recipes"}}
 WORKER_END = re.compile(r"evaluated (\d+) tasks, rejected (\d+) messages \((\d+) recipes of another hash\)")
 RECIPES_END = re.compile(r"recipes: (\d+) generations sent as recipes, (\d+) requests for parents in full answered")
 
@@ -45,8 +46,10 @@ def recipes_end(log_dir) -> tuple:
     return tuple(int(x) for x in found[-1])
 
 
-def test_a_recipe_run_equals_the_full_run(reference, tmp_path):
-    procs, bag, _ = start_run(tmp_path, workers=2, config=RECIPES)
+@pytest.mark.parametrize("record", ["full", "recipes"])
+def test_a_recipe_run_equals_the_full_run(reference, tmp_path, record):
+    config = {**RECIPES, "coordinator": {**RECIPES["coordinator"], "record_genomes": record}}
+    procs, bag, _ = start_run(tmp_path, workers=2, config=config)
     with procs:
         assert wait_coordinator(procs) == 0
     assert_same_outcome(reference, outcome(bag))
@@ -110,8 +113,10 @@ class RecipeForger(Peer):
         self.sent += n
 
 
-def test_recipes_whose_hash_differs_are_refused_and_change_nothing(reference, tmp_path):
+def test_recipes_whose_hash_differs_are_refused_and_change_nothing(tmp_path):
     domain, run_id = private_domain(), "recipeforge"
+    # paced (time_scale changes nothing else): the flood meets the run for several seconds
+    config = {**RECIPES, "coordinator": {**RECIPES["coordinator"], "time_scale": 5.0}}
     forger = RecipeForger(domain, run_id)
     stop = threading.Event()
 
@@ -124,9 +129,9 @@ def test_recipes_whose_hash_differs_are_refused_and_change_nothing(reference, tm
     thread = threading.Thread(target=flood, daemon=True)
     thread.start()
     try:
-        procs, bag, _ = start_run(tmp_path, workers=1, config=RECIPES, domain=domain, run_id=run_id)
+        procs, bag, _ = start_run(tmp_path, workers=1, config=config, domain=domain, run_id=run_id)
         with procs:
-            assert wait_coordinator(procs) == 0
+            assert wait_coordinator(procs, timeout=240) == 0
     finally:
         stop.set()
         thread.join(timeout=5)
@@ -134,7 +139,11 @@ def test_recipes_whose_hash_differs_are_refused_and_change_nothing(reference, tm
     _, rejected, refused = worker_end(procs.log_dir, "w1")
     assert refused > 0 and rejected >= refused
     assert "rejected recipe of gen" in (procs.log_dir / "w1.log").read_text()
-    assert_same_outcome(reference, outcome(bag))
+    local = local_outcome(config)
+    got = outcome(bag)
+    assert local["fitness"] == got["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
 
 
 def test_a_resumed_recipe_run_latches_its_first_parents_in_full_and_changes_nothing(tmp_path):
@@ -193,3 +202,48 @@ def test_a_run_seeded_from_a_genome_file_sends_generation_0_in_full_and_changes_
     assert local["fitness"] == got["fitness"]
     for g, genomes in local["genomes"].items():
         assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+
+
+def test_a_bag_of_recipes_reads_as_the_bag_of_full_genomes(tmp_path):
+    from npc_ga.record import BagReader
+
+    full = run_evolution(tmp_path, workers=1, config=SMALL, name="full")
+    recipes = run_evolution(tmp_path, workers=1, config=RECIPES, name="recipes")
+    a, b = BagReader(full), BagReader(recipes)
+    assert b.counts["/npc_ga/genomes"] == 0 and b.counts["/npc_ga/parent_pools"] == SMALL["ga"]["max_generations"]
+    for g in reversed(a.complete_generations()):  # backwards: each read rebuilds its chain anew
+        for x, y in zip(a.generation(g).genomes, b.generation(g).genomes, strict=True):
+            assert x.keys() == y.keys()
+            for key in x:
+                if key != "run_id":
+                    assert np.array_equal(x[key], y[key]), (g, x["individual"], key)
+    best_a, best_b = a.individual(best=True), b.individual(best=True)
+    assert (best_a.generation, best_a.individual) == (best_b.generation, best_b.individual)
+    assert np.array_equal(best_a.genome["forces"], best_b.genome["forces"])
+    size = {p.name: sum(f.stat().st_size for f in p.rglob("*") if f.is_file()) for p in (full, recipes)}
+    assert size[recipes.name] < size[full.name]
+
+
+def test_a_recipe_bag_whose_hashes_differ_is_refused_naming_the_generation(tmp_path):
+    from npc_ga.record import BagError, BagReader
+    from npc_ga.record.msgtypes import decode, encode
+    from npc_ga.record.topics import TOPIC_PARENT_POOLS, TYPE_PARENT_POOL
+    from npc_ga.record.writer import BagWriter
+
+    source = run_evolution(tmp_path, workers=1, config=RECIPES, name="recipes")
+    forged = tmp_path / "forged"
+    with BagReader(source) as reader, BagWriter(forged) as writer:
+        for topic, _, t, data in reader.messages():
+            if topic == TOPIC_PARENT_POOLS:
+                pool = decode(data, TYPE_PARENT_POOL)
+                if pool["generation"] == 2:
+                    pool["hashes"] = pool["hashes"].copy()
+                    pool["hashes"][5] ^= np.uint64(1)
+                    data = encode(pool, TYPE_PARENT_POOL)
+            writer.write(topic, data, t)
+            if topic == "/npc_ga/generations":
+                writer.end_generation()
+    reader = BagReader(forged)
+    assert len(reader.generation(1).genomes) == SMALL["ga"]["population_size"]
+    with pytest.raises(BagError, match=r"generation 2 is corrupt: the genomes of generation 2 rebuilt .*\(genome 5\)"):
+        reader.generation(2)
