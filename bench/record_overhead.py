@@ -1,9 +1,12 @@
 """Wall time of a fixed run with and without recording to a bag; bag bytes per generation.
 
-The same seeded evolution (coordinator + 2 workers over ROS 2) runs alternately
-with `coordinator.record` on and off; the figure is the evolution's own wall
-time as the coordinator reports it (first dispatch to last generation, so process
-start-up and discovery are left out).
+The same seeded evolution (coordinator + 2 workers over ROS 2) runs in turns with
+`coordinator.record` off, on with every genome (`record_genomes: full`), and on
+with recipes (`record_genomes: recipes`: each generation's parents and the
+genomes' hashes); the figure is the evolution's own wall time as the coordinator
+reports it (first dispatch to last generation, so process start-up and discovery
+are left out). Targets: an overhead of <= 2 % either way, and recipes' bag bytes
+per generation <= 10 % of full genomes'.
 
 Every run of the seeded evolution does the same work generation by generation,
 so each side's time is the sum over generations of that generation's fastest
@@ -13,7 +16,8 @@ one generation of one run, not the whole figure (medians of 3 whole runs gave
 
     .venv/bin/python bench/record_overhead.py [--long]
 
-Prints `RESULT overhead_pct=... bag_bytes_per_generation=...` last.
+Prints `RESULT overhead_pct=... overhead_pct_recipes=... bag_bytes_per_generation=...
+bag_bytes_per_generation_recipes=... bytes_ratio=...` last.
 """
 
 from __future__ import annotations
@@ -42,14 +46,18 @@ DONE = re.compile(r"\((\d+) generations in ([0-9.]+) s of evolution, ([0-9.]+) s
 GENERATION = re.compile(r"generation (\d+): best .* \(([0-9.]+) evals/s\)")
 
 
-def run_once(tmp: Path, record: bool, index: int) -> tuple[float, int, int, float, list[float]]:
-    """Run the workload once; return (evolution s, generations, bag bytes, recording s, s per generation)."""
+def run_once(tmp: Path, record: str, index: int) -> tuple[float, int, int, float, list[float]]:
+    """Run the workload once recording `record` ('' for nothing, 'full' or 'recipes'); return
+    (evolution s, generations, bag bytes, recording s, s per generation)."""
     cfg = tmp / "bench.yaml"
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": WORKLOAD}}))
     bag = tmp / f"bag{index}"
     logs = tmp / f"logs{index}"
     with RunProcesses(env=ros_env(random.SystemRandom().randint(150, 230)), log_dir=logs) as procs:
-        procs.start_coordinator(cfg, {"coordinator.record": record, "coordinator.bag_path": str(bag)})
+        overrides = {"coordinator.record": bool(record), "coordinator.bag_path": str(bag)}
+        if record:
+            overrides["coordinator.record_genomes"] = record
+        procs.start_coordinator(cfg, overrides)
         for i in range(2):
             procs.start_worker(f"w{i + 1}")
         code = procs.coordinator.wait(timeout=300)
@@ -65,43 +73,55 @@ def run_once(tmp: Path, record: bool, index: int) -> tuple[float, int, int, floa
     return float(match.group(2)), int(match.group(1)), size, float(match.group(3)), per_generation
 
 
+SIDES = ("", "full", "recipes")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--long", action="store_true", help="8 runs of each instead of 4")
+    parser.add_argument("--long", action="store_true", help="6 runs of each instead of 3")
     args = parser.parse_args()
-    repeats = 8 if args.long else 4
-    with_bag, without, sizes, shares = [], [], [], []
-    with_gens, without_gens = [], []
+    repeats = 6 if args.long else 3
+    seconds = {side: [] for side in SIDES}
+    gens = {side: [] for side in SIDES}
+    sizes = {side: [] for side in SIDES}
+    shares = {side: [] for side in SIDES}
+    index = 0
     with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
         for i in range(repeats):
-            # Alternate, so that a change in the machine's load hits both sides alike.
-            seconds, generations, size, recording, gens = run_once(Path(tmp), True, 2 * i)
-            with_bag.append(seconds)
-            with_gens.append(gens)
-            sizes.append(size / generations)
-            shares.append(100 * recording / seconds)
-            seconds, _, _, _, gens = run_once(Path(tmp), False, 2 * i + 1)
-            without.append(seconds)
-            without_gens.append(gens)
-    on = sum(min(runs) for runs in zip(*with_gens))
-    off = sum(min(runs) for runs in zip(*without_gens))
-    med_on, med_off = statistics.median(with_bag), statistics.median(without)
+            # In turns, each first in one repeat, so that a change in the machine's load hits every side alike.
+            for side in SIDES[i % 3 :] + SIDES[: i % 3]:
+                wall, generations, size, recording, per_gen = run_once(Path(tmp), side, index)
+                index += 1
+                seconds[side].append(wall)
+                gens[side].append(per_gen)
+                sizes[side].append(size / generations)
+                shares[side].append(100 * recording / wall)
+    fastest = {side: sum(min(runs) for runs in zip(*gens[side])) for side in SIDES}
+    off = fastest[""]
+    for side, name in (("", "without recording"), ("full", "recording genomes"), ("recipes", "recording recipes")):
+        med = statistics.median(seconds[side])
+        print(
+            f"{name + ':':20s} {', '.join(f'{s:.3f}' for s in seconds[side])} s (median {med:.3f}); "
+            f"fastest per generation, summed: {fastest[side]:.3f} s"
+        )
+    for side in ("full", "recipes"):
+        med_on, med_off = statistics.median(seconds[side]), statistics.median(seconds[""])
+        # The difference of two noisy wall times on a shared machine can even come out
+        # negative; the time the coordinator itself spent writing is the steadier figure.
+        print(
+            f"{side}: overhead of the whole-run medians {100 * (med_on - med_off) / med_off:+.2f} %; time spent "
+            f"writing the bag {', '.join(f'{s:.2f}' for s in shares[side])} % of the evolution; "
+            f"{statistics.median(sizes[side]):,.0f} bag bytes per generation"
+        )
+    full_bytes, recipe_bytes = statistics.median(sizes["full"]), statistics.median(sizes["recipes"])
     print(
-        f"with recording:    {', '.join(f'{s:.3f}' for s in with_bag)} s (median {med_on:.3f}); "
-        f"fastest per generation, summed: {on:.3f} s"
-    )
-    print(
-        f"without recording: {', '.join(f'{s:.3f}' for s in without)} s (median {med_off:.3f}); "
-        f"fastest per generation, summed: {off:.3f} s"
-    )
-    print(f"overhead of the whole-run medians: {100 * (med_on - med_off) / med_off:+.2f} %")
-    # The difference of two noisy wall times on a shared machine can even come out
-    # negative; the time the coordinator itself spent writing is the steadier figure.
-    print(f"time spent writing the bag: {', '.join(f'{s:.2f}' for s in shares)} % of the evolution")
-    print(
-        f"RESULT overhead_pct={100 * (on - off) / off:.2f} recording_share_pct={statistics.median(shares):.2f} "
-        f"bag_bytes_per_generation={statistics.median(sizes):.0f} "
-        f"with_s={on:.3f} without_s={off:.3f}"
+        f"RESULT overhead_pct={100 * (fastest['full'] - off) / off:.2f} "
+        f"overhead_pct_recipes={100 * (fastest['recipes'] - off) / off:.2f} "
+        f"recording_share_pct={statistics.median(shares['full']):.2f} "
+        f"recording_share_pct_recipes={statistics.median(shares['recipes']):.2f} "
+        f"bag_bytes_per_generation={full_bytes:.0f} bag_bytes_per_generation_recipes={recipe_bytes:.0f} "
+        f"bytes_ratio={recipe_bytes / full_bytes:.4f} without_s={off:.3f} with_s={fastest['full']:.3f} "
+        f"with_recipes_s={fastest['recipes']:.3f}"
     )
 
 

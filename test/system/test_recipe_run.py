@@ -10,6 +10,7 @@ import pytest
 
 from .runs import (
     SMALL,
+    TIMING_FIELDS,
     Peer,
     assert_same_outcome,
     generations_logged,
@@ -205,6 +206,11 @@ def test_a_run_seeded_from_a_genome_file_sends_generation_0_in_full_and_changes_
 
 
 def test_a_bag_of_recipes_reads_as_the_bag_of_full_genomes(tmp_path):
+    import csv
+    import json
+    import subprocess
+    import sys
+
     from npc_ga.record import BagReader
 
     full = run_evolution(tmp_path, workers=1, config=SMALL, name="full")
@@ -222,6 +228,18 @@ def test_a_bag_of_recipes_reads_as_the_bag_of_full_genomes(tmp_path):
     assert np.array_equal(best_a.genome["forces"], best_b.genome["forces"])
     size = {p.name: sum(f.stat().st_size for f in p.rglob("*") if f.is_file()) for p in (full, recipes)}
     assert size[recipes.name] < size[full.name]
+    # the report and the exported genome of the two bags are the same (but for the run id)
+    out = {}
+    for bag in (full, recipes):
+        table, genome = tmp_path / f"{bag.name}.csv", tmp_path / f"{bag.name}.json"
+        for args in (("report", str(bag), "--csv", str(table)), ("export", str(bag), "--best", "-o", str(genome))):
+            subprocess.run([sys.executable, "-m", "npc_ga.cli", *args], check=True, timeout=120, capture_output=True)
+        exported = json.loads(genome.read_text())
+        exported.pop("run_id")
+        exported.pop("config_json")  # the same config, with each run's bag path
+        rows = [{k: v for k, v in r.items() if k not in TIMING_FIELDS} for r in csv.DictReader(table.open())]
+        out[bag.name] = (rows, exported)
+    assert out[full.name] == out[recipes.name]
 
 
 def test_a_recipe_bag_whose_hashes_differ_is_refused_naming_the_generation(tmp_path):
