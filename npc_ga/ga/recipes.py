@@ -132,12 +132,12 @@ class Rebuilder:
         """Return genome `index` of the generation held (a read-only view, in the engine's codes)."""
         return self.population.genome(index)
 
-    def hold(self, generation: int, pop: Population) -> None:
-        """Hold generation `generation` as given (its genomes in the engine's codes): the next
-        one is rebuilt from it."""
+    def hold(self, generation: int, pop: Population, hashes: np.ndarray | None = None) -> None:
+        """Hold generation `generation` as given (its genomes in the engine's codes, and their
+        hashes if known): the next one is rebuilt from it."""
         self.generation = generation
         self.population = pop.frozen()
-        self.hashes = population_hashes(pop)
+        self.hashes = population_hashes(pop) if hashes is None else hashes
         self.lineage = None
 
     def _check(self, parents: Parents) -> None:

@@ -51,6 +51,7 @@ MAX_RECIPES = 64  # recipes one message may carry (as genomes in a GenomeBatch)
 ASK_AFTER = 0.3  # s a worker waits for a generation's latched parents before it asks for them in full
 ASK_AGAIN = 2.0  # s before it asks again
 MAX_AHEAD = 4  # generations of recipes or parents a worker keeps while it cannot rebuild them yet
+MAX_WAITING_BATCHES = 1024  # recipe batches of one such generation it keeps
 
 
 def _u32(values) -> array.array:
@@ -265,6 +266,12 @@ class RecipeSender:
 class RecipeReceiver:
     """A worker's end for one run: rebuilds generations, turns recipes into Genome messages.
 
+    It keeps the last few generations it rebuilt, and rebuilds a generation only once
+    recipes of it come: parents latched for a generation far ahead (forged, in an
+    open run) make it hold nothing it is not asked for. A recipe whose rebuild has
+    another hash makes it rebuild that generation once more from the parents in full,
+    asked of its coordinator, before it refuses the recipe.
+
     Args:
         node: the worker node (publishers, subscriptions, logger, and the counters
             `rejected` and `refused_rebuilds`).
@@ -274,23 +281,27 @@ class RecipeReceiver:
         auth: the run's RunAuth, or None.
     """
 
+    KEEP = 3  # rebuilt generations kept
+
     def __init__(self, node, config, seed: int, run_id: str, auth: RunAuth | None):
         self.node, self.config, self.run_id, self.auth = node, config, run_id, auth
         self.seed = int(seed)
         self.spec = config.genome
         self.rebuilder = Rebuilder(config.ga, self.spec, seed)
         self.max_genes = config.sim.max_genes
-        self._seeds = None
-        self._parents: OrderedDict = OrderedDict()  # generation -> Parents not rebuilt yet
-        self._pending: OrderedDict = OrderedDict()  # generation -> [RecipeBatch] waiting for it
+        self._held: OrderedDict = OrderedDict()  # generation -> (Population, hashes, growth seeds)
+        self._latched: OrderedDict = OrderedDict()  # generation -> Parents (None: random) from the latched topic
+        self._asked_for: OrderedDict = OrderedDict()  # generation -> Parents (None: random) asked for
+        self._pending: OrderedDict = OrderedDict()  # generation -> [RecipeBatch] waiting for its rebuild
         self._waiting_since: dict = {}  # generation -> monotonic s its first recipe came
         self._asked: dict = {}  # generation -> monotonic s it was last asked for
+        self._doubted: set = set()  # generations rebuilt again from their parents in full after a hash differed
         self._recipe_nonce = 0
         self.asked = 0
 
     # -- messages in --------------------------------------------------------------------------
-    def on_pool(self, data: bytes) -> list:
-        """Take a ParentPool (latched or asked for); return the tasks it makes ready."""
+    def on_pool(self, data: bytes, asked: bool = False) -> list:
+        """Take a ParentPool (latched, or `asked` for on this worker's own topic); return the tasks it makes ready."""
         # no replay check: an old generation's parents are ignored, the current one's change nothing
         msg = self._read(data, ParentPool, None)
         if msg is None or msg.run_id != self.run_id:
@@ -301,13 +312,12 @@ class RecipeReceiver:
             self._reject(f"parents of generation {msg.generation}", exc)
             return []
         generation = 0 if parents is None else parents.generation
-        if generation <= self.rebuilder.generation:
-            return []  # held already
-        if parents is None:
-            self._rebuild(0, None)
-        else:
-            self._keep(self._parents, generation, parents)
-        return self._advance()
+        if generation in self._held:
+            return []
+        if generation in self._doubted and not asked:
+            return []  # in doubt: only the parents in full that this worker asked for rebuild it
+        self._keep(self._asked_for if asked else self._latched, generation, parents)
+        return self._release(generation)
 
     def on_recipes(self, data: bytes) -> tuple[int, list]:
         """Take a RecipeBatch; return (its generation, or -1 if refused; the tasks ready now)."""
@@ -316,48 +326,35 @@ class RecipeReceiver:
             return -1, []
         n = len(msg.individuals)
         if not 1 <= n <= MAX_RECIPES or len(msg.attempts) != n or len(msg.hashes) != n:
-            self._reject(
-                "a recipe batch",
-                ConfigError(
-                    "RecipeBatch",
-                    f"{n} individuals, {len(msg.attempts)} attempts, {len(msg.hashes)} hashes",
-                    f"1 to {MAX_RECIPES} individuals, one attempt and one hash each",
-                ),
-                count=max(1, n),
+            fault = ConfigError(
+                "RecipeBatch",
+                f"{n} individuals, {len(msg.attempts)} attempts, {len(msg.hashes)} hashes",
+                f"1 to {MAX_RECIPES} individuals, one attempt and one hash each",
             )
+            self._reject("a recipe batch", fault, count=max(1, n))
             return -1, []
         if len(msg.episodes) not in (0, n):
-            self._reject(
-                "a recipe batch",
-                ConfigError("RecipeBatch.episodes", f"{len(msg.episodes)} values", f"none, or {n}: one per recipe"),
-                count=n,
-            )
+            fault = ConfigError("RecipeBatch.episodes", f"{len(msg.episodes)} values", f"none, or {n}: one per recipe")
+            self._reject("a recipe batch", fault, count=n)
             return -1, []
         if msg.run_id != self.run_id:
-            self._reject(
-                f"{n} recipes",
-                ConfigError("RecipeBatch.run_id", msg.run_id[:40], f"the current run {self.run_id!r}"),
-                count=n,
-            )
+            fault = ConfigError("RecipeBatch.run_id", msg.run_id[:40], f"the current run {self.run_id!r}")
+            self._reject(f"{n} recipes", fault, count=n)
             return -1, []
-        held = self.rebuilder.generation
-        if msg.generation == held:
+        if msg.generation in self._held:
             return msg.generation, self._tasks(msg)
-        if msg.generation < held:
-            return msg.generation, []  # a generation over: its answers would be stale
         self._waiting_since.setdefault(msg.generation, time.monotonic())
         self._keep(self._pending, msg.generation, msg, append=True)
-        return msg.generation, self._advance()
+        return msg.generation, self._release(msg.generation)
 
     def ask(self, request_pub, worker: str) -> None:
         """Ask for the parents in full of each generation whose recipes wait too long (a timer's call)."""
         now = time.monotonic()
         for generation, since in list(self._waiting_since.items()):
-            if generation <= self.rebuilder.generation:
+            if generation in self._held or generation not in self._pending:
                 self._waiting_since.pop(generation)
                 continue
-            parents = self._parents.get(generation)
-            if parents is None and now - since < ASK_AFTER:
+            if generation not in self._latched and now - since < ASK_AFTER:
                 continue  # its latched parents may still be on their way
             if now - self._asked.get(generation, -ASK_AGAIN) < ASK_AGAIN:
                 continue
@@ -366,72 +363,101 @@ class RecipeReceiver:
             publish(request_pub, PoolRequest(run_id=self.run_id, worker=worker, generation=generation), self.auth)
 
     # -- internals ----------------------------------------------------------------------------
-    def _advance(self) -> list:
-        """Rebuild every generation now possible, in order; return the tasks of the newest held."""
-        progressed = False
-        for generation in sorted(self._parents):
-            parents = self._parents[generation]
-            if generation <= self.rebuilder.generation:
-                self._parents.pop(generation)
-            elif self.rebuilder.can_breed(parents):
-                self._parents.pop(generation)
-                progressed = self._rebuild(generation, parents) or progressed
-        if not progressed and self.rebuilder.generation not in self._pending:
+    def _release(self, generation: int) -> list:
+        """Rebuild `generation` if recipes of it wait and its parents allow; return the tasks then ready."""
+        if generation not in self._pending or not self._rebuild(generation):
             return []
-        held = self.rebuilder.generation
         tasks = []
-        for generation in list(self._pending):
-            if generation < held:
-                self._pending.pop(generation)
-            elif generation == held:
-                for msg in self._pending.pop(generation):
-                    tasks += self._tasks(msg)
+        batches = self._pending.pop(generation)
+        for k, msg in enumerate(batches):
+            if generation not in self._held:  # in doubt now: the rest wait for its rebuild
+                self._pending[generation] = self._pending.get(generation, []) + batches[k:]
+                break
+            tasks += self._tasks(msg)
         return tasks
 
-    def _rebuild(self, generation: int, parents: Parents | None) -> bool:
-        try:
-            if parents is None:
-                self.rebuilder.random()
-            else:
-                self.rebuilder.breed(parents)
-        except ConfigError as exc:
-            self._reject(f"parents of generation {generation}", exc)
-            return False
-        self._seeds = keys.growth_seeds(self.seed, generation, self.rebuilder.population.count).tolist()
-        self._waiting_since.pop(generation, None)
-        return True
+    def _rebuild(self, generation: int) -> bool:
+        """Rebuild `generation` from the parents known (those asked for first); return whether it is held."""
+        if generation in self._held:
+            return True
+        for store in (self._asked_for, self._latched):
+            if generation not in store:
+                continue
+            parents = store[generation]
+            try:
+                if parents is None:
+                    self.rebuilder.random()
+                elif parents.population is not None:
+                    self.rebuilder.breed(parents)
+                elif generation - 1 in self._held:
+                    pop, hashes, _ = self._held[generation - 1]
+                    self.rebuilder.hold(generation - 1, pop, hashes)
+                    self.rebuilder.breed(parents)
+                else:
+                    continue
+            except ConfigError as exc:
+                store.pop(generation)
+                self._reject(f"parents of generation {generation}", exc)
+                continue
+            seeds = keys.growth_seeds(self.seed, generation, self.rebuilder.population.count).tolist()
+            self._keep(self._held, generation, (self.rebuilder.population, self.rebuilder.hashes, seeds))
+            self._waiting_since.pop(generation, None)
+            return True
+        return False
 
     def _tasks(self, msg: RecipeBatch) -> list:
         """Return the (Genome, episode or None) of each recipe whose rebuild has its hash."""
-        rebuilder, node = self.rebuilder, self.node
-        count = rebuilder.population.count
-        hashes = rebuilder.hashes
+        node = self.node
+        pop, hashes, seeds = self._held[msg.generation]
         episodes = list(msg.episodes) or [None] * len(msg.individuals)
-        out, refused, first = [], 0, None
+        out, differ = [], []
         for individual, attempt, expected, episode in zip(msg.individuals, msg.attempts, msg.hashes, episodes):
-            if individual >= count or int(hashes[individual]) != expected:
-                refused += 1
-                if first is None:
-                    first = individual
+            if individual >= pop.count or int(hashes[individual]) != expected:
+                differ.append((individual, attempt, expected, episode))
                 continue
-            genome, seed = rebuilder.genome(individual), self._seeds[individual]
-            candidate = Candidate(msg.generation, individual, genome, (), "", seed)
+            candidate = Candidate(msg.generation, individual, pop.genome(individual), (), "", seeds[individual])
             out.append((genome_msg(self.run_id, msg.generation, candidate, node.worker_name, attempt), episode))
-        if refused:
-            node.refused_rebuilds += refused
+        if differ and msg.generation not in self._doubted:
+            # The generation held may be the wrong one (its latched parents forged, say): rebuild it
+            # once from the parents in full, asked of the coordinator, and check these recipes again.
+            self._doubted.add(msg.generation)
+            again = RecipeBatch(run_id=msg.run_id, generation=msg.generation)
+            again.individuals = [d[0] for d in differ]
+            again.attempts = [d[1] for d in differ]
+            again.hashes = [d[2] for d in differ]
+            again.episodes = [d[3] for d in differ] if len(msg.episodes) else []
+            for store in (self._held, self._latched, self._asked_for):
+                store.pop(msg.generation, None)
+            self._keep(self._pending, msg.generation, again, append=True)
+            self._waiting_since[msg.generation] = time.monotonic() - ASK_AFTER
+            self._asked.pop(msg.generation, None)
+            return out
+        if differ:
+            node.refused_rebuilds += len(differ)
             self._reject(
-                f"recipe of gen {msg.generation} ind {first}",
+                f"recipe of gen {msg.generation} ind {differ[0][0]}",
                 ConfigError("RecipeBatch.hashes", "the hash sent", "the hash of the genome rebuilt here"),
-                count=refused,
+                count=len(differ),
             )
         return out
 
     def _keep(self, store: OrderedDict, generation: int, item, append: bool = False) -> None:
+        """Put `item` under `generation` in `store` (appended to its list if `append`), keeping the newest few."""
         if append:
-            store.setdefault(generation, []).append(item)
+            batches = store.setdefault(generation, [])
+            if len(batches) >= MAX_WAITING_BATCHES:
+                self._reject(
+                    f"{len(item.individuals)} recipes of gen {generation}",
+                    f"{MAX_WAITING_BATCHES} batches of it wait for its parents already",
+                    count=len(item.individuals),
+                )
+                return
+            batches.append(item)
         else:
             store[generation] = item
-        while len(store) > MAX_AHEAD:
+        store.move_to_end(generation)
+        limit = self.KEEP if store is self._held else MAX_AHEAD
+        while len(store) > limit:
             store.popitem(last=False)
 
     def _read(self, data: bytes, msgtype, nonce_attr: str | None):

@@ -150,7 +150,7 @@ class WorkerNode(Node):
             raw=True,
         )
         self.create_subscription(ParentPool, TOPIC_PARENT_POOLS, self.on_pool, POOL_QOS, raw=True)
-        self.create_subscription(ParentPool, worker_pool_topic(name), self.on_pool, POOL_QOS, raw=True)
+        self.create_subscription(ParentPool, worker_pool_topic(name), self.on_asked_pool, POOL_QOS, raw=True)
         self.request_pub = self.create_publisher(PoolRequest, TOPIC_POOL_REQUESTS, REQUEST_QOS)
         self.create_timer(0.1, self._ask_for_parents)
         self._queue: deque = deque()  # genome batches received, in arrival order
@@ -370,10 +370,14 @@ class WorkerNode(Node):
         if tasks:
             self._queue.append(tasks)
 
-    def on_pool(self, data: bytes) -> None:
+    def on_pool(self, data: bytes, asked: bool = False) -> None:
         """Rebuild a generation from its parents; simulate the recipes that waited for it."""
         if self.recipes is not None:
-            self._queue_recipes(self.recipes.on_pool(data))
+            self._queue_recipes(self.recipes.on_pool(data, asked))
+
+    def on_asked_pool(self, data: bytes) -> None:
+        """The parents in full that this worker asked for."""
+        self.on_pool(data, asked=True)
 
     def on_recipes(self, data: bytes) -> None:
         """Queue the genomes of a batch of recipes (or keep them until their generation is rebuilt)."""

@@ -265,3 +265,61 @@ def test_a_recipe_bag_whose_hashes_differ_is_refused_naming_the_generation(tmp_p
     assert len(reader.generation(1).genomes) == SMALL["ga"]["population_size"]
     with pytest.raises(BagError, match=r"generation 2 is corrupt: the genomes of generation 2 rebuilt .*\(genome 5\)"):
         reader.generation(2)
+
+
+class PoolForger(Peer):
+    """Latches parents of another run's engine under the live run's id: wrong generations to rebuild."""
+
+    def __init__(self, domain: int, run_id: str):
+        from npc_ga.config import RunConfig
+        from npc_ga.ga import make_engine
+        from npc_ga.ga.recipes import parents_of
+        from npc_ga.nodes.qos import POOL_QOS, TOPIC_PARENT_POOLS
+        from npc_ga.nodes.recipe_wire import pool_message
+        from npc_ga_msgs.msg import ParentPool
+
+        super().__init__(domain, "pool_forger")
+        self.pub = self.node.create_publisher(ParentPool, TOPIC_PARENT_POOLS, POOL_QOS)
+        config = RunConfig.from_dict(RECIPES)
+        other = make_engine(config.ga, config.genome, seed=99)
+        self.pools = []
+        for _ in range(SMALL["ga"]["max_generations"] - 1):
+            other.tell(list(range(SMALL["ga"]["population_size"])))
+            self.pools.append(pool_message(run_id, parents_of(other), inline=True))
+        self.sent = 0
+
+    def forge(self) -> None:
+        for msg in self.pools:
+            self.pub.publish(msg)
+            self.sent += 1
+
+
+def test_forged_latched_parents_are_caught_by_the_hashes_and_change_nothing(tmp_path):
+    domain, run_id = private_domain(), "poolforge"
+    config = {**RECIPES, "coordinator": {**RECIPES["coordinator"], "time_scale": 5.0}}
+    forger = PoolForger(domain, run_id)
+    stop = threading.Event()
+
+    def flood():
+        while not stop.is_set():
+            forger.forge()
+            stop.wait(0.02)
+
+    thread = threading.Thread(target=flood, daemon=True)
+    thread.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=2, config=config, domain=domain, run_id=run_id)
+        with procs:
+            assert wait_coordinator(procs, timeout=240) == 0
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+        forger.close()
+    assert forger.sent > 100
+    # a worker that rebuilt a forged generation asked for the parents in full, and was right then
+    assert recipes_end(procs.log_dir)[1] >= 1
+    local = local_outcome(config)
+    got = outcome(bag)
+    assert local["fitness"] == got["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
