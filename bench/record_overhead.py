@@ -78,9 +78,9 @@ SIDES = ("", "full", "recipes")
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--long", action="store_true", help="6 runs of each instead of 3")
+    parser.add_argument("--long", action="store_true", help="4 runs of each instead of 1")
     args = parser.parse_args()
-    repeats = 6 if args.long else 3
+    repeats = 4 if args.long else 1  # a run takes 12-15 s here: 1 of each stays within a minute
     seconds = {side: [] for side in SIDES}
     gens = {side: [] for side in SIDES}
     sizes = {side: [] for side in SIDES}
