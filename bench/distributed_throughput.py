@@ -13,6 +13,13 @@ simulating process is pinned to a core of its own.
 
     .venv/bin/python bench/distributed_throughput.py [--long] [--parameter-services on|off|compare]
                                                      [--auth on|off|compare] [--audit on|off|compare]
+                                                     [--per-worker]
+
+`--per-worker` (and `--long`) also measures what one worker gets when the
+coordinator has a core of its own: the coordinator pinned to one core and a
+single worker to the other, against the bare loop in one process on the
+worker's core, for the first PER_WORKER_GENERATIONS generations. That is the
+efficiency per worker of a user with many machines (target >= 0.95).
 
 The nodes run with rclpy's parameter services (their default); `off` runs them
 without, and `compare` runs the system both ways in every round, alternating
@@ -23,6 +30,7 @@ the coordinator's live audit at its defaults (on: every new best of the run and
 1 % of the answers simulated again by the coordinator), without it (off), or both.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
+(with --per-worker also `ratio_per_worker=...`)
 (with a compare also `system_evals_per_s_services_off=... services_cost=...`,
 `system_evals_per_s_auth=... auth_cost=...` or `system_evals_per_s_no_audit=... audit_cost=...`).
 """
@@ -53,6 +61,7 @@ from npc_ga.sim import SimConfig  # noqa: E402
 PAPER_RUN = REPO / "config" / "paper_series2.yaml"
 SIDES = {"auth": "authenticated", "no_audit": "the live audit off"}
 GENERATIONS = 30
+PER_WORKER_GENERATIONS = 10  # one worker simulates them all: a third keeps the bench within its time
 
 
 def workload(paper_dt: bool = False) -> dict:
@@ -74,11 +83,14 @@ def workload(paper_dt: bool = False) -> dict:
     return config
 
 
-def run_system(tmp: Path, config: dict, workers: int, side: str = "on") -> tuple[float, int, Path]:
+def run_system(
+    tmp: Path, config: dict, workers: int, side: str = "on", coordinator_cpu: int | None = None
+) -> tuple[float, int, Path]:
     """Run the evolution over ROS; return (seconds, evaluations, bag).
 
     `side`: the parameter services 'on' or 'off' (an open run), 'auth' (services on,
     an authenticated run), or 'no_audit' (services on, an open run, the live audit off).
+    `coordinator_cpu`: the core the coordinator is pinned to (taskset), if any.
     """
     from npc_ga.nodes.auth import SECRET_ENV
     from npc_ga.record import BagReader
@@ -96,7 +108,8 @@ def run_system(tmp: Path, config: dict, workers: int, side: str = "on") -> tuple
     if side == "auth":
         env[SECRET_ENV] = "the secret of an authenticated benchmark run"
     with RunProcesses(env=env, log_dir=tmp / "logs") as procs:
-        procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)})
+        wrap = None if coordinator_cpu is None else ("taskset", "-c", str(coordinator_cpu))
+        procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)}, wrap=wrap)
         for i in range(workers):
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i))  # as `npc-ga evolve --pin-workers`
         code = procs.coordinator.wait(timeout=600)
@@ -209,12 +222,32 @@ def measure(
     )
 
 
+def measure_per_worker(tmp: Path, rounds: int) -> tuple[float, float]:
+    """Return (system evals/s, bare-DART evals/s) of one worker on one core, the coordinator on the other."""
+    config = workload()
+    config["ga"]["max_generations"] = PER_WORKER_GENERATIONS
+    system, bare = [], []
+    for i in range(rounds):
+        seconds, evals, bag = run_system(tmp / f"per_worker{i}", config, 1, coordinator_cpu=cpu_for(1))
+        system.append(seconds)
+        bare_seconds, _, bound_evals = run_bound(bag, 1)
+        bare.append(bare_seconds)
+    print(
+        f"  one worker, the coordinator on a core of its own: system {', '.join(f'{t:.2f}' for t in system)} s; "
+        f"bare DART in one process {', '.join(f'{b:.2f}' for b in bare)} s"
+    )
+    return evals / min(system), bound_evals / min(bare)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
         "--long", action="store_true", help="also measure at the paper's 0.02 s physics step (cheaper episodes)"
     )
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument(
+        "--per-worker", action="store_true", help="also one worker with the coordinator on a core of its own"
+    )
     parser.add_argument("--rounds", type=int, default=2, help="system and bound runs each, alternating (best kept)")
     parser.add_argument(
         "--parameter-services",
@@ -282,6 +315,11 @@ def main() -> None:
         )
     if True in figures:
         extra += f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
+    if args.per_worker or args.long:
+        with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
+            one, one_bare = measure_per_worker(Path(tmp), args.rounds)
+        print(f"  per worker: {one:.1f} evaluations/s against {one_bare:.1f} of bare DART on its core")
+        extra += f" ratio_per_worker={one / one_bare:.3f} per_worker_evals_per_s={one:.1f}"
     print(
         f"RESULT ratio={system_rate / bare_rate:.3f} ratio_simulator={system_rate / sim_rate:.3f} "
         f"system_evals_per_s={system_rate:.1f} bound_evals_per_s={bare_rate:.1f}{extra}"
