@@ -47,6 +47,36 @@ def recipes_end(log_dir) -> tuple:
     return tuple(int(x) for x in found[-1])
 
 
+def assert_is_the_local_run(config: dict, bag) -> None:
+    """Assert the bag's run is the in-process run of `config`: every genome and answer."""
+    local = local_outcome(config)
+    got = outcome(bag)
+    assert local["fitness"] == got["fitness"]
+    for g, genomes in local["genomes"].items():
+        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+
+
+def run_flooded(tmp_path, config: dict, domain: int, run_id: str, workers: int, send, period: float) -> tuple:
+    """Run `config` while `send()` floods it every `period` s from this process; return (procs, bag)."""
+    stop = threading.Event()
+
+    def flood():
+        while not stop.is_set():
+            send()
+            stop.wait(period)
+
+    thread = threading.Thread(target=flood, daemon=True)
+    thread.start()
+    try:
+        procs, bag, _ = start_run(tmp_path, workers=workers, config=config, domain=domain, run_id=run_id)
+        with procs:
+            assert wait_coordinator(procs, timeout=240) == 0
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+    return procs, bag
+
+
 @pytest.mark.parametrize("record", ["full", "recipes"])
 def test_a_recipe_run_equals_the_full_run(reference, tmp_path, record):
     config = {**RECIPES, "coordinator": {**RECIPES["coordinator"], "record_genomes": record}}
@@ -82,11 +112,7 @@ def test_a_worker_that_joins_mid_run_asks_for_the_parents_and_changes_nothing(tm
     evaluated, rejected, refused = worker_end(procs.log_dir, "w2")
     assert evaluated > 0 and refused == 0 and rejected == 0
     assert recipes_end(procs.log_dir)[1] >= 1  # w2 held no generation before: it asked
-    local = local_outcome(config)
-    got = outcome(bag)
-    assert local["fitness"] == got["fitness"]
-    for g, genomes in local["genomes"].items():
-        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+    assert_is_the_local_run(config, bag)
 
 
 class RecipeForger(Peer):
@@ -119,32 +145,19 @@ def test_recipes_whose_hash_differs_are_refused_and_change_nothing(tmp_path):
     # paced (time_scale changes nothing else): the flood meets the run for several seconds
     config = {**RECIPES, "coordinator": {**RECIPES["coordinator"], "time_scale": 5.0}}
     forger = RecipeForger(domain, run_id)
-    stop = threading.Event()
 
-    def flood():
-        while not stop.is_set():
-            for g in range(SMALL["ga"]["max_generations"]):
-                forger.forge(g)
-            stop.wait(0.05)
+    def send():
+        for g in range(SMALL["ga"]["max_generations"]):
+            forger.forge(g)
 
-    thread = threading.Thread(target=flood, daemon=True)
-    thread.start()
     try:
-        procs, bag, _ = start_run(tmp_path, workers=1, config=config, domain=domain, run_id=run_id)
-        with procs:
-            assert wait_coordinator(procs, timeout=240) == 0
+        procs, bag = run_flooded(tmp_path, config, domain, run_id, 1, send, 0.05)
     finally:
-        stop.set()
-        thread.join(timeout=5)
         forger.close()
     _, rejected, refused = worker_end(procs.log_dir, "w1")
     assert refused > 0 and rejected >= refused
     assert "rejected recipe of gen" in (procs.log_dir / "w1.log").read_text()
-    local = local_outcome(config)
-    got = outcome(bag)
-    assert local["fitness"] == got["fitness"]
-    for g, genomes in local["genomes"].items():
-        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+    assert_is_the_local_run(config, bag)
 
 
 def test_a_resumed_recipe_run_latches_its_first_parents_in_full_and_changes_nothing(tmp_path):
@@ -173,11 +186,7 @@ def test_a_resumed_recipe_run_latches_its_first_parents_in_full_and_changes_noth
     # none of the first run's, so the first latched pool carries its parents' genes
     assert recipes_end(procs.log_dir)[0] == 10 - done
     assert all(worker_end(procs.log_dir, w)[1:] == (0, 0) for w in ("w1", "w2"))
-    local = local_outcome(config)
-    got = outcome(bag)
-    assert local["fitness"] == got["fitness"]
-    for g, genomes in local["genomes"].items():
-        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+    assert_is_the_local_run(config, bag)
 
 
 def test_a_run_seeded_from_a_genome_file_sends_generation_0_in_full_and_changes_nothing(tmp_path):
@@ -198,11 +207,7 @@ def test_a_run_seeded_from_a_genome_file_sends_generation_0_in_full_and_changes_
     # generation 0 is the file's genome and mutated copies: it goes in full, the rest as recipes
     assert recipes_end(procs.log_dir)[0] == SMALL["ga"]["max_generations"] - 1
     assert all(worker_end(procs.log_dir, w)[1:] == (0, 0) for w in ("w1", "w2"))
-    local = local_outcome(config)
-    got = outcome(bag)
-    assert local["fitness"] == got["fitness"]
-    for g, genomes in local["genomes"].items():
-        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+    assert_is_the_local_run(config, bag)
 
 
 def test_a_bag_of_recipes_reads_as_the_bag_of_full_genomes(tmp_path):
@@ -298,28 +303,11 @@ def test_forged_latched_parents_are_caught_by_the_hashes_and_change_nothing(tmp_
     domain, run_id = private_domain(), "poolforge"
     config = {**RECIPES, "coordinator": {**RECIPES["coordinator"], "time_scale": 5.0}}
     forger = PoolForger(domain, run_id)
-    stop = threading.Event()
-
-    def flood():
-        while not stop.is_set():
-            forger.forge()
-            stop.wait(0.02)
-
-    thread = threading.Thread(target=flood, daemon=True)
-    thread.start()
     try:
-        procs, bag, _ = start_run(tmp_path, workers=2, config=config, domain=domain, run_id=run_id)
-        with procs:
-            assert wait_coordinator(procs, timeout=240) == 0
+        procs, bag = run_flooded(tmp_path, config, domain, run_id, 2, forger.forge, 0.02)
     finally:
-        stop.set()
-        thread.join(timeout=5)
         forger.close()
     assert forger.sent > 100
     # a worker that rebuilt a forged generation asked for the parents in full, and was right then
     assert recipes_end(procs.log_dir)[1] >= 1
-    local = local_outcome(config)
-    got = outcome(bag)
-    assert local["fitness"] == got["fitness"]
-    for g, genomes in local["genomes"].items():
-        assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
+    assert_is_the_local_run(config, bag)
