@@ -34,12 +34,27 @@ def logs(tmp_path):
     return sorted((tmp_path / "run_logs").glob("w*.log"))
 
 
-@pytest.mark.parametrize(("optimizer", "episode_tasks"), [("ga", False), ("cmaes", False), ("ga", True)])
-def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer, episode_tasks):
+@pytest.mark.parametrize(
+    ("optimizer", "episode_tasks", "genomes"),
+    # genomes as recipes, on the wire and in the bag: a GA's bred generations (CMA-ES's go in full)
+    [
+        ("ga", False, "full"),
+        ("cmaes", False, "full"),
+        ("ga", True, "full"),
+        ("ga", True, "recipes"),
+        ("cmaes", False, "recipes"),
+    ],
+)
+def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer, episode_tasks, genomes):
     config = {
         **CONTROLLER,
         "ga": {**CONTROLLER["ga"], "optimizer": optimizer},
-        "coordinator": {**CONTROLLER["coordinator"], "episode_tasks": episode_tasks},
+        "coordinator": {
+            **CONTROLLER["coordinator"],
+            "episode_tasks": episode_tasks,
+            "genomes_on_wire": genomes,
+            "record_genomes": genomes,
+        },
     }
     bag = run_evolution(tmp_path, workers=2, config=config)
     over_ros = outcome(bag)
@@ -54,5 +69,8 @@ def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer
         done = [re.search(r"evaluated (\d+) tasks, rejected (\d+)", p.read_text()) for p in logs(tmp_path)]
         assert all(done) and sum(int(m[1]) for m in done) >= 3 * 6 * 2
         assert all(int(m[1]) > 0 and int(m[2]) == 0 for m in done)
+    if genomes == "recipes":
+        pools = BagReader(bag).counts["/npc_ga/parent_pools"]
+        assert pools == (3 if optimizer == "ga" else 0)
     # the episodes of a generation differ from the next one's, so the same genome scores differently
     assert len({f for gen in local["fitness"].values() for f, *_ in gen}) > len(local["fitness"][0])
