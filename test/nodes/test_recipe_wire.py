@@ -82,3 +82,86 @@ def test_genes_out_of_range_are_refused(engine):
     msg.genes = bytes(genes)
     with pytest.raises(ConfigError, match="ParentPool.genes"):
         parents_from_message(msg, engine.spec, max_genes=100)
+
+
+class ReceiverHost:
+    """What a RecipeReceiver reads of its worker node: a real rclpy node, a name and the counters."""
+
+    def __init__(self):
+        import rclpy
+
+        self.context = rclpy.context.Context()
+        from npc_ga.launcher import pick_domain_id
+
+        rclpy.init(context=self.context, domain_id=pick_domain_id())
+        self.node = rclpy.create_node("recipe_receiver_test", context=self.context)
+        self.worker_name, self.rejected, self.refused_rebuilds = "w1", 0, 0
+        self.requests = []
+
+    def get_logger(self):
+        return self.node.get_logger()
+
+    def close(self):
+        import rclpy
+
+        self.node.destroy_node()
+        rclpy.shutdown(context=self.context)
+
+
+def recipes_of(engine, individuals):
+    from npc_ga.nodes.recipe_wire import recipe_message
+
+    return serialize_message(
+        recipe_message("r1", engine.generation, [(i, 0) for i in individuals], [], engine.hashes())
+    )
+
+
+def test_forged_latched_parents_are_rebuilt_again_from_the_parents_asked_for(monkeypatch):
+    from npc_ga.config import RunConfig
+    from npc_ga.nodes.qos import REQUEST_QOS, TOPIC_POOL_REQUESTS
+    from npc_ga.nodes.recipe_wire import RecipeReceiver
+    from npc_ga_msgs.msg import PoolRequest
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    config = RunConfig.from_dict(
+        {"seed": 4, "genome": {"encoding": "int"}, "ga": {"population_size": 20, "initial_genes": 5}}
+    )
+    real = Engine(config.ga, config.genome, seed=4)
+    forged = Engine(config.ga, config.genome, seed=5)
+    host = ReceiverHost()
+    try:
+        receiver = RecipeReceiver(host, config, 4, "r1", None)
+        assert receiver.on_pool(serialize_message(pool_message("r1", None, False))) == []  # generation 0: random
+        _, tasks = receiver.on_recipes(recipes_of(real, range(20)))
+        assert len(tasks) == 20
+        for eng in (real, forged):
+            eng.tell(list(np.linspace(0, 9, 20)))
+        # generation 1's latched parents are forged: the rebuild differs from every recipe's hash
+        receiver.on_pool(serialize_message(pool_message("r1", parents_of(forged), inline=True)))
+        _, tasks = receiver.on_recipes(recipes_of(real, range(10)))
+        assert tasks == [] and host.refused_rebuilds == 0  # not refused yet: in doubt
+        requests = host.node.create_publisher(PoolRequest, TOPIC_POOL_REQUESTS, REQUEST_QOS)
+        receiver.ask(requests, "w1")
+        assert receiver.asked == 1
+        receiver.ask(requests, "w1")
+        assert receiver.asked == 1  # not again so soon
+        # latched parents of a generation in doubt change nothing; the parents asked for do
+        assert receiver.on_pool(serialize_message(pool_message("r1", parents_of(forged), inline=True))) == []
+        tasks = receiver.on_pool(serialize_message(pool_message("r1", parents_of(real), inline=True)), asked=True)
+        assert sorted(t[0].individual for t in tasks) == list(range(10))
+        for (msg, _), i in zip(sorted(tasks, key=lambda t: t[0].individual), range(10)):
+            np.testing.assert_array_equal(np.frombuffer(msg.forces, np.float32).reshape(-1, 36), real.ask()[i].genome)
+        # a recipe of another hash after that is refused and counted
+        bad = recipe_message_with_hash(real, 3, 12345)
+        _, tasks = receiver.on_recipes(bad)
+        assert tasks == [] and host.refused_rebuilds == 1 and host.rejected >= 1
+    finally:
+        host.close()
+
+
+def recipe_message_with_hash(engine, individual, value):
+    from npc_ga.nodes.recipe_wire import recipe_message
+
+    hashes = engine.hashes().copy()
+    hashes[individual] = value
+    return serialize_message(recipe_message("r1", engine.generation, [(individual, 1)], [], hashes))
