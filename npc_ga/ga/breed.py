@@ -24,6 +24,9 @@ from npc_ga.genes import GeneSpec
 
 # How each individual came about; the engine stores codes, candidates show names.
 RANDOM, SEEDED, SEEDED_MUTATED, ELITE, MUTATED, CROSSED = range(6)
+# How a generation can be rebuilt (Engine.rebuildable, a ParentPool message's kind):
+# drawn from the run seed, or bred from a ParentPool
+RANDOM_KIND, BRED_KIND = "random", "bred"
 
 
 def operator_names(config: GAConfig) -> tuple[str, ...]:
@@ -36,10 +39,14 @@ def operator_names(config: GAConfig) -> tuple[str, ...]:
 class ParentPool:
     """The individuals of one generation that can be parents of the next, and what breeding reads of them.
 
+    A ParentPool message carries one (nodes/recipe_wire.py), with or without `population`.
+
     Attributes:
         generation: the generation they belong to (their children are generation + 1).
+        count: the genomes in that generation (the population size).
         indices: (p,) int64, ascending: their indices in that generation.
-        population: their genomes (after growth), in the order of `indices`, in the engine's codes.
+        population: their genomes (after growth), in the order of `indices`, in the engine's
+            codes; None where they are named only, by `indices` into a generation held elsewhere.
         fitness: (p,) float64, their fitness.
         pool: int64 positions in `indices` of the selection pool, in sel_pool's order.
         elite: int64 positions in `indices` of the elite, best first.
@@ -49,8 +56,9 @@ class ParentPool:
     """
 
     generation: int
+    count: int
     indices: np.ndarray
-    population: Population
+    population: Population | None
     fitness: np.ndarray
     pool: np.ndarray
     elite: np.ndarray
@@ -81,6 +89,7 @@ def parent_pool(
     appended = np.zeros(pop.count, np.int64) if appended is None else np.asarray(appended, dtype=np.int64)
     return ParentPool(
         generation=int(generation),
+        count=pop.count,
         indices=keep,
         population=subset(pop, keep),
         fitness=np.asarray(fitness, dtype=np.float64)[keep],
@@ -132,7 +141,7 @@ class Breeder:
         """Breed generation parents.generation + 1.
 
         Args:
-            parents: the possible parents (parent_pool).
+            parents: the possible parents (parent_pool), with their genomes.
             fresh: fresh(shape) -> a writable array of the codes' dtype for the children's
                 genes (the engine reuses a spare one); np.empty if None.
 

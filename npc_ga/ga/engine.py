@@ -18,7 +18,9 @@ import numpy as np
 from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
 from npc_ga.ga.breed import (
+    BRED_KIND,
     RANDOM,
+    RANDOM_KIND,
     SEEDED,
     SEEDED_MUTATED,
     Breeder,
@@ -82,7 +84,6 @@ class Engine:
         self.last_stats: GenerationStats | None = None
         self._candidates: list[Candidate] | None = None
         self._set_population(*self._initial(initial))
-        self._rebuild = "random" if initial is None else ""
 
     # ----- the loop -------------------------------------------------------------------------
 
@@ -149,7 +150,6 @@ class Engine:
         parents = parent_pool(pop, fit, pool, order[: self.config.elitism], self.generation, genes_appended)
         self.last_parents = parents
         child = self._breeder.children(parents, self._fresh_codes)
-        self._rebuild = "bred"
         parents, operators = self._lineage_lists(*child[1:4])
         lineage = tuple(zip(parents, operators))
         lengths = pop.lengths
@@ -218,7 +218,6 @@ class Engine:
         engine.best_fitness, engine.best_generation = state.best_fitness, state.best_generation
         engine.since_improvement, engine.stop_reason = state.since_improvement, state.stop_reason
         engine.last_stats = None
-        engine._rebuild = ""  # bred by the recorded run, from parents not kept
         engine.best_genome = None
         if state.best is not None:
             best = engine._to_codes(state.best).copy()  # older states hold float32 genes
@@ -341,8 +340,13 @@ class Engine:
     @property
     def rebuildable(self) -> str:
         """How others can rebuild the current generation (recipes.Rebuilder): 'random' from the
-        seed (generation 0), 'bred' from `last_parents`, '' only from the genomes themselves."""
-        return self._rebuild
+        seed (generation 0), 'bred' from `last_parents`, '' only from the genomes themselves
+        (seeded from given genomes, or restored by from_bytes, which keeps no parents)."""
+        if self.last_parents is not None:
+            return BRED_KIND
+        if self.generation == 0 and bool(np.all(self._ops == RANDOM)):
+            return RANDOM_KIND
+        return ""
 
     def hashes(self) -> np.ndarray:
         """Return the (population_size,) uint64 hash of each current genome (genome_hash.py)."""

@@ -701,7 +701,7 @@ class CoordinatorNode(Node):
                 r = self.recipes
                 self.get_logger().info(
                     f"recipes: {r.generations} generations sent as recipes, {r.requests} requests for "
-                    f"parents in full answered"
+                    f"parents in full answered, {r.refused_requests} refused"
                 )
             sent = self.genome_bytes + (0 if self.recipes is None else self.recipes.bytes)
             individuals = max(1, done * self.config.ga.population_size)

@@ -26,9 +26,10 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
+from npc_ga.ga.breed import BRED_KIND, RANDOM_KIND
+from npc_ga.ga.breed import ParentPool as ParentPoolOf
 from npc_ga.ga.engine import Candidate
-from npc_ga.ga.population import Population, code_dtype
-from npc_ga.ga.recipes import Parents, Rebuilder, parents_of
+from npc_ga.ga.recipes import Rebuilder, parents_from_message, parents_of
 from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import NonceWindow, RunAuth, publish
 from npc_ga.nodes.lifecycle import WARN_EVERY
@@ -46,7 +47,6 @@ from npc_ga.nodes.qos import (
 )
 from npc_ga_msgs.msg import ParentPool, PoolRequest, RecipeBatch
 
-RANDOM, BRED = "random", "bred"
 MAX_RECIPES = 64  # recipes one message may carry (as genomes in a GenomeBatch)
 ASK_AFTER = 0.3  # s a worker waits for a generation's latched parents before it asks for them in full
 ASK_AGAIN = 2.0  # s before it asks again
@@ -66,16 +66,17 @@ def send(pub, msg, auth: RunAuth | None, fan_out: bool = False) -> int:
     return len(data) * (max(1, pub.get_subscription_count()) if fan_out else 1)
 
 
-def pool_message(run_id: str, parents: Parents | None, inline: bool) -> ParentPool:
-    """Return the ParentPool of `parents` (None: generation 0, random), with the parents' genes if `inline`."""
+def pool_message(run_id: str, parents: ParentPoolOf | None, inline: bool) -> ParentPool:
+    """Return the ParentPool message of `parents` (None: generation 0, random), with the parents'
+    genes if `inline`. Its generation is the children's."""
     msg = ParentPool(run_id=run_id)
     if parents is None:
-        msg.generation, msg.kind = 0, RANDOM
+        msg.generation, msg.kind = 0, RANDOM_KIND
         return msg
-    msg.generation, msg.kind, msg.count = int(parents.generation), BRED, int(parents.count)
+    msg.generation, msg.kind, msg.count = int(parents.generation) + 1, BRED_KIND, int(parents.count)
     msg.uniform_length = int(parents.uniform_length)
     msg.indices = _u32(parents.indices)
-    msg.genes_appended = _u32(parents.genes_appended)
+    msg.genes_appended = _u32(parents.appended)
     msg.fitness = array.array("d", np.asarray(parents.fitness, dtype="<f8").tobytes())
     msg.pool = _u32(parents.pool)
     msg.elite = _u32(parents.elite)
@@ -91,58 +92,11 @@ def recorded_pool(run_id: str, engine) -> bytes | None:
     """Return the serialized ParentPool that a bag of coordinator.record_genomes: recipes holds for
     the engine's current generation, with every genome's hash; None if the GA did not breed it."""
     kind = getattr(engine, "rebuildable", "")
-    if kind not in (RANDOM, BRED):
+    if kind not in (RANDOM_KIND, BRED_KIND):
         return None
-    msg = pool_message(run_id, parents_of(engine) if kind == BRED else None, inline=False)
+    msg = pool_message(run_id, parents_of(engine) if kind == BRED_KIND else None, inline=False)
     msg.hashes = array.array("Q", engine.hashes().tobytes())
     return serialize_message(msg)
-
-
-def parents_from_message(msg: ParentPool, spec, max_genes: int) -> Parents | None:
-    """Return the Parents a ParentPool carries (None for generation 0, random).
-
-    Raises:
-        ConfigError: naming the field that does not fit (kind, sizes, lengths, genes).
-    """
-    if msg.kind == RANDOM:
-        if msg.generation != 0:
-            raise ConfigError("ParentPool.generation", msg.generation, "0 for kind 'random'")
-        return None
-    if msg.kind != BRED:
-        raise ConfigError("ParentPool.kind", msg.kind[:40], f"one of {(RANDOM, BRED)}")
-
-    def ints(name):
-        return np.frombuffer(bytes(getattr(msg, name)), dtype=np.uint32).astype(np.int64)
-
-    population = None
-    if len(msg.genes):
-        lengths = ints("lengths")
-        if np.any(lengths < 1) or np.any(lengths > max_genes):
-            raise ConfigError("ParentPool.lengths", "a length", f"in [1, {max_genes}]")
-        dtype = np.dtype(code_dtype(spec)).newbyteorder("<")
-        genes = np.frombuffer(bytes(msg.genes), dtype=np.uint8)
-        expected = int(lengths.sum()) * spec.size * dtype.itemsize
-        if genes.size != expected:
-            raise ConfigError("ParentPool.genes", f"{genes.size} bytes", f"sum(lengths) x {spec.size} genes' bytes")
-        values = genes.view(dtype).astype(code_dtype(spec)).reshape(-1, spec.size)
-        if spec.encoding == "int":
-            bad = (values < spec.low) | (values > spec.high)
-        else:
-            bad = ~np.isfinite(values) | (values < spec.low) | (values > spec.high)
-        if bad.any():
-            raise ConfigError("ParentPool.genes", "a value", f"within [{spec.low}, {spec.high}]")
-        population = Population(values, lengths)
-    return Parents(
-        generation=int(msg.generation),
-        count=int(msg.count),
-        uniform_length=int(msg.uniform_length),
-        indices=ints("indices"),
-        genes_appended=ints("genes_appended"),
-        fitness=np.frombuffer(bytes(msg.fitness), dtype="<f8").astype(np.float64),
-        pool=ints("pool"),
-        elite=ints("elite"),
-        population=population,
-    )
 
 
 def recipe_message(run_id: str, generation: int, tasks, episodes, hashes: np.ndarray) -> RecipeBatch:
@@ -179,7 +133,7 @@ class RecipeSender:
         self._nonces = NonceWindow()
         self.generation = -1
         self.active = False  # the current generation travels as recipes
-        self._parents: Parents | None = None
+        self._parents: ParentPoolOf | None = None
         self._hashes = None
         self._held_by_workers = False  # workers rebuilt the generation before this one
         self._answered: dict = {}  # worker -> (generation, monotonic s) of its last answer
@@ -205,9 +159,9 @@ class RecipeSender:
         """Start a generation of `engine`; latch its parents; return whether it travels as recipes."""
         self.generation = engine.generation
         kind = getattr(engine, "rebuildable", "")
-        if kind == RANDOM:
+        if kind == RANDOM_KIND:
             self._parents, inline = None, False
-        elif kind == BRED:
+        elif kind == BRED_KIND:
             self._parents, inline = parents_of(engine), not self._held_by_workers
         else:
             self.active = self._held_by_workers = False
@@ -290,8 +244,8 @@ class RecipeReceiver:
         self.rebuilder = Rebuilder(config.ga, self.spec, seed)
         self.max_genes = config.sim.max_genes
         self._held: OrderedDict = OrderedDict()  # generation -> (Population, hashes, growth seeds)
-        self._latched: OrderedDict = OrderedDict()  # generation -> Parents (None: random) from the latched topic
-        self._asked_for: OrderedDict = OrderedDict()  # generation -> Parents (None: random) asked for
+        self._latched: OrderedDict = OrderedDict()  # children's generation -> ParentPool (None: random), latched
+        self._asked_for: OrderedDict = OrderedDict()  # the same, asked for
         self._pending: OrderedDict = OrderedDict()  # generation -> [RecipeBatch] waiting for its rebuild
         self._waiting_since: dict = {}  # generation -> monotonic s its first recipe came
         self._asked: dict = {}  # generation -> monotonic s it was last asked for
@@ -311,7 +265,7 @@ class RecipeReceiver:
         except ConfigError as exc:
             self._reject(f"parents of generation {msg.generation}", exc)
             return []
-        generation = 0 if parents is None else parents.generation
+        generation = 0 if parents is None else parents.generation + 1
         if generation in self._held:
             return []
         if generation in self._doubted and not asked:

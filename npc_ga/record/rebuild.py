@@ -11,31 +11,17 @@ its recorded hash, and the genome dicts are those a full bag gives.
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
-from npc_ga.ga.breed import operator_names
+from npc_ga.ga.breed import RANDOM_KIND, ParentPool, operator_names
 from npc_ga.ga.population import Population, code_dtype
-from npc_ga.ga.recipes import Parents, Rebuilder
+from npc_ga.ga.recipes import Rebuilder, parents_from_message
 from npc_ga.record.errors import BagError
-
-RANDOM = "random"
-
-
-def parents_of_record(pool: dict) -> Parents:
-    """Return the Parents of a recorded ParentPool (a decoded dict), by reference."""
-    return Parents(
-        generation=int(pool["generation"]),
-        count=int(pool["count"]),
-        uniform_length=int(pool["uniform_length"]),
-        indices=np.asarray(pool["indices"], dtype=np.int64),
-        genes_appended=np.asarray(pool["genes_appended"], dtype=np.int64),
-        fitness=np.asarray(pool["fitness"], dtype=np.float64),
-        pool=np.asarray(pool["pool"], dtype=np.int64),
-        elite=np.asarray(pool["elite"], dtype=np.int64),
-    )
 
 
 class GenerationChain:
@@ -98,7 +84,7 @@ class GenerationChain:
                 first = s
                 break
             pool = self.pools.get(s)
-            if pool is None or pool["kind"] == RANDOM:
+            if pool is None or pool["kind"] == RANDOM_KIND:
                 chain = self._new_chain(s)
                 if pool is None:
                     chain.hold(s, self._population(s, chain))
@@ -111,7 +97,7 @@ class GenerationChain:
             self._check(s, chain)  # drawn from the seed
         for k in range(first, g + 1):
             try:
-                chain.breed(parents_of_record(self.pools[k]))
+                chain.breed(self._parents(k))
             except ConfigError as exc:
                 raise BagError(self.path, f"the recorded parents of generation {k} do not fit: {exc}") from None
             self._check(k, chain)
@@ -133,6 +119,11 @@ class GenerationChain:
             f"the genomes of generation {g} rebuilt from its recorded parents do not match the recorded "
             f"hashes ({which}): another npc_ga version, or a corrupt bag",
         )
+
+    def _parents(self, g: int) -> ParentPool:
+        """Return the parents that generation g's recorded ParentPool names, checked as a worker checks them."""
+        _, config = self._config(g)
+        return parents_from_message(SimpleNamespace(**self.pools[g]), config.genome, config.sim.max_genes)
 
     def _config(self, g: int) -> tuple:
         """Return (run seed, RunConfig) of generation g's run."""

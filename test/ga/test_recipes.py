@@ -1,13 +1,16 @@
 """Recipes: a Rebuilder breeds the same generations as the engine, from the parents alone."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
 from npc_ga.errors import ConfigError
 from npc_ga.ga import Engine, GAConfig
+from npc_ga.ga.breed import ParentPool
 from npc_ga.ga.genome_hash import genome_hash, population_hashes
 from npc_ga.ga.population import Population
-from npc_ga.ga.recipes import Parents, Rebuilder, parents_of
+from npc_ga.ga.recipes import Rebuilder, parents_of
 from npc_ga.genes import GeneSpec
 
 SPECS = {
@@ -39,9 +42,9 @@ def fitness_and_growth(engine, rng):
     return fit, grow
 
 
-def strip(parents: Parents) -> Parents:
-    """The same parents by reference only: what a ParentPool without genes carries."""
-    return Parents(**{**parents.__dict__, "population": None})
+def strip(parents: ParentPool) -> ParentPool:
+    """The same parents by reference only: what a ParentPool message without genes carries."""
+    return dataclasses.replace(parents, population=None)
 
 
 @pytest.mark.parametrize("ops", OPERATORS, ids=list(OPERATORS))
@@ -122,7 +125,7 @@ def test_bad_parents_name_the_field(field, value, match):
     engine.tell([1.0] * cfg.population_size)
     parents = parents_of(engine)
     with pytest.raises(ConfigError, match=match):
-        Rebuilder(cfg, GeneSpec(), seed=7).breed(Parents(**{**parents.__dict__, field: value}))
+        Rebuilder(cfg, GeneSpec(), seed=7).breed(dataclasses.replace(parents, **{field: value}))
 
 
 @pytest.mark.parametrize("spec_name", SPECS, ids=list(SPECS))

@@ -6,9 +6,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from npc_ga.errors import ConfigError
 from npc_ga.ga import Engine, GAConfig
-from npc_ga.ga.recipes import Rebuilder, parents_of
+from npc_ga.ga.recipes import Rebuilder, parents_from_message, parents_of
 from npc_ga.genes import GeneSpec
-from npc_ga.nodes.recipe_wire import parents_from_message, pool_message, recorded_pool
+from npc_ga.nodes.recipe_wire import pool_message, recorded_pool
 from npc_ga.record.msgtypes import decode
 from npc_ga.record.topics import TYPE_PARENT_POOL
 from npc_ga_msgs.msg import ParentPool
@@ -30,7 +30,7 @@ def test_a_pool_message_carries_the_parents(engine, inline):
     back = parents_from_message(msg, engine.spec, max_genes=100)
     for field in ("generation", "count", "uniform_length"):
         assert getattr(back, field) == getattr(parents, field)
-    for field in ("indices", "genes_appended", "fitness", "pool", "elite"):
+    for field in ("indices", "appended", "fitness", "pool", "elite"):
         np.testing.assert_array_equal(getattr(back, field), getattr(parents, field))
     if inline:
         np.testing.assert_array_equal(back.population.genes, parents.population.genes)
