@@ -55,6 +55,10 @@ PAPER_RUN = REPO / "config" / "paper.yaml"
 SIZES = {100: 40, 1000: 12, 10000: 4}
 DEFAULT_SIZES = (100, 1000)
 WIRES = ("full", "recipes")
+# (coordinator.in_flight_per_worker, batch_size) of each side: today's defaults for full
+# genomes; for recipes, the window and batches that episodes of microseconds need
+# (a recipe is a few bytes, so a batch of hundreds is one small message)
+WINDOWS = {"full": (None, None), "recipes": (256, 128)}
 WORKERS = 4
 TARGET = 50_000
 CLOCK_TICKS = os.sysconf("SC_CLK_TCK")
@@ -79,6 +83,7 @@ def workload(
     config = load_yaml(PAPER_RUN).to_dict()
     config["sim"]["backend"] = "null"
     config["coordinator"]["genomes_on_wire"] = wire
+    config["coordinator"]["record_genomes"] = wire  # the bag keeps what the wire carries
     config["ga"].update(population_size=population, target_fitness=None, max_generations=generations)
     if in_flight is not None:
         config["coordinator"]["in_flight_per_worker"] = in_flight
@@ -135,12 +140,17 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--long", action="store_true", help="population 10,000 too; 3 rounds, the median of each")
     parser.add_argument("--rounds", type=int, default=None)
-    parser.add_argument("--in-flight", type=int, default=None, help="coordinator.in_flight_per_worker (default 12)")
-    parser.add_argument("--batch", type=int, default=None, help="coordinator.batch_size (default half the window)")
+    parser.add_argument(
+        "--in-flight", type=int, default=None, help="coordinator.in_flight_per_worker of both sides (default: WINDOWS)"
+    )
+    parser.add_argument(
+        "--batch", type=int, default=None, help="coordinator.batch_size of both sides (default: WINDOWS)"
+    )
+    parser.add_argument("--wires", nargs="+", choices=WIRES, default=list(WIRES), help="the sides to measure")
     args = parser.parse_args(argv)
     rounds = args.rounds or (3 if args.long else 1)
     sizes = tuple(SIZES) if args.long else DEFAULT_SIZES
-    cases = [(p, w) for p in sizes for w in WIRES]
+    cases = [(p, w) for p in sizes for w in args.wires]
     runs: dict = {c: [] for c in cases}
     with tempfile.TemporaryDirectory(prefix="npc_ga_capacity_") as tmp:
         for r in range(rounds):
@@ -150,8 +160,8 @@ def main(argv=None) -> None:
                     Path(tmp) / f"round{r}_{population}_{wire}",
                     population,
                     SIZES[population],
-                    args.in_flight,
-                    args.batch,
+                    args.in_flight or WINDOWS[wire][0],
+                    args.batch or WINDOWS[wire][1],
                     wire,
                 )
                 runs[(population, wire)].append(res)
@@ -176,14 +186,19 @@ def main(argv=None) -> None:
             f"us_per_individual_{p}{tag}={m['us_per_individual']:.1f}",
             f"bytes_per_individual_{p}{tag}={m['bytes_per_individual']:.0f}",
         ]
-    ratios = {p: med[(p, "recipes")]["bytes_per_individual"] / med[(p, "full")]["bytes_per_individual"] for p in sizes}
-    fields += [f"bytes_ratio_{p}={ratio:.4f}" for p, ratio in ratios.items()]
-    best = max(med[(1000, w)]["evals_per_s"] for w in WIRES)
+    both = set(args.wires) == set(WIRES)
+    if both:
+        ratios = {
+            p: med[(p, "recipes")]["bytes_per_individual"] / med[(p, "full")]["bytes_per_individual"] for p in sizes
+        }
+        fields += [f"bytes_ratio_{p}={ratio:.4f}" for p, ratio in ratios.items()]
+        fields.append(f"bytes_target_met={'yes' if ratios[1000] <= 0.01 else 'no'}")
+    best = max(med[(1000, w)]["evals_per_s"] for w in args.wires)
     print(
         "RESULT "
         + " ".join(fields)
         + f" target_evals_per_s_1000={TARGET} target_met={'yes' if best >= TARGET else 'no'}"
-        + f" bytes_target_met={'yes' if ratios[1000] <= 0.01 else 'no'}"
+        + ("" if both else " bytes_target_met=unmeasured")
     )
 
 

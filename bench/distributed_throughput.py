@@ -27,12 +27,18 @@ which goes first (about 1.5 times as long as the default). `--auth` runs it as
 an open run (default), an authenticated one (a shared secret: every genome
 batch, answer and heartbeat signed and checked), or both. `--audit` runs it with
 the coordinator's live audit at its defaults (on: every new best of the run and
-1 % of the answers simulated again by the coordinator), without it (off), or both.
+1 % of the answers simulated again, by a second worker), without it (off), or
+both; with both compares every round runs all three sides. A compare reports two
+costs: of the throughput (best round of each side), and of the CPU time of all
+the run's processes per evaluation (from /proc, over the generations after the
+first; median of the rounds). On a shared machine the CPU time varies far less
+from run to run than the wall time does.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
 (with --per-worker also `ratio_per_worker=...`)
 (with a compare also `system_evals_per_s_services_off=... services_cost=...`,
-`system_evals_per_s_auth=... auth_cost=...` or `system_evals_per_s_no_audit=... audit_cost=...`).
+`system_evals_per_s_auth=... auth_cost=... auth_cpu_cost=...` or
+`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=...`).
 """
 
 from __future__ import annotations
@@ -40,6 +46,7 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import random
+import statistics
 import sys
 import tempfile
 import time
@@ -51,6 +58,8 @@ import yaml
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "bench"))
+
+from coordinator_capacity import GENERATION_LINE, at, cpu_seconds  # noqa: E402
 
 from npc_ga.affinity import cpu_for, pin_process  # noqa: E402
 from npc_ga.config import RunConfig, load_yaml  # noqa: E402
@@ -107,19 +116,40 @@ def run_system(
     env.pop(SECRET_ENV, None)
     if side == "auth":
         env[SECRET_ENV] = "the secret of an authenticated benchmark run"
+    samples: dict = {}  # pid -> [(wall s, CPU s)]
     with RunProcesses(env=env, log_dir=tmp / "logs") as procs:
         wrap = None if coordinator_cpu is None else ("taskset", "-c", str(coordinator_cpu))
         procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)}, wrap=wrap)
         for i in range(workers):
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i))  # as `npc-ga evolve --pin-workers`
-        code = procs.coordinator.wait(timeout=600)
+        pids = [procs.coordinator.pid] + [w.pid for w in procs.workers.values()]
+        deadline = time.monotonic() + 600
+        while procs.coordinator.poll() is None and time.monotonic() < deadline:
+            now = time.time()
+            for pid in pids:
+                cpu = cpu_seconds(pid)
+                if cpu is not None:
+                    samples.setdefault(pid, []).append((now, cpu))
+            time.sleep(0.05)
+        code = procs.coordinator.wait(timeout=5)
+    log = (tmp / "logs" / "coordinator.log").read_text(errors="replace")
     if code != 0:
-        raise SystemExit((tmp / "logs" / "coordinator.log").read_text()[-2000:])
+        raise SystemExit(log[-2000:])
     summaries = BagReader(bag).summaries()
     # The generations' own wall times: dispatch of the first genome to the last
     # evaluation, i.e. the evolution itself, not process start-up and discovery.
     seconds = sum(s["wall_time"] for s in summaries)
-    return seconds, len(summaries) * config["ga"]["population_size"], bag
+    return seconds, len(summaries) * config["ga"]["population_size"], bag, cpu_per_evaluation(log, samples, config)
+
+
+def cpu_per_evaluation(log: str, samples: dict, config: dict) -> float:
+    """Return the CPU seconds of all the run's processes per evaluation, from its second generation's
+    end to its last one's (the coordinator's log lines): the steady state, without start-up."""
+    told = [float(t) for t, _ in GENERATION_LINE.findall(log)]
+    if len(told) < 2:
+        raise SystemExit(f"the coordinator logged {len(told)} generations:\n{log[-2000:]}")
+    cpu = sum(at(s, told[-1]) - at(s, told[0]) for s in samples.values())
+    return cpu / ((len(told) - 1) * config["ga"]["population_size"])
 
 
 def _simulate(args):
@@ -192,8 +222,9 @@ def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
 
 def measure(
     config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple = ("on",)
-) -> tuple[dict, float, float, int]:
-    """Return ({side: system evals/s}, bare-DART evals/s, Simulator evals/s, generations) of one workload.
+) -> tuple[dict, dict, float, float, int]:
+    """Return ({side: system evals/s}, {side: median CPU s per evaluation}, bare-DART evals/s,
+    Simulator evals/s, generations) of one workload.
 
     A side is a way of running the system (see run_system). System and bound
     alternate, `rounds` times each (and the sides swap their order every round):
@@ -201,11 +232,13 @@ def measure(
     minute to minute here), so each keeps its best round (for the bound, the strictest).
     """
     system: dict = {side: [] for side in sides}
+    cpu: dict = {side: [] for side in sides}
     bare, simulated = [], []
     for i in range(rounds):
         for side in sides if i % 2 == 0 else sides[::-1]:
-            seconds, evals, bag = run_system(tmp / f"round{i}_{side}", config, workers, side)
+            seconds, evals, bag, per_eval = run_system(tmp / f"round{i}_{side}", config, workers, side)
             system[side].append(seconds)
+            cpu[side].append(per_eval)
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
@@ -214,8 +247,15 @@ def measure(
         f"  rounds: {runs}; bare DART {', '.join(f'{b:.2f}' for b in bare)} s; "
         f"Simulator {', '.join(f'{b:.2f}' for b in simulated)} s"
     )
+    for side, values in cpu.items():
+        print(
+            f"  CPU of all processes per evaluation ({side}): "
+            + ", ".join(f"{1e3 * v:.3f}" for v in values)
+            + f" ms, median {1e3 * statistics.median(values):.3f}"
+        )
     return (
         {side: evals / min(times) for side, times in system.items()},
+        {side: statistics.median(values) for side, values in cpu.items()},
         bound_evals / min(bare),
         bound_evals / min(simulated),
         evals // config["ga"]["population_size"],
@@ -228,7 +268,7 @@ def measure_per_worker(tmp: Path, rounds: int) -> tuple[float, float]:
     config["ga"]["max_generations"] = PER_WORKER_GENERATIONS
     system, bare = [], []
     for i in range(rounds):
-        seconds, evals, bag = run_system(tmp / f"per_worker{i}", config, 1, coordinator_cpu=cpu_for(1))
+        seconds, evals, bag, _ = run_system(tmp / f"per_worker{i}", config, 1, coordinator_cpu=cpu_for(1))
         system.append(seconds)
         bare_seconds, _, bound_evals = run_bound(bag, 1)
         bare.append(bare_seconds)
@@ -271,18 +311,20 @@ def main() -> None:
     sides = ("off", "on") if args.parameter_services == "compare" else (args.parameter_services,)
     if args.auth == "on":
         sides = ("auth",)
-    elif args.auth == "compare":
-        sides = ("on", "auth")
     if args.audit == "off":
         sides = ("no_audit",)
-    elif args.audit == "compare":
-        sides = ("no_audit", "on")
+    if "compare" in (args.auth, args.audit):  # both compares: one run of each side per round
+        sides = tuple(
+            side
+            for side, wanted in (("no_audit", args.audit), ("on", "compare"), ("auth", args.auth))
+            if wanted == "compare"
+        )
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
         config = workload(paper_dt)
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-            rates, bare_rate, sim_rate, generations = measure(config, args.workers, Path(tmp), args.rounds, sides)
+            rates, cpu, bare_rate, sim_rate, generations = measure(config, args.workers, Path(tmp), args.rounds, sides)
         print(
             f"{name}: paper series 2, seed {config['seed']}, population "
             f"{config['ga']['population_size']}, {generations} generations"
@@ -298,16 +340,18 @@ def main() -> None:
             f"(checked bit for bit against the Simulator)"
         )
         print(f"  Simulator: {sim_rate:.1f} episodes/s in {args.workers} processes")
-        figures[paper_dt] = (system_rate, bare_rate, sim_rate, rates)
-    system_rate, bare_rate, sim_rate, rates = figures[False]
+        figures[paper_dt] = (system_rate, bare_rate, sim_rate, rates, cpu)
+    system_rate, bare_rate, sim_rate, rates, cpu = figures[False]
     extra = ""
     if "auth" in rates and "on" in rates:
         system_rate = rates["on"]
         extra += f" system_evals_per_s_auth={rates['auth']:.1f} auth_cost={1 - rates['auth'] / rates['on']:+.3f}"
+        extra += f" auth_cpu_cost={cpu['auth'] / cpu['on'] - 1:+.4f}"
     if "no_audit" in rates and "on" in rates:
         extra += (
             f" system_evals_per_s_no_audit={rates['no_audit']:.1f}"
             f" audit_cost={1 - rates['on'] / rates['no_audit']:+.3f}"
+            f" audit_cpu_cost={cpu['on'] / cpu['no_audit'] - 1:+.4f}"
         )
     if "off" in rates and "on" in rates:
         extra += (

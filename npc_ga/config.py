@@ -29,6 +29,10 @@ SECTIONS = ("seed", "genome", "sim", "ga", "coordinator", "controller")
 
 
 GENOMES_ON_WIRE = ("full", "recipes")
+# Genomes one GenomeBatch may carry, and recipes one RecipeBatch may: a recipe is a
+# few bytes where a genome is kilobytes, so fast episodes can go in far larger batches.
+MAX_GENOMES_PER_MESSAGE = 64
+MAX_RECIPES_PER_MESSAGE = 1024
 
 
 @dataclass(frozen=True)
@@ -81,8 +85,12 @@ class CoordinatorConfig:
     record_genomes: str = "full"
 
     def __post_init__(self):
-        _check_int(self, "in_flight_per_worker", 1, 64)
-        _check_int(self, "batch_size", 0, 64)
+        # the wire first: it sets how large the window and batches may be
+        if self.genomes_on_wire not in GENOMES_ON_WIRE:
+            raise ConfigError("coordinator.genomes_on_wire", self.genomes_on_wire, f"one of {GENOMES_ON_WIRE}")
+        most = MAX_RECIPES_PER_MESSAGE if self.genomes_on_wire == "recipes" else MAX_GENOMES_PER_MESSAGE
+        _check_int(self, "in_flight_per_worker", 1, most, f" with coordinator.genomes_on_wire: {self.genomes_on_wire}")
+        _check_int(self, "batch_size", 0, most, f" with coordinator.genomes_on_wire: {self.genomes_on_wire}")
         if self.batch_size > self.in_flight_per_worker:
             raise ConfigError(
                 "coordinator.batch_size",
@@ -111,8 +119,6 @@ class CoordinatorConfig:
             raise ConfigError("coordinator.audit_rate", rate, "a share of the answers in [0, 1]")
         if self.audit_by not in AUDIT_BY:
             raise ConfigError("coordinator.audit_by", self.audit_by, f"one of {AUDIT_BY}")
-        if self.genomes_on_wire not in GENOMES_ON_WIRE:
-            raise ConfigError("coordinator.genomes_on_wire", self.genomes_on_wire, f"one of {GENOMES_ON_WIRE}")
         if self.record_genomes not in GENOMES_ON_WIRE:
             raise ConfigError("coordinator.record_genomes", self.record_genomes, f"one of {GENOMES_ON_WIRE}")
         for name in ("record", "publish_best", "exit_when_done", "episode_tasks", "audit_best"):
@@ -431,7 +437,7 @@ def _is_number(value) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def _check_int(obj, name: str, low: int, high: int) -> None:
+def _check_int(obj, name: str, low: int, high: int, where: str = "") -> None:
     value = getattr(obj, name)
     if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
-        raise ConfigError(f"coordinator.{name}", value, f"an integer in [{low}, {high}]")
+        raise ConfigError(f"coordinator.{name}", value, f"an integer in [{low}, {high}]{where}")

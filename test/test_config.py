@@ -123,6 +123,22 @@ def test_batch_size_defaults_to_half_the_window_and_never_exceeds_it():
         RunConfig.from_dict({"coordinator": {"in_flight_per_worker": 2, "batch_size": 4}})
 
 
+def test_recipes_allow_larger_windows_and_batches_than_full_genomes():
+    big = {"in_flight_per_worker": 512, "batch_size": 256}
+    recipes = RunConfig.from_dict({"coordinator": {**big, "genomes_on_wire": "recipes"}}).coordinator
+    assert (recipes.in_flight_per_worker, recipes.batch) == (512, 256)
+    with pytest.raises(
+        ConfigError, match=r"coordinator.in_flight_per_worker.*\[1, 64\] with coordinator.genomes_on_wire: full"
+    ):
+        RunConfig.from_dict({"coordinator": big})
+    with pytest.raises(ConfigError, match=r"coordinator.batch_size.*\[0, 1024\]"):
+        RunConfig.from_dict(
+            {"coordinator": {"in_flight_per_worker": 1024, "batch_size": 1025, "genomes_on_wire": "recipes"}}
+        )
+    with pytest.raises(ConfigError, match="coordinator.genomes_on_wire"):
+        RunConfig.from_dict({"coordinator": {"genomes_on_wire": "seeds"}})
+
+
 def test_exponent_floats_read_as_ros_reads_them(tmp_path):
     path = tmp_path / "exp.yaml"
     path.write_text("/**:\n  ros__parameters:\n    ga: {target_fitness: 1.0e9, population_size: 10}\n")

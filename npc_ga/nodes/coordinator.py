@@ -27,7 +27,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.task import Future
 
 import npc_ga
-from npc_ga.config import RunConfig, unflatten
+from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunConfig, unflatten
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
 from npc_ga.nodes.audit import AUDITOR, LiveAudit
@@ -349,6 +349,8 @@ class CoordinatorNode(Node):
             return
         now = time.monotonic()
         size = self.config.coordinator.batch
+        if not self.wire_recipes:  # a generation in full, even in a run of recipes (CMA-ES, say)
+            size = min(size, MAX_GENOMES_PER_MESSAGE)
         assigned: dict[str, list] = {}
         for a in self.dispatcher.assign(now):
             assigned.setdefault(a.worker, []).append(a)
@@ -358,23 +360,20 @@ class CoordinatorNode(Node):
         # while it is still busy with the genome before them.
         for worker, pairs in self.dispatcher.take_revocations().items():
             pub = self.genome_pubs.get(worker)
-            if pub is not None:
-                publish(
-                    pub,
-                    GenomeBatch(
-                        revoked=[
-                            GenomeRef(
-                                run_id=self.run_id,
-                                generation=self.generation,
-                                individual=task // self.per_individual,
-                                attempt=a,
-                                episode=task % self.per_individual,
-                            )
-                            for task, a in pairs
-                        ]
-                    ),
-                    self.auth,
-                )
+            if pub is None:
+                continue
+            for start in range(0, len(pairs), MAX_RECIPES_PER_MESSAGE):
+                refs = [
+                    GenomeRef(
+                        run_id=self.run_id,
+                        generation=self.generation,
+                        individual=task // self.per_individual,
+                        attempt=a,
+                        episode=task % self.per_individual,
+                    )
+                    for task, a in pairs[start : start + MAX_RECIPES_PER_MESSAGE]
+                ]
+                publish(pub, GenomeBatch(revoked=refs), self.auth)
         if self.gen_started is None:
             self.gen_started = now
         # Several batches per worker, not one: a worker answers a batch as a whole,

@@ -24,6 +24,7 @@ from collections import OrderedDict
 import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 
+from npc_ga.config import MAX_RECIPES_PER_MESSAGE
 from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
 from npc_ga.ga.breed import BRED_KIND, RANDOM_KIND
@@ -47,7 +48,6 @@ from npc_ga.nodes.qos import (
 )
 from npc_ga_msgs.msg import ParentPool, PoolRequest, RecipeBatch
 
-MAX_RECIPES = 64  # recipes one message may carry (as genomes in a GenomeBatch)
 ASK_AFTER = 0.3  # s a worker waits for a generation's latched parents before it asks for them in full
 ASK_AGAIN = 2.0  # s before it asks again
 MAX_AHEAD = 4  # generations of recipes or parents a worker keeps while it cannot rebuild them yet
@@ -279,11 +279,11 @@ class RecipeReceiver:
         if msg is None:
             return -1, []
         n = len(msg.individuals)
-        if not 1 <= n <= MAX_RECIPES or len(msg.attempts) != n or len(msg.hashes) != n:
+        if not 1 <= n <= MAX_RECIPES_PER_MESSAGE or len(msg.attempts) != n or len(msg.hashes) != n:
             fault = ConfigError(
                 "RecipeBatch",
                 f"{n} individuals, {len(msg.attempts)} attempts, {len(msg.hashes)} hashes",
-                f"1 to {MAX_RECIPES} individuals, one attempt and one hash each",
+                f"1 to {MAX_RECIPES_PER_MESSAGE} individuals, one attempt and one hash each",
             )
             self._reject("a recipe batch", fault, count=max(1, n))
             return -1, []

@@ -28,7 +28,7 @@ from rclpy.serialization import deserialize_message
 from rclpy.task import Future
 
 from npc_ga.affinity import pin_process
-from npc_ga.config import RunConfig
+from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.nodes.auth import RunAuth, load_secret, publish
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
@@ -66,11 +66,15 @@ from npc_ga_msgs.msg import (
     WorkerStatus,
 )
 
-MAX_BATCH = 64  # genomes one message may carry (coordinator.batch_size is at most 64)
 MAX_TAKE = 64  # batches taken between two tasks, the rest on the next task or callback
 MAX_REVOKED = 4096  # revocations kept per generation: the coordinator moves a few genomes at a tail
 MAX_WAITING_RUNS = 16  # descriptions of other runs kept while one is served
 JOIN_GRACE = 5.0  # s a new run's coordinator has to appear on this worker's genome topic
+# Answers of less work than this (CPU time, or paced wall time) wait for the rest of
+# their batch: one message per answer would then cost the coordinator more than the
+# episodes cost the worker. CPU time, not wall time: a worker that shares its core
+# with the coordinator is preempted by it, and would answer each genome alone.
+ANSWER_AT_ONCE_AFTER = 0.002  # s
 
 
 def default_worker_name() -> str:
@@ -340,11 +344,11 @@ class WorkerNode(Node):
 
     def _accept(self, genomes, revoked, episodes) -> None:
         """Queue the genomes of this worker in the current run, note the revocations; refuse the rest."""
-        if len(genomes) > MAX_BATCH or len(revoked) > MAX_BATCH or not (genomes or revoked):
+        if len(genomes) > MAX_GENOMES_PER_MESSAGE or len(revoked) > MAX_RECIPES_PER_MESSAGE or not (genomes or revoked):
             self.rejected += 1
             self.get_logger().warning(
-                f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} "
-                f"revocations: must hold 1 to {MAX_BATCH} genomes or revocations",
+                f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} revocations: must hold "
+                f"1 to {MAX_GENOMES_PER_MESSAGE} genomes or 1 to {MAX_RECIPES_PER_MESSAGE} revocations",
                 throttle_duration_sec=WARN_EVERY,
             )
             return
@@ -480,6 +484,10 @@ class WorkerNode(Node):
     def _work(self, tasks) -> None:
         """Simulate one batch's tasks: (Genome, None) for a whole genome, (Genome, e) for its episode e."""
         answers = EvaluationBatch()
+        # paced episodes (coordinator.time_scale) take wall time, not CPU time
+        paced = self.config is not None and self.config.coordinator.time_scale > 0
+        clock = time.perf_counter if paced else time.thread_time
+        held_since = clock()
         self._take_waiting()
         for msg, episode in tasks:
             if self._stopping.is_set():
@@ -504,13 +512,14 @@ class WorkerNode(Node):
             # A batch that came during the episode: it may tell of a newer generation
             # (the rest of this batch is then stale), and it counts as queued below.
             self._take_waiting()
-            if not self._queue and answers.evaluations:
+            if not self._queue and answers.evaluations and clock() - held_since >= ANSWER_AT_ONCE_AFTER:
                 # Nothing else is queued here: at a generation's tail the coordinator
                 # waits for these answers, or moves part of this worker's queue to
                 # idle workers. Answering each at once ends the generation sooner and
                 # tells it which genomes are done, so that fewer of them are moved.
                 publish(self.eval_pub, answers, self.auth)
                 answers = EvaluationBatch()
+                held_since = clock()
         self._busy = False
         if answers.evaluations:
             publish(self.eval_pub, answers, self.auth)

@@ -332,3 +332,19 @@ def test_forged_latched_parents_are_caught_by_the_hashes_and_change_nothing(tmp_
     # the latched pool and the first recipes in; test_recipe_wire.py drives that path itself.
     assert all(worker_end(procs.log_dir, w)[2] == 0 for w in ("w1", "w2"))
     assert_is_the_local_run(config, bag)
+
+
+def test_recipes_go_in_batches_larger_than_genome_batches_and_change_nothing(tmp_path):
+    # The null backend answers in microseconds: the window and batches that fast episodes need.
+    config = {
+        **RECIPES,
+        "sim": {**RECIPES["sim"], "backend": "null"},
+        "ga": {**RECIPES["ga"], "population_size": 400, "max_generations": 3},
+        "coordinator": {**RECIPES["coordinator"], "in_flight_per_worker": 512, "batch_size": 256},
+    }
+    procs, bag, _ = start_run(tmp_path, workers=2, config=config)
+    with procs:
+        assert wait_coordinator(procs) == 0
+    assert_is_the_local_run(config, bag)
+    ends = [worker_end(procs.log_dir, w) for w in ("w1", "w2")]
+    assert all(refused == 0 and rejected == 0 for _, rejected, refused in ends)
