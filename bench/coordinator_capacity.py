@@ -18,7 +18,9 @@ steady state, without start-up and discovery):
   individuals, from the coordinator's own count at its stop.
 
 Both ways of sending genomes are measured in the same run, turn about: `full`
-(today's default) and `recipes`. The targets: >= 50,000 evaluations/s at
+(the default, at the default window of 12 genomes in batches of 6) and `recipes`
+(on the wire and in the bag, a window of 256 in batches of 128: a recipe is a few
+bytes, and episodes of microseconds need that many in flight). The targets: >= 50,000 evaluations/s at
 population 1,000 (<= 20 us of coordinator CPU per individual), and recipes'
 bytes per individual <= 1 % of full genomes'.
 
