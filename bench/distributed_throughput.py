@@ -31,14 +31,18 @@ the coordinator's live audit at its defaults (on: every new best of the run and
 both; with both compares every round runs all three sides. A compare reports two
 costs: of the throughput (best round of each side), and of the CPU time of all
 the run's processes per evaluation (from /proc, over the generations after the
-first; median of the rounds). On a shared machine the CPU time varies far less
-from run to run than the wall time does.
+first; median of the rounds). Both vary from round to round on a shared machine
+by more than 2 %, so a compare also reports each cost by its parts, from the run
+itself: `auth_hmac_share`, the CPU time the coordinator and the workers spent
+computing HMACs (each counts its own and logs it at its end) over the run's CPU
+time; and `audit_episodes`, the episodes the audit simulated again (the
+coordinator's count) over the run's evaluations.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
 (with --per-worker also `ratio_per_worker=...`)
 (with a compare also `system_evals_per_s_services_off=... services_cost=...`,
-`system_evals_per_s_auth=... auth_cost=... auth_cpu_cost=...` or
-`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=...`).
+`system_evals_per_s_auth=... auth_cost=... auth_cpu_cost=... auth_hmac_share=...` or
+`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=... audit_episodes=...`).
 """
 
 from __future__ import annotations
@@ -46,11 +50,13 @@ from __future__ import annotations
 import argparse
 import multiprocessing as mp
 import random
+import re
 import statistics
 import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 import yaml
@@ -92,10 +98,25 @@ def workload(paper_dt: bool = False) -> dict:
     return config
 
 
+class SystemRun(NamedTuple):
+    seconds: float  # the generations' own wall times
+    evaluations: int
+    bag: Path
+    cpu_per_evaluation: float  # s of CPU of all the run's processes (cpu_per_evaluation)
+    checked: int  # episodes the live audit simulated again, by a second worker or the coordinator
+    hmac_seconds: float  # CPU s the coordinator and workers spent computing HMACs (their own count)
+
+
+# the coordinator's last line of its audit
+AUDIT_LINE = re.compile(r"audit: (\d+) answers checked by a second worker, (\d+) simulated again here")
+# what the coordinator and each worker of an authenticated run say at their end
+HMAC_LINE = re.compile(r"; (\d+\.\d+) s of CPU computing HMACs")
+
+
 def run_system(
     tmp: Path, config: dict, workers: int, side: str = "on", coordinator_cpu: int | None = None
-) -> tuple[float, int, Path]:
-    """Run the evolution over ROS; return (seconds, evaluations, bag).
+) -> SystemRun:
+    """Run the evolution over ROS (see SystemRun).
 
     `side`: the parameter services 'on' or 'off' (an open run), 'auth' (services on,
     an authenticated run), or 'no_audit' (services on, an open run, the live audit off).
@@ -139,7 +160,11 @@ def run_system(
     # The generations' own wall times: dispatch of the first genome to the last
     # evaluation, i.e. the evolution itself, not process start-up and discovery.
     seconds = sum(s["wall_time"] for s in summaries)
-    return seconds, len(summaries) * config["ga"]["population_size"], bag, cpu_per_evaluation(log, samples, config)
+    evaluations = len(summaries) * config["ga"]["population_size"]
+    audited = AUDIT_LINE.findall(log)
+    checked = sum(int(x) for x in audited[-1]) if audited else 0
+    hmac_seconds = sum(float(x) for f in (tmp / "logs").glob("*.log") for x in HMAC_LINE.findall(f.read_text()))
+    return SystemRun(seconds, evaluations, bag, cpu_per_evaluation(log, samples, config), checked, hmac_seconds)
 
 
 def cpu_per_evaluation(log: str, samples: dict, config: dict) -> float:
@@ -220,11 +245,18 @@ def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
     return max(b for b, _, _ in out), max(s for _, s, _ in out), len(jobs)
 
 
-def measure(
-    config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple = ("on",)
-) -> tuple[dict, dict, float, float, int]:
-    """Return ({side: system evals/s}, {side: median CPU s per evaluation}, bare-DART evals/s,
-    Simulator evals/s, generations) of one workload.
+class Figures(NamedTuple):
+    rates: dict  # side -> system evaluations/s (best round)
+    cpu: dict  # side -> CPU s of all processes per evaluation (median of the rounds)
+    checked: dict  # side -> episodes the audit simulated again / evaluations (the rounds' largest)
+    hmac: dict  # side -> CPU s computing HMACs / CPU s of the steady state's rate over the run (largest)
+    bare_rate: float  # bare-DART episodes/s (best round)
+    sim_rate: float  # Simulator episodes/s (best round)
+    generations: int
+
+
+def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple = ("on",)) -> Figures:
+    """Return the Figures of one workload.
 
     A side is a way of running the system (see run_system). System and bound
     alternate, `rounds` times each (and the sides swap their order every round):
@@ -233,12 +265,17 @@ def measure(
     """
     system: dict = {side: [] for side in sides}
     cpu: dict = {side: [] for side in sides}
+    checked: dict = {side: [] for side in sides}
+    hmac_share: dict = {side: [] for side in sides}
     bare, simulated = [], []
     for i in range(rounds):
         for side in sides if i % 2 == 0 else sides[::-1]:
-            seconds, evals, bag, per_eval = run_system(tmp / f"round{i}_{side}", config, workers, side)
-            system[side].append(seconds)
-            cpu[side].append(per_eval)
+            run = run_system(tmp / f"round{i}_{side}", config, workers, side)
+            evals, bag = run.evaluations, run.bag
+            system[side].append(run.seconds)
+            cpu[side].append(run.cpu_per_evaluation)
+            checked[side].append(run.checked)
+            hmac_share[side].append(run.hmac_seconds / (run.cpu_per_evaluation * run.evaluations))
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
@@ -251,11 +288,16 @@ def measure(
         print(
             f"  CPU of all processes per evaluation ({side}): "
             + ", ".join(f"{1e3 * v:.3f}" for v in values)
-            + f" ms, median {1e3 * statistics.median(values):.3f}"
+            + f" ms, median {1e3 * statistics.median(values):.3f}; episodes simulated again by the audit: "
+            + ", ".join(str(c) for c in checked[side])
+            + f" of {evals}"
+            + (f"; HMACs {', '.join(f'{100 * h:.2f}' for h in hmac_share[side])} % of it" if side == "auth" else "")
         )
-    return (
+    return Figures(
         {side: evals / min(times) for side, times in system.items()},
         {side: statistics.median(values) for side, values in cpu.items()},
+        {side: max(values) / evals for side, values in checked.items()},
+        {side: max(values) for side, values in hmac_share.items()},
         bound_evals / min(bare),
         bound_evals / min(simulated),
         evals // config["ga"]["population_size"],
@@ -324,7 +366,9 @@ def main() -> None:
     for name, paper_dt in variants:
         config = workload(paper_dt)
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-            rates, cpu, bare_rate, sim_rate, generations = measure(config, args.workers, Path(tmp), args.rounds, sides)
+            figures_of = measure(config, args.workers, Path(tmp), args.rounds, sides)
+        rates, bare_rate, sim_rate = figures_of.rates, figures_of.bare_rate, figures_of.sim_rate
+        generations = figures_of.generations
         print(
             f"{name}: paper series 2, seed {config['seed']}, population "
             f"{config['ga']['population_size']}, {generations} generations"
@@ -340,18 +384,20 @@ def main() -> None:
             f"(checked bit for bit against the Simulator)"
         )
         print(f"  Simulator: {sim_rate:.1f} episodes/s in {args.workers} processes")
-        figures[paper_dt] = (system_rate, bare_rate, sim_rate, rates, cpu)
-    system_rate, bare_rate, sim_rate, rates, cpu = figures[False]
+        figures[paper_dt] = (system_rate, bare_rate, sim_rate, figures_of)
+    system_rate, bare_rate, sim_rate, figures_of = figures[False]
+    rates, cpu = figures_of.rates, figures_of.cpu
     extra = ""
     if "auth" in rates and "on" in rates:
         system_rate = rates["on"]
         extra += f" system_evals_per_s_auth={rates['auth']:.1f} auth_cost={1 - rates['auth'] / rates['on']:+.3f}"
-        extra += f" auth_cpu_cost={cpu['auth'] / cpu['on'] - 1:+.4f}"
+        extra += f" auth_cpu_cost={cpu['auth'] / cpu['on'] - 1:+.4f} auth_hmac_share={figures_of.hmac['auth']:.4f}"
     if "no_audit" in rates and "on" in rates:
         extra += (
             f" system_evals_per_s_no_audit={rates['no_audit']:.1f}"
             f" audit_cost={1 - rates['on'] / rates['no_audit']:+.3f}"
             f" audit_cpu_cost={cpu['on'] / cpu['no_audit'] - 1:+.4f}"
+            f" audit_episodes={figures_of.checked['on']:.4f}"
         )
     if "off" in rates and "on" in rates:
         extra += (

@@ -62,7 +62,7 @@ class CoordinatorConfig:
     # so that a generation's tail is one episode long, not N; results never change.
     episode_tasks: bool = False
     # Answers the coordinator simulates again before the run uses them (nodes/audit.py):
-    # every one that would be a new best of the run, and this share of the others, drawn
+    # the one that would be the run's new best (each generation's leader), and this share of the others, drawn
     # from the run seed. An answer its genome does not reproduce is replaced by the
     # coordinator's own result, and its worker's answers are all checked from then on.
     audit_best: bool = True

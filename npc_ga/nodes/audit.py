@@ -67,6 +67,32 @@ def _same(a, b) -> bool:
     return a == b
 
 
+def leader_to_check(evaluations, checked, run_best: float) -> int | None:
+    """Return the individual whose unchecked answer would be the run's new best, or None.
+
+    That is the highest unchecked fitness of the generation, if it is above the
+    run's best before it (any, while the run has none: NaN) and not below a
+    checked one; ties with a checked one are checked too.
+
+    Args:
+        evaluations: each individual's answer (with a `fitness`), or None where none is taken.
+        checked: the individuals whose answers the audit has checked.
+        run_best: the run's best fitness before this generation, NaN for none.
+    """
+    top = checked_top = -math.inf
+    leader = None
+    for individual, msg in enumerate(evaluations):
+        if msg is None or msg.fitness != msg.fitness:  # not taken, or NaN (checked as failed)
+            continue
+        if individual in checked:
+            checked_top = max(checked_top, msg.fitness)
+        elif msg.fitness > top:
+            top, leader = msg.fitness, individual
+    if leader is None or top < checked_top or not (run_best != run_best or top > run_best):
+        return None
+    return leader
+
+
 class LiveAudit:
     """Which answers to check, the checks themselves, and who is untrusted.
 

@@ -69,6 +69,7 @@ class RunAuth:
         self._key = hmac.new(secret, b"npc_ga/run/" + run_id.encode("utf8"), hashlib.sha256).digest()
         self._last = 0
         self._lock = threading.Lock()  # a worker's heartbeats come from a thread of their own
+        self.cpu_seconds = 0.0  # CPU time spent computing HMACs, to sign and to check: the cost of authentication
 
     def nonce(self) -> int:
         """Return this sender's next nonce: the wall clock in ns, always above the last one given."""
@@ -92,16 +93,26 @@ class RunAuth:
         """
         if not cdr.endswith(_EMPTY) or not cdr.startswith(_CDR_LE):
             raise ValueError("the message to sign must be little-endian CDR ending in its empty mac")
+        started = time.thread_time()
         body = cdr[: -len(_EMPTY)]
-        return body + _TRAILER + hmac.new(self._key, body, hashlib.sha256).digest()
+        signed = body + _TRAILER + hmac.new(self._key, body, hashlib.sha256).digest()
+        self._spent(started)
+        return signed
 
     def verify(self, data: bytes) -> bool:
         """Return whether serialized `data` carries this run's valid HMAC (checked before deserializing)."""
+        started = time.thread_time()
         data = bytes(data)
         if len(data) < 4 + len(_TRAILER) + MAC_BYTES or not data.startswith(_CDR_LE):
             return False
         body, trailer, mac = data[: -MAC_BYTES - 4], data[-MAC_BYTES - 4 : -MAC_BYTES], data[-MAC_BYTES:]
-        return trailer == _TRAILER and hmac.compare_digest(hmac.new(self._key, body, hashlib.sha256).digest(), mac)
+        valid = trailer == _TRAILER and hmac.compare_digest(hmac.new(self._key, body, hashlib.sha256).digest(), mac)
+        self._spent(started)
+        return valid
+
+    def _spent(self, started: float) -> None:
+        with self._lock:
+            self.cpu_seconds += time.thread_time() - started
 
 
 def publish(pub, msg, auth: RunAuth | None) -> None:

@@ -13,6 +13,7 @@ into the one Evaluation the bag records, equal to a whole-genome evaluation.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 import uuid
@@ -30,7 +31,7 @@ import npc_ga
 from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunConfig, unflatten
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
-from npc_ga.nodes.audit import AUDITOR, LiveAudit
+from npc_ga.nodes.audit import AUDITOR, BEST, LiveAudit, leader_to_check
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
@@ -277,7 +278,9 @@ class CoordinatorNode(Node):
         self.findings: list = []  # the generation's AuditFindings, serialized, for the bag
         self.held: dict = {}  # individual -> (its answers, why checked): sent to another worker to check
         self.check_answers: dict = {}  # individual -> [the other worker's answer or None] per task
-        self.best_used = self.engine.best_fitness  # the highest fitness the run has taken (NaN for none)
+        self.run_best = self.engine.best_fitness  # the run's best before this generation (NaN for none)
+        self.verified: set = set()  # individuals whose answers the audit has checked
+        self.tail = False  # every task of the generation has been sent at least once
         if self.audit is not None:
             self.audit.start_generation(self.generation, count)
 
@@ -347,6 +350,9 @@ class CoordinatorNode(Node):
         """Send genomes to free worker slots, in batches of coordinator.batch_size, in turns over the workers."""
         if self.finished.done():
             return
+        if not self.tail and self.dispatcher.queued == 0:
+            self.tail = True
+            self._check_leader()  # while workers fall idle at the tail, not after the last answer
         now = time.monotonic()
         size = self.config.coordinator.batch
         if not self.wire_recipes:  # a generation in full, even in a run of recipes (CMA-ES, say)
@@ -479,7 +485,12 @@ class CoordinatorNode(Node):
             self._take(msg.individual, answers)
         else:
             self._take(msg.individual, [msg])
-        if self.dispatcher.done:
+        self._finish_when_done()
+
+    def _finish_when_done(self) -> None:
+        """End the generation once every task has its answer and the answer that would be the run's new
+        best has been checked."""
+        if self.dispatcher.done and not self._check_leader() and self.dispatcher.done:
             self._finish_generation()
 
     def _take(self, individual: int, answers: list, reason: str | None = None, checked: bool = False) -> None:
@@ -487,13 +498,14 @@ class CoordinatorNode(Node):
         msg = episode_evaluation(answers) if self.per_individual > 1 else answers[0]  # episode 0's worker, attempt
         audit = self.audit
         if audit is not None and not checked:
-            reason = reason or audit.reason(individual, [a.worker for a in answers], msg.fitness, self.best_used)
+            # a new best of the run is checked as the generation's leader (_check_leader), not as it comes
+            reason = reason or audit.reason(individual, [a.worker for a in answers], msg.fitness, math.inf)
             if reason is not None:
                 if not self._send_check(individual, answers, reason):
                     self._judge(individual, answers, reason)
                 return  # taken by _judge, now or once another worker's answers are in
-        if not msg.fitness <= self.best_used and msg.fitness == msg.fitness:
-            self.best_used = msg.fitness
+        if checked:
+            self.verified.add(individual)
         if self.recorded_pool is None:
             # The bag records the genome as it was sent to the worker whose answer counts.
             candidate = self.candidates[individual]
@@ -502,6 +514,24 @@ class CoordinatorNode(Node):
             )
         self.evaluations[individual] = msg
         self.answers[individual] = answers
+
+    def _check_leader(self) -> bool:
+        """Check the generation's leader (audit.leader_to_check), until it is a checked answer; return whether a second
+        worker is now checking one (the generation then waits for it).
+
+        Only the answer that would become the run's best is checked, not each answer
+        that was the best when it came: in arrival order those are ~ln n of n. It is
+        checked once every task has been sent (the tail, where workers fall idle) and
+        again, if another answer has taken the lead since, before the generation ends.
+        """
+        if self.audit is None or not self.audit.best:
+            return False
+        while (leader := leader_to_check(self.evaluations, self.verified, self.run_best)) is not None:
+            answers = self.answers[leader]
+            if self._send_check(leader, answers, BEST):
+                return True
+            self._judge(leader, answers, BEST)  # simulated here: checked now, or replaced
+        return False
 
     def _send_check(self, individual: int, answers: list, reason: str) -> bool:
         """Send an individual's tasks to another trusted worker, whose answers check these;
@@ -628,10 +658,11 @@ class CoordinatorNode(Node):
             self.get_logger().warning(f"re-sending {len(requeued)} genomes of silent workers")
         self._update_readiness()
         if self.held:
+            generation = self.generation
             self._resolve_unservable()
-            if self.dispatcher.done:
-                self._finish_generation()
-                return
+            self._finish_when_done()
+            if self.finished.done() or self.generation != generation:
+                return  # the generation ended: the next one is sent already
         self.dispatch()
         if not self.dispatcher.alive(now) and now - self._last_wait_log > 10:
             self._last_wait_log = now
@@ -694,7 +725,7 @@ class CoordinatorNode(Node):
             if self.auth is not None:
                 self.get_logger().info(
                     f"authentication: dropped {self.unauthenticated} messages of this run without its HMAC "
-                    "or with a replayed nonce"
+                    f"or with a replayed nonce; {self.auth.cpu_seconds:.3f} s of CPU computing HMACs"
                 )
             if self.recipes is not None:
                 r = self.recipes

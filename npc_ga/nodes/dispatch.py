@@ -103,6 +103,11 @@ class Dispatcher:
         return self._count > 0 and len(self._done) == self._count
 
     @property
+    def queued(self) -> int:
+        """Return how many tasks of the generation wait to be sent (again)."""
+        return len(self._pending)
+
+    @property
     def results(self) -> int:
         """Return how many individuals of the generation have a result."""
         return len(self._done)

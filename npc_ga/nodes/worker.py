@@ -119,6 +119,7 @@ class WorkerNode(Node):
         refuse_parameter_changes(self)
         self._secret = load_secret()
         self.auth = None  # the current run's RunAuth, in an authenticated run
+        self.auth_seconds = 0.0  # CPU time computing HMACs for the runs before it
         self._genome_nonce = 0  # the newest genome batch nonce accepted in the current run
         self.run_id = ""
         self.config: RunConfig | None = None
@@ -208,6 +209,8 @@ class WorkerNode(Node):
             )
             return
         # the key first: the heartbeat thread signs with it as soon as it sees the run id
+        if self.auth is not None:
+            self.auth_seconds += self.auth.cpu_seconds
         self.auth = None if self._secret is None else RunAuth(self._secret, msg.run_id)
         self._genome_nonce = 0
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
@@ -560,6 +563,9 @@ class WorkerNode(Node):
                 return
             self._stopping.wait(self.heartbeat_period)
 
+    def _auth_cpu(self) -> float:
+        return self.auth_seconds + (0.0 if self.auth is None else self.auth.cpu_seconds)
+
     def destroy_node(self) -> None:
         """Stop the heartbeat thread, say what this worker did, then stop the node."""
         self._stopping.set()
@@ -567,6 +573,7 @@ class WorkerNode(Node):
         self.get_logger().info(
             f"evaluated {self.evaluated} tasks, rejected {self.rejected} messages "
             f"({self.refused_rebuilds} recipes of another hash), skipped {self.skipped} tasks"
+            + ("" if self._secret is None else f"; {self._auth_cpu():.3f} s of CPU computing HMACs")
         )
         super().destroy_node()
 

@@ -65,3 +65,16 @@ def test_the_secret_comes_from_a_file_or_the_environment(tmp_path):
         load_secret({SECRET_FILE_ENV: str(tmp_path / "missing")})
     with pytest.raises(ConfigError, match=f"{SECRET_ENV}.*at least 16 bytes"):
         load_secret({SECRET_ENV: "short"})
+
+
+def test_the_cpu_time_of_its_hmacs_is_counted_for_signing_and_checking():
+    auth = RunAuth(SECRET, "r1")
+    assert auth.cpu_seconds == 0.0
+    big = serialize_message(GenomeBatch(revoked=[GenomeRef(run_id="r1", generation=g) for g in range(1000)]))
+    for _ in range(200):
+        data = auth.sign(big)
+    after_signing = auth.cpu_seconds
+    assert after_signing > 0.0
+    for _ in range(200):
+        assert auth.verify(data)
+    assert auth.cpu_seconds > after_signing

@@ -7,7 +7,7 @@ import pytest
 
 from npc_ga.config import RunConfig
 from npc_ga.errors import ConfigError
-from npc_ga.nodes.audit import AUDITOR, BEST, CHECK, FAILED, SAMPLE, UNTRUSTED, LiveAudit
+from npc_ga.nodes.audit import AUDITOR, BEST, CHECK, FAILED, SAMPLE, UNTRUSTED, LiveAudit, leader_to_check
 from npc_ga.nodes.messages import evaluation_msg
 from npc_ga.sim.behaviour import make_simulator
 from npc_ga_msgs.msg import Evaluation
@@ -143,3 +143,24 @@ def test_a_second_workers_answer_checks_and_the_coordinator_decides_where_they_d
     assert [(f.worker, f.reason) for f in findings] == [("w3", CHECK)]
     assert used[0].fitness == true.fitness
     assert audit.untrusted == {"w1": 1, "w3": 1}
+
+
+def test_the_leader_to_check_is_the_top_unchecked_answer_above_the_runs_best():
+    def answers(*fitness):
+        return [None if f is None else Evaluation(fitness=f) for f in fitness]
+
+    nan = math.nan
+    # the run has no best yet: the top answer of the generation, whatever it is
+    assert leader_to_check(answers(1.0, 3.0, None, 2.0), set(), nan) == 1
+    # none above the run's best: nothing to check
+    assert leader_to_check(answers(1.0, 3.0, 2.0), set(), 3.0) is None
+    assert leader_to_check(answers(1.0, 3.5, 2.0), set(), 3.0) == 1
+    # checked already: the leader is the checked one, or one that beats or ties it
+    assert leader_to_check(answers(1.0, 3.5, 2.0), {1}, 0.0) is None
+    assert leader_to_check(answers(4.0, 3.5, 2.0), {1}, 0.0) == 0
+    assert leader_to_check(answers(3.5, 3.5, 2.0), {1}, 0.0) == 0
+    # NaN answers are checked as failed, never as the leader; the first of equals leads
+    assert leader_to_check(answers(nan, 2.0, 2.0), set(), 1.0) == 1
+    assert leader_to_check(answers(None, nan), set(), nan) is None
+    # a controller's reward may be below 0
+    assert leader_to_check(answers(-5.0, -2.0), set(), -3.0) == 1

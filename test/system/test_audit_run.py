@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import socket
 import subprocess
 import sys
@@ -195,3 +196,24 @@ def test_a_liar_that_joins_a_running_run_is_caught_by_the_honest_worker_checking
     checked = int(text.split("audit: ")[-1].split(" answers checked by a second worker")[0])
     assert checked > 0, "no answer was checked by a second worker"
     assert_same_outcome(reference_longer, outcome(bag))
+
+
+AUDIT_END = re.compile(r"audit: (\d+) answers checked by a second worker, (\d+) simulated again here, (\d+) false")
+
+
+def test_an_honest_run_checks_one_leader_a_generation_not_every_best_as_it_comes(reference_longer, tmp_path):
+    # Only the best checks: in arrival order ~ln n answers of a generation are each the
+    # best so far, but only the one that becomes the run's best needs checking. The tail
+    # checks the leader it has then, and the end a later one that overtook it.
+    config = {**LONGER, "coordinator": {**LONGER["coordinator"], "audit_rate": 0.0}}
+    procs, bag, _ = start_run(tmp_path, workers=2, config=config)
+    with procs:
+        assert wait_coordinator(procs) == 0
+    found = AUDIT_END.findall((procs.log_dir / "coordinator.log").read_text())
+    assert found, "the coordinator did not log its audit"
+    by_worker, here, false = (int(x) for x in found[-1])
+    got = outcome(bag)
+    bests = [s["best_fitness"] for s in got["summaries"]]
+    improved = 1 + sum(b > max(bests[:g]) for g, b in enumerate(bests) if g)  # generation 0 sets the first
+    assert 1 <= by_worker + here <= 2 * improved and false == 0, (by_worker, here, improved)
+    assert_same_outcome(reference_longer, got)

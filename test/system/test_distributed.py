@@ -845,11 +845,17 @@ def test_injected_genomes_of_real_individuals_never_change_the_run(reference, tm
 
     thread = threading.Thread(target=inject, daemon=True)
     thread.start()
+    cfg = write_config(tmp_path / "run.yaml", config)
+    bag = tmp_path / "run_bag"
+    procs = RunProcesses(env=ros_env(domain), log_dir=tmp_path / "run_logs")
     try:
-        procs, bag, _ = start_run(tmp_path, workers=0, config=config, domain=domain, run_id=run_id)
         with procs:
-            wait_for_reader(injector.eval_pub)  # the coordinator is up
-            procs.start_worker("w1")
+            # w1 first, serving only this run, and the coordinator once the forgeries reach w1:
+            # a short run could otherwise end before the injector has matched w1's genome topic
+            procs.start_worker("w1", run_id=run_id)
+            wait_for_reader(injector.genome_pub)
+            assert injector.genome_pub.get_subscription_count() > 0, "the injector never matched w1"
+            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag), "run_id": run_id})
             code = wait_coordinator(procs, timeout=240)
     finally:
         stop.set()
