@@ -75,6 +75,21 @@ JOIN_GRACE = 5.0  # s a new run's coordinator has to appear on this worker's gen
 # episodes cost the worker. CPU time, not wall time: a worker that shares its core
 # with the coordinator is preempted by it, and would answer each genome alone.
 ANSWER_AT_ONCE_AFTER = 0.002  # s
+# The genomes a worker asks to have in flight, by default: enough for this long of its
+# recent tasks, so that the next ones are already here when it finishes (a few
+# round trips), and no more, so that a generation's tail stays short.
+ADAPTIVE_WINDOW = 0.05  # s
+MIN_CAPACITY = 16
+
+
+def adaptive_capacity(task_seconds: list) -> int:
+    """Return how many genomes to ask for in flight: ADAPTIVE_WINDOW s of tasks that take
+    `task_seconds` each (recent ones), from MIN_CAPACITY to MAX_RECIPES_PER_MESSAGE."""
+    if not task_seconds:
+        return MIN_CAPACITY
+    per_task = sum(task_seconds) / len(task_seconds)
+    wanted = ADAPTIVE_WINDOW / per_task if per_task > 0 else MAX_RECIPES_PER_MESSAGE
+    return int(min(MAX_RECIPES_PER_MESSAGE, max(MIN_CAPACITY, round(wanted))))
 
 
 def default_worker_name() -> str:
@@ -99,9 +114,12 @@ class WorkerNode(Node):
                 "ASCII letters, digits and single '_', starting with a letter, at most 64 characters",
             )
         self.worker_name = name
-        self.capacity = int(self.declare_parameter("capacity", 16).value)
-        if not 1 <= self.capacity <= 64:
-            raise ConfigError("capacity", self.capacity, "an integer in [1, 64]")
+        # 0: as many as ADAPTIVE_WINDOW s of this worker's recent tasks (at least MIN_CAPACITY)
+        self.capacity = int(self.declare_parameter("capacity", 0).value)
+        if not 0 <= self.capacity <= MAX_RECIPES_PER_MESSAGE:
+            raise ConfigError(
+                "capacity", self.capacity, f"0 (adaptive) or an integer in [1, {MAX_RECIPES_PER_MESSAGE}]"
+            )
         # -1: the scheduler's choice; else the CPU this worker (all its threads) runs on.
         self.cpu = self.declare_parameter("cpu", -1).value
         if self.cpu != -1:
@@ -129,6 +147,7 @@ class WorkerNode(Node):
         self.refused_rebuilds = 0  # of `rejected`: recipes whose rebuild here had another hash
         self.recipes: RecipeReceiver | None = None  # the current run's, if its genomes travel as recipes
         self._recent = deque(maxlen=50)  # wall-clock ends of recent episodes, for throughput
+        self._task_seconds = deque(maxlen=50)  # how long recent tasks took here, for the adaptive capacity
         self._busy = False
 
         self.eval_pub = self.create_publisher(
@@ -369,8 +388,7 @@ class WorkerNode(Node):
                 newest = max(newest, msg.generation)
                 self._last_genome_at = time.monotonic()
         if newest != self._newest:
-            self._newest = newest
-            self._revoked = set()  # they named genomes of an older generation, skipped anyway
+            self._newer(newest)
         self._note_revocations(revoked)
         tasks = list(zip(genomes, episodes)) if len(episodes) else [(g, None) for g in genomes]
         tasks = self._own(tasks)
@@ -400,8 +418,7 @@ class WorkerNode(Node):
             return
         generation, tasks = self.recipes.on_recipes(data)
         if generation > self._newest:
-            self._newest = generation
-            self._revoked = set()
+            self._newer(generation)
         if generation >= 0:
             self._last_genome_at = time.monotonic()
         self._queue_recipes(tasks, drain=False)
@@ -442,13 +459,25 @@ class WorkerNode(Node):
         more = f" (and {count - 1} more of the batch)" if count > 1 else ""
         self.get_logger().warning(f"rejected {first}: {fault}{more}", throttle_duration_sec=WARN_EVERY)
 
+    def _newer(self, generation: int) -> None:
+        """Note a newer generation sent here; forget the revocations of older ones (skipped anyway)."""
+        self._newest = generation
+        self._revoked = {key for key in self._revoked if key[0] >= generation}
+
     def _note_revocations(self, revoked) -> None:
         """Remember the genomes the coordinator took back; refuse, and count, any that name nothing held here."""
         bad, first = 0, None
+        # A revocation follows its genome on the same topic: it names a genome of the newest
+        # generation sent here. Recipes come on a topic of their own, so there it may also
+        # overtake the first recipes of the next. Anything else names nothing held here.
+        ahead = 1 if self.recipes is not None else 0
         for ref in revoked:
-            # A revocation follows its genome on the same topic: it names a genome of the
-            # newest generation sent here. Anything else names nothing this worker holds.
-            if ref.run_id != self.run_id or ref.generation != self._newest or len(self._revoked) >= MAX_REVOKED:
+            newest = self._newest
+            if (
+                ref.run_id != self.run_id
+                or not newest <= ref.generation <= newest + ahead
+                or len(self._revoked) >= MAX_REVOKED
+            ):
                 bad += 1
                 if first is None:
                     first = ref
@@ -457,8 +486,10 @@ class WorkerNode(Node):
         if bad:
             if first.run_id != self.run_id:
                 fault = f"run {first.run_id!r} is not the current run {self.run_id!r}"
-            elif first.generation != self._newest:
-                fault = f"generation {first.generation} is not the newest one sent here ({self._newest})"
+            elif not self._newest <= first.generation <= self._newest + ahead:
+                fault = f"generation {first.generation} is not the newest one sent here ({self._newest})" + (
+                    " or the next" if ahead else ""
+                )
             else:
                 fault = f"{MAX_REVOKED} genomes of this generation are revoked already"
             self._refuse(bad, f"revocation of gen {first.generation} ind {first.individual}", fault)
@@ -507,7 +538,9 @@ class WorkerNode(Node):
                 # Moved to an idle worker at the generation's tail: its answer comes from there.
                 self.skipped += 1
                 continue
+            started = time.perf_counter()
             result = self.evaluate(msg, episode)
+            self._task_seconds.append(time.perf_counter() - started)
             if result is not None:
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
                 if episode is not None:
@@ -585,7 +618,7 @@ class WorkerNode(Node):
         msg.pid = os.getpid()
         msg.run_id = self.run_id
         msg.state = "waiting" if not self.run_id else ("busy" if self._busy else "idle")
-        msg.capacity = self.capacity
+        msg.capacity = self.wanted_capacity()
         msg.queued = sum(len(batch) for batch in list(self._queue))
         msg.evaluated = self.evaluated
         msg.rejected = self.rejected
@@ -594,6 +627,13 @@ class WorkerNode(Node):
         now = time.time()
         msg.stamp = Time(sec=int(now), nanosec=int((now % 1) * 1e9))
         publish(self.status_pub, msg, self.auth)
+
+    def wanted_capacity(self) -> int:
+        """Return the genomes this worker asks to have in flight: its `capacity`, or if that is 0,
+        ADAPTIVE_WINDOW s of its recent tasks, from MIN_CAPACITY to MAX_RECIPES_PER_MESSAGE."""
+        if self.capacity:
+            return self.capacity
+        return adaptive_capacity(list(self._task_seconds))  # a copy: the executor thread appends meanwhile
 
     def _throughput(self) -> float:
         if len(self._recent) < 2:
