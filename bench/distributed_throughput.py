@@ -310,9 +310,10 @@ def measure_per_worker(tmp: Path, rounds: int) -> tuple[float, float]:
     config["ga"]["max_generations"] = PER_WORKER_GENERATIONS
     system, bare = [], []
     for i in range(rounds):
-        seconds, evals, bag, _ = run_system(tmp / f"per_worker{i}", config, 1, coordinator_cpu=cpu_for(1))
-        system.append(seconds)
-        bare_seconds, _, bound_evals = run_bound(bag, 1)
+        run = run_system(tmp / f"per_worker{i}", config, 1, coordinator_cpu=cpu_for(1))
+        system.append(run.seconds)
+        evals = run.evaluations
+        bare_seconds, _, bound_evals = run_bound(run.bag, 1)
         bare.append(bare_seconds)
     print(
         f"  one worker, the coordinator on a core of its own: system {', '.join(f'{t:.2f}' for t in system)} s; "
