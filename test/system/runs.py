@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import threading
+import time
 from pathlib import Path
 
 import numpy as np
@@ -142,3 +144,36 @@ class Peer:
         self.executor.shutdown()
         self.node.destroy_node()
         self.rclpy.shutdown(context=self.context)
+
+
+def run_flooded(tmp_path, config: dict, domain: int, run_id: str, workers: int, send, period: float, ready) -> tuple:
+    """Run `config` while `send()` floods it every `period` s from this process; return (procs, bag).
+
+    The workers start first, and the coordinator only once `ready()` says the flood reaches them.
+    """
+    stop = threading.Event()
+
+    def flood():
+        while not stop.is_set():
+            send()
+            stop.wait(period)
+
+    thread = threading.Thread(target=flood, daemon=True)
+    thread.start()
+    cfg = write_config(tmp_path / "run.yaml", config)
+    bag = tmp_path / "run_bag"
+    procs = RunProcesses(env=ros_env(domain), log_dir=tmp_path / "run_logs")
+    try:
+        with procs:
+            for i in range(workers):
+                procs.start_worker(f"w{i + 1}", run_id=run_id)
+            deadline = time.monotonic() + 120
+            while not ready() and time.monotonic() < deadline:
+                time.sleep(0.05)
+            assert ready(), "the flood never reached the workers"
+            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag), "run_id": run_id})
+            assert wait_coordinator(procs, timeout=240) == 0
+    finally:
+        stop.set()
+        thread.join(timeout=5)
+    return procs, bag

@@ -23,6 +23,7 @@ from .runs import (
     outcome,
     private_domain,
     run_evolution,
+    run_flooded,
     start_run,
     wait_coordinator,
     write_config,
@@ -834,34 +835,21 @@ def test_injected_genomes_of_real_individuals_never_change_the_run(reference, tm
         for g in range(generations)
         for a in range(3)
     ]
-    stop = threading.Event()
 
     def inject():
-        while not stop.is_set():
-            injector.executor.spin_once(timeout_sec=0.05)
-            for batch in fakes:
-                injector.genome_pub.publish(batch)
-                injector.sent += len(batch.genomes)
+        injector.executor.spin_once(timeout_sec=0.05)
+        for batch in fakes:
+            injector.genome_pub.publish(batch)
+            injector.sent += len(batch.genomes)
 
-    thread = threading.Thread(target=inject, daemon=True)
-    thread.start()
-    cfg = write_config(tmp_path / "run.yaml", config)
-    bag = tmp_path / "run_bag"
-    procs = RunProcesses(env=ros_env(domain), log_dir=tmp_path / "run_logs")
     try:
-        with procs:
-            # w1 first, serving only this run, and the coordinator once the forgeries reach w1:
-            # a short run could otherwise end before the injector has matched w1's genome topic
-            procs.start_worker("w1", run_id=run_id)
-            wait_for_reader(injector.genome_pub)
-            assert injector.genome_pub.get_subscription_count() > 0, "the injector never matched w1"
-            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag), "run_id": run_id})
-            code = wait_coordinator(procs, timeout=240)
+        # w1 first, serving only this run, and the coordinator once the forgeries reach w1:
+        # a short run could otherwise end before the injector has matched w1's genome topic
+        procs, bag = run_flooded(
+            tmp_path, config, domain, run_id, 1, inject, 0.0, lambda: injector.genome_pub.get_subscription_count() > 0
+        )
     finally:
-        stop.set()
-        thread.join(timeout=5)
         injector.close()
-    assert code == 0
     assert injector.sent >= 1000
     reader = BagReader(bag)
     if secured == "authenticated":

@@ -4,12 +4,9 @@ from __future__ import annotations
 
 import re
 import threading
-import time
 
 import numpy as np
 import pytest
-
-from npc_ga.launcher import RunProcesses, ros_env
 
 from .runs import (
     SMALL,
@@ -21,9 +18,9 @@ from .runs import (
     outcome,
     private_domain,
     run_evolution,
+    run_flooded,
     start_run,
     wait_coordinator,
-    write_config,
 )
 
 # recipes on the wire and in the bag
@@ -58,39 +55,6 @@ def assert_is_the_local_run(config: dict, bag) -> None:
     assert local["fitness"] == got["fitness"]
     for g, genomes in local["genomes"].items():
         assert all(np.array_equal(a, b) for a, b in zip(genomes, got["genomes"][g], strict=True))
-
-
-def run_flooded(tmp_path, config: dict, domain: int, run_id: str, workers: int, send, period: float, ready) -> tuple:
-    """Run `config` while `send()` floods it every `period` s from this process; return (procs, bag).
-
-    The workers start first, and the coordinator only once `ready()` says the flood reaches them.
-    """
-    stop = threading.Event()
-
-    def flood():
-        while not stop.is_set():
-            send()
-            stop.wait(period)
-
-    thread = threading.Thread(target=flood, daemon=True)
-    thread.start()
-    cfg = write_config(tmp_path / "run.yaml", config)
-    bag = tmp_path / "run_bag"
-    procs = RunProcesses(env=ros_env(domain), log_dir=tmp_path / "run_logs")
-    try:
-        with procs:
-            for i in range(workers):
-                procs.start_worker(f"w{i + 1}", run_id=run_id)
-            deadline = time.monotonic() + 120
-            while not ready() and time.monotonic() < deadline:
-                time.sleep(0.05)
-            assert ready(), "the flood never reached the workers"
-            procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag), "run_id": run_id})
-            assert wait_coordinator(procs, timeout=240) == 0
-    finally:
-        stop.set()
-        thread.join(timeout=5)
-    return procs, bag
 
 
 @pytest.mark.parametrize("record", ["full", "recipes"])
