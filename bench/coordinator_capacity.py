@@ -94,6 +94,21 @@ def workload(
     return config
 
 
+def sample_cpu(until, pids, timeout: float = 600, period: float = 0.02) -> dict:
+    """Sample the CPU seconds of processes `pids` every `period` s until process `until` exits (or
+    `timeout` s pass); return pid -> [(wall s, CPU s)], for the pids that gave a sample."""
+    samples: dict = {}
+    deadline = time.monotonic() + timeout
+    while until.poll() is None and time.monotonic() < deadline:
+        now = time.time()
+        for pid in pids:
+            cpu = cpu_seconds(pid)
+            if cpu is not None:
+                samples.setdefault(pid, []).append((now, cpu))
+        time.sleep(period)
+    return samples
+
+
 def at(samples: list, t: float) -> float:
     """Return the CPU seconds at wall time `t`, linearly between the samples around it."""
     for (t0, c0), (t1, c1) in zip(samples, samples[1:]):
@@ -108,17 +123,11 @@ def run_once(tmp: Path, population: int, generations: int, in_flight=None, batch
     cfg = tmp / "run.yaml"
     config = workload(population, generations, in_flight, batch, wire)
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
-    samples = []
     with RunProcesses(env=ros_env(pick_domain_id()), log_dir=tmp / "logs") as procs:
         coordinator = procs.start_coordinator(cfg, {"coordinator.bag_path": str(tmp / "bag")})
         for i in range(WORKERS):
             procs.start_worker(f"w{i + 1}")
-        deadline = time.monotonic() + 600
-        while coordinator.poll() is None and time.monotonic() < deadline:
-            cpu = cpu_seconds(coordinator.pid)
-            if cpu is not None:
-                samples.append((time.time(), cpu))
-            time.sleep(0.02)
+        samples = sample_cpu(coordinator, [coordinator.pid]).get(coordinator.pid, [])
     log = (tmp / "logs" / "coordinator.log").read_text(errors="replace")
     if coordinator.returncode != 0:
         raise SystemExit(f"the coordinator failed ({coordinator.returncode}):\n{log[-2000:]}")

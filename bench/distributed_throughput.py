@@ -65,7 +65,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO))
 sys.path.insert(0, str(REPO / "bench"))
 
-from coordinator_capacity import GENERATION_LINE, at, cpu_seconds  # noqa: E402
+from coordinator_capacity import GENERATION_LINE, at, sample_cpu  # noqa: E402
 
 from npc_ga.affinity import cpu_for, pin_process  # noqa: E402
 from npc_ga.config import RunConfig, load_yaml  # noqa: E402
@@ -137,21 +137,13 @@ def run_system(
     env.pop(SECRET_ENV, None)
     if side == "auth":
         env[SECRET_ENV] = "the secret of an authenticated benchmark run"
-    samples: dict = {}  # pid -> [(wall s, CPU s)]
     with RunProcesses(env=env, log_dir=tmp / "logs") as procs:
         wrap = None if coordinator_cpu is None else ("taskset", "-c", str(coordinator_cpu))
         procs.start_coordinator(cfg, {"coordinator.bag_path": str(bag)}, wrap=wrap)
         for i in range(workers):
             procs.start_worker(f"w{i + 1}", cpu=cpu_for(i))  # as `npc-ga evolve --pin-workers`
         pids = [procs.coordinator.pid] + [w.pid for w in procs.workers.values()]
-        deadline = time.monotonic() + 600
-        while procs.coordinator.poll() is None and time.monotonic() < deadline:
-            now = time.time()
-            for pid in pids:
-                cpu = cpu_seconds(pid)
-                if cpu is not None:
-                    samples.setdefault(pid, []).append((now, cpu))
-            time.sleep(0.05)
+        samples = sample_cpu(procs.coordinator, pids, period=0.05)  # pid -> [(wall s, CPU s)]
         code = procs.coordinator.wait(timeout=5)
     log = (tmp / "logs" / "coordinator.log").read_text(errors="replace")
     if code != 0:
