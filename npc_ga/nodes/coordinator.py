@@ -490,6 +490,7 @@ class CoordinatorNode(Node):
     def _finish_when_done(self) -> None:
         """End the generation once every task has its answer and the answer that would be the run's new
         best has been checked."""
+        # done again after the check: a leader found false distrusts its worker, whose genomes go out again
         if self.dispatcher.done and not self._check_leader() and self.dispatcher.done:
             self._finish_generation()
 

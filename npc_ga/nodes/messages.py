@@ -19,7 +19,6 @@ from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
 
 UINT64_MAX = 2**64 - 1
 END_REASONS = tuple(r.value for r in EndReason)
-_END_REASON_SET = frozenset(END_REASONS)
 
 
 def genome_msg(run_id: str, generation: int, candidate, worker: str, attempt: int) -> Genome:
@@ -110,16 +109,6 @@ def check_evaluation(msg: Evaluation, negative_fitness: bool = False, episode: b
     Raises:
         ConfigError: naming the bad field.
     """
-    f, d, sim, wall = msg.fitness, msg.distance, msg.sim_time, msg.wall_time
-    # the answer of every real episode, in one test: it runs for every answer
-    if (
-        (0.0 <= f < math.inf or (negative_fitness and -math.inf < f < math.inf))
-        and (0.0 <= d < math.inf or (episode and -math.inf < d < math.inf))
-        and 0.0 <= sim < math.inf
-        and 0.0 <= wall < math.inf
-        and msg.end_reason in _END_REASON_SET
-    ):
-        return
     for name in ("fitness", "distance"):
         value = getattr(msg, name)
         signed = negative_fitness if name == "fitness" else episode
