@@ -138,7 +138,7 @@ def cmd_evolve(args) -> int:
     # by a flag, never by an exception raised inside the progress node's callbacks.
     stop = StopRequests()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    node = ProgressNode()
+    node = ProgressNode(run_id)
     executor = make_executor(node.context)
     executor.add_node(node)
     stop.listen(executor.wake)
@@ -169,16 +169,10 @@ def cmd_evolve(args) -> int:
         if code != 0:
             print(f"npc-ga evolve: the coordinator exited with code {code}:", file=sys.stderr)
             print(_tail(log_dir / "coordinator.log"), file=sys.stderr)
-        elif node.summaries:
-            last = node.summaries[-1]
-            best = max(node.summaries, key=lambda s: s.best_fitness)
-            fitness, generation = best.best_fitness, best.generation
-            if prior is not None and prior[0] > fitness:
-                fitness, generation = prior  # recorded before the resume
-            print(
-                f"done: {last.stop_reason or 'stopped'} after generation {last.generation}, "
-                f"best fitness {fitness:.3f} (generation {generation})"
-            )
+        else:
+            line = _done_line(bag, node.summaries, prior)
+            if line:
+                print(line)
         if bag is not None and bag.exists():
             print(f"bag: {bag}" if code == 0 else f"bag (incomplete, the run failed): {bag}")
     finally:
@@ -188,6 +182,43 @@ def cmd_evolve(args) -> int:
         rclpy.try_shutdown()
         stop.close()
     return code
+
+
+def _done_line(bag: Path | None, heard: list, prior: tuple[float, int] | None) -> str:
+    """Return the `done:` line of a finished run: its last generation and its best.
+
+    The bag is the record: the progress node hears the summaries over DDS and may
+    miss those sent before it matched the coordinator, or all of a short resumed
+    run's. A resumed bag holds the whole run, so its summaries give the run's best.
+    Without a bag, the summaries heard and the best recorded before a resume are all
+    there is.
+    """
+    if bag is not None and bag.exists():
+        from npc_ga.record import BagError, BagReader
+
+        try:
+            with BagReader(bag) as reader:
+                summaries = reader.summaries()
+        except BagError as exc:
+            print(f"npc-ga evolve: cannot read the bag for the run's outcome: {exc}", file=sys.stderr)
+            summaries = []
+        if summaries:
+            last = summaries[-1]
+            best = max(summaries, key=lambda s: s["best_fitness"])
+            return _format_done(last["stop_reason"], last["generation"], best["best_fitness"], best["generation"])
+    if not heard:
+        return ""
+    last = heard[-1]
+    best = max(heard, key=lambda s: s.best_fitness)
+    fitness, generation = best.best_fitness, best.generation
+    if prior is not None and prior[0] > fitness:
+        fitness, generation = prior  # recorded before the resume
+    return _format_done(last.stop_reason, last.generation, fitness, generation)
+
+
+def _format_done(stop_reason: str, last: int, fitness: float, generation: int) -> str:
+    stopped = stop_reason or "stopped"
+    return f"done: {stopped} after generation {last}, best fitness {fitness:.3f} (generation {generation})"
 
 
 def _tail(path: Path, lines: int = 15) -> str:

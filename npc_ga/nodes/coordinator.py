@@ -44,6 +44,7 @@ from npc_ga.nodes.qos import (
     RESULTS_QOS,
     RUN_QOS,
     STATUS_QOS,
+    SUMMARY_QOS,
     TOPIC_AUDIT,
     TOPIC_BEST,
     TOPIC_EVALUATION_BATCHES,
@@ -160,7 +161,7 @@ class CoordinatorNode(Node):
         self.record_seconds = 0.0
 
         self.run_pub = self.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
-        self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, RESULTS_QOS)
+        self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, SUMMARY_QOS)
         self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
         self.audit = LiveAudit(self.config, lambda claimed, result: evaluation_msg(claimed, AUDITOR, result))
         if self.audit.enabled:

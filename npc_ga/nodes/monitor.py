@@ -15,6 +15,7 @@ from npc_ga.nodes.qos import (
     RESULTS_QOS,
     RUN_QOS,
     STATUS_QOS,
+    SUMMARY_QOS,
     TOPIC_BEST,
     TOPIC_EVALUATION_BATCHES,
     TOPIC_GENERATIONS,
@@ -25,7 +26,7 @@ from npc_ga_msgs.msg import EvaluationBatch, GenerationSummary, Genome, RunDescr
 
 ECHO_TYPES = {
     TOPIC_RUN: (RunDescription, RUN_QOS),
-    TOPIC_GENERATIONS: (GenerationSummary, RESULTS_QOS),
+    TOPIC_GENERATIONS: (GenerationSummary, SUMMARY_QOS),
     TOPIC_EVALUATION_BATCHES: (EvaluationBatch, RESULTS_QOS),
     TOPIC_WORKERS: (WorkerStatus, STATUS_QOS),
     TOPIC_BEST: (Genome, BEST_QOS),
@@ -33,20 +34,28 @@ ECHO_TYPES = {
 
 
 class ProgressNode(Node):
-    """Follows generation summaries and worker heartbeats of a run."""
+    """Follows the generation summaries and worker heartbeats of one run.
 
-    def __init__(self):
-        super().__init__("npc_ga_progress")
+    Summaries are latched with their history, so a node that matches the
+    coordinator late still hears the generations already done. Other runs of the
+    domain are ignored.
+    """
+
+    def __init__(self, run_id: str, context=None):
+        super().__init__("npc_ga_progress", context=context)
+        self.run_id = run_id
         self.summaries: list = []
         self.workers: dict = {}  # name -> last heartbeat time
-        self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self._on_summary, RESULTS_QOS)
+        self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self._on_summary, SUMMARY_QOS)
         self.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
 
     def _on_summary(self, msg: GenerationSummary) -> None:
-        self.summaries.append(msg)
+        if msg.run_id == self.run_id:
+            self.summaries.append(msg)
 
     def _on_status(self, msg: WorkerStatus) -> None:
-        self.workers[msg.name] = time.monotonic()
+        if msg.run_id == self.run_id:
+            self.workers[msg.name] = time.monotonic()
 
     def workers_alive(self, timeout: float = 3.0) -> int:
         """Return how many workers sent a heartbeat within `timeout` seconds."""

@@ -46,6 +46,8 @@ RUN_QOS = profile(TOPICS[TOPIC_RUN].qos)
 # Reliable KEEP_LAST silently overwrites the oldest sample when a burst exceeds
 # the depth (see notes): the depth is far above what is ever in flight.
 RESULTS_QOS = profile(TOPICS[TOPIC_EVALUATIONS].qos)
+# Latched with its history: a monitor that matches late still hears every summary
+SUMMARY_QOS = profile(TOPICS[TOPIC_GENERATIONS].qos)
 GENOME_QOS = profile(TOPICS[TOPIC_GENOMES].qos)
 STATUS_QOS = profile(TOPICS[TOPIC_WORKERS].qos)
 BEST_QOS = RUN_QOS

@@ -50,6 +50,8 @@ TYPE_PARENT_POOL = f"{PACKAGE}/msg/ParentPool"
 
 QOS_LATCHED = QosSpec("reliable", "transient_local", "keep_last", 1)
 QOS_DATA = QosSpec("reliable", "volatile", "keep_last", 1000)
+# The run's record so far, kept for monitors that match late (a progress bar, `ros2 topic echo`)
+QOS_HISTORY = QosSpec("reliable", "transient_local", "keep_last", 1000)
 QOS_HEARTBEAT = QosSpec("best_effort", "volatile", "keep_last", 10)
 
 TOPICS: dict[str, TopicSpec] = {
@@ -58,7 +60,7 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(TOPIC_RUN, TYPE_RUN, QOS_LATCHED),
         TopicSpec(TOPIC_GENOMES, TYPE_GENOME, QOS_DATA),
         TopicSpec(TOPIC_EVALUATIONS, TYPE_EVALUATION, QOS_DATA),
-        TopicSpec(TOPIC_GENERATIONS, TYPE_SUMMARY, QOS_DATA),
+        TopicSpec(TOPIC_GENERATIONS, TYPE_SUMMARY, QOS_HISTORY),
         TopicSpec(TOPIC_WORKERS, TYPE_WORKER_STATUS, QOS_HEARTBEAT, required=False),
         # answers that the coordinator's audit found false (nodes/audit.py); bags of older runs have none
         TopicSpec(TOPIC_AUDIT, TYPE_AUDIT_FINDING, QOS_DATA, required=False),
