@@ -36,13 +36,15 @@ by more than 2 %, so a compare also reports each cost by its parts, from the run
 itself: `auth_hmac_share`, the CPU time the coordinator and the workers spent
 computing HMACs (each counts its own and logs it at its end) over the run's CPU
 time; and `audit_episodes`, the episodes the audit simulated again (the
-coordinator's count) over the run's evaluations.
+coordinator's count) over the run's evaluations, and `audit_wait`, the time the
+generations waited for the audit's checks once every other answer was in (the
+coordinator's count) over their wall time.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
 (with --per-worker also `ratio_per_worker=...`)
 (with a compare also `system_evals_per_s_services_off=... services_cost=...`,
 `system_evals_per_s_auth=... auth_cost=... auth_cpu_cost=... auth_hmac_share=...` or
-`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=... audit_episodes=...`).
+`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=... audit_episodes=... audit_wait=...`).
 """
 
 from __future__ import annotations
@@ -105,10 +107,12 @@ class SystemRun(NamedTuple):
     cpu_per_evaluation: float  # s of CPU of all the run's processes (cpu_per_evaluation)
     checked: int  # episodes the live audit simulated again, by a second worker or the coordinator
     hmac_seconds: float  # CPU s the coordinator and workers spent computing HMACs (their own count)
+    audit_wait: float  # s the generations waited for audit checks after their last other answer
 
 
 # the coordinator's last line of its audit
 AUDIT_LINE = re.compile(r"audit: (\d+) answers checked by a second worker, (\d+) simulated again here")
+AUDIT_WAIT = re.compile(r"generations waited (\d+\.\d+) s for checks")
 # what the coordinator and each worker of an authenticated run say at their end
 HMAC_LINE = re.compile(r"; (\d+\.\d+) s of CPU computing HMACs")
 
@@ -155,8 +159,10 @@ def run_system(
     evaluations = len(summaries) * config["ga"]["population_size"]
     audited = AUDIT_LINE.findall(log)
     checked = sum(int(x) for x in audited[-1]) if audited else 0
+    waits = AUDIT_WAIT.findall(log)
     hmac_seconds = sum(float(x) for f in (tmp / "logs").glob("*.log") for x in HMAC_LINE.findall(f.read_text()))
-    return SystemRun(seconds, evaluations, bag, cpu_per_evaluation(log, samples, config), checked, hmac_seconds)
+    cpu = cpu_per_evaluation(log, samples, config)
+    return SystemRun(seconds, evaluations, bag, cpu, checked, hmac_seconds, float(waits[-1]) if waits else 0.0)
 
 
 def cpu_per_evaluation(log: str, samples: dict, config: dict) -> float:
@@ -242,6 +248,7 @@ class Figures(NamedTuple):
     cpu: dict  # side -> CPU s of all processes per evaluation (median of the rounds)
     checked: dict  # side -> episodes the audit simulated again / evaluations (the rounds' largest)
     hmac: dict  # side -> CPU s computing HMACs / CPU s of the steady state's rate over the run (largest)
+    audit_wait: dict  # side -> s generations waited for audit checks / the generations' wall s (largest)
     bare_rate: float  # bare-DART episodes/s (best round)
     sim_rate: float  # Simulator episodes/s (best round)
     generations: int
@@ -259,6 +266,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
     cpu: dict = {side: [] for side in sides}
     checked: dict = {side: [] for side in sides}
     hmac_share: dict = {side: [] for side in sides}
+    waited: dict = {side: [] for side in sides}
     bare, simulated = [], []
     for i in range(rounds):
         for side in sides if i % 2 == 0 else sides[::-1]:
@@ -268,6 +276,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
             cpu[side].append(run.cpu_per_evaluation)
             checked[side].append(run.checked)
             hmac_share[side].append(run.hmac_seconds / (run.cpu_per_evaluation * run.evaluations))
+            waited[side].append(run.audit_wait / run.seconds)
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
@@ -283,6 +292,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
             + f" ms, median {1e3 * statistics.median(values):.3f}; episodes simulated again by the audit: "
             + ", ".join(str(c) for c in checked[side])
             + f" of {evals}"
+            + (f"; waits for its checks {', '.join(f'{100 * w:.2f}' for w in waited[side])} % of the wall time")
             + (f"; HMACs {', '.join(f'{100 * h:.2f}' for h in hmac_share[side])} % of it" if side == "auth" else "")
         )
     return Figures(
@@ -290,6 +300,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
         {side: statistics.median(values) for side, values in cpu.items()},
         {side: max(values) / evals for side, values in checked.items()},
         {side: max(values) for side, values in hmac_share.items()},
+        {side: max(values) for side, values in waited.items()},
         bound_evals / min(bare),
         bound_evals / min(simulated),
         evals // config["ga"]["population_size"],
@@ -391,6 +402,7 @@ def main() -> None:
             f" audit_cost={1 - rates['on'] / rates['no_audit']:+.3f}"
             f" audit_cpu_cost={cpu['on'] / cpu['no_audit'] - 1:+.4f}"
             f" audit_episodes={figures_of.checked['on']:.4f}"
+            f" audit_wait={figures_of.audit_wait['on']:.4f}"
         )
     if "off" in rates and "on" in rates:
         extra += (

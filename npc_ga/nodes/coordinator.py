@@ -170,6 +170,9 @@ class CoordinatorNode(Node):
             self.audit = None
         self.audit_pub = self.create_publisher(AuditFinding, TOPIC_AUDIT, RESULTS_QOS)
         self.sent_checks = 0  # tasks sent to a second worker to check an answer
+        # seconds generations waited for the audit after their last answer of a first attempt
+        self.audit_wait = 0.0
+        self.last_answer = 0.0  # time.monotonic() of the generation's last answer not a check
         self.genome_pubs: dict = {}
         secret = load_secret()
         self.auth = None if secret is None else RunAuth(secret, self.run_id)
@@ -284,6 +287,7 @@ class CoordinatorNode(Node):
         self.tail = False  # every task of the generation has been sent at least once
         if self.audit is not None:
             self.audit.start_generation(self.generation, count)
+            self.checks_before = self.sent_checks + self.audit.checked
 
     def _authentic(self, data: bytes, msgtype, run_of, decode=None) -> object | None:
         """Return message `data` deserialized, or None if it is to be dropped (counted if it claims this run).
@@ -477,7 +481,10 @@ class CoordinatorNode(Node):
             return
         if msg.individual in self.held:
             self._checked(msg.individual, episode, msg)
-        elif per > 1:
+            self._finish_when_done()
+            return
+        self.last_answer = time.monotonic()
+        if per > 1:
             answers = self.episode_answers.setdefault(msg.individual, [None] * per)
             answers[episode] = msg
             if any(a is None for a in answers):
@@ -673,6 +680,10 @@ class CoordinatorNode(Node):
     def _finish_generation(self) -> None:
         end = time.monotonic()
         wall = end - (self.gen_started or end)
+        if self.audit is not None and self.sent_checks + self.audit.checked > self.checks_before:
+            # what the audit cost the generation's wall time: checks still out, or simulated
+            # here, once every other answer was in (0 when they were done before)
+            self.audit_wait += max(0.0, end - self.last_answer)
         self.gen_started = end
         self.elapsed += wall
         evals, genomes, findings, pool = self.evaluations, self.recorded_genomes, self.findings, self.recorded_pool
@@ -746,7 +757,9 @@ class CoordinatorNode(Node):
                 who = ", ".join(f"{w[:64]!r} {n}" for w, n in sorted(self.audit.untrusted.items()))
                 self.get_logger().info(
                     f"audit: {self.sent_checks} answers checked by a second worker, {self.audit.checked} "
-                    f"simulated again here, {false} false" + (f" (untrusted workers: {who})" if who else "")
+                    f"simulated again here, {false} false"
+                    + (f" (untrusted workers: {who})" if who else "")
+                    + f"; generations waited {self.audit_wait:.3f} s for checks after their last answer"
                 )
             self.close()
             self.finished.set_result(self.stop_reason)

@@ -199,6 +199,7 @@ def test_a_liar_that_joins_a_running_run_is_caught_by_the_honest_worker_checking
 
 
 AUDIT_END = re.compile(r"audit: (\d+) answers checked by a second worker, (\d+) simulated again here, (\d+) false")
+AUDIT_WAIT = re.compile(r"; generations waited (\d+\.\d+) s for checks after their last answer")
 
 
 def test_an_honest_run_checks_one_leader_a_generation_not_every_best_as_it_comes(reference_longer, tmp_path):
@@ -209,11 +210,18 @@ def test_an_honest_run_checks_one_leader_a_generation_not_every_best_as_it_comes
     procs, bag, _ = start_run(tmp_path, workers=2, config=config)
     with procs:
         assert wait_coordinator(procs) == 0
-    found = AUDIT_END.findall((procs.log_dir / "coordinator.log").read_text())
+    log = (procs.log_dir / "coordinator.log").read_text()
+    found = AUDIT_END.findall(log)
     assert found, "the coordinator did not log its audit"
     by_worker, here, false = (int(x) for x in found[-1])
     got = outcome(bag)
     bests = [s["best_fitness"] for s in got["summaries"]]
     improved = 1 + sum(b > max(bests[:g]) for g, b in enumerate(bests) if g)  # generation 0 sets the first
     assert 1 <= by_worker + here <= 2 * improved and false == 0, (by_worker, here, improved)
+    # the time the generations waited for those checks is a part of their own wall time
+    from npc_ga.record import BagReader
+
+    waited = AUDIT_WAIT.findall(log)
+    assert waited, "the coordinator did not log how long its generations waited for the audit"
+    assert 0.0 <= float(waited[-1]) <= sum(s["wall_time"] for s in BagReader(bag).summaries())
     assert_same_outcome(reference_longer, got)
