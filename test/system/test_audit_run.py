@@ -80,11 +80,12 @@ class Liar(Peer):
             self.answered += len(answers.evaluations)
             self.eval_pub.publish(answers)
 
-    def serve(self, stop: threading.Event) -> None:
+    def serve(self, stop: threading.Event, join: threading.Event | None = None) -> None:
+        """Answer genomes until `stop`; offer itself to the run (heartbeats) once `join` is set, if given."""
         last = 0.0
         while not stop.is_set():
             self.executor.spin_once(timeout_sec=0.02)
-            if self.run_id and time.monotonic() - last > 0.2:
+            if self.run_id and (join is None or join.is_set()) and time.monotonic() - last > 0.2:
                 last = time.monotonic()
                 self.status_pub.publish(
                     self.WorkerStatus(
@@ -171,16 +172,19 @@ def test_a_liar_that_joins_a_running_run_is_caught_by_the_honest_worker_checking
     domain = private_domain()
     procs, bag, _ = start_run(tmp_path, workers=1, config=LONGER, domain=domain)
     log = procs.log_dir / "coordinator.log"
-    stop = threading.Event()
+    stop, join = threading.Event(), threading.Event()
     liar = None
     try:
         with procs:
+            # The liar's node starts with the run, so that DDS discovery, seconds on a
+            # loaded machine, is over when it joins: it offers itself after generation 0.
+            liar = Liar(domain, lie)
+            thread = threading.Thread(target=liar.serve, args=(stop, join), daemon=True)
+            thread.start()
             deadline = time.monotonic() + 60
             while generations_logged(log) < 1 and time.monotonic() < deadline:
                 time.sleep(0.05)
-            liar = Liar(domain, lie)
-            thread = threading.Thread(target=liar.serve, args=(stop,), daemon=True)
-            thread.start()
+            join.set()
             code = wait_coordinator(procs)
             stop.set()
             thread.join(timeout=5)

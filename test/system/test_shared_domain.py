@@ -43,8 +43,10 @@ def test_a_run_keeps_its_workers_when_a_second_run_starts_in_its_domain(tmp_path
             assert wait_coordinator(procs_a) == 0
             # once run a has stopped, its workers serve run b
             assert wait_coordinator(procs_b) == 0
-    worker_log = (procs_a.log_dir / "w1.log").read_text()
-    assert "waits: serving run" in worker_log and "joining run" in worker_log
+    # run b, with no workers of its own, got a worker of run a's that heard it while serving run a
+    # (one that discovers run b only after run a ended, as on a loaded machine, takes it as a new run)
+    logs = [(procs_a.log_dir / f"{w}.log").read_text() for w in ("w1", "w2")]
+    assert any("waits: serving run" in log and "joining run" in log for log in logs)
     alone = {**RUN_A, "coordinator": SMALL["coordinator"]}
     assert_same_outcome(outcome(bag_a), outcome(run_evolution(tmp_path, 2, alone, name="a_alone")))
     assert_same_outcome(outcome(bag_b), outcome(run_evolution(tmp_path, 2, RUN_B, name="b_alone")))
