@@ -36,7 +36,9 @@ by more than 2 %, so a compare also reports each cost by its parts, from the run
 itself: `auth_hmac_share`, the CPU time the coordinator and the workers spent
 computing HMACs (each counts its own and logs it at its end) over the run's CPU
 time; and `audit_episodes`, the episodes the audit simulated again (the
-coordinator's count) over the run's evaluations, and `audit_wait`, the time the
+coordinator's count) over the run's evaluations; `audit_simulated`, the simulated
+time of those episodes over the run's (the audit checks leaders, whose episodes
+are the longest); and `audit_wait`, the time the
 generations waited for the audit's checks once every other answer was in (the
 coordinator's count) over their wall time.
 
@@ -44,7 +46,8 @@ Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_
 (with --per-worker also `ratio_per_worker=...`)
 (with a compare also `system_evals_per_s_services_off=... services_cost=...`,
 `system_evals_per_s_auth=... auth_cost=... auth_cpu_cost=... auth_hmac_share=...` or
-`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=... audit_episodes=... audit_wait=...`).
+`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=... audit_episodes=...
+audit_simulated=... audit_wait=...`).
 """
 
 from __future__ import annotations
@@ -108,11 +111,13 @@ class SystemRun(NamedTuple):
     checked: int  # episodes the live audit simulated again, by a second worker or the coordinator
     hmac_seconds: float  # CPU s the coordinator and workers spent computing HMACs (their own count)
     audit_wait: float  # s the generations waited for audit checks after their last other answer
+    audit_simulated: float  # simulated s of the checked answers / simulated s of all answers taken
 
 
 # the coordinator's last line of its audit
 AUDIT_LINE = re.compile(r"audit: (\d+) answers checked by a second worker, (\d+) simulated again here")
 AUDIT_WAIT = re.compile(r"generations waited (\d+\.\d+) s for checks")
+AUDIT_SIMULATED = re.compile(r"checks simulated (\d+\.\d+) s again of the (\d+\.\d+) s taken")
 # what the coordinator and each worker of an authenticated run say at their end
 HMAC_LINE = re.compile(r"; (\d+\.\d+) s of CPU computing HMACs")
 
@@ -160,9 +165,11 @@ def run_system(
     audited = AUDIT_LINE.findall(log)
     checked = sum(int(x) for x in audited[-1]) if audited else 0
     waits = AUDIT_WAIT.findall(log)
+    again = [float(a) / float(b) if float(b) else 0.0 for a, b in AUDIT_SIMULATED.findall(log)[-1:]]
     hmac_seconds = sum(float(x) for f in (tmp / "logs").glob("*.log") for x in HMAC_LINE.findall(f.read_text()))
     cpu = cpu_per_evaluation(log, samples, config)
-    return SystemRun(seconds, evaluations, bag, cpu, checked, hmac_seconds, float(waits[-1]) if waits else 0.0)
+    wait = float(waits[-1]) if waits else 0.0
+    return SystemRun(seconds, evaluations, bag, cpu, checked, hmac_seconds, wait, again[0] if again else 0.0)
 
 
 def cpu_per_evaluation(log: str, samples: dict, config: dict) -> float:
@@ -249,6 +256,7 @@ class Figures(NamedTuple):
     checked: dict  # side -> episodes the audit simulated again / evaluations (the rounds' largest)
     hmac: dict  # side -> CPU s computing HMACs / CPU s of the steady state's rate over the run (largest)
     audit_wait: dict  # side -> s generations waited for audit checks / the generations' wall s (largest)
+    audit_simulated: dict  # side -> the checks' share of the simulated time (largest)
     bare_rate: float  # bare-DART episodes/s (best round)
     sim_rate: float  # Simulator episodes/s (best round)
     generations: int
@@ -267,6 +275,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
     checked: dict = {side: [] for side in sides}
     hmac_share: dict = {side: [] for side in sides}
     waited: dict = {side: [] for side in sides}
+    again: dict = {side: [] for side in sides}
     bare, simulated = [], []
     for i in range(rounds):
         for side in sides if i % 2 == 0 else sides[::-1]:
@@ -277,6 +286,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
             checked[side].append(run.checked)
             hmac_share[side].append(run.hmac_seconds / (run.cpu_per_evaluation * run.evaluations))
             waited[side].append(run.audit_wait / run.seconds)
+            again[side].append(run.audit_simulated)
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
@@ -291,7 +301,9 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
             + ", ".join(f"{1e3 * v:.3f}" for v in values)
             + f" ms, median {1e3 * statistics.median(values):.3f}; episodes simulated again by the audit: "
             + ", ".join(str(c) for c in checked[side])
-            + f" of {evals}"
+            + f" of {evals}, "
+            + ", ".join(f"{100 * a:.2f}" for a in again[side])
+            + " % of the simulated time"
             + (f"; waits for its checks {', '.join(f'{100 * w:.2f}' for w in waited[side])} % of the wall time")
             + (f"; HMACs {', '.join(f'{100 * h:.2f}' for h in hmac_share[side])} % of it" if side == "auth" else "")
         )
@@ -301,6 +313,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
         {side: max(values) / evals for side, values in checked.items()},
         {side: max(values) for side, values in hmac_share.items()},
         {side: max(values) for side, values in waited.items()},
+        {side: max(values) for side, values in again.items()},
         bound_evals / min(bare),
         bound_evals / min(simulated),
         evals // config["ga"]["population_size"],
@@ -402,6 +415,7 @@ def main() -> None:
             f" audit_cost={1 - rates['on'] / rates['no_audit']:+.3f}"
             f" audit_cpu_cost={cpu['on'] / cpu['no_audit'] - 1:+.4f}"
             f" audit_episodes={figures_of.checked['on']:.4f}"
+            f" audit_simulated={figures_of.audit_simulated['on']:.4f}"
             f" audit_wait={figures_of.audit_wait['on']:.4f}"
         )
     if "off" in rates and "on" in rates:

@@ -173,6 +173,9 @@ class CoordinatorNode(Node):
         # seconds generations waited for the audit after their last answer of a first attempt
         self.audit_wait = 0.0
         self.last_answer = 0.0  # time.monotonic() of the generation's last answer not a check
+        # simulated seconds of the answers taken, and of those the audit checked: checks pick the
+        # leaders, whose episodes are the run's longest, so a count of checks understates their cost
+        self.simulated = self.audit_simulated = 0.0
         self.genome_pubs: dict = {}
         secret = load_secret()
         self.auth = None if secret is None else RunAuth(secret, self.run_id)
@@ -587,6 +590,7 @@ class CoordinatorNode(Node):
             )
         for finding in findings:
             self._report_finding(finding)
+        self.audit_simulated += sum(a.sim_time for a in used)  # as simulated again, not as claimed
         self._take(individual, used, checked=True)
         for worker in sorted(set(self.audit.untrusted) - before):
             self._distrust(worker, individual)
@@ -684,6 +688,8 @@ class CoordinatorNode(Node):
             # what the audit cost the generation's wall time: checks still out, or simulated
             # here, once every other answer was in (0 when they were done before)
             self.audit_wait += max(0.0, end - self.last_answer)
+        if self.audit is not None:
+            self.simulated += sum(a.sim_time for answers in self.answers for a in answers)
         self.gen_started = end
         self.elapsed += wall
         evals, genomes, findings, pool = self.evaluations, self.recorded_genomes, self.findings, self.recorded_pool
@@ -759,7 +765,8 @@ class CoordinatorNode(Node):
                     f"audit: {self.sent_checks} answers checked by a second worker, {self.audit.checked} "
                     f"simulated again here, {false} false"
                     + (f" (untrusted workers: {who})" if who else "")
-                    + f"; generations waited {self.audit_wait:.3f} s for checks after their last answer"
+                    + f"; generations waited {self.audit_wait:.3f} s for checks after their last answer; "
+                    f"checks simulated {self.audit_simulated:.1f} s again of the {self.simulated:.1f} s taken"
                 )
             self.close()
             self.finished.set_result(self.stop_reason)

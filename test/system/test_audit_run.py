@@ -203,7 +203,10 @@ def test_a_liar_that_joins_a_running_run_is_caught_by_the_honest_worker_checking
 
 
 AUDIT_END = re.compile(r"audit: (\d+) answers checked by a second worker, (\d+) simulated again here, (\d+) false")
-AUDIT_WAIT = re.compile(r"; generations waited (\d+\.\d+) s for checks after their last answer")
+AUDIT_COST = re.compile(
+    r"; generations waited (\d+\.\d+) s for checks after their last answer; "
+    r"checks simulated (\d+\.\d+) s again of the (\d+\.\d+) s taken"
+)
 
 
 def test_an_honest_run_checks_one_leader_a_generation_not_every_best_as_it_comes(reference_longer, tmp_path):
@@ -222,10 +225,13 @@ def test_an_honest_run_checks_one_leader_a_generation_not_every_best_as_it_comes
     bests = [s["best_fitness"] for s in got["summaries"]]
     improved = 1 + sum(b > max(bests[:g]) for g, b in enumerate(bests) if g)  # generation 0 sets the first
     assert 1 <= by_worker + here <= 2 * improved and false == 0, (by_worker, here, improved)
-    # the time the generations waited for those checks is a part of their own wall time
+    # what those checks cost: the time the generations waited for them, a part of their own wall
+    # time, and the time they simulated again, a part of the time simulated
     from npc_ga.record import BagReader
 
-    waited = AUDIT_WAIT.findall(log)
-    assert waited, "the coordinator did not log how long its generations waited for the audit"
-    assert 0.0 <= float(waited[-1]) <= sum(s["wall_time"] for s in BagReader(bag).summaries())
+    cost = AUDIT_COST.findall(log)
+    assert cost, "the coordinator did not log what its audit cost"
+    waited, again, taken = (float(x) for x in cost[-1])
+    assert 0.0 <= waited <= sum(s["wall_time"] for s in BagReader(bag).summaries())
+    assert 0.0 < again < taken
     assert_same_outcome(reference_longer, got)
