@@ -173,6 +173,7 @@ class WorkerNode(Node):
             event_callbacks=HOT_SUBSCRIPTION,
             raw=True,
         )
+        self._early_pool: bytes | None = None  # latched parents that came before the run description
         self.create_subscription(ParentPool, TOPIC_PARENT_POOLS, self.on_pool, POOL_QOS, raw=True)
         self.create_subscription(ParentPool, worker_pool_topic(name), self.on_asked_pool, POOL_QOS, raw=True)
         self.request_pub = self.create_publisher(PoolRequest, TOPIC_POOL_REQUESTS, REQUEST_QOS)
@@ -186,6 +187,7 @@ class WorkerNode(Node):
         self._stop_reported = ""  # the stop reason of the current run's last summary, once it came
         self._stop_reported_at = self._last_genome_at = 0.0  # monotonic s
         self._revoked: set = set()  # (generation, individual, attempt) taken back by the coordinator
+        self._parked: list = []  # revocations that came before any genome of the run (recipe runs)
         self.skipped = 0
         # Heartbeats come from a thread of their own: an episode paced at real time
         # (coordinator.time_scale) takes seconds, and a worker busy that long must
@@ -235,6 +237,9 @@ class WorkerNode(Node):
         self.run_id, self.config, self.simulator = msg.run_id, config, simulator
         recipes = config.coordinator.genomes_on_wire == "recipes"
         self.recipes = RecipeReceiver(self, config, msg.seed, msg.run_id, self.auth) if recipes else None
+        if self.recipes is not None and self._early_pool is not None:
+            self.recipes.on_pool(self._early_pool)  # another run's parents are ignored there
+        self._early_pool = None
         self._coordinator_seen = False
         self._configured_at = time.monotonic()
         self._newest = -1
@@ -242,6 +247,7 @@ class WorkerNode(Node):
         self._stop_reported = ""
         self._stop_reported_at = self._last_genome_at = 0.0
         self._revoked = set()
+        self._parked = []
         # The coordinator's liveness timeout is set against the run's heartbeat period.
         self.heartbeat_period = config.coordinator.heartbeat_period
         self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
@@ -399,6 +405,10 @@ class WorkerNode(Node):
         """Rebuild a generation from its parents; simulate the recipes that waited for it."""
         if self.recipes is not None:
             self._queue_recipes(self.recipes.on_pool(data, asked))
+        elif not asked:
+            # Latched, like the run description, and on another topic: the parents may come
+            # first. Kept (the newest only) for the run that then configures this worker.
+            self._early_pool = data
 
     def on_asked_pool(self, data: bytes) -> None:
         """The parents in full that this worker asked for."""
@@ -463,36 +473,44 @@ class WorkerNode(Node):
         """Note a newer generation sent here; forget the revocations of older ones (skipped anyway)."""
         self._newest = generation
         self._revoked = {key for key in self._revoked if key[0] >= generation}
+        if self._parked:
+            parked, self._parked = self._parked, []
+            self._note_revocations(parked)  # judged now, against the first generation held
 
     def _note_revocations(self, revoked) -> None:
         """Remember the genomes the coordinator took back; refuse, and count, any that name nothing held here."""
         bad, first = 0, None
+        for ref in revoked:
+            if self._newest < 0 and self.recipes is not None and len(self._parked) < MAX_REVOKED:
+                # A worker that has just joined a recipe run holds no generation yet to judge
+                # a revocation against, and one may overtake its recipes (another topic).
+                self._parked.append(ref)
+                continue
+            fault = self._revocation_fault(ref)
+            if fault is None:
+                self._revoked.add((ref.generation, ref.individual, ref.attempt, ref.episode))
+                continue
+            bad += 1
+            first = first or (ref, fault)
+        if bad:
+            ref, fault = first
+            self._refuse(bad, f"revocation of gen {ref.generation} ind {ref.individual}", fault)
+
+    def _revocation_fault(self, ref) -> str | None:
+        """Return why a revocation names nothing held here, or None if it may."""
         # A revocation follows its genome on the same topic: it names a genome of the newest
         # generation sent here. Recipes come on a topic of their own, so there it may also
         # overtake the first recipes of the next. Anything else names nothing held here.
         ahead = 1 if self.recipes is not None else 0
-        for ref in revoked:
-            newest = self._newest
-            if (
-                ref.run_id != self.run_id
-                or not newest <= ref.generation <= newest + ahead
-                or len(self._revoked) >= MAX_REVOKED
-            ):
-                bad += 1
-                if first is None:
-                    first = ref
-            else:
-                self._revoked.add((ref.generation, ref.individual, ref.attempt, ref.episode))
-        if bad:
-            if first.run_id != self.run_id:
-                fault = f"run {first.run_id!r} is not the current run {self.run_id!r}"
-            elif not self._newest <= first.generation <= self._newest + ahead:
-                fault = f"generation {first.generation} is not the newest one sent here ({self._newest})" + (
-                    " or the next" if ahead else ""
-                )
-            else:
-                fault = f"{MAX_REVOKED} genomes of this generation are revoked already"
-            self._refuse(bad, f"revocation of gen {first.generation} ind {first.individual}", fault)
+        if ref.run_id != self.run_id:
+            return f"run {ref.run_id!r} is not the current run {self.run_id!r}"
+        if not self._newest <= ref.generation <= self._newest + ahead:
+            return f"generation {ref.generation} is not the newest one sent here ({self._newest})" + (
+                " or the next" if ahead else ""
+            )
+        if len(self._revoked) >= MAX_REVOKED:
+            return f"{MAX_REVOKED} genomes of this generation are revoked already"
+        return None
 
     def _take_waiting(self) -> None:
         """Queue the batches that arrived meanwhile, to learn of a newer generation.
@@ -540,8 +558,9 @@ class WorkerNode(Node):
                 continue
             started = time.perf_counter()
             result = self.evaluate(msg, episode)
-            self._task_seconds.append(time.perf_counter() - started)
             if result is not None:
+                # the window asks for this much work: a genome refused, in microseconds, is none
+                self._task_seconds.append(time.perf_counter() - started)
                 answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
                 if episode is not None:
                     answers.episodes.append(episode)

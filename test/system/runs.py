@@ -140,6 +140,13 @@ class Peer:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
 
+    def spin_until(self, predicate, timeout: float) -> bool:
+        """Spin until `predicate()` holds or `timeout` s have passed; return whether it holds."""
+        deadline = time.monotonic() + timeout
+        while not predicate() and time.monotonic() < deadline:
+            self.executor.spin_once(timeout_sec=0.05)
+        return predicate()
+
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()

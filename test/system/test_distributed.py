@@ -697,12 +697,6 @@ class StandInCoordinator(Peer):
             run_id=self.run_id if run_id is None else run_id, generation=0, individual=individual, attempt=attempt
         )
 
-    def spin_until(self, predicate, timeout: float) -> bool:
-        deadline = time.monotonic() + timeout
-        while not predicate() and time.monotonic() < deadline:
-            self.executor.spin_once(timeout_sec=0.05)
-        return predicate()
-
 
 def test_worker_skips_a_revoked_genome_but_not_its_resend_nor_a_foreign_revocation(tmp_path, monkeypatch):
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")

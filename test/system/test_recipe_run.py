@@ -312,3 +312,140 @@ def test_recipes_go_in_batches_larger_than_genome_batches_and_change_nothing(tmp
     assert_is_the_local_run(config, bag)
     ends = [worker_end(procs.log_dir, w) for w in ("w1", "w2")]
     assert all(refused == 0 and rejected == 0 for _, rejected, refused in ends)
+
+
+class RecipeStandIn(Peer):
+    """A node in this test process that latches generation 0 of a recipe run as random, announces
+    the run (`announce`), and sends worker w1 recipes and revocations of it."""
+
+    def __init__(self, domain: int, run_id: str, config: dict):
+        from npc_ga.config import RunConfig
+        from npc_ga.local import new_engine
+        from npc_ga.nodes.qos import (
+            GENOME_QOS,
+            POOL_QOS,
+            REQUEST_QOS,
+            RESULTS_QOS,
+            RUN_QOS,
+            STATUS_QOS,
+            TOPIC_EVALUATION_BATCHES,
+            TOPIC_PARENT_POOLS,
+            TOPIC_POOL_REQUESTS,
+            TOPIC_RUN,
+            TOPIC_WORKERS,
+            worker_genome_topic,
+            worker_recipe_topic,
+        )
+        from npc_ga.nodes.recipe_wire import pool_message, recipe_message
+        from npc_ga_msgs.msg import (
+            EvaluationBatch,
+            GenomeBatch,
+            ParentPool,
+            PoolRequest,
+            RecipeBatch,
+            RunDescription,
+            WorkerStatus,
+        )
+
+        super().__init__(domain, "recipe_stand_in")
+        self.config = RunConfig.from_dict(config)
+        self.run_id, self.GenomeBatch, self.RunDescription = run_id, GenomeBatch, RunDescription
+        engine = new_engine(self.config)
+        engine.ask()
+        hashes = engine.hashes()  # generation 0's, as the coordinator sends them
+        self.recipes = lambda tasks: recipe_message(run_id, 0, tasks, [], hashes)
+        self.answers: list[tuple[int, int, int]] = []  # (generation, individual, attempt)
+        self.requests = 0  # the worker's requests for parents in full (never answered here)
+        self.status = None
+        node = self.node
+        node.create_subscription(
+            EvaluationBatch,
+            TOPIC_EVALUATION_BATCHES,
+            lambda b: self.answers.extend((e.generation, e.individual, e.attempt) for e in b.evaluations),
+            RESULTS_QOS,
+        )
+        node.create_subscription(WorkerStatus, TOPIC_WORKERS, self._on_status, STATUS_QOS)
+        node.create_subscription(PoolRequest, TOPIC_POOL_REQUESTS, self._on_request, REQUEST_QOS)
+        self.genome_pub = node.create_publisher(GenomeBatch, worker_genome_topic("w1"), GENOME_QOS)
+        self.recipe_pub = node.create_publisher(RecipeBatch, worker_recipe_topic("w1"), GENOME_QOS)
+        self.pool_pub = node.create_publisher(ParentPool, TOPIC_PARENT_POOLS, POOL_QOS)
+        self.pool_pub.publish(pool_message(run_id, None, False))
+        self.run_pub = node.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
+
+    def announce(self) -> None:
+        cfg = self.config
+        run = self.RunDescription(
+            run_id=self.run_id,
+            seed=cfg.seed,
+            config_json=cfg.to_json(),
+            body_count=cfg.genome.bodies,
+            gene_size=cfg.genome.size,
+        )
+        self.run_pub.publish(run)
+
+    def _on_status(self, msg):
+        if msg.run_id == self.run_id:
+            self.status = msg
+
+    def _on_request(self, msg):
+        if msg.run_id == self.run_id:
+            self.requests += 1
+
+    def start_worker(self, procs) -> None:
+        """Start w1 for this run; announce the run once w1 has the latched parents, so they come first."""
+        procs.start_worker("w1", run_id=self.run_id)
+        assert self.spin_until(lambda: self.pool_pub.get_subscription_count() > 0, 60), "w1 never started"
+        self.spin_until(lambda: False, 0.5)
+        self.announce()
+        assert self.spin_until(
+            lambda: (
+                self.status is not None
+                and self.genome_pub.get_subscription_count() > 0
+                and self.recipe_pub.get_subscription_count() > 0
+            ),
+            60,
+        ), "the worker never took up the run"
+
+
+def test_a_worker_keeps_the_latched_parents_that_come_before_its_run(tmp_path, monkeypatch):
+    """Parents and run description are both latched, on two topics: either may come first."""
+    from npc_ga.launcher import RunProcesses, ros_env
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain, run_id = private_domain(), "earlypool01"
+    coordinator = RecipeStandIn(domain, run_id, RECIPES)
+    try:
+        with RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs") as procs:
+            coordinator.start_worker(procs)
+            coordinator.recipe_pub.publish(coordinator.recipes([(0, 0), (1, 0)]))
+            assert coordinator.spin_until(lambda: len(coordinator.answers) == 2, 30), coordinator.answers
+            # rebuilt from the parents it kept: it never had to ask for them in full
+            assert sorted(coordinator.answers) == [(0, 0, 0), (0, 1, 0)] and coordinator.requests == 0
+    finally:
+        coordinator.close()
+
+
+def test_a_revocation_that_overtakes_a_new_workers_first_recipes_is_kept_not_refused(tmp_path, monkeypatch):
+    """Recipes and revocations travel on two topics: a worker that has just joined may get the
+    revocation of a task before the task's recipe, with no generation held yet to judge it by."""
+    from npc_ga.launcher import RunProcesses, ros_env
+    from npc_ga_msgs.msg import GenomeRef
+
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    domain, run_id = private_domain(), "overtaken01"
+    coordinator = RecipeStandIn(domain, run_id, RECIPES)
+    try:
+        with RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs") as procs:
+            coordinator.start_worker(procs)
+            revoked = [GenomeRef(run_id=run_id, generation=0, individual=0, attempt=0)]
+            coordinator.genome_pub.publish(coordinator.GenomeBatch(revoked=revoked))
+            coordinator.spin_until(lambda: False, 1.0)  # the worker takes it before any recipe
+            coordinator.recipe_pub.publish(coordinator.recipes([(0, 0), (1, 0)]))
+            assert coordinator.spin_until(lambda: (0, 1, 0) in coordinator.answers, 30), coordinator.answers
+            heard = coordinator.status.evaluated
+            coordinator.spin_until(lambda: coordinator.status.evaluated > heard, 5)  # a heartbeat after the answer
+            assert coordinator.answers == [(0, 1, 0)]  # individual 0 was revoked: skipped
+            assert coordinator.status.rejected == 0
+            assert procs.workers["w1"].poll() is None
+    finally:
+        coordinator.close()
