@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import re
 import threading
 
@@ -407,45 +408,45 @@ class RecipeStandIn(Peer):
         ), "the worker never took up the run"
 
 
-def test_a_worker_keeps_the_latched_parents_that_come_before_its_run(tmp_path, monkeypatch):
-    """Parents and run description are both latched, on two topics: either may come first."""
+@contextlib.contextmanager
+def recipe_stand_in(tmp_path, monkeypatch, run_id: str):
+    """Yield (a RecipeStandIn of RECIPES, worker w1's processes) once w1 has taken up its run."""
     from npc_ga.launcher import RunProcesses, ros_env
 
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    domain, run_id = private_domain(), "earlypool01"
+    domain = private_domain()
     coordinator = RecipeStandIn(domain, run_id, RECIPES)
     try:
         with RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs") as procs:
             coordinator.start_worker(procs)
-            coordinator.recipe_pub.publish(coordinator.recipes([(0, 0), (1, 0)]))
-            assert coordinator.spin_until(lambda: len(coordinator.answers) == 2, 30), coordinator.answers
-            # rebuilt from the parents it kept: it never had to ask for them in full
-            assert sorted(coordinator.answers) == [(0, 0, 0), (0, 1, 0)] and coordinator.requests == 0
+            yield coordinator, procs
     finally:
         coordinator.close()
+
+
+def test_a_worker_keeps_the_latched_parents_that_come_before_its_run(tmp_path, monkeypatch):
+    """Parents and run description are both latched, on two topics: either may come first."""
+    with recipe_stand_in(tmp_path, monkeypatch, "earlypool01") as (coordinator, _):
+        coordinator.recipe_pub.publish(coordinator.recipes([(0, 0), (1, 0)]))
+        assert coordinator.spin_until(lambda: len(coordinator.answers) == 2, 30), coordinator.answers
+        # rebuilt from the parents it kept: it never had to ask for them in full
+        assert sorted(coordinator.answers) == [(0, 0, 0), (0, 1, 0)] and coordinator.requests == 0
 
 
 def test_a_revocation_that_overtakes_a_new_workers_first_recipes_is_kept_not_refused(tmp_path, monkeypatch):
     """Recipes and revocations travel on two topics: a worker that has just joined may get the
     revocation of a task before the task's recipe, with no generation held yet to judge it by."""
-    from npc_ga.launcher import RunProcesses, ros_env
     from npc_ga_msgs.msg import GenomeRef
 
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    domain, run_id = private_domain(), "overtaken01"
-    coordinator = RecipeStandIn(domain, run_id, RECIPES)
-    try:
-        with RunProcesses(env=ros_env(domain), log_dir=tmp_path / "logs") as procs:
-            coordinator.start_worker(procs)
-            revoked = [GenomeRef(run_id=run_id, generation=0, individual=0, attempt=0)]
-            coordinator.genome_pub.publish(coordinator.GenomeBatch(revoked=revoked))
-            coordinator.spin_until(lambda: False, 1.0)  # the worker takes it before any recipe
-            coordinator.recipe_pub.publish(coordinator.recipes([(0, 0), (1, 0)]))
-            assert coordinator.spin_until(lambda: (0, 1, 0) in coordinator.answers, 30), coordinator.answers
-            heard = coordinator.status.evaluated
-            coordinator.spin_until(lambda: coordinator.status.evaluated > heard, 5)  # a heartbeat after the answer
-            assert coordinator.answers == [(0, 1, 0)]  # individual 0 was revoked: skipped
-            assert coordinator.status.rejected == 0
-            assert procs.workers["w1"].poll() is None
-    finally:
-        coordinator.close()
+    run_id = "overtaken01"
+    with recipe_stand_in(tmp_path, monkeypatch, run_id) as (coordinator, procs):
+        revoked = [GenomeRef(run_id=run_id, generation=0, individual=0, attempt=0)]
+        coordinator.genome_pub.publish(coordinator.GenomeBatch(revoked=revoked))
+        coordinator.spin_until(lambda: False, 1.0)  # the worker takes it before any recipe
+        coordinator.recipe_pub.publish(coordinator.recipes([(0, 0), (1, 0)]))
+        assert coordinator.spin_until(lambda: (0, 1, 0) in coordinator.answers, 30), coordinator.answers
+        heard = coordinator.status.evaluated
+        coordinator.spin_until(lambda: coordinator.status.evaluated > heard, 5)  # a heartbeat after the answer
+        assert coordinator.answers == [(0, 1, 0)]  # individual 0 was revoked: skipped
+        assert coordinator.status.rejected == 0
+        assert procs.workers["w1"].poll() is None
