@@ -108,6 +108,7 @@ class SystemRun(NamedTuple):
     evaluations: int
     bag: Path
     cpu_per_evaluation: float  # s of CPU of all the run's processes (cpu_per_evaluation)
+    coordinator_cpu: float  # the coordinator's part of it
     checked: int  # episodes the live audit simulated again, by a second worker or the coordinator
     hmac_seconds: float  # CPU s the coordinator and workers spent computing HMACs (their own count)
     audit_wait: float  # s the generations waited for audit checks after their last other answer
@@ -169,17 +170,27 @@ def run_system(
     hmac_seconds = sum(float(x) for f in (tmp / "logs").glob("*.log") for x in HMAC_LINE.findall(f.read_text()))
     cpu = cpu_per_evaluation(log, samples, config)
     wait = float(waits[-1]) if waits else 0.0
-    return SystemRun(seconds, evaluations, bag, cpu, checked, hmac_seconds, wait, again[0] if again else 0.0)
+    return SystemRun(
+        seconds,
+        evaluations,
+        bag,
+        sum(cpu.values()),
+        cpu[procs.coordinator.pid],
+        checked,
+        hmac_seconds,
+        wait,
+        again[0] if again else 0.0,
+    )
 
 
-def cpu_per_evaluation(log: str, samples: dict, config: dict) -> float:
-    """Return the CPU seconds of all the run's processes per evaluation, from its second generation's
-    end to its last one's (the coordinator's log lines): the steady state, without start-up."""
+def cpu_per_evaluation(log: str, samples: dict, config: dict) -> dict:
+    """Return each of the run's processes' CPU seconds per evaluation (pid -> s), from its second
+    generation's end to its last one's (the coordinator's log lines): the steady state, without start-up."""
     told = [float(t) for t, _ in GENERATION_LINE.findall(log)]
     if len(told) < 2:
         raise SystemExit(f"the coordinator logged {len(told)} generations:\n{log[-2000:]}")
-    cpu = sum(at(s, told[-1]) - at(s, told[0]) for s in samples.values())
-    return cpu / ((len(told) - 1) * config["ga"]["population_size"])
+    evaluations = (len(told) - 1) * config["ga"]["population_size"]
+    return {pid: (at(s, told[-1]) - at(s, told[0])) / evaluations for pid, s in samples.items()}
 
 
 def _simulate(args):
@@ -276,6 +287,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
     hmac_share: dict = {side: [] for side in sides}
     waited: dict = {side: [] for side in sides}
     again: dict = {side: [] for side in sides}
+    coordinator: dict = {side: [] for side in sides}
     bare, simulated = [], []
     for i in range(rounds):
         for side in sides if i % 2 == 0 else sides[::-1]:
@@ -283,6 +295,7 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
             evals, bag = run.evaluations, run.bag
             system[side].append(run.seconds)
             cpu[side].append(run.cpu_per_evaluation)
+            coordinator[side].append(run.coordinator_cpu)
             checked[side].append(run.checked)
             hmac_share[side].append(run.hmac_seconds / (run.cpu_per_evaluation * run.evaluations))
             waited[side].append(run.audit_wait / run.seconds)
@@ -299,7 +312,9 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
         print(
             f"  CPU of all processes per evaluation ({side}): "
             + ", ".join(f"{1e3 * v:.3f}" for v in values)
-            + f" ms, median {1e3 * statistics.median(values):.3f}; episodes simulated again by the audit: "
+            + f" ms, median {1e3 * statistics.median(values):.3f} (the coordinator's: "
+            + ", ".join(f"{1e3 * c:.3f}" for c in coordinator[side])
+            + " ms); episodes simulated again by the audit: "
             + ", ".join(str(c) for c in checked[side])
             + f" of {evals}, "
             + ", ".join(f"{100 * a:.2f}" for a in again[side])
