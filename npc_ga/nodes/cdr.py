@@ -29,7 +29,6 @@ _U32X3 = struct.Struct("<III")
 _U64 = struct.Struct("<Q")
 _U64_U32 = struct.Struct("<QI")
 _PARENTS = [struct.Struct(f"<I{k}i") for k in range(3)]  # count, then none, one or two parents
-_F64X2 = struct.Struct("<dd")
 _ZERO = bytes(8)
 UINT64_MAX = 2**64 - 1
 
@@ -150,20 +149,61 @@ def recipe_batch(run_id: str, generation: int, individuals, attempts, episodes, 
 
 def evaluation(msg) -> bytes:
     """Return the CDR of an Evaluation message (rclpy's serialize_message of it)."""
-    buf = bytearray(HEADER)
-    _string(buf, msg.run_id.encode())
-    _pad(buf, 4)
-    buf += _U32X2.pack(msg.generation, msg.individual)
-    _string(buf, msg.worker.encode())
-    _pad(buf, 4)
-    buf += _U32.pack(msg.attempt)
-    _pad(buf, 8)
-    buf += _F64X2.pack(msg.fitness, msg.distance)
-    buf += _U32X2.pack(msg.steps, msg.genes_appended)
-    _string(buf, msg.end_reason.encode())
-    _pad(buf, 8)
-    buf += _F64X2.pack(msg.sim_time, msg.wall_time)
-    return bytes(buf)
+    run_id, worker, end_reason = msg.run_id.encode(), msg.worker.encode(), msg.end_reason.encode()
+    lengths = (len(run_id), len(worker), len(end_reason))
+    layout = _EVALUATION_LAYOUTS.get(lengths)
+    if layout is None:
+        if len(_EVALUATION_LAYOUTS) >= 256:
+            _EVALUATION_LAYOUTS.clear()
+        layout = _EVALUATION_LAYOUTS[lengths] = _evaluation_layout(*lengths)
+    # one pack per record: the bag holds one per individual, written by the coordinator
+    return layout.pack(
+        HEADER,
+        lengths[0] + 1,
+        run_id,
+        msg.generation,
+        msg.individual,
+        lengths[1] + 1,
+        worker,
+        msg.attempt,
+        msg.fitness,
+        msg.distance,
+        msg.steps,
+        msg.genes_appended,
+        lengths[2] + 1,
+        end_reason,
+        msg.sim_time,
+        msg.wall_time,
+    )
+
+
+_EVALUATION_LAYOUTS: dict = {}  # (run id, worker, end reason bytes) -> the Struct of that Evaluation
+
+
+def _evaluation_layout(run_id: int, worker: int, end_reason: int) -> struct.Struct:
+    """Return the Struct of an Evaluation whose strings have these byte lengths: its fields in
+    order, each aligned as CDR aligns it from the end of the header; 's' pads the NUL."""
+    fmt, pos = ["<4s"], 0
+
+    def field(code: str, size: int, align: int) -> None:
+        nonlocal pos
+        gap = -pos % align
+        fmt.append(f"{gap}x{code}" if gap else code)
+        pos += gap + size
+
+    def string(n: int) -> None:
+        field("I", 4, 4)
+        field(f"{n + 1}s", n + 1, 1)
+
+    string(run_id)
+    field("II", 8, 4)  # generation, individual
+    string(worker)
+    field("I", 4, 4)  # attempt
+    field("dd", 16, 8)  # fitness, distance
+    field("II", 8, 4)  # steps, genes_appended
+    string(end_reason)
+    field("dd", 16, 8)  # sim_time, wall_time
+    return struct.Struct("".join(fmt))
 
 
 class EvaluationFields(NamedTuple):

@@ -785,15 +785,13 @@ class CoordinatorNode(Node):
         started = time.perf_counter()
         now = time.time_ns()
         try:
-            write = self.bag.write
-            if pool is not None:
-                write(TOPIC_PARENT_POOLS, pool, now)
+            records = [] if pool is None else [(TOPIC_PARENT_POOLS, pool)]
             for msg, genome in zip(evaluations, genomes):
                 if genome is not None:
-                    write(TOPIC_GENOMES, genome, now)
-                write(TOPIC_EVALUATIONS, cdr.evaluation(msg), now)
-            for data in findings:
-                write(TOPIC_AUDIT, data, now)
+                    records.append((TOPIC_GENOMES, genome))
+                records.append((TOPIC_EVALUATIONS, cdr.evaluation(msg)))
+            records += [(TOPIC_AUDIT, data) for data in findings]
+            self.bag.write_many(records, now)
         except OSError as exc:
             self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started

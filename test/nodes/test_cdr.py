@@ -78,6 +78,23 @@ def test_evaluation_is_serialize_message(rng):
         )
         msg = evaluation_msg(genome, genome.worker, result)
         assert_same_cdr(cdr.evaluation(msg), msg)
+    # every alignment the strings can leave, for the layouts cached by string lengths
+    for run_len in range(10):
+        for worker_len in range(10):
+            msg = Evaluation(
+                run_id="r" * run_len,
+                generation=run_len,
+                individual=worker_len,
+                worker="w" * worker_len,
+                attempt=3,
+                fitness=float(rng.normal()),
+                distance=-1.5,
+                steps=run_len * worker_len,
+                end_reason=EndReason.MAX_LENGTH.value if run_len % 2 else "",
+                sim_time=0.5,
+                wall_time=2e-3,
+            )
+            assert_same_cdr(cdr.evaluation(msg), msg)
     nan = Evaluation(run_id="r", worker="w", end_reason="fall", fitness=float("nan"))  # NaN != NaN: by field
     back = deserialize_message(cdr.evaluation(nan), Evaluation)
     assert np.isnan(back.fitness) and (back.run_id, back.worker, back.end_reason) == ("r", "w", "fall")

@@ -156,3 +156,31 @@ def test_fast_mcap_messages_are_rosbags_own_records_to_the_byte(tmp_path, compre
         bags.append(next(path.glob("*.mcap")).read_bytes())
     assert chunks > 3 + 2  # past the size limit, not only the generations' own closes
     assert bags[0] == bags[1]
+
+
+@pytest.mark.parametrize("storage", ["mcap", "sqlite3"])
+def test_write_many_appends_what_as_many_writes_do_to_the_byte(tmp_path, storage):
+    """A generation's genomes and evaluations, stamped alike as the coordinator stamps them,
+    through write_many or one write each; past the chunk size (200-gene genomes) in MCAP."""
+    bags = []
+    for many in (True, False):
+        path = tmp_path / f"many_{many}" / "bag"  # the same name: the file records it
+        path.parent.mkdir()
+        with BagWriter(path, storage) as writer:
+            writer.write(TOPIC_RUN, encode(run_description(), TYPES[TOPIC_RUN]), 1)
+            for g in range(3):
+                messages = [(topic, encode(f, TYPES[topic])) for topic, f, _ in generation_messages(g, 30, 200)]
+                t = 10 + g
+                records, (summary_topic, summary) = messages[:-1], messages[-1]
+                if many:
+                    writer.write_many(records, t)
+                else:
+                    for topic, data in records:
+                        writer.write(topic, data, t)
+                writer.write(summary_topic, summary, t)
+                writer.end_generation()
+        bags.append(sorted(f.read_bytes() for f in path.iterdir() if f.suffix in (".mcap", ".db3", ".yaml")))
+    assert bags[0] == bags[1]
+    with pytest.raises(BagError, match="not an npc_ga topic"):
+        with BagWriter(tmp_path / "other", storage) as writer:
+            writer.write_many([(TOPIC_GENOMES, b""), ("/chatter", b"")], 1)
