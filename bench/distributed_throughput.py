@@ -166,7 +166,8 @@ def run_system(
     audited = AUDIT_LINE.findall(log)
     checked = sum(int(x) for x in audited[-1]) if audited else 0
     waits = AUDIT_WAIT.findall(log)
-    again = [float(a) / float(b) if float(b) else 0.0 for a, b in AUDIT_SIMULATED.findall(log)[-1:]]
+    simulated = AUDIT_SIMULATED.findall(log)
+    again, taken = (float(x) for x in simulated[-1]) if simulated else (0.0, 0.0)
     hmac_seconds = sum(float(x) for f in (tmp / "logs").glob("*.log") for x in HMAC_LINE.findall(f.read_text()))
     cpu = cpu_per_evaluation(log, samples, config)
     wait = float(waits[-1]) if waits else 0.0
@@ -179,7 +180,7 @@ def run_system(
         checked,
         hmac_seconds,
         wait,
-        again[0] if again else 0.0,
+        again / taken if taken else 0.0,
     )
 
 

@@ -684,11 +684,11 @@ class CoordinatorNode(Node):
     def _finish_generation(self) -> None:
         end = time.monotonic()
         wall = end - (self.gen_started or end)
-        if self.audit is not None and self.sent_checks + self.audit.checked > self.checks_before:
-            # what the audit cost the generation's wall time: checks still out, or simulated
-            # here, once every other answer was in (0 when they were done before)
-            self.audit_wait += max(0.0, end - self.last_answer)
         if self.audit is not None:
+            if self.sent_checks + self.audit.checked > self.checks_before:
+                # what the audit cost the generation's wall time: checks still out, or simulated
+                # here, once every other answer was in (0 when they were done before)
+                self.audit_wait += max(0.0, end - self.last_answer)
             self.simulated += sum(a.sim_time for answers in self.answers for a in answers)
         self.gen_started = end
         self.elapsed += wall

@@ -123,6 +123,18 @@ class BagWriter:
 
     def write(self, topic: str, data: bytes, t_ns: int) -> None:
         """Append one message: CDR bytes `data` of `topic`'s type, stamped `t_ns` (ns since epoch)."""
+        self._append(self._connection(topic, t_ns), topic, data, t_ns)
+
+    def write_many(self, records, t_ns: int) -> None:
+        """Append messages in order, each (topic, CDR bytes), all stamped `t_ns`, with the checks
+        made once a topic: the coordinator records a generation this way, one or two records per individual."""
+        records = list(records)
+        conns = {topic: self._connection(topic, t_ns) for topic in {topic for topic, _ in records}}
+        for topic, data in records:
+            self._append(conns[topic], topic, data, t_ns)
+
+    def _connection(self, topic: str, t_ns: int):
+        """Return `topic`'s connection, once the writer, the topic and the stamp `t_ns` are checked."""
         if self._closed:
             raise BagError(self.path, "write() after close()")
         conn = self._conns.get(topic)
@@ -130,6 +142,9 @@ class BagWriter:
             raise BagError(self.path, f"topic={topic!r} is not an npc_ga topic: must be one of {tuple(TOPICS)}")
         if not isinstance(t_ns, int) or t_ns < 0:
             raise BagError(self.path, f"t_ns={t_ns!r} is invalid: must be an int >= 0")
+        return conn
+
+    def _append(self, conn, topic: str, data: bytes, t_ns: int) -> None:
         if self.storage == "mcap" and topic == TOPIC_GENERATIONS and self._store.chunk.msgs:
             # summaries get chunks of their own: a reader of summaries skips the genomes
             self._store.close_chunk()
@@ -142,51 +157,6 @@ class BagWriter:
             self._start = t_ns
         if t_ns > self._end:
             self._end = t_ns
-
-    def write_many(self, records, t_ns: int) -> None:
-        """Append messages in order, each (topic, CDR bytes), all stamped `t_ns`: what as many
-        write() calls would append, byte for byte, with their checks made once per topic.
-
-        The coordinator records a generation this way, one or two records per individual."""
-        if self._closed:
-            raise BagError(self.path, "write_many() after close()")
-        if not isinstance(t_ns, int) or t_ns < 0:
-            raise BagError(self.path, f"t_ns={t_ns!r} is invalid: must be an int >= 0")
-        records = list(records)
-        for topic in {topic for topic, _ in records}:
-            if topic not in self._conns:
-                raise BagError(self.path, f"topic={topic!r} is not an npc_ga topic: must be one of {tuple(TOPICS)}")
-        if not self._fast_mcap or any(topic == TOPIC_GENERATIONS for topic, _ in records):
-            for topic, data in records:
-                self.write(topic, data, t_ns)
-            return
-        if not records:
-            return
-        store, writer, conns, counts = self._store, self._writer, self._conns, self._counts
-        store.message_start_time = min(store.message_start_time, t_ns)
-        store.message_end_time = max(store.message_end_time, t_ns)
-        writer.min_timestamp = min(writer.min_timestamp, t_ns)
-        writer.max_timestamp = max(writer.max_timestamp, t_ns)
-        pack, fields = _MESSAGE.pack, _MESSAGE_FIELDS
-        chunk = store.chunk
-        for topic, data in records:
-            cid = conns[topic].id
-            store.channel_stats[cid] += 1
-            if t_ns < chunk.message_start_time:
-                chunk.message_start_time = t_ns
-            if t_ns > chunk.message_end_time:
-                chunk.message_end_time = t_ns
-            bio = chunk.bio
-            chunk.msgs[cid].append((t_ns, bio.tell()))
-            bio.write(pack(0x05, fields + len(data), cid, 0, t_ns, t_ns))
-            bio.write(data)
-            writer.counts[cid] += 1
-            counts[topic] += 1
-            if bio.tell() > CHUNK_LIMIT:
-                store.close_chunk()
-                chunk = store.chunk
-        self._start = min(self._start, t_ns)
-        self._end = max(self._end, t_ns)
 
     def _write_mcap_message(self, conn, t_ns: int, data: bytes) -> None:
         """Append one Message record to the open chunk: rosbags' Writer.write and MCAP write,
