@@ -213,9 +213,11 @@ def add_watch_commands(sub) -> None:
         "10 s, then by mean reward; write the pick as a genome file with -o.",
     )
     sl.add_argument("bag", help="the run's bag")
-    sl.add_argument("--top", type=int, default=10, metavar="K", help="best distinct controllers to try (default 10)")
+    # 20 and 30: 10 validation episodes cannot tell a controller that walks 9 pushed
+    # episodes in 10 from one that walks 7 (docs/WALKING.md, "A wider selection")
+    sl.add_argument("--top", type=int, default=20, metavar="K", help="best distinct controllers to try (default 20)")
     sl.add_argument(
-        "--episodes", type=int, default=10, metavar="V", help="validation episodes of 10 s each (default 10)"
+        "--episodes", type=int, default=30, metavar="V", help="validation episodes of 10 s each (default 30)"
     )
     sl.add_argument("--seconds", type=positive_float, default=20.0, help="length of the nominal episode (default 20)")
     sl.add_argument(
