@@ -150,40 +150,81 @@ def recipe_batch(run_id: str, generation: int, individuals, attempts, episodes, 
 def evaluation(msg) -> bytes:
     """Return the CDR of an Evaluation message (rclpy's serialize_message of it)."""
     run_id, worker, end_reason = msg.run_id.encode(), msg.worker.encode(), msg.end_reason.encode()
-    lengths = (len(run_id), len(worker), len(end_reason))
-    layout = _EVALUATION_LAYOUTS.get(lengths)
-    if layout is None:
-        if len(_EVALUATION_LAYOUTS) >= 256:
-            _EVALUATION_LAYOUTS.clear()
-        layout = _EVALUATION_LAYOUTS[lengths] = _evaluation_layout(*lengths)
     # one pack per record: the bag holds one per individual, written by the coordinator
-    return layout.pack(
-        HEADER,
-        lengths[0] + 1,
+    layout = _layout(len(run_id), len(worker), len(end_reason), None)
+    return layout.pack(HEADER, *_packed(msg, run_id, worker, end_reason))
+
+
+def evaluation_batch_bytes(evaluations, episodes=(), nonce: int = 0) -> bytes:
+    """Return the CDR of an EvaluationBatch, with an empty mac (a worker's answers).
+
+    Args:
+        evaluations: EvaluationFields (or Evaluation messages), in order.
+        episodes: the episode task each answers, or none (whole genomes).
+        nonce: the batch's nonce (an authenticated run signs the bytes afterwards).
+    """
+    parts = [HEADER, _U32.pack(len(evaluations))]
+    pos = 4  # from the start of the data, after the header
+    for e in evaluations:
+        run_id, worker, end_reason = e.run_id.encode(), e.worker.encode(), e.end_reason.encode()
+        layout = _layout(len(run_id), len(worker), len(end_reason), pos % 8)
+        parts.append(layout.pack(*_packed(e, run_id, worker, end_reason)))
+        pos += layout.size
+    tail = bytearray(-pos % 4)
+    tail += _U32.pack(len(episodes))
+    if len(episodes):
+        tail += struct.pack(f"<{len(episodes)}I", *episodes)
+    tail += bytes(-(pos + len(tail)) % 8)
+    tail += _U64.pack(nonce)
+    tail += _U32.pack(0)  # mac: empty
+    parts.append(tail)
+    return b"".join(parts)
+
+
+def _packed(e, run_id: bytes, worker: bytes, end_reason: bytes) -> tuple:
+    """Return an Evaluation's values in the order of its layout (the strings already encoded)."""
+    return (
+        len(run_id) + 1,
         run_id,
-        msg.generation,
-        msg.individual,
-        lengths[1] + 1,
+        e.generation,
+        e.individual,
+        len(worker) + 1,
         worker,
-        msg.attempt,
-        msg.fitness,
-        msg.distance,
-        msg.steps,
-        msg.genes_appended,
-        lengths[2] + 1,
+        e.attempt,
+        e.fitness,
+        e.distance,
+        e.steps,
+        e.genes_appended,
+        len(end_reason) + 1,
         end_reason,
-        msg.sim_time,
-        msg.wall_time,
+        e.sim_time,
+        e.wall_time,
     )
 
 
-_EVALUATION_LAYOUTS: dict = {}  # (run id, worker, end reason bytes) -> the Struct of that Evaluation
+# (run id, worker, end reason bytes, where it starts) -> the Struct of that Evaluation
+_EVALUATION_LAYOUTS: dict = {}
 
 
-def _evaluation_layout(run_id: int, worker: int, end_reason: int) -> struct.Struct:
+def _layout(run_id: int, worker: int, end_reason: int, start: int | None) -> struct.Struct:
+    """Return the cached Struct of an Evaluation (see _evaluation_layout)."""
+    key = (run_id, worker, end_reason, start)
+    layout = _EVALUATION_LAYOUTS.get(key)
+    if layout is None:
+        if len(_EVALUATION_LAYOUTS) >= 1024:
+            _EVALUATION_LAYOUTS.clear()
+        layout = _EVALUATION_LAYOUTS[key] = _evaluation_layout(*key)
+    return layout
+
+
+def _evaluation_layout(run_id: int, worker: int, end_reason: int, start: int | None = None) -> struct.Struct:
     """Return the Struct of an Evaluation whose strings have these byte lengths: its fields in
-    order, each aligned as CDR aligns it from the end of the header; 's' pads the NUL."""
-    fmt, pos = ["<4s"], 0
+    order, each aligned as CDR aligns it; 's' pads the NUL.
+
+    `start` is where the record begins in its message, mod 8, from the end of the
+    header (an element of a batch); None: a message of its own, header first.
+    """
+    fmt, pos = ["<4s" if start is None else "<"], start or 0
 
     def field(code: str, size: int, align: int) -> None:
         nonlocal pos
@@ -223,9 +264,11 @@ class EvaluationFields(NamedTuple):
     wall_time: float
 
 
-_EVAL_IDS = struct.Struct("<II")
-_EVAL_NUMBERS = struct.Struct("<ddII")
-_EVAL_TIMES = struct.Struct("<dd")
+# The strings of the answers read (run id, worker, end reason, as bytes) -> as text: each
+# batch repeats the same few, so a record costs a lookup, not three decodes.
+_TEXTS: dict = {}
+_fields = EvaluationFields._make
+
 # the fewest bytes an Evaluation can take: three empty strings and its numbers
 _EVAL_MIN = 3 * 5 + 4 * 4 + 4 * 8
 
@@ -241,27 +284,11 @@ class _Reader:
     def align(self, size: int) -> None:
         self.pos += -(self.pos - 4) % size
 
-    def take(self, st: struct.Struct) -> tuple:
-        """Read a struct of 4-byte fields."""
-        self.align(4)
-        out = st.unpack_from(self.data, self.pos)
-        self.pos += st.size
-        return out
-
     def u32(self) -> int:
         self.align(4)
         (value,) = _U32.unpack_from(self.data, self.pos)
         self.pos += 4
         return value
-
-    def string(self, field: str) -> str:
-        n = self.u32()
-        end = self.pos + n
-        if n < 1 or end > len(self.data) or self.data[end - 1] != 0:
-            raise ValueError(f"{field}: a string of {n} bytes does not fit or does not end in NUL")
-        text = self.data[self.pos : end - 1].decode()
-        self.pos = end
-        return text
 
 
 def evaluation_batch(data: bytes) -> tuple[list, list]:
@@ -273,37 +300,42 @@ def evaluation_batch(data: bytes) -> tuple[list, list]:
     """
     r = _Reader(bytes(data))
     count = r.u32()
-    if count * _EVAL_MIN > len(r.data) - r.pos:
-        raise ValueError(f"evaluations: {count} cannot fit in {len(r.data)} bytes")
+    data = r.data
+    if count * _EVAL_MIN > len(data) - r.pos:
+        raise ValueError(f"evaluations: {count} cannot fit in {len(data)} bytes")
     out = []
-    for _ in range(count):
-        run_id = r.string("run_id")
-        generation, individual = r.take(_EVAL_IDS)
-        worker = r.string("worker")
-        attempt = r.u32()
-        r.align(8)
-        fitness, distance, steps, appended = _EVAL_NUMBERS.unpack_from(r.data, r.pos)
-        r.pos += _EVAL_NUMBERS.size
-        end_reason = r.string("end_reason")
-        r.align(8)
-        sim_time, wall_time = _EVAL_TIMES.unpack_from(r.data, r.pos)
-        r.pos += _EVAL_TIMES.size
-        out.append(
-            EvaluationFields(
-                run_id,
-                generation,
-                individual,
-                worker,
-                attempt,
-                fitness,
-                distance,
-                steps,
-                appended,
-                end_reason,
-                sim_time,
-                wall_time,
-            )
-        )
+    for k in range(count):
+        # The three string lengths fix the record's layout: read them where it puts them,
+        # then the whole record in one unpack.
+        start = r.pos
+        try:
+            p = start + (-(start - 4) % 4)
+            (n_run,) = _U32.unpack_from(data, p)
+            p += 4 + n_run
+            p += -(p - 4) % 4 + 8  # generation, individual
+            (n_worker,) = _U32.unpack_from(data, p)
+            p += 4 + n_worker
+            p += -(p - 4) % 4 + 4  # attempt
+            p += -(p - 4) % 8 + 24  # fitness, distance, steps, genes_appended
+            (n_end,) = _U32.unpack_from(data, p)
+            if not (n_run and n_worker and n_end):
+                raise ValueError(f"evaluations[{k}]: a string of 0 bytes (each ends in its NUL)")
+            layout = _layout(n_run - 1, n_worker - 1, n_end - 1, (start - 4) % 8)
+            values = layout.unpack_from(data, start)
+        except struct.error:
+            raise ValueError(f"evaluations[{k}] does not fit in the {len(data)} bytes of the message") from None
+        r.pos = start + layout.size
+        strings = values[1], values[5], values[12]  # run id, worker, end reason, each with its NUL
+        texts = _TEXTS.get(strings)
+        if texts is None:
+            if strings[0][-1] or strings[1][-1] or strings[2][-1]:
+                raise ValueError(f"evaluations[{k}]: a string that does not end in NUL")
+            if len(_TEXTS) >= 1024:
+                _TEXTS.clear()
+            texts = _TEXTS[strings] = tuple(b[:-1].decode() for b in strings)
+        run_id, worker, end_reason = texts
+        v = values
+        out.append(_fields((run_id, v[2], v[3], worker, v[6], v[7], v[8], v[9], v[10], end_reason, v[13], v[14])))
     n = r.u32()
     if 4 * n > len(r.data) - r.pos:
         raise ValueError(f"episodes: {n} cannot fit in {len(r.data)} bytes")

@@ -14,6 +14,7 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 from npc_ga.genes import GeneSpec
+from npc_ga.nodes.cdr import EvaluationFields
 from npc_ga.sim.result import EndReason
 from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
 
@@ -64,22 +65,27 @@ def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
     return forces.reshape(msg.gene_count, spec.size)
 
 
+def evaluation_fields(genome, worker: str, result) -> EvaluationFields:
+    """Return the fields of the Evaluation of `result` for the genome (message) it answers."""
+    return EvaluationFields(
+        genome.run_id,
+        genome.generation,
+        genome.individual,
+        worker,
+        genome.attempt,
+        float(result.fitness),
+        float(result.distance),
+        int(result.steps),
+        int(result.genes_appended),
+        str(getattr(result.end_reason, "value", result.end_reason)),
+        float(result.sim_time),
+        float(result.wall_time),
+    )
+
+
 def evaluation_msg(genome: Genome, worker: str, result) -> Evaluation:
     """Return the Evaluation message of `result` for the genome message it answers."""
-    msg = Evaluation()
-    msg.run_id = genome.run_id
-    msg.generation = genome.generation
-    msg.individual = genome.individual
-    msg.worker = worker
-    msg.attempt = genome.attempt
-    msg.fitness = float(result.fitness)
-    msg.distance = float(result.distance)
-    msg.steps = int(result.steps)
-    msg.genes_appended = int(result.genes_appended)
-    msg.end_reason = str(getattr(result.end_reason, "value", result.end_reason))
-    msg.sim_time = float(result.sim_time)
-    msg.wall_time = float(result.wall_time)
-    return msg
+    return Evaluation(**evaluation_fields(genome, worker, result)._asdict())
 
 
 def episode_evaluation(answers) -> Evaluation:

@@ -30,9 +30,10 @@ from rclpy.task import Future
 from npc_ga.affinity import pin_process
 from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunConfig
 from npc_ga.errors import ConfigError
+from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import RunAuth, load_secret, publish
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
-from npc_ga.nodes.messages import evaluation_msg, genome_from_msg
+from npc_ga.nodes.messages import evaluation_fields, genome_from_msg
 from npc_ga.nodes.qos import (
     GENOME_QOS,
     HOT_PUBLISHER,
@@ -535,7 +536,7 @@ class WorkerNode(Node):
 
     def _work(self, tasks) -> None:
         """Simulate one batch's tasks: (Genome, None) for a whole genome, (Genome, e) for its episode e."""
-        answers = EvaluationBatch()
+        answers, episodes = [], []
         # paced episodes (coordinator.time_scale) take wall time, not CPU time
         paced = self.config is not None and self.config.coordinator.time_scale > 0
         clock = time.perf_counter if paced else time.thread_time
@@ -561,23 +562,30 @@ class WorkerNode(Node):
             if result is not None:
                 # the window asks for this much work: a genome refused, in microseconds, is none
                 self._task_seconds.append(time.perf_counter() - started)
-                answers.evaluations.append(evaluation_msg(msg, self.worker_name, result))
+                answers.append(evaluation_fields(msg, self.worker_name, result))
                 if episode is not None:
-                    answers.episodes.append(episode)
+                    episodes.append(episode)
             # A batch that came during the episode: it may tell of a newer generation
             # (the rest of this batch is then stale), and it counts as queued below.
             self._take_waiting()
-            if not self._queue and answers.evaluations and clock() - held_since >= ANSWER_AT_ONCE_AFTER:
+            if not self._queue and answers and clock() - held_since >= ANSWER_AT_ONCE_AFTER:
                 # Nothing else is queued here: at a generation's tail the coordinator
                 # waits for these answers, or moves part of this worker's queue to
                 # idle workers. Answering each at once ends the generation sooner and
                 # tells it which genomes are done, so that fewer of them are moved.
-                publish(self.eval_pub, answers, self.auth)
-                answers = EvaluationBatch()
+                self._answer(answers, episodes)
+                answers, episodes = [], []
                 held_since = clock()
         self._busy = False
-        if answers.evaluations:
-            publish(self.eval_pub, answers, self.auth)
+        if answers:
+            self._answer(answers, episodes)
+
+    def _answer(self, answers: list, episodes: list) -> None:
+        """Publish one EvaluationBatch of `answers` (EvaluationFields) and their `episodes`."""
+        # CDR written directly (cdr.py): rclpy's message objects cost several times the bytes
+        auth = self.auth
+        data = cdr.evaluation_batch_bytes(answers, episodes, nonce=0 if auth is None else auth.nonce())
+        self.eval_pub.publish(data if auth is None else auth.sign(data))
 
     def evaluate(self, msg: Genome, episode: int | None = None):
         """Return the result of one genome message (of its episode `episode`, if given), or None if it is rejected."""

@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from npc_ga.ga.engine import Candidate
 from npc_ga.nodes import cdr
-from npc_ga.nodes.messages import evaluation_msg, genome_msg
+from npc_ga.nodes.messages import evaluation_fields, evaluation_msg, genome_msg
 from npc_ga.sim.result import EndReason, EpisodeResult
 from npc_ga_msgs.msg import Evaluation, GenomeBatch
 
@@ -126,6 +126,38 @@ def test_evaluation_batch_reads_what_rclpy_writes(rng):
             assert got == tuple(getattr(msg, f) for f in cdr.EvaluationFields._fields)
 
 
+@pytest.mark.parametrize("episodes", [False, True])
+def test_evaluation_batch_bytes_is_serialize_message_of_the_batch(rng, episodes):
+    from npc_ga_msgs.msg import EvaluationBatch
+
+    # strings of every length mod 8 put each record at every alignment within the batch
+    for count in (0, 1, 2, 3, 9):
+        batch = EvaluationBatch()
+        fields = []
+        for k in range(count):
+            run_id, generation = "r" * int(rng.integers(0, 14)), int(rng.integers(0, 2**32))
+            genome = genome_msg(run_id, generation, candidates(rng, 1)[0], "", k)
+            result = EpisodeResult(
+                fitness=float(rng.normal()),
+                distance=float(rng.normal()),
+                steps=int(rng.integers(0, 2**32)),
+                end_reason=list(EndReason)[k % 4],
+                genes_appended=int(rng.integers(0, 2**32)),
+                sim_time=float(rng.uniform(0, 20)),
+                wall_time=float(rng.uniform(0, 1)),
+            )
+            worker = "w" * int(rng.integers(1, 11))
+            fields.append(evaluation_fields(genome, worker, result))
+            batch.evaluations.append(evaluation_msg(genome, worker, result))
+        eps = [int(e) for e in rng.integers(0, 5, count)] if episodes else []
+        batch.episodes = eps
+        batch.nonce = int(rng.integers(0, 2**63))
+        assert_same_cdr(cdr.evaluation_batch_bytes(fields, eps, batch.nonce), batch)
+        assert_same_cdr(cdr.evaluation_batch_bytes(batch.evaluations, eps, batch.nonce), batch)
+        evals, got_eps = cdr.evaluation_batch(cdr.evaluation_batch_bytes(fields, eps, batch.nonce))
+        assert evals == fields and got_eps == eps
+
+
 def test_evaluation_batch_refuses_every_truncation_and_garbage(rng):
     from npc_ga_msgs.msg import EvaluationBatch
 
@@ -144,9 +176,15 @@ def test_evaluation_batch_refuses_every_truncation_and_garbage(rng):
         with pytest.raises((ValueError, struct.error)):
             cdr.evaluation_batch(junk)
     bad = bytearray(data)
-    bad[8:11] = b"\xff\xfe\xfd"  # not UTF-8 inside the first run id
-    with pytest.raises(ValueError):
+    bad[8:11] = b"\xff\xfe\xfd"  # the first run id's length: far beyond the message
+    with pytest.raises(ValueError, match=r"evaluations\[0\] does not fit"):
         cdr.evaluation_batch(bytes(bad))
+    # data[8:12] is the first run id's length (4: 'run' and its NUL), data[12:16] its bytes
+    for at, byte, why in ((12, 0xFF, "utf-8"), (15, ord("x"), "NUL")):
+        bad = bytearray(data)
+        bad[at] = byte
+        with pytest.raises(ValueError, match=why):
+            cdr.evaluation_batch(bytes(bad))
 
 
 @pytest.mark.parametrize("episodes", [False, True])
