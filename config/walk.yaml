@@ -15,7 +15,7 @@
     controller:
       family: simbicon
       episodes: 2              # N of E(b): the fitness is the mean over 2 episodes per generation
-      episode_time: 6.0        # s of a training episode (it ends earlier at a fall)
+      episode_time: 10.0       # s of a training episode (it ends earlier at a fall), as long as a trial
       physics_dt: 0.005        # s per DART step; stable for this policy (bench/experiments/controller_dt.py)
       control_dt: 0.02         # s between policy steps, the paper's 0.02 s
       target_speed: 1.0        # m/s the reward tracks

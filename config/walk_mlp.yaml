@@ -1,7 +1,8 @@
 # Evolve the neural-network policy (controller.family 'mlp', npc_ga/sim/controller/mlp.py):
-# config/walk.yaml's episodes, reward, pushes and 15-minute budget, with a network of
-# 252 weights in place of SIMBICON's 23 parameters, searched by CMA-ES from the zero
-# network (every gene 0.5). Results: docs/WALKING.md, "The neural-network family".
+# config/walk.yaml's reward, pushes and 15-minute budget on 2 training episodes of 6 s
+# (walk_ep6.yaml's), with a network of 252 weights in place of SIMBICON's 23
+# parameters, searched by CMA-ES from the zero network (every gene 0.5). Results:
+# docs/WALKING.md, "The neural-network family".
 #
 #     npc-ga evolve --config config/walk_mlp.yaml --workers 2
 #     npc-ga gait runs/<run id> --best --seconds 20 --trials 10

@@ -1,6 +1,7 @@
-# config/walk.yaml with training pushes harder than the held-out trials': they
-# end their curriculum at 30 N s (train_push_factor 1.5), the trials stay at
-# 20 N s. A training setting of comparison: docs/WALKING.md, "Training settings".
+# config/walk_ep6.yaml (training episodes of 6 s) with training pushes harder than
+# the held-out trials': they end their curriculum at 30 N s (train_push_factor
+# 1.5), the trials stay at 20 N s. A training setting of comparison:
+# docs/WALKING.md, "Training settings".
 #
 #     npc-ga evolve --config config/walk_push15.yaml --workers 2
 /**:

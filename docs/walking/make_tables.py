@@ -77,10 +77,11 @@ def search_of(row: dict) -> str:
 
 # The training settings compared with config/walk.yaml's: config -> what it sets.
 SETTINGS = {
-    "config/walk_push15.yaml": "training pushes 30 N s; 2 episodes, lambda 24",
-    "config/walk_push15_n3.yaml": "training pushes 30 N s; 3 episodes, lambda 16",
+    "config/walk_ep6.yaml": "training episodes of 6 s; pushes 20 N s; 2 episodes, lambda 24",
+    "config/walk_push15.yaml": "training episodes of 6 s; pushes 30 N s; 2 episodes, lambda 24",
+    "config/walk_push15_n3.yaml": "training episodes of 6 s; pushes 30 N s; 3 episodes, lambda 16",
 }
-MAIN_SETTING = "training pushes 20 N s, as the trials'; 2 episodes, lambda 24"
+MAIN_SETTING = "training episodes of 10 s; pushes 20 N s, as the trials'; 2 episodes, lambda 24"
 
 
 def _num(x, digits=2) -> str:

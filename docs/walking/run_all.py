@@ -1,7 +1,7 @@
-"""Remake every run of docs/WALKING.md: about 3.5 hours on 2 cores, one run after the other.
+"""Remake every run of docs/WALKING.md: about 4 hours on 2 cores, one run after the other.
 
     python docs/walking/run_all.py                  # all runs; bags under runs/walking/
-    python docs/walking/run_all.py cma_seed2        # one run
+    python docs/walking/run_all.py ep10_cma_seed2   # one run
     python docs/walking/make_tables.py --write      # then the tables of WALKING.md
 
 Each run is `npc-ga evolve --workers 2` of its config and seed (RUNS below).
@@ -34,19 +34,23 @@ from pathlib import Path
 HERE = Path(__file__).resolve().parent
 ROOT = HERE.parents[1]
 
-# run name prefix: config, of the training settings compared with config/walk.yaml
-SETTINGS = {"push15": "config/walk_push15.yaml", "push15_n3": "config/walk_push15_n3.yaml"}
 # name: (config, seed)
 RUNS = {
-    "cma_seed1": ("config/walk.yaml", 1),
-    "cma_seed2": ("config/walk.yaml", 2),
-    "cma_seed3": ("config/walk.yaml", 3),
+    "ep10_cma_seed1": ("config/walk.yaml", 1),
+    "ep10_cma_seed2": ("config/walk.yaml", 2),
+    "ep10_cma_seed3": ("config/walk.yaml", 3),
     "ga_seed1": ("config/walk_ga.yaml", 1),
     "paper_mode_seed1": ("config/walk_paper_mode.yaml", 1),
     "mlp_seed1": ("config/walk_mlp.yaml", 1),
 }
-# the training settings that config/walk.yaml is compared with (WALKING.md, "Training settings")
-RUNS.update({f"{prefix}_cma_seed{s}": (config, s) for prefix, config in SETTINGS.items() for s in (1, 2, 3)})
+# the training settings that config/walk.yaml is compared with (WALKING.md, "Training settings"):
+# run name prefix -> config
+SETTINGS = {
+    "": "config/walk_ep6.yaml",
+    "push15_": "config/walk_push15.yaml",
+    "push15_n3_": "config/walk_push15_n3.yaml",
+}
+RUNS.update({f"{prefix}cma_seed{s}": (config, s) for prefix, config in SETTINGS.items() for s in (1, 2, 3)})
 FIELDS = ("name", "config", "seed", "command", "wall_s", "load_at_start")
 # `npc-ga select` rules by file suffix: (--top, --episodes)
 SELECT_RULES = {"": (10, 10), "30": (20, 30)}
