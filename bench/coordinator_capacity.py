@@ -12,6 +12,9 @@ steady state, without start-up and discovery):
   first and last generation;
 - us per individual: the coordinator process's CPU time (/proc/<pid>/stat, sampled
   every 20 ms) over the same window / those individuals;
+- workers' us per individual: the same for the worker processes together. The
+  machine's cores are shared by all: a system at 50,000 evaluations/s on 2 cores
+  has 40 us of CPU per individual for the coordinator and its workers together;
 - bytes per individual: what the coordinator sent its workers of genomes (full
   GenomeBatches), or of parents and recipes (coordinator.genomes_on_wire: recipes,
   a latched ParentPool counted once per reader), over the whole run / its
@@ -28,7 +31,8 @@ bytes per individual <= 1 % of full genomes'.
     .venv/bin/python bench/coordinator_capacity.py --long     # and 10,000; 3 rounds, the median of each
 
 Prints `RESULT evals_per_s_1000=... evals_per_s_1000_recipes=... us_per_individual_1000=...
-us_per_individual_1000_recipes=... bytes_per_individual_1000=... bytes_per_individual_1000_recipes=...
+us_per_individual_1000_recipes=... worker_us_per_individual_1000=... worker_us_per_individual_1000_recipes=...
+bytes_per_individual_1000=... bytes_per_individual_1000_recipes=...
 bytes_ratio_1000=... target_evals_per_s_1000=50000 target_met=... bytes_target_met=...` last,
 with the same fields for the other populations measured.
 """
@@ -125,9 +129,9 @@ def run_once(tmp: Path, population: int, generations: int, in_flight=None, batch
     cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     with RunProcesses(env=ros_env(pick_domain_id()), log_dir=tmp / "logs") as procs:
         coordinator = procs.start_coordinator(cfg, {"coordinator.bag_path": str(tmp / "bag")})
-        for i in range(WORKERS):
-            procs.start_worker(f"w{i + 1}")
-        samples = sample_cpu(coordinator, [coordinator.pid]).get(coordinator.pid, [])
+        workers = [procs.start_worker(f"w{i + 1}") for i in range(WORKERS)]
+        by_pid = sample_cpu(coordinator, [coordinator.pid] + [w.pid for w in workers])
+    samples = by_pid.get(coordinator.pid, [])
     log = (tmp / "logs" / "coordinator.log").read_text(errors="replace")
     if coordinator.returncode != 0:
         raise SystemExit(f"the coordinator failed ({coordinator.returncode}):\n{log[-2000:]}")
@@ -137,12 +141,14 @@ def run_once(tmp: Path, population: int, generations: int, in_flight=None, batch
     (t_first, _), (t_last, _) = told[0], told[-1]
     individuals = population * (len(told) - 1)
     cpu = at(samples, t_last) - at(samples, t_first)
+    worker_cpu = sum(at(by_pid[w.pid], t_last) - at(by_pid[w.pid], t_first) for w in workers)
     sent = WIRE_LINE.findall(log)
     if not sent:
         raise SystemExit(f"the coordinator did not log its wire bytes:\n{log[-2000:]}")
     return {
         "evals_per_s": individuals / (t_last - t_first),
         "us_per_individual": 1e6 * cpu / individuals,
+        "worker_us_per_individual": 1e6 * worker_cpu / individuals,
         "bytes_per_individual": int(sent[-1]) / (population * generations),
     }
 
@@ -178,23 +184,26 @@ def main(argv=None) -> None:
                 runs[(population, wire)].append(res)
                 print(
                     f"round {r + 1}, population {population}, {wire}: {res['evals_per_s']:,.0f} evaluations/s, "
-                    f"{res['us_per_individual']:.1f} us of coordinator CPU and "
+                    f"{res['us_per_individual']:.1f} us of coordinator CPU, {res['worker_us_per_individual']:.1f} us "
+                    "of the workers' and "
                     f"{res['bytes_per_individual']:,.0f} bytes per individual",
                     flush=True,
                 )
-    keys = ("evals_per_s", "us_per_individual", "bytes_per_individual")
+    keys = ("evals_per_s", "us_per_individual", "worker_us_per_individual", "bytes_per_individual")
     med = {c: {k: statistics.median(x[k] for x in rs) for k in keys} for c, rs in runs.items()}
     fields = []
     for (p, wire), m in med.items():
         spread = ", ".join(f"{x['evals_per_s']:,.0f}" for x in runs[(p, wire)])
         print(
             f"population {p}, {wire}: median {m['evals_per_s']:,.0f} evaluations/s ({spread}), "
-            f"{m['us_per_individual']:.1f} us and {m['bytes_per_individual']:,.0f} bytes per individual"
+            f"{m['us_per_individual']:.1f} us (workers: {m['worker_us_per_individual']:.1f} us) and "
+            f"{m['bytes_per_individual']:,.0f} bytes per individual"
         )
         tag = "" if wire == "full" else "_recipes"
         fields += [
             f"evals_per_s_{p}{tag}={m['evals_per_s']:.0f}",
             f"us_per_individual_{p}{tag}={m['us_per_individual']:.1f}",
+            f"worker_us_per_individual_{p}{tag}={m['worker_us_per_individual']:.1f}",
             f"bytes_per_individual_{p}{tag}={m['bytes_per_individual']:.0f}",
         ]
     both = set(args.wires) == set(WIRES)

@@ -111,6 +111,11 @@ class GeneSpec:
         if not np.issubdtype(arr.dtype, np.number):
             raise ConfigError(f"{field}.dtype", str(arr.dtype), "a real number type")
         arr = arr.astype(GENE_DTYPE, copy=False)
+        flat = arr.reshape(-1)
+        # Two reductions decide it (a NaN carries through both and fails the test):
+        # every genome a worker runs is checked here, in microseconds.
+        if self.low <= np.minimum.reduce(flat) and np.maximum.reduce(flat) <= self.high:
+            return arr
         if not np.all(np.isfinite(arr)):
             bad = np.argwhere(~np.isfinite(arr))[0]
             raise ConfigError(f"{field}[{bad[0]},{bad[1]}]", float(arr[tuple(bad)]), "finite")

@@ -38,6 +38,16 @@ def test_validate_names_the_bad_value():
     genome[1, 5] = np.nan
     with pytest.raises(ConfigError, match="finite"):
         spec.validate(genome)
+    # a NaN or inf anywhere, among values in range, at either end of the range
+    for bad in (np.nan, np.inf, -np.inf):
+        for at in ((0, 0), (2, 35)):
+            genome = np.full((3, 36), 100.0)
+            genome[0, 1] = -100.0
+            genome[at] = bad
+            with pytest.raises(ConfigError, match=rf"genome\[{at[0]},{at[1]}\].*finite"):
+                spec.validate(genome)
+    edges = np.array([[-100.0] * 18 + [100.0] * 18])
+    assert spec.validate(edges).dtype == np.float32 and np.array_equal(spec.validate(edges), edges)
 
 
 @pytest.mark.parametrize(

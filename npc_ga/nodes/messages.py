@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import array
 import math
+from typing import NamedTuple
 
 import numpy as np
 
@@ -41,7 +42,20 @@ def genome_msg(run_id: str, generation: int, candidate, worker: str, attempt: in
     return msg
 
 
-def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
+class RebuiltGenome(NamedTuple):
+    """A genome that a worker rebuilt from its recipe: the fields of a Genome message that
+    the worker reads, with the genes in hand, not packed into a message to unpack again."""
+
+    run_id: str
+    generation: int
+    individual: int
+    worker: str
+    attempt: int
+    growth_seed: int
+    genes: np.ndarray  # (gene_count, size) float32, as a Genome message carries them
+
+
+def genome_from_msg(msg: Genome | RebuiltGenome, spec: GeneSpec, max_genes: int) -> np.ndarray:
     """Return the (gene_count, size) genome carried by `msg`, its sizes checked against `spec`.
 
     The values (finite, in range) are checked once, by Simulator.evaluate, which
@@ -50,6 +64,11 @@ def genome_from_msg(msg: Genome, spec: GeneSpec, max_genes: int) -> np.ndarray:
     Raises:
         ConfigError: naming the field whose size is inconsistent.
     """
+    if isinstance(msg, RebuiltGenome):
+        genes = msg.genes
+        if genes.ndim != 2 or genes.shape[1] != spec.size or not 1 <= genes.shape[0] <= max_genes:
+            raise ConfigError("genome", f"shape {genes.shape}", f"(1 to {max_genes}, {spec.size})")
+        return genes
     if msg.body_count != spec.message_bodies:
         raise ConfigError(
             "Genome.body_count",

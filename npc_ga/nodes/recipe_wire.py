@@ -29,12 +29,11 @@ from npc_ga.errors import ConfigError
 from npc_ga.ga import rng as keys
 from npc_ga.ga.breed import BRED_KIND, RANDOM_KIND
 from npc_ga.ga.breed import ParentPool as ParentPoolOf
-from npc_ga.ga.engine import Candidate
 from npc_ga.ga.recipes import Rebuilder, parents_from_message, parents_of
 from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import NonceWindow, RunAuth, publish
 from npc_ga.nodes.lifecycle import WARN_EVERY
-from npc_ga.nodes.messages import genome_msg
+from npc_ga.nodes.messages import RebuiltGenome
 from npc_ga.nodes.qos import (
     GENOME_QOS,
     HOT_PUBLISHER,
@@ -365,12 +364,15 @@ class RecipeReceiver:
         pop, hashes, seeds = self._held[msg.generation]
         episodes = list(msg.episodes) or [None] * len(msg.individuals)
         out, differ = [], []
+        genomes = pop.genomes()  # views, made at once
+        run_id, generation, name = self.run_id, msg.generation, node.worker_name
         for individual, attempt, expected, episode in zip(msg.individuals, msg.attempts, msg.hashes, episodes):
             if individual >= pop.count or int(hashes[individual]) != expected:
                 differ.append((individual, attempt, expected, episode))
                 continue
-            candidate = Candidate(msg.generation, individual, pop.genome(individual), (), "", seeds[individual])
-            out.append((genome_msg(self.run_id, msg.generation, candidate, node.worker_name, attempt), episode))
+            genes = np.ascontiguousarray(genomes[individual], dtype=np.float32)
+            seed = int(seeds[individual]) & cdr.UINT64_MAX
+            out.append((RebuiltGenome(run_id, generation, individual, name, attempt, seed, genes), episode))
         if differ and msg.generation not in self._doubted:
             # The generation held may be the wrong one (its latched parents forged, say): rebuild it
             # once from the parents in full, asked of the coordinator, and check these recipes again.

@@ -76,6 +76,10 @@ JOIN_GRACE = 5.0  # s a new run's coordinator has to appear on this worker's gen
 # episodes cost the worker. CPU time, not wall time: a worker that shares its core
 # with the coordinator is preempted by it, and would answer each genome alone.
 ANSWER_AT_ONCE_AFTER = 0.002  # s
+# Between two tasks, the batches that came meanwhile are taken once this much work
+# (the same clock) has passed: after every episode of the simulators, a fraction of
+# an early answer's wait, and rarely between tasks of microseconds (sim.backend null).
+TAKE_EVERY = 0.0005  # s
 # The genomes a worker asks to have in flight, by default: enough for this long of its
 # recent tasks, so that the next ones are already here when it finishes (a few
 # round trips), and no more, so that a generation's tail stays short.
@@ -540,7 +544,7 @@ class WorkerNode(Node):
         # paced episodes (coordinator.time_scale) take wall time, not CPU time
         paced = self.config is not None and self.config.coordinator.time_scale > 0
         clock = time.perf_counter if paced else time.thread_time
-        held_since = clock()
+        held_since = took_at = clock()
         self._take_waiting()
         for msg, episode in tasks:
             if self._stopping.is_set():
@@ -567,8 +571,13 @@ class WorkerNode(Node):
                     episodes.append(episode)
             # A batch that came during the episode: it may tell of a newer generation
             # (the rest of this batch is then stale), and it counts as queued below.
-            self._take_waiting()
-            if not self._queue and answers and clock() - held_since >= ANSWER_AT_ONCE_AFTER:
+            # Looked for once per TAKE_EVERY of work: after a task of microseconds,
+            # its two takes would cost more than the task.
+            now = clock()
+            if now - took_at >= TAKE_EVERY:
+                self._take_waiting()
+                took_at = now
+            if not self._queue and answers and now - held_since >= ANSWER_AT_ONCE_AFTER:
                 # Nothing else is queued here: at a generation's tail the coordinator
                 # waits for these answers, or moves part of this worker's queue to
                 # idle workers. Answering each at once ends the generation sooner and

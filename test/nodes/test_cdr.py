@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
+from npc_ga.errors import ConfigError
 from npc_ga.ga.engine import Candidate
 from npc_ga.nodes import cdr
 from npc_ga.nodes.messages import evaluation_fields, evaluation_msg, genome_msg
@@ -214,3 +215,19 @@ def test_recipe_batch_is_serialize_message_of_recipe_message(rng, episodes):
                 ),
                 msg,
             )
+
+
+def test_a_rebuilt_genome_is_read_as_its_genome_message_is(rng):
+    from npc_ga.genes import GeneSpec
+    from npc_ga.nodes.messages import RebuiltGenome, genome_from_msg
+
+    spec = GeneSpec()
+    c = candidates(rng, 1)[0]
+    genes = np.ascontiguousarray(c.genome, dtype=np.float32)
+    rebuilt = RebuiltGenome("r", 3, c.index, "w1", 0, c.growth_seed, genes)
+    sent = genome_from_msg(genome_msg("r", 3, c, "w1", 0), spec, 250)
+    got = genome_from_msg(rebuilt, spec, 250)
+    assert got.dtype == sent.dtype and np.array_equal(got, sent)
+    for bad, max_genes in ((genes[:, :35], 250), (genes.reshape(-1), 250), (genes, len(genes) - 1)):
+        with pytest.raises(ConfigError, match=r"genome='shape \("):
+            genome_from_msg(rebuilt._replace(genes=bad), spec, max_genes)

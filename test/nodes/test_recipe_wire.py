@@ -150,7 +150,8 @@ def test_forged_latched_parents_are_rebuilt_again_from_the_parents_asked_for(mon
         tasks = receiver.on_pool(serialize_message(pool_message("r1", parents_of(real), inline=True)), asked=True)
         assert sorted(t[0].individual for t in tasks) == list(range(10))
         for (msg, _), i in zip(sorted(tasks, key=lambda t: t[0].individual), range(10)):
-            np.testing.assert_array_equal(np.frombuffer(msg.forces, np.float32).reshape(-1, 36), real.ask()[i].genome)
+            assert msg.genes.dtype == np.float32
+            np.testing.assert_array_equal(msg.genes, real.ask()[i].genome)
         # a recipe of another hash after that is refused and counted
         bad = recipe_message_with_hash(real, 3, 12345)
         _, tasks = receiver.on_recipes(bad)
