@@ -120,6 +120,15 @@ def publish(pub, msg, auth: RunAuth | None) -> None:
     pub.publish(msg if auth is None else auth.signed(msg))
 
 
+def publish_cdr(pub, write, auth: RunAuth | None) -> int:
+    """Publish the CDR that `write(nonce)` returns (a message written directly, its mac empty) on
+    `pub`, with the sender's next nonce and signed in an authenticated run; return its bytes."""
+    data = write(0 if auth is None else auth.nonce())
+    data = data if auth is None else auth.sign(data)
+    pub.publish(data)
+    return len(data)
+
+
 class NonceWindow:
     """The newest nonce accepted from each sender: an older or equal one is a replay."""
 

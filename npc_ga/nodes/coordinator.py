@@ -32,7 +32,7 @@ from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunC
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
 from npc_ga.nodes.audit import AUDITOR, BEST, LiveAudit, leader_to_check
-from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish
+from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish, publish_cdr
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import check_evaluation, episode_evaluation, evaluation_msg, summary_msg
@@ -415,13 +415,11 @@ class CoordinatorNode(Node):
                 episodes.append(episode)
         # CDR written directly (cdr.py): building message objects for rclpy to convert
         # cost more than everything else the coordinator does per genome.
-        auth = self.auth
-        data = cdr.genome_batch(
-            self.run_id, self.generation, sends, episodes, nonce=0 if auth is None else auth.nonce()
+        self.genome_bytes += publish_cdr(
+            self.genome_pubs[worker],
+            lambda nonce: cdr.genome_batch(self.run_id, self.generation, sends, episodes, nonce),
+            self.auth,
         )
-        data = data if auth is None else auth.sign(data)
-        self.genome_pubs[worker].publish(data)
-        self.genome_bytes += len(data)
 
     def on_evaluation(self, data: bytes) -> None:
         """Collect a batch of evaluations, and every other batch already waiting, then dispatch."""

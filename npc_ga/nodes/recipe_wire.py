@@ -31,7 +31,7 @@ from npc_ga.ga.breed import BRED_KIND, RANDOM_KIND
 from npc_ga.ga.breed import ParentPool as ParentPoolOf
 from npc_ga.ga.recipes import Rebuilder, parents_from_message, parents_of
 from npc_ga.nodes import cdr
-from npc_ga.nodes.auth import NonceWindow, RunAuth, publish
+from npc_ga.nodes.auth import NonceWindow, RunAuth, publish, publish_cdr
 from npc_ga.nodes.lifecycle import WARN_EVERY
 from npc_ga.nodes.messages import RebuiltGenome
 from npc_ga.nodes.qos import (
@@ -175,19 +175,13 @@ class RecipeSender:
         """Send worker `worker` the recipes of `tasks` ((individual, attempt) each) of this generation."""
         individuals = [i for i, _ in tasks]
         # CDR written directly (cdr.py): a message object for rclpy to convert costs more
-        auth = self.auth
-        data = cdr.recipe_batch(
-            self.run_id,
-            self.generation,
-            individuals,
-            [a for _, a in tasks],
-            episodes,
-            self._hashes[individuals],
-            nonce=0 if auth is None else auth.nonce(),
+        run_id, generation = self.run_id, self.generation
+        attempts, hashes = [a for _, a in tasks], self._hashes[individuals]
+        self.bytes += publish_cdr(
+            self.recipe_pubs[worker],
+            lambda nonce: cdr.recipe_batch(run_id, generation, individuals, attempts, episodes, hashes, nonce),
+            self.auth,
         )
-        data = data if auth is None else auth.sign(data)
-        self.recipe_pubs[worker].publish(data)
-        self.bytes += len(data)
 
     def on_request(self, data: bytes) -> None:
         """Answer a worker that asks for this generation's parents in full, on its own topic."""

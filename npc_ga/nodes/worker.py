@@ -31,7 +31,7 @@ from npc_ga.affinity import pin_process
 from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunConfig
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
-from npc_ga.nodes.auth import RunAuth, load_secret, publish
+from npc_ga.nodes.auth import RunAuth, load_secret, publish, publish_cdr
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import evaluation_fields, genome_from_msg
 from npc_ga.nodes.qos import (
@@ -592,9 +592,7 @@ class WorkerNode(Node):
     def _answer(self, answers: list, episodes: list) -> None:
         """Publish one EvaluationBatch of `answers` (EvaluationFields) and their `episodes`."""
         # CDR written directly (cdr.py): rclpy's message objects cost several times the bytes
-        auth = self.auth
-        data = cdr.evaluation_batch_bytes(answers, episodes, nonce=0 if auth is None else auth.nonce())
-        self.eval_pub.publish(data if auth is None else auth.sign(data))
+        publish_cdr(self.eval_pub, lambda nonce: cdr.evaluation_batch_bytes(answers, episodes, nonce), self.auth)
 
     def evaluate(self, msg: Genome, episode: int | None = None):
         """Return the result of one genome message (of its episode `episode`, if given), or None if it is rejected."""

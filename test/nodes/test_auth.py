@@ -4,7 +4,8 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 
 from npc_ga.errors import ConfigError
-from npc_ga.nodes.auth import SECRET_ENV, SECRET_FILE_ENV, NonceWindow, RunAuth, load_secret
+from npc_ga.nodes import cdr
+from npc_ga.nodes.auth import SECRET_ENV, SECRET_FILE_ENV, NonceWindow, RunAuth, load_secret, publish_cdr
 from npc_ga_msgs.msg import Evaluation, EvaluationBatch, GenomeBatch, GenomeRef, WorkerStatus
 
 SECRET = b"0123456789abcdef-secret"
@@ -78,3 +79,22 @@ def test_the_cpu_time_of_its_hmacs_is_counted_for_signing_and_checking():
     for _ in range(200):
         assert auth.verify(data)
     assert auth.cpu_seconds > after_signing
+
+
+def test_cdr_written_directly_is_published_with_the_next_nonce_and_signed():
+    class Sent(list):
+        publish = list.append  # what a publisher was given, in order
+
+    fields = [cdr.EvaluationFields("r1", 3, i, "w1", 0, 1.5, 0.5, 7, 0, "fall", 0.1, 0.0) for i in range(3)]
+
+    def write(nonce):
+        return cdr.evaluation_batch_bytes(fields, [0, 1, 0], nonce)
+
+    auth, sent = RunAuth(SECRET, "r1"), Sent()
+    sizes = [publish_cdr(sent, write, auth) for _ in range(2)]
+    assert sizes == [len(d) for d in sent] and all(auth.verify(d) for d in sent)
+    first, second = (deserialize_message(d, EvaluationBatch) for d in sent)
+    assert 0 < first.nonce < second.nonce and len(first.mac) == 32
+    publish_cdr(sent, write, None)
+    open_run = deserialize_message(sent[-1], EvaluationBatch)
+    assert open_run.nonce == 0 and len(open_run.mac) == 0 and not auth.verify(sent[-1])
