@@ -32,7 +32,7 @@ def waiting(log) -> bool:
         return False
 
 
-def test_64_workers_through_a_discovery_server_equal_the_in_process_run(tmp_path):
+def test_64_workers_through_a_discovery_server_equal_the_in_process_run(tmp_path, no_shared_memory_zombies):
     cfg = write_config(tmp_path / "run.yaml", NULL_RUN)
     bag = tmp_path / "bag"
     with DiscoveryServer(log=tmp_path / "server.log") as server:
