@@ -17,6 +17,9 @@ KERNELS = [
         extra_compile_args=KERNEL_FLAGS,
     )
     for n in ("_servo", "_simbicon", "_episode", "_mlp")
+] + [
+    # The base chromosome's level counts: integers, the same whatever the flags.
+    Extension(f"{PACKAGE}.ga.operators._levels", [f"{PACKAGE}/ga/operators/_levels.c"], extra_compile_args=["-O2"]),
 ]
 
 setup(

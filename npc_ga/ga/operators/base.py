@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from npc_ga.ga.operators._levels import count_int8
 from npc_ga.ga.population import Population, positions
 from npc_ga.genes import GENE_DTYPE, GeneSpec
 
 # Keys per bincount call: small enough that keys and counters stay in cache, large enough
 # that Python overhead per call does not matter.
 _KEYS_PER_BLOCK = 1 << 15
-_BYTE_BLOCK = 8  # columns per bincount with two-byte keys (2048 counters, 16 KB; measured fastest of 4-128)
 _L1_COUNTERS = 3300  # int64 counters per block (about 26 KB: 16 columns of 201 levels)
 LENGTHS = ("max", "median", "min", "best")
 
@@ -167,7 +167,7 @@ def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec
     if exact:
         offsets -= int(spec.low)  # whole numbers already in range: shift instead of quantize
     picked = np.take(rows, pool, axis=0, mode="clip")  # pool indices are valid; 'clip' skips a buffered copy
-    if exact and k <= 256 and picked.dtype == np.int8 and n_cols >= _BYTE_BLOCK and pool.size >= k:
+    if exact and k <= 256 and picked.dtype == np.int8:
         return _count_bytes(picked, n_cols, k, int(spec.low))
     keys = np.empty((pool.size, block), dtype=np.int64)
     flat_keys = keys.reshape(-1)
@@ -187,29 +187,9 @@ def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec
 
 
 def _count_bytes(picked: np.ndarray, n_cols: int, k: int, low: int) -> np.ndarray:
-    """count_levels for int8 codes with at most 256 levels.
-
-    Each key is two bytes, (column in block, level), laid side by side so that a uint16
-    view of them is the bincount key: one strided byte copy per block instead of an
-    int8 + int64 add, and bincount casts contiguous uint16 keys quickly.
-    """
-    p = picked.shape[0]
-    levels_u8 = picked.view(np.uint8)
-    levels_u8 += np.uint8((-low) % 256)  # level = value - low, in [0, k) (wraps correctly mod 256)
-    block = _BYTE_BLOCK
-    pairs = np.empty((p, block, 2), dtype=np.uint8)
-    value_byte, column_byte = (0, 1) if np.little_endian else (1, 0)
-    pairs[:, :, column_byte] = np.arange(block, dtype=np.uint8)[None, :]
-    keys = pairs.view(np.uint16).reshape(-1)
+    """count_levels for int8 codes with at most 256 levels, compiled (_levels.c)."""
     counts = np.empty((n_cols, k), dtype=np.int64)
-    full = n_cols - n_cols % block
-    for start in range(0, full, block):
-        np.copyto(pairs[:, :, value_byte], levels_u8[:, start : start + block])
-        counts[start : start + block] = np.bincount(keys, minlength=block * 256).reshape(block, 256)[:, :k]
-    if full < n_cols:
-        width = n_cols - full
-        q = levels_u8[:, full:n_cols].astype(np.int64) + np.arange(width, dtype=np.int64) * k
-        counts[full:] = np.bincount(q.reshape(-1), minlength=width * k).reshape(width, k)
+    count_int8(np.ascontiguousarray(picked), low, counts)
     return counts
 
 
