@@ -19,7 +19,9 @@ simulating process is pinned to a core of its own.
 coordinator has a core of its own: the coordinator pinned to one core and a
 single worker to the other, against the bare loop in one process on the
 worker's core, for the first PER_WORKER_GENERATIONS generations. That is the
-efficiency per worker of a user with many machines (target >= 0.95).
+efficiency per worker of a user with many machines (target >= 0.95). Against
+the Simulator's own loop on that core (`ratio_per_worker_simulator`) it is what
+the distribution alone costs one worker.
 
 The nodes run with rclpy's parameter services (their default); `off` runs them
 without, and `compare` runs the system both ways in every round, alternating
@@ -43,7 +45,7 @@ generations waited for the audit's checks once every other answer was in (the
 coordinator's count) over their wall time.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
-(with --per-worker also `ratio_per_worker=...`)
+(with --per-worker also `ratio_per_worker=... ratio_per_worker_simulator=...`)
 (with a compare also `system_evals_per_s_services_off=... services_cost=...`,
 `system_evals_per_s_auth=... auth_cost=... auth_cpu_cost=... auth_hmac_share=...` or
 `system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=... audit_episodes=...
@@ -336,22 +338,29 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
     )
 
 
-def measure_per_worker(tmp: Path, rounds: int) -> tuple[float, float]:
-    """Return (system evals/s, bare-DART evals/s) of one worker on one core, the coordinator on the other."""
+def measure_per_worker(tmp: Path, rounds: int) -> tuple[float, float, float]:
+    """Return (system, bare-DART, Simulator) evals/s of one worker on one core, the coordinator on the other.
+
+    The Simulator side (the same episodes in the Simulator's own loop, in one process on
+    that core) splits the system's shortfall against bare DART into what the simulator
+    costs and what the distribution does.
+    """
     config = workload()
     config["ga"]["max_generations"] = PER_WORKER_GENERATIONS
-    system, bare = [], []
+    system, bare, simulated = [], [], []
     for i in range(rounds):
         run = run_system(tmp / f"per_worker{i}", config, 1, coordinator_cpu=cpu_for(1))
         system.append(run.seconds)
         evals = run.evaluations
-        bare_seconds, _, bound_evals = run_bound(run.bag, 1)
+        bare_seconds, simulator_seconds, bound_evals = run_bound(run.bag, 1)
         bare.append(bare_seconds)
+        simulated.append(simulator_seconds)
     print(
         f"  one worker, the coordinator on a core of its own: system {', '.join(f'{t:.2f}' for t in system)} s; "
-        f"bare DART in one process {', '.join(f'{b:.2f}' for b in bare)} s"
+        f"bare DART in one process {', '.join(f'{b:.2f}' for b in bare)} s; "
+        f"the Simulator in one process {', '.join(f'{b:.2f}' for b in simulated)} s"
     )
-    return evals / min(system), bound_evals / min(bare)
+    return evals / min(system), bound_evals / min(bare), bound_evals / min(simulated)
 
 
 def main() -> None:
@@ -442,9 +451,15 @@ def main() -> None:
         extra += f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
     if args.per_worker or args.long:
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-            one, one_bare = measure_per_worker(Path(tmp), args.rounds)
-        print(f"  per worker: {one:.1f} evaluations/s against {one_bare:.1f} of bare DART on its core")
-        extra += f" ratio_per_worker={one / one_bare:.3f} per_worker_evals_per_s={one:.1f}"
+            one, one_bare, one_sim = measure_per_worker(Path(tmp), args.rounds)
+        print(
+            f"  per worker: {one:.1f} evaluations/s against {one_bare:.1f} of bare DART and {one_sim:.1f} of the "
+            "Simulator on its core"
+        )
+        extra += (
+            f" ratio_per_worker={one / one_bare:.3f} ratio_per_worker_simulator={one / one_sim:.3f}"
+            f" per_worker_evals_per_s={one:.1f}"
+        )
     print(
         f"RESULT ratio={system_rate / bare_rate:.3f} ratio_simulator={system_rate / sim_rate:.3f} "
         f"system_evals_per_s={system_rate:.1f} bound_evals_per_s={bare_rate:.1f}{extra}"
