@@ -157,18 +157,18 @@ def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec
         (n_cols, levels) int64 counts.
     """
     k = levels(spec, bins)
+    exact = spec.encoding == "int"
+    picked = np.take(rows, pool, axis=0, mode="clip")  # pool indices are valid; 'clip' skips a buffered copy
+    if exact and k <= 256 and picked.dtype == np.int8:
+        return _count_bytes(picked, n_cols, k, int(spec.low))
     p = max(1, pool.size)
     # Columns per bincount: counters of a block stay in L1 for large pools; small pools take
     # wider blocks so that the Python loop stays short.
     block = int(min(max(_L1_COUNTERS // k, _KEYS_PER_BLOCK // p, 1), max(n_cols, 1), 4096))
     counts = np.empty((n_cols, k), dtype=np.int64)
-    exact = spec.encoding == "int"
     offsets = np.arange(block, dtype=np.int64) * k
     if exact:
         offsets -= int(spec.low)  # whole numbers already in range: shift instead of quantize
-    picked = np.take(rows, pool, axis=0, mode="clip")  # pool indices are valid; 'clip' skips a buffered copy
-    if exact and k <= 256 and picked.dtype == np.int8:
-        return _count_bytes(picked, n_cols, k, int(spec.low))
     keys = np.empty((pool.size, block), dtype=np.int64)
     flat_keys = keys.reshape(-1)
     for start in range(0, n_cols, block):
