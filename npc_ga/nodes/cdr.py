@@ -22,6 +22,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from npc_ga.nodes import _evaluations
+
 HEADER = b"\x00\x01\x00\x00"  # little-endian CDR, as rmw writes it
 _U32 = struct.Struct("<I")
 _U32X2 = struct.Struct("<II")
@@ -341,3 +343,107 @@ def evaluation_batch(data: bytes) -> tuple[list, list]:
         raise ValueError(f"episodes: {n} cannot fit in {len(r.data)} bytes")
     episodes = list(struct.unpack_from(f"<{n}I", r.data, r.pos))
     return out, episodes
+
+
+# The numbers of one Evaluation, as the compiled reader (_evaluations.c, its row_t) writes them;
+# `text` indexes the batch's distinct (run id, worker, end reason).
+ROW = np.dtype(
+    {
+        "names": [
+            "fitness",
+            "distance",
+            "sim_time",
+            "wall_time",
+            "generation",
+            "individual",
+            "attempt",
+            "steps",
+            "genes_appended",
+            "text",
+        ],
+        "formats": ["<f8"] * 4 + ["<u4"] * 6,
+        "offsets": [0, 8, 16, 24, 32, 36, 40, 44, 48, 52],
+        "itemsize": 56,
+    }
+)
+
+
+# as _TEXTS, for the strings the compiled reader returns (without their NULs)
+_COLUMN_TEXTS: dict = {}
+
+
+class EvaluationColumns(NamedTuple):
+    """An EvaluationBatch's evaluations as columns: a ROW each, and their strings once each."""
+
+    rows: np.ndarray
+    texts: list  # (run id, worker, end reason) per distinct triple of the batch
+    episodes: list
+
+    def fields(self) -> list:
+        """Return the evaluations as EvaluationFields, in order."""
+        rows = self.rows
+        texts = [self.texts[t] for t in rows["text"].tolist()]
+        c = {name: rows[name].tolist() for name in ROW.names}
+        numbers = zip(
+            c["generation"],
+            c["individual"],
+            c["attempt"],
+            c["fitness"],
+            c["distance"],
+            c["steps"],
+            c["genes_appended"],
+            c["sim_time"],
+            c["wall_time"],
+        )
+        return [
+            _fields((run_id, g, i, worker, a, f, d, s, n, end, st, wt))
+            for (run_id, worker, end), (g, i, a, f, d, s, n, st, wt) in zip(texts, numbers)
+        ]
+
+
+def evaluation_columns(data: bytes) -> EvaluationColumns:
+    """Return an EvaluationBatch's CDR as columns (what evaluation_batch reads, the same numbers).
+
+    Read by the compiled reader (_evaluations.c); a batch of more distinct strings
+    than it keeps (never a worker's: one run, one worker, a few end reasons) by
+    evaluation_batch. Bytes that are no EvaluationBatch raise ValueError or struct.error.
+    """
+    data = bytes(data)
+    read = _evaluations.read_evaluations(data)
+    if read is None:
+        evaluations, episodes = evaluation_batch(data)
+        triples = {}
+        rows = np.array(
+            [
+                (
+                    e.fitness,
+                    e.distance,
+                    e.sim_time,
+                    e.wall_time,
+                    e.generation,
+                    e.individual,
+                    e.attempt,
+                    e.steps,
+                    e.genes_appended,
+                    triples.setdefault((e.run_id, e.worker, e.end_reason), len(triples)),
+                )
+                for e in evaluations
+            ],
+            dtype=ROW,
+        )
+        return EvaluationColumns(rows, list(triples), episodes)
+    rows, raw, end = read
+    texts = []
+    for strings in raw:
+        text = _COLUMN_TEXTS.get(strings)
+        if text is None:
+            if len(_COLUMN_TEXTS) >= 1024:
+                _COLUMN_TEXTS.clear()
+            text = _COLUMN_TEXTS[strings] = tuple(b.decode() for b in strings)
+        texts.append(text)
+    r = _Reader(data)
+    r.pos = end
+    n = r.u32()
+    if 4 * n > len(data) - r.pos:
+        raise ValueError(f"episodes: {n} cannot fit in {len(data)} bytes")
+    return EvaluationColumns(np.frombuffer(rows, dtype=ROW), texts, list(struct.unpack_from(f"<{n}I", data, r.pos)))

@@ -18,7 +18,6 @@ import os
 import time
 import uuid
 from pathlib import Path
-from typing import NamedTuple
 
 import numpy as np
 from builtin_interfaces.msg import Time
@@ -35,7 +34,13 @@ from npc_ga.nodes.audit import AUDITOR, BEST, LiveAudit, leader_to_check
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish, publish_cdr
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
-from npc_ga.nodes.messages import check_evaluation, episode_evaluation, evaluation_msg, summary_msg
+from npc_ga.nodes.messages import (
+    check_evaluation,
+    episode_evaluation,
+    evaluation_msg,
+    refused_evaluations,
+    summary_msg,
+)
 from npc_ga.nodes.qos import (
     BEST_QOS,
     GENOME_QOS,
@@ -99,16 +104,6 @@ def run_config(params: dict) -> RunConfig:
     coordinator = dict(data["coordinator"], bag_path="", resume_bag="")
     coordinator.update(params.get("coordinator") or {})
     return RunConfig.from_dict({**data, "coordinator": coordinator})
-
-
-class _EvaluationBatch(NamedTuple):
-    evaluations: list  # cdr.EvaluationFields, read like Evaluation messages
-    episodes: list
-
-
-def read_evaluation_batch(data: bytes) -> _EvaluationBatch:
-    """Return an EvaluationBatch's evaluations and episodes, read from its CDR (cdr.evaluation_batch)."""
-    return _EvaluationBatch(*cdr.evaluation_batch(data))
 
 
 def as_message(answer) -> Evaluation:
@@ -438,26 +433,36 @@ class CoordinatorNode(Node):
         batch = self._authentic(
             data,
             EvaluationBatch,
-            lambda b: b.evaluations[0].run_id if b.evaluations else "",
-            decode=read_evaluation_batch,  # rclpy's message objects cost more than the rest of an answer
+            lambda b: b.texts[0][0] if b.texts else "",  # the first evaluation's run id
+            decode=cdr.evaluation_columns,  # rclpy's message objects cost more than the rest of an answer
         )
         if batch is None:
             return
-        evaluations, episodes = batch.evaluations, batch.episodes
-        expected = len(evaluations) if self.per_individual > 1 else 0
+        count, episodes = len(batch.rows), batch.episodes
+        per = self.per_individual
+        expected = count if per > 1 else 0
         if len(episodes) != expected:
-            self.dispatcher.dropped += max(1, len(evaluations))
+            self.dispatcher.dropped += max(1, count)
             self.get_logger().warning(
-                f"dropped an evaluation batch with {len(episodes)} episode indices for {len(evaluations)} "
+                f"dropped an evaluation batch with {len(episodes)} episode indices for {count} "
                 f"evaluations: this run expects {expected} ("
                 + ("one per episode task)" if expected else "none: its genomes run all their episodes)"),
                 throttle_duration_sec=WARN_EVERY,
             )
             return
-        for k, msg in enumerate(evaluations):
+        # The rules checked for the whole batch at once; an evaluation they refuse goes the
+        # way of one at a time, which drops it and says why.
+        refused = refused_evaluations(batch, negative_fitness=self.negative_fitness, episode=per > 1)
+        if expected:
+            refused |= np.asarray(episodes) >= per
+        for k, msg in enumerate(batch.fields()):
             if self.finished.done():
                 return
-            self._collect(msg, episodes[k] if expected else 0)
+            episode = episodes[k] if expected else 0
+            if refused[k]:
+                self._collect(msg, episode)
+            elif msg.run_id == self.run_id:  # else another run shares the domain: not ours to count
+                self._answer(msg, episode)
 
     def _collect(self, msg: Evaluation, episode: int) -> None:
         """Judge the answer to one task; drop foreign, stale, duplicate and malformed ones."""
@@ -472,6 +477,11 @@ class CoordinatorNode(Node):
             self.dispatcher.dropped += 1
             self.get_logger().warning(f"dropped malformed evaluation: {exc}", throttle_duration_sec=WARN_EVERY)
             return
+        self._answer(msg, episode)
+
+    def _answer(self, msg: Evaluation, episode: int) -> None:
+        """Judge a well-formed answer of this run to one task; drop stale, duplicate and unassigned ones."""
+        per = self.per_individual
         task = msg.individual * per + episode
         verdict = self.dispatcher.accept(msg.generation, task, msg.worker, msg.attempt)
         if verdict != ACCEPTED:

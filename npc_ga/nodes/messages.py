@@ -149,6 +149,28 @@ def check_evaluation(msg: Evaluation, negative_fitness: bool = False, episode: b
         raise ConfigError("Evaluation.end_reason", msg.end_reason[:40], f"one of {END_REASONS}")
 
 
+def refused_evaluations(columns, negative_fitness: bool = False, episode: bool = False) -> np.ndarray:
+    """Return, per evaluation of a batch's columns (cdr.EvaluationColumns), whether
+    check_evaluation refuses it: its rules, for a whole batch at once.
+
+    Args are check_evaluation's.
+    """
+    rows = columns.rows
+    fitness, distance = rows["fitness"], rows["distance"]
+    with np.errstate(invalid="ignore"):  # NaN compares False: allowed where check_evaluation allows it
+        refused = np.isinf(fitness) | np.isinf(distance)
+        if not negative_fitness:
+            refused |= fitness < 0
+        if not episode:
+            refused |= distance < 0
+        for name in ("sim_time", "wall_time"):
+            value = rows[name]
+            refused |= ~np.isfinite(value) | (value < 0)
+    if columns.texts:
+        refused |= np.array([end not in END_REASONS for _, _, end in columns.texts])[rows["text"]]
+    return refused
+
+
 def summary_msg(
     run_id: str,
     stats,

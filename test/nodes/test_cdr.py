@@ -188,6 +188,70 @@ def test_evaluation_batch_refuses_every_truncation_and_garbage(rng):
             cdr.evaluation_batch(bytes(bad))
 
 
+def random_fields(rng, count: int, ends=tuple(r.value for r in EndReason)) -> list:
+    """Return `count` EvaluationFields of strings of every length mod 8 and numbers of every size."""
+    return [
+        cdr.EvaluationFields(
+            "r" * int(rng.integers(0, 14)),
+            int(rng.integers(0, 2**32)),
+            int(rng.integers(0, 2**32)),
+            "w" * int(rng.integers(1, 11)),
+            int(rng.integers(0, 2**32)),
+            float(rng.normal()),
+            float(rng.normal()),
+            int(rng.integers(0, 2**32)),
+            int(rng.integers(0, 2**32)),
+            ends[int(rng.integers(0, len(ends)))],
+            float(rng.uniform(0, 20)),
+            float(rng.uniform(0, 1)),
+        )
+        for _ in range(count)
+    ]
+
+
+@pytest.mark.parametrize("episodes", [False, True])
+def test_evaluation_columns_read_what_evaluation_batch_reads(rng, episodes):
+    for count in (0, 1, 2, 3, 9, 40):
+        fields = random_fields(rng, count)
+        eps = [int(e) for e in rng.integers(0, 5, count)] if episodes else []
+        data = cdr.evaluation_batch_bytes(fields, eps, int(rng.integers(0, 2**63)))
+        columns = cdr.evaluation_columns(data)
+        assert (columns.fields(), columns.episodes) == cdr.evaluation_batch(data) == (fields, eps)
+        assert columns.rows.dtype == cdr.ROW and len(columns.texts) == len(set(columns.texts))
+
+
+def test_evaluation_columns_of_many_distinct_strings_are_read_in_python(rng):
+    # more distinct (run id, worker, end reason) than the compiled reader keeps
+    ends = tuple(f"end{k}" for k in range(100))
+    fields = random_fields(rng, 300, ends)
+    data = cdr.evaluation_batch_bytes(fields, [], 1)
+    columns = cdr.evaluation_columns(data)
+    assert len(columns.texts) > 64 and columns.fields() == fields
+
+
+def test_evaluation_columns_refuse_what_evaluation_batch_refuses(rng):
+    fields = random_fields(rng, 3)
+    data = cdr.evaluation_batch_bytes(fields, [0, 1, 2], 5)
+    for cut in range(len(data) - 16):  # the nonce and mac are not read
+        with pytest.raises((ValueError, struct.error)):
+            cdr.evaluation_columns(data[:cut])
+    with pytest.raises(ValueError, match="not little-endian CDR"):
+        cdr.evaluation_columns(b"\x01\x00\x00\x00" + bytes(8))
+    with pytest.raises(ValueError, match="cannot fit"):
+        cdr.evaluation_columns(b"\x00\x01\x00\x00\xff\xff\xff\xff" + bytes(16))
+    n_run = len(fields[0].run_id) + 1  # data[8:12] is the first run id's length, then its bytes
+    for at, byte, why in ((8, 0, "0 bytes"), (10, 0xFF, r"evaluations\[0\] does not fit"), (11 + n_run, 1, "NUL")):
+        bad = bytearray(data)
+        bad[at] = byte
+        with pytest.raises(ValueError, match=why):
+            cdr.evaluation_columns(bytes(bad))
+    if n_run > 1:
+        bad = bytearray(data)
+        bad[12] = 0xFF
+        with pytest.raises(ValueError, match="utf-8"):
+            cdr.evaluation_columns(bytes(bad))
+
+
 @pytest.mark.parametrize("episodes", [False, True])
 def test_recipe_batch_is_serialize_message_of_recipe_message(rng, episodes):
     from npc_ga.nodes.recipe_wire import recipe_message
