@@ -147,6 +147,19 @@ class LiveAudit:
             return SAMPLE
         return None
 
+    def unchecked(self, individuals: np.ndarray, worker: str, fitness: np.ndarray) -> np.ndarray:
+        """Return, per complete answer of `worker` as it comes, whether `reason` lets it pass unchecked
+        (`best` +inf: a new best is checked as the generation's leader): its rules for a whole batch."""
+        count = len(individuals)
+        if worker in self.untrusted:
+            return np.zeros(count, bool)
+        passed = ~np.isnan(fitness) if self.enabled else np.ones(count, bool)
+        individuals = np.asarray(individuals, dtype=np.int64)
+        inside = (individuals >= 0) & (individuals < self._sampled.size)
+        sampled = np.zeros(count, bool)
+        sampled[inside] = self._sampled[individuals[inside]]
+        return passed & ~sampled
+
     @staticmethod
     def differs(a, b, episodes: bool) -> tuple:
         """Return the fields in which two answers of the same task differ."""

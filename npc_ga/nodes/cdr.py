@@ -219,34 +219,100 @@ def _layout(run_id: int, worker: int, end_reason: int, start: int | None) -> str
     return layout
 
 
-def _evaluation_layout(run_id: int, worker: int, end_reason: int, start: int | None = None) -> struct.Struct:
-    """Return the Struct of an Evaluation whose strings have these byte lengths: its fields in
-    order, each aligned as CDR aligns it; 's' pads the NUL.
+# An Evaluation's fields in CDR order: name, struct code (s: a string's bytes and NUL), size
+_EVALUATION_FIELDS = (
+    ("n_run_id", "I", 4),
+    ("run_id", "s", 0),
+    ("generation", "I", 4),
+    ("individual", "I", 4),
+    ("n_worker", "I", 4),
+    ("worker", "s", 0),
+    ("attempt", "I", 4),
+    ("fitness", "d", 8),
+    ("distance", "d", 8),
+    ("steps", "I", 4),
+    ("genes_appended", "I", 4),
+    ("n_end_reason", "I", 4),
+    ("end_reason", "s", 0),
+    ("sim_time", "d", 8),
+    ("wall_time", "d", 8),
+)
+
+
+def _evaluation_offsets(run_id: int, worker: int, end_reason: int, start: int | None = None) -> tuple:
+    """Return ([(name, code, size, offset)], size) of an Evaluation whose strings have these byte
+    lengths: each field aligned as CDR aligns it, its offset from the record's first byte.
 
     `start` is where the record begins in its message, mod 8, from the end of the
-    header (an element of a batch); None: a message of its own, header first.
+    header (an element of a batch); None: a message of its own, its header first.
     """
-    fmt, pos = ["<4s" if start is None else "<"], start or 0
+    lengths = {"run_id": run_id + 1, "worker": worker + 1, "end_reason": end_reason + 1}
+    if start is None:
+        fields, pos, origin = [("header", "s", 4, 0)], 0, -4  # CDR aligns from the header's end
+    else:
+        fields, pos, origin = [], start, start
+    for name, code, size in _EVALUATION_FIELDS:
+        size = size or lengths[name]
+        pos += -pos % (1 if code == "s" else size)
+        fields.append((name, code, size, pos - origin))
+        pos += size
+    return fields, pos - origin
 
-    def field(code: str, size: int, align: int) -> None:
-        nonlocal pos
-        gap = -pos % align
-        fmt.append(f"{gap}x{code}" if gap else code)
-        pos += gap + size
 
-    def string(n: int) -> None:
-        field("I", 4, 4)
-        field(f"{n + 1}s", n + 1, 1)
-
-    string(run_id)
-    field("II", 8, 4)  # generation, individual
-    string(worker)
-    field("I", 4, 4)  # attempt
-    field("dd", 16, 8)  # fitness, distance
-    field("II", 8, 4)  # steps, genes_appended
-    string(end_reason)
-    field("dd", 16, 8)  # sim_time, wall_time
+def _evaluation_layout(run_id: int, worker: int, end_reason: int, start: int | None = None) -> struct.Struct:
+    """Return the Struct of an Evaluation whose strings have these byte lengths (_evaluation_offsets):
+    its fields in order, the gaps as pad bytes; 's' takes a string with its NUL."""
+    fields, _size = _evaluation_offsets(run_id, worker, end_reason, start)
+    fmt, pos = ["<"], 0
+    for _name, code, size, offset in fields:
+        if offset > pos:
+            fmt.append(f"{offset - pos}x")
+        fmt.append(f"{size}s" if code == "s" else code)
+        pos = offset + size
     return struct.Struct("".join(fmt))
+
+
+def _evaluation_dtype(run_id: int, worker: int, end_reason: int) -> np.dtype:
+    """Return the numpy dtype of an Evaluation message of its own (header first) whose strings have
+    these byte lengths: an array of it holds, row by row, the bytes `evaluation` writes."""
+    fields, size = _evaluation_offsets(run_id, worker, end_reason)
+    kinds = {"I": "<u4", "d": "<f8"}
+    return np.dtype(
+        {
+            "names": [name for name, *_ in fields],
+            "formats": [f"S{size}" if code == "s" else kinds[code] for _, code, size, _ in fields],
+            "offsets": [offset for *_, offset in fields],
+            "itemsize": size,
+        }
+    )
+
+
+def evaluation_records(rows: np.ndarray, texts: list) -> list:
+    """Return the CDR of the Evaluation of each of `rows` (ROW, `text` indexing `texts`, (run id,
+    worker, end reason) each): `evaluation` of each, to the byte, built for each text at once.
+
+    The coordinator records a generation's answers this way: built one by one, they cost
+    more than the rest of recording them.
+    """
+    out = [b""] * len(rows)
+    codes = rows["text"]
+    for code in np.unique(codes).tolist():
+        where = np.flatnonzero(codes == code)
+        strings = [text.encode() for text in texts[code]]
+        dtype = _evaluation_dtype(*(len(b) for b in strings))
+        records = np.zeros(len(where), dtype)
+        records["header"] = HEADER
+        for name, data in zip(("run_id", "worker", "end_reason"), strings):
+            records["n_" + name] = len(data) + 1
+            records[name] = data  # its NUL is the zero after it
+        chosen = rows[where]
+        for name in ROW.names:
+            if name != "text":
+                records[name] = chosen[name]
+        data, size = records.tobytes(), dtype.itemsize
+        for row, k in enumerate(where.tolist()):
+            out[k] = data[row * size : (row + 1) * size]
+    return out
 
 
 class EvaluationFields(NamedTuple):

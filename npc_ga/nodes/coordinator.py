@@ -276,6 +276,10 @@ class CoordinatorNode(Node):
         self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
         self.recorded_genomes: list = [None] * count  # the serialized Genome recorded with it
         self.answers: list = [None] * count  # the answers it was made of: one per episode task, or itself
+        # the same Evaluations' numbers, a cdr.ROW each, and their strings: what the bag records
+        self.rows = np.zeros(count, cdr.ROW)
+        self.row_texts: list = []  # (run id, worker, end reason), which rows["text"] indexes
+        self._row_text_codes: dict = {}
         self.episode_answers: dict = {}  # individual -> [Evaluation or None] * per
         self.findings: list = []  # the generation's AuditFindings, serialized, for the bag
         self.held: dict = {}  # individual -> (its answers, why checked): sent to another worker to check
@@ -455,7 +459,10 @@ class CoordinatorNode(Node):
         refused = refused_evaluations(batch, negative_fitness=self.negative_fitness, episode=per > 1)
         if expected:
             refused |= np.asarray(episodes) >= per
-        for k, msg in enumerate(batch.fields()):
+        fields = batch.fields()
+        if not expected and not refused.any() and self._take_batch(batch, fields):
+            return
+        for k, msg in enumerate(fields):
             if self.finished.done():
                 return
             episode = episodes[k] if expected else 0
@@ -463,6 +470,63 @@ class CoordinatorNode(Node):
                 self._collect(msg, episode)
             elif msg.run_id == self.run_id:  # else another run shares the domain: not ours to count
                 self._answer(msg, episode)
+
+    def _take_batch(self, batch, fields: list) -> bool:
+        """Take a batch of whole-genome answers, all of this run, one worker and one generation, as
+        _answer takes each, in order, with its bookkeeping made for all at once; return False for
+        any other batch (then each answer goes on its own).
+
+        The dispatcher judges the whole batch first (Dispatcher.accept_batch: accept()'s
+        verdicts and effects), and the answers the audit passes as they come
+        (LiveAudit.unchecked) are kept as they are; the rest are taken one by one.
+        """
+        texts, rows = batch.texts, batch.rows
+        if not texts or self.finished.done():
+            return False
+        worker = texts[0][1]
+        if any(run_id != self.run_id or name != worker for run_id, name, _ in texts):
+            return False
+        generation = rows["generation"]
+        if (generation != generation[0]).any():
+            return False
+        tasks = rows["individual"].tolist()
+        verdicts = self.dispatcher.accept_batch(int(generation[0]), tasks, worker, rows["attempt"].tolist())
+        accepted = np.array([v == ACCEPTED for v in verdicts], dtype=bool)
+        if not accepted.all():
+            dropped = sorted({v for v in verdicts if v != ACCEPTED})
+            self.get_logger().debug(
+                f"dropped {len(tasks) - int(accepted.sum())} evaluations of generation {int(generation[0])} "
+                f"from {worker}: {dropped}"
+            )
+            if not accepted.any():
+                return True
+        self.last_answer = time.monotonic()
+        codes = np.array([self._row_text(text) for text in texts], dtype=np.uint32)
+        kept = rows[accepted]
+        kept["text"] = codes[kept["text"]]
+        self.rows[kept["individual"]] = kept  # those being checked, or taken one by one, are kept again
+        audit = self.audit
+        unchecked = audit.unchecked(rows["individual"], worker, rows["fitness"]) if audit is not None else None
+        for k, (individual, msg) in enumerate(zip(tasks, fields)):
+            if not accepted[k]:
+                continue
+            if individual in self.held:
+                self._checked(individual, 0, msg)
+            # one answer can show the worker false (the coordinator checks some at once): check the rest then
+            elif audit is None or (unchecked[k] and worker not in audit.untrusted):
+                self._keep(individual, msg, [msg], row=False)
+            else:
+                self._take(individual, [msg])
+        self._finish_when_done()
+        return True
+
+    def _row_text(self, text: tuple) -> int:
+        """Return the index of (run id, worker, end reason) `text` in this generation's row_texts."""
+        code = self._row_text_codes.get(text)
+        if code is None:
+            code = self._row_text_codes[text] = len(self.row_texts)
+            self.row_texts.append(text)
+        return code
 
     def _collect(self, msg: Evaluation, episode: int) -> None:
         """Judge the answer to one task; drop foreign, stale, duplicate and malformed ones."""
@@ -526,6 +590,10 @@ class CoordinatorNode(Node):
                 return  # taken by _judge, now or once another worker's answers are in
         if checked:
             self.verified.add(individual)
+        self._keep(individual, msg, answers)
+
+    def _keep(self, individual: int, msg, answers: list, row: bool = True) -> None:
+        """Keep `msg` as an individual's evaluation, made of `answers` (and its row, unless it is in already)."""
         if self.recorded_pool is None:
             # The bag records the genome as it was sent to the worker whose answer counts.
             candidate = self.candidates[individual]
@@ -534,6 +602,19 @@ class CoordinatorNode(Node):
             )
         self.evaluations[individual] = msg
         self.answers[individual] = answers
+        if row:
+            self.rows[individual] = (
+                msg.fitness,
+                msg.distance,
+                msg.sim_time,
+                msg.wall_time,
+                msg.generation,
+                msg.individual,
+                msg.attempt,
+                msg.steps,
+                msg.genes_appended,
+                self._row_text((msg.run_id, msg.worker, msg.end_reason)),
+            )
 
     def _check_leader(self) -> bool:
         """Check the generation's leader (audit.leader_to_check), until it is a checked answer; return whether a second
@@ -701,6 +782,7 @@ class CoordinatorNode(Node):
         self.gen_started = end
         self.elapsed += wall
         evals, genomes, findings, pool = self.evaluations, self.recorded_genomes, self.findings, self.recorded_pool
+        rows, texts = self.rows, self.row_texts
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)
         appended = [int(e.genes_appended) for e in evals]
         stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
@@ -734,7 +816,7 @@ class CoordinatorNode(Node):
             evaluations=len(evals),
             stop_reason=self.stop_reason,
         )
-        self._record_answers(evals, genomes, findings, pool)
+        self._record_answers(rows, texts, genomes, findings, pool)
         self._record(summary)
         self.summary_pub.publish(summary)
         if best_genome is not None:
@@ -779,9 +861,10 @@ class CoordinatorNode(Node):
             self.close()
             self.finished.set_result(self.stop_reason)
 
-    def _record_answers(self, evaluations: list, genomes: list, findings: list, pool: bytes | None) -> None:
-        """Write a generation's evaluations and genomes (serialized; or the ParentPool `pool` they
-        were bred from, in place of the genomes), by index, and its audit findings.
+    def _record_answers(self, rows, texts: list, genomes: list, findings: list, pool: bytes | None) -> None:
+        """Write a generation's evaluations (`rows` and their `texts`, as kept) and genomes (serialized;
+        or the ParentPool `pool` they were bred from, in place of the genomes), by index, and its
+        audit findings.
 
         Written once the generation is complete, so that the audit can still replace
         an answer, and after the next generation is sent, so that the workers do not
@@ -794,10 +877,10 @@ class CoordinatorNode(Node):
         now = time.time_ns()
         try:
             records = [] if pool is None else [(TOPIC_PARENT_POOLS, pool)]
-            for msg, genome in zip(evaluations, genomes):
+            for genome, evaluation in zip(genomes, cdr.evaluation_records(rows, texts)):
                 if genome is not None:
                     records.append((TOPIC_GENOMES, genome))
-                records.append((TOPIC_EVALUATIONS, cdr.evaluation(msg)))
+                records.append((TOPIC_EVALUATIONS, evaluation))
             records += [(TOPIC_AUDIT, data) for data in findings]
             self.bag.write_many(records, now)
         except OSError as exc:

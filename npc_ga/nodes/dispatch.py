@@ -335,6 +335,35 @@ class Dispatcher:
         revoked, self._revoked = self._revoked, {}
         return revoked
 
+    def accept_batch(self, generation: int, tasks: list, worker: str, attempts: list) -> list:
+        """Judge a batch of results of `worker`, task by task, as accept() does: the same verdicts,
+        each taking effect before the next is judged; what is rare goes through accept() itself."""
+        if generation != self.generation:
+            self.dropped += len(tasks)
+            return [STALE] * len(tasks)
+        count, done, issued, attempt_of = self._count, self._done, self._issued, self._attempts.get
+        rare = bool(self._queued or self._exclude)  # a task queued again or being checked
+        slot = self.workers.get(worker)
+        verdicts = []
+        for task, attempt in zip(tasks, attempts):
+            if rare and (task in self._queued or task in self._exclude) or not 0 <= task < count:
+                verdicts.append(self.accept(generation, task, worker, attempt))
+            elif task in done:
+                self.dropped += 1
+                verdicts.append(DUPLICATE)
+            elif (task, worker, attempt) not in issued:
+                self.dropped += 1
+                verdicts.append(UNASSIGNED)
+            else:
+                done.add(task)
+                if slot is not None:
+                    slot.in_flight.pop(task, None)
+                if attempt_of(task, 0) > 0:  # re-sent or moved: it may still be in flight elsewhere
+                    for other in self.workers.values():
+                        other.in_flight.pop(task, None)
+                verdicts.append(ACCEPTED)
+        return verdicts
+
     def accept(self, generation: int, individual: int, worker: str, attempt: int) -> str:
         """Judge one result: ACCEPTED, or why it is dropped."""
         verdict = self._judge(generation, individual, worker, attempt)

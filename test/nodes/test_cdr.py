@@ -220,6 +220,19 @@ def test_evaluation_columns_read_what_evaluation_batch_reads(rng, episodes):
         assert columns.rows.dtype == cdr.ROW and len(columns.texts) == len(set(columns.texts))
 
 
+def test_evaluation_records_are_evaluation_of_each(rng):
+    import math
+
+    odd = [
+        cdr.EvaluationFields("r", 1, 2, "w", 3, value, -value, 4, 5, "fall", abs(value), 0.0)
+        for value in (math.nan, -0.0, math.inf, 5e-324, -1.5)
+    ]
+    for count in (0, 1, 7, 60):
+        fields = random_fields(rng, count) + odd
+        columns = cdr.evaluation_columns(cdr.evaluation_batch_bytes(fields))
+        assert cdr.evaluation_records(columns.rows, columns.texts) == [cdr.evaluation(f) for f in fields]
+
+
 def test_evaluation_columns_of_many_distinct_strings_are_read_in_python(rng):
     # more distinct (run id, worker, end reason) than the compiled reader keeps
     ends = tuple(f"end{k}" for k in range(100))

@@ -329,3 +329,73 @@ def test_a_check_is_never_moved_at_a_tail_and_goes_back_to_the_checks_when_its_w
     d.heartbeat("c", 8, 10.0)
     assert sorted(d.expire(10.0)) == [0, 1]  # b went silent: its checks are queued again
     assert sorted(x.worker for x in d.assign(10.0)) == ["c", "c"]
+
+
+def test_accept_batch_judges_and_leaves_the_dispatcher_as_accept_one_by_one():
+    """Two dispatchers fed the same heartbeats, sends, expiries, checks and answers (the
+    workers' own, late, re-sent, repeated, stale and forged), one judging each batch with
+    accept_batch, the other with accept alone, give the same verdicts and stay in the same state."""
+    import random
+
+    rng = random.Random(7)
+    accepted = dropped = 0
+    for trial in range(300):
+        size = rng.choice((1, 2, 4))
+        a, b = (Dispatcher(4, 3.0, 5.0, batch_size=size) for _ in range(2))
+        count, now, generation, history = rng.randint(1, 30), 0.0, 0, []
+        for d in (a, b):
+            d.start_generation(generation, count)
+        for step in range(80):
+            now += rng.choice((0.0, 0.5, 2.0))
+            op = rng.random()
+            if op < 0.15:
+                name, capacity = rng.choice("wxyz"), rng.randint(1, 6)
+                for d in (a, b):
+                    ready(d, name, now, capacity=capacity)
+            elif op < 0.2:
+                assert a.expire(now) == b.expire(now)
+            elif op < 0.25 and a.results:
+                task, exclude = rng.randrange(count), {rng.choice("wxyz")}
+                for d in (a, b):
+                    d.check(task, exclude)
+            elif op < 0.3 and a.done:
+                generation, history = generation + 1, []
+                count = rng.randint(1, 30)
+                for d in (a, b):
+                    d.start_generation(generation, count)
+            sent = []
+            if rng.random() < 0.7:  # now and then, queued tasks wait
+                sent = a.assign(now)
+                assert sent == b.assign(now)
+            assert a.take_revocations() == b.take_revocations()
+            history += sent
+            # answer part of what one worker holds, in any order, with now and then a bad one
+            workers = sorted({s.worker for s in history})  # a worker since gone answers late too
+            if not workers:
+                continue
+            worker = rng.choice(workers)
+            held = [(i, att) for i, (att, _t) in a.workers.get(worker, WorkerSlotLike).in_flight.items()]
+            batch = rng.sample(held, rng.randint(0, len(held)))
+            # and late answers: of tasks since queued again, re-sent or moved elsewhere
+            late = [
+                (s.individual, s.attempt)
+                for s in history
+                if s.worker == worker and (s.individual, s.attempt) not in batch
+            ]
+            batch += rng.sample(late, min(len(late), rng.choice((0, 0, 1, 2))))
+            if rng.random() < 0.2:
+                batch.append(
+                    rng.choice([(rng.randrange(count + 2), 0), (rng.randrange(count), 1)] + (batch[:1] or [(0, 0)]))
+                )
+            answer_generation = generation if rng.random() > 0.05 else generation - 1
+            tasks, attempts = [t for t, _ in batch], [att for _, att in batch]
+            got = a.accept_batch(answer_generation, tasks, worker, attempts)
+            assert got == [b.accept(answer_generation, t, worker, att) for t, att in batch]
+            accepted += got.count(ACCEPTED)
+            dropped += len(got) - got.count(ACCEPTED)
+            assert vars(a) == vars(b), (trial, step)
+    assert accepted > 1000 and dropped > 100
+
+
+class WorkerSlotLike:
+    in_flight: dict = {}

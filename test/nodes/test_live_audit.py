@@ -104,6 +104,27 @@ def test_which_answers_are_checked():
     assert not off.enabled
 
 
+@pytest.mark.parametrize("settings", [{}, {"audit_rate": 0.3}, {"audit_best": False, "audit_rate": 0.0}])
+def test_unchecked_passes_what_reason_passes_as_answers_come(settings):
+    rng = np.random.default_rng(4)
+    audit = make(config(**settings))
+    audit.start_generation(2, 50)
+    individuals = np.concatenate([rng.permutation(50), [50, 51, 2**32 - 1]])  # and some out of the sample
+    fitness = rng.normal(size=len(individuals))
+    fitness[rng.random(len(individuals)) < 0.2] = math.nan
+    for untrusted in ({}, {"w2": 1}, {"w1": 1}):
+        audit.untrusted = dict(untrusted)
+        got = audit.unchecked(individuals, "w1", fitness)
+        want = [audit.reason(int(i), ["w1"], float(f), math.inf) is None for i, f in zip(individuals, fitness)]
+        assert got.tolist() == want
+        if "w1" in untrusted:
+            assert not any(want)
+        elif audit.enabled:
+            assert 0 < sum(want) < len(want)
+        else:
+            assert all(want)
+
+
 def test_the_sample_is_drawn_from_the_seed_and_generation():
     def sampled(generation, seed_cfg):
         audit = make(seed_cfg)
