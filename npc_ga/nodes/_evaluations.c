@@ -10,6 +10,7 @@
 #define PY_SSIZE_T_CLEAN
 #include <Python.h>
 #include <stdint.h>
+#include <math.h>
 #include <string.h>
 
 #define MAX_TEXTS 64 /* distinct triples per batch; more and the Python reader takes it */
@@ -18,7 +19,40 @@
 typedef struct { /* one record's numbers: the dtype cdr.ROW reads */
     double fitness, distance, sim_time, wall_time;
     uint32_t generation, individual, attempt, steps, genes_appended, text;
+    uint32_t facts; /* FACT_* bits: what the coordinator's checks ask of the numbers */
+    uint32_t pad;
 } row_t;
+
+/* Facts of a record's numbers (cdr.FACTS names them): which checks refuse a record is the
+ * coordinator's rule (messages.refused_evaluations), not this reader's. */
+#define FACT_FITNESS_INF 1u
+#define FACT_FITNESS_NEGATIVE 2u /* below 0, not NaN */
+#define FACT_DISTANCE_INF 4u
+#define FACT_DISTANCE_NEGATIVE 8u
+#define FACT_TIME_BAD 16u /* sim_time or wall_time not finite, or below 0 */
+
+static void note(row_t *row) {
+    row->facts = (isinf(row->fitness) ? FACT_FITNESS_INF : 0) | (row->fitness < 0 ? FACT_FITNESS_NEGATIVE : 0) |
+                 (isinf(row->distance) ? FACT_DISTANCE_INF : 0) | (row->distance < 0 ? FACT_DISTANCE_NEGATIVE : 0) |
+                 (isfinite(row->sim_time) && row->sim_time >= 0 && isfinite(row->wall_time) && row->wall_time >= 0
+                      ? 0
+                      : FACT_TIME_BAD);
+    row->pad = 0;
+}
+
+/* note_facts(rows): set the facts of each row_t of the writable buffer `rows` (rows read otherwise). */
+static PyObject *note_facts(PyObject *module, PyObject *arg) {
+    Py_buffer buf;
+    if (PyObject_GetBuffer(arg, &buf, PyBUF_WRITABLE) < 0) return NULL;
+    if (buf.len % (Py_ssize_t)sizeof(row_t) != 0) {
+        PyBuffer_Release(&buf);
+        PyErr_SetString(PyExc_ValueError, "rows: expected a whole number of cdr.ROW rows");
+        return NULL;
+    }
+    for (row_t *row = buf.buf, *end = row + buf.len / (Py_ssize_t)sizeof(row_t); row < end; row++) note(row);
+    PyBuffer_Release(&buf);
+    Py_RETURN_NONE;
+}
 
 typedef struct {
     const char *s[3];
@@ -120,6 +154,7 @@ static PyObject *read_evaluations(PyObject *module, PyObject *arg) {
         if (!take(&r, 8, 16)) goto short_of;
         row->sim_time = f64(&r);
         row->wall_time = f64(&r);
+        note(row);
         int found = (last >= 0 && same(&seen[last], &t)) ? last : -1;
         for (int i = 0; found < 0 && i < distinct; i++)
             if (same(&seen[i], &t)) found = i;
@@ -156,6 +191,7 @@ done:
 
 static PyMethodDef methods[] = {
     {"read_evaluations", read_evaluations, METH_O, "An EvaluationBatch's records as (rows, texts, end)."},
+    {"note_facts", note_facts, METH_O, "Set the facts of rows read otherwise."},
     {NULL, NULL, 0, NULL},
 };
 

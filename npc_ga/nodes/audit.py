@@ -115,6 +115,7 @@ class LiveAudit:
         self.untrusted: dict[str, int] = {}  # worker -> answers of it that did not match
         self.checked = 0  # tasks simulated again
         self._sampled = np.zeros(0, bool)
+        self._sampled_list: list = []
 
     @property
     def enabled(self) -> bool:
@@ -127,6 +128,7 @@ class LiveAudit:
             self._sampled = keys.keyed(self.seed, generation, keys.AUDIT).random(count) < self.rate
         else:
             self._sampled = np.zeros(count, bool)
+        self._sampled_list = self._sampled.tolist()  # for batches of a few dozen, faster than numpy
 
     def reason(self, individual: int, workers, fitness: float, best: float) -> str | None:
         """Return why an individual's complete answer must be checked, or None.
@@ -147,18 +149,13 @@ class LiveAudit:
             return SAMPLE
         return None
 
-    def unchecked(self, individuals: np.ndarray, worker: str, fitness: np.ndarray) -> np.ndarray:
+    def unchecked(self, individuals: list, worker: str, fitness: list) -> list:
         """Return, per complete answer of `worker` as it comes, whether `reason` lets it pass unchecked
         (`best` +inf: a new best is checked as the generation's leader): its rules for a whole batch."""
-        count = len(individuals)
         if worker in self.untrusted:
-            return np.zeros(count, bool)
-        passed = ~np.isnan(fitness) if self.enabled else np.ones(count, bool)
-        individuals = np.asarray(individuals, dtype=np.int64)
-        inside = (individuals >= 0) & (individuals < self._sampled.size)
-        sampled = np.zeros(count, bool)
-        sampled[inside] = self._sampled[individuals[inside]]
-        return passed & ~sampled
+            return [False] * len(individuals)
+        sampled, size, failed = self._sampled_list, len(self._sampled_list), self.enabled
+        return [not (failed and f != f) and not (0 <= i < size and sampled[i]) for i, f in zip(individuals, fitness)]
 
     @staticmethod
     def differs(a, b, episodes: bool) -> tuple:

@@ -17,6 +17,7 @@ start, so a Genome inside a batch is laid out by where it falls.
 
 from __future__ import annotations
 
+import functools
 import struct
 from typing import NamedTuple
 
@@ -307,7 +308,7 @@ def evaluation_records(rows: np.ndarray, texts: list) -> list:
             records[name] = data  # its NUL is the zero after it
         chosen = rows[where]
         for name in ROW.names:
-            if name != "text":
+            if name not in ("text", "facts"):
                 records[name] = chosen[name]
         data, size = records.tobytes(), dtype.itemsize
         for row, k in enumerate(where.tolist()):
@@ -412,7 +413,7 @@ def evaluation_batch(data: bytes) -> tuple[list, list]:
 
 
 # The numbers of one Evaluation, as the compiled reader (_evaluations.c, its row_t) writes them;
-# `text` indexes the batch's distinct (run id, worker, end reason).
+# `text` indexes the batch's distinct (run id, worker, end reason), `facts` holds FACTS bits.
 ROW = np.dtype(
     {
         "names": [
@@ -426,13 +427,24 @@ ROW = np.dtype(
             "steps",
             "genes_appended",
             "text",
+            "facts",
         ],
-        "formats": ["<f8"] * 4 + ["<u4"] * 6,
-        "offsets": [0, 8, 16, 24, 32, 36, 40, 44, 48, 52],
-        "itemsize": 56,
+        "formats": ["<f8"] * 4 + ["<u4"] * 7,
+        "offsets": [0, 8, 16, 24, 32, 36, 40, 44, 48, 52, 56],
+        "itemsize": 64,
     }
 )
+# What the reader notes of each record's numbers, as `facts` bits (_evaluations.c, its FACT_* values)
+FACTS = {
+    "fitness_inf": 1,
+    "fitness_negative": 2,  # below 0, not NaN
+    "distance_inf": 4,
+    "distance_negative": 8,
+    "time_bad": 16,  # sim_time or wall_time not finite, or below 0
+}
 
+
+_new_fields = functools.partial(tuple.__new__, EvaluationFields)  # EvaluationFields._make, without its checks
 
 # as _TEXTS, for the strings the compiled reader returns (without their NULs)
 _COLUMN_TEXTS: dict = {}
@@ -447,24 +459,29 @@ class EvaluationColumns(NamedTuple):
 
     def fields(self) -> list:
         """Return the evaluations as EvaluationFields, in order."""
-        rows = self.rows
-        texts = [self.texts[t] for t in rows["text"].tolist()]
+        rows, texts = self.rows, self.texts
+        if len(texts) == 1:  # a worker's batch of answers that all ended the same way
+            run_ids, workers, ends = ([text] * len(rows) for text in texts[0])
+        else:
+            chosen = [texts[t] for t in rows["text"].tolist()]
+            run_ids, workers, ends = ([text[k] for text in chosen] for k in range(3))
         c = {name: rows[name].tolist() for name in ROW.names}
-        numbers = zip(
-            c["generation"],
-            c["individual"],
-            c["attempt"],
-            c["fitness"],
-            c["distance"],
-            c["steps"],
-            c["genes_appended"],
-            c["sim_time"],
-            c["wall_time"],
+        numbers = (c[name] for name in EvaluationFields._fields[4:9])  # attempt, fitness, distance, steps, genes
+        return list(
+            map(
+                _new_fields,
+                zip(
+                    run_ids,
+                    c["generation"],
+                    c["individual"],
+                    workers,
+                    *numbers,
+                    ends,
+                    c["sim_time"],
+                    c["wall_time"],
+                ),
+            )
         )
-        return [
-            _fields((run_id, g, i, worker, a, f, d, s, n, end, st, wt))
-            for (run_id, worker, end), (g, i, a, f, d, s, n, st, wt) in zip(texts, numbers)
-        ]
 
 
 def evaluation_columns(data: bytes) -> EvaluationColumns:
@@ -492,11 +509,13 @@ def evaluation_columns(data: bytes) -> EvaluationColumns:
                     e.steps,
                     e.genes_appended,
                     triples.setdefault((e.run_id, e.worker, e.end_reason), len(triples)),
+                    0,
                 )
                 for e in evaluations
             ],
             dtype=ROW,
         )
+        _evaluations.note_facts(rows)
         return EvaluationColumns(rows, list(triples), episodes)
     rows, raw, end = read
     texts = []

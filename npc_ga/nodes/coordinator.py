@@ -33,6 +33,7 @@ from npc_ga.nodes import cdr
 from npc_ga.nodes.audit import AUDITOR, BEST, LiveAudit, leader_to_check
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish, publish_cdr
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
+from npc_ga.nodes.kept_rows import KeptRows
 from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.messages import (
     check_evaluation,
@@ -276,10 +277,7 @@ class CoordinatorNode(Node):
         self.evaluations: list = [None] * count  # the accepted Evaluation of each individual
         self.recorded_genomes: list = [None] * count  # the serialized Genome recorded with it
         self.answers: list = [None] * count  # the answers it was made of: one per episode task, or itself
-        # the same Evaluations' numbers, a cdr.ROW each, and their strings: what the bag records
-        self.rows = np.zeros(count, cdr.ROW)
-        self.row_texts: list = []  # (run id, worker, end reason), which rows["text"] indexes
-        self._row_text_codes: dict = {}
+        self.kept = KeptRows(count)  # the same Evaluations as rows: what the bag records
         self.episode_answers: dict = {}  # individual -> [Evaluation or None] * per
         self.findings: list = []  # the generation's AuditFindings, serialized, for the bag
         self.held: dict = {}  # individual -> (its answers, why checked): sent to another worker to check
@@ -491,42 +489,41 @@ class CoordinatorNode(Node):
             return False
         tasks = rows["individual"].tolist()
         verdicts = self.dispatcher.accept_batch(int(generation[0]), tasks, worker, rows["attempt"].tolist())
-        accepted = np.array([v == ACCEPTED for v in verdicts], dtype=bool)
-        if not accepted.all():
+        took = [v == ACCEPTED for v in verdicts]
+        every = all(took)
+        if not every:
             dropped = sorted({v for v in verdicts if v != ACCEPTED})
             self.get_logger().debug(
-                f"dropped {len(tasks) - int(accepted.sum())} evaluations of generation {int(generation[0])} "
-                f"from {worker}: {dropped}"
+                f"dropped {took.count(False)} evaluations of generation {int(generation[0])} from {worker}: {dropped}"
             )
-            if not accepted.any():
+            if not any(took):
                 return True
         self.last_answer = time.monotonic()
-        codes = np.array([self._row_text(text) for text in texts], dtype=np.uint32)
-        kept = rows[accepted]
-        kept["text"] = codes[kept["text"]]
-        self.rows[kept["individual"]] = kept  # those being checked, or taken one by one, are kept again
+        # the rows of those checked, or taken one by one, are kept again once they are decided
+        self.kept.add_batch(rows if every else rows[np.array(took)], texts)
         audit = self.audit
-        unchecked = audit.unchecked(rows["individual"], worker, rows["fitness"]) if audit is not None else None
-        for k, (individual, msg) in enumerate(zip(tasks, fields)):
-            if not accepted[k]:
-                continue
-            if individual in self.held:
-                self._checked(individual, 0, msg)
-            # one answer can show the worker false (the coordinator checks some at once): check the rest then
-            elif audit is None or (unchecked[k] and worker not in audit.untrusted):
-                self._keep(individual, msg, [msg], row=False)
-            else:
-                self._take(individual, [msg])
+        passed = took
+        if audit is not None:
+            passed = [a and b for a, b in zip(took, audit.unchecked(tasks, worker, rows["fitness"].tolist()))]
+        if every and all(passed) and self.recorded_pool is not None and self.held.keys().isdisjoint(tasks):
+            # the common batch: every answer is kept as it is
+            evaluations, answers = self.evaluations, self.answers
+            for individual, msg in zip(tasks, fields):
+                evaluations[individual] = msg
+                answers[individual] = [msg]
+        else:
+            for individual, msg, accepted, kept in zip(tasks, fields, took, passed):
+                if not accepted:
+                    continue
+                if individual in self.held:
+                    self._checked(individual, 0, msg)
+                # one answer can show the worker false (the coordinator checks some at once): check the rest then
+                elif kept and (audit is None or worker not in audit.untrusted):
+                    self._keep(individual, msg, [msg], kept=True)
+                else:
+                    self._take(individual, [msg])
         self._finish_when_done()
         return True
-
-    def _row_text(self, text: tuple) -> int:
-        """Return the index of (run id, worker, end reason) `text` in this generation's row_texts."""
-        code = self._row_text_codes.get(text)
-        if code is None:
-            code = self._row_text_codes[text] = len(self.row_texts)
-            self.row_texts.append(text)
-        return code
 
     def _collect(self, msg: Evaluation, episode: int) -> None:
         """Judge the answer to one task; drop foreign, stale, duplicate and malformed ones."""
@@ -592,8 +589,8 @@ class CoordinatorNode(Node):
             self.verified.add(individual)
         self._keep(individual, msg, answers)
 
-    def _keep(self, individual: int, msg, answers: list, row: bool = True) -> None:
-        """Keep `msg` as an individual's evaluation, made of `answers` (and its row, unless it is in already)."""
+    def _keep(self, individual: int, msg, answers: list, kept: bool = False) -> None:
+        """Keep `msg` as an individual's evaluation, made of `answers` (and its row, unless `kept` already)."""
         if self.recorded_pool is None:
             # The bag records the genome as it was sent to the worker whose answer counts.
             candidate = self.candidates[individual]
@@ -602,19 +599,8 @@ class CoordinatorNode(Node):
             )
         self.evaluations[individual] = msg
         self.answers[individual] = answers
-        if row:
-            self.rows[individual] = (
-                msg.fitness,
-                msg.distance,
-                msg.sim_time,
-                msg.wall_time,
-                msg.generation,
-                msg.individual,
-                msg.attempt,
-                msg.steps,
-                msg.genes_appended,
-                self._row_text((msg.run_id, msg.worker, msg.end_reason)),
-            )
+        if not kept:
+            self.kept.add(msg)
 
     def _check_leader(self) -> bool:
         """Check the generation's leader (audit.leader_to_check), until it is a checked answer; return whether a second
@@ -782,7 +768,7 @@ class CoordinatorNode(Node):
         self.gen_started = end
         self.elapsed += wall
         evals, genomes, findings, pool = self.evaluations, self.recorded_genomes, self.findings, self.recorded_pool
-        rows, texts = self.rows, self.row_texts
+        kept = self.kept
         fitness = np.array([e.fitness for e in evals], dtype=np.float64)
         appended = [int(e.genes_appended) for e in evals]
         stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
@@ -816,7 +802,7 @@ class CoordinatorNode(Node):
             evaluations=len(evals),
             stop_reason=self.stop_reason,
         )
-        self._record_answers(rows, texts, genomes, findings, pool)
+        self._record_answers(kept, genomes, findings, pool)
         self._record(summary)
         self.summary_pub.publish(summary)
         if best_genome is not None:
@@ -861,8 +847,8 @@ class CoordinatorNode(Node):
             self.close()
             self.finished.set_result(self.stop_reason)
 
-    def _record_answers(self, rows, texts: list, genomes: list, findings: list, pool: bytes | None) -> None:
-        """Write a generation's evaluations (`rows` and their `texts`, as kept) and genomes (serialized;
+    def _record_answers(self, kept: KeptRows, genomes: list, findings: list, pool: bytes | None) -> None:
+        """Write a generation's evaluations (as `kept`) and genomes (serialized;
         or the ParentPool `pool` they were bred from, in place of the genomes), by index, and its
         audit findings.
 
@@ -877,7 +863,7 @@ class CoordinatorNode(Node):
         now = time.time_ns()
         try:
             records = [] if pool is None else [(TOPIC_PARENT_POOLS, pool)]
-            for genome, evaluation in zip(genomes, cdr.evaluation_records(rows, texts)):
+            for genome, evaluation in zip(genomes, cdr.evaluation_records(kept.last(), kept.texts)):
                 if genome is not None:
                     records.append((TOPIC_GENOMES, genome))
                 records.append((TOPIC_EVALUATIONS, evaluation))

@@ -11,6 +11,8 @@ from __future__ import annotations
 import heapq
 from collections import deque
 from dataclasses import dataclass, field
+from itertools import islice, repeat
+from typing import NamedTuple
 
 ACCEPTED = "accepted"
 STALE = "stale"  # another generation
@@ -31,8 +33,7 @@ class WorkerSlot:
     incarnation: tuple = ()  # (host, pid) of the process behind the name, if it says
 
 
-@dataclass(frozen=True)
-class Assignment:
+class Assignment(NamedTuple):
     """Send individual `individual` to `worker` as attempt number `attempt`."""
 
     individual: int
@@ -266,22 +267,32 @@ class Dispatcher:
         # then a worker's share of what is left is enough.
         threshold = min(self.batch_size, -(-len(self._pending) // len(slots)))
         slots = [s for s in slots if limit[s.name] - len(s.in_flight) >= min(threshold, limit[s.name])]
-        given: dict[str, list[Assignment]] = {s.name: [] for s in slots}
-        # Round robin, so that what is left is spread over all workers at once.
-        while self._pending and slots:
-            progressed = False
-            for slot in slots:
-                if not self._pending:
-                    break
-                if len(slot.in_flight) >= limit[slot.name]:
-                    continue
-                individual = self._pending.popleft()
-                self._queued.discard(individual)
-                given[slot.name].append(self._issue(individual, slot, now))
-                progressed = True
-            if not progressed:
-                break
-        return [a for batch in given.values() for a in batch]
+        # Round robin, so that what is left is spread over all workers at once: in turn j, each
+        # worker with room for more than j genomes gets the next one.
+        rooms = [limit[s.name] - len(s.in_flight) for s in slots]
+        order = (k for j in range(max(rooms, default=0)) for k, room in enumerate(rooms) if room > j)
+        turns = list(islice(order, len(self._pending)))
+        pending = self._pending
+        taken = [pending.popleft() for _ in turns]
+        self._queued.difference_update(taken)
+        given: list[list] = [[] for _ in slots]
+        for k, individual in zip(turns, taken):
+            given[k].append(individual)
+        out = []
+        for slot, individuals in zip(slots, given):
+            if individuals:
+                out += self._issue_many(individuals, slot, now)
+        return out
+
+    def _issue_many(self, individuals: list, slot: WorkerSlot, now: float) -> list[Assignment]:
+        """_issue each of `individuals` to `slot`, in order."""
+        get = self._attempts.get
+        attempts = [get(i, -1) + 1 for i in individuals]
+        self._attempts.update(zip(individuals, attempts))
+        name = slot.name
+        self._issued.update(zip(individuals, repeat(name), attempts))
+        slot.in_flight.update(zip(individuals, zip(attempts, repeat(now))))
+        return list(map(Assignment, individuals, repeat(name), attempts))
 
     def _steal(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
         """At a generation's tail, move part of a busy worker's queue to an idle worker.

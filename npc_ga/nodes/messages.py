@@ -15,6 +15,7 @@ import numpy as np
 
 from npc_ga.errors import ConfigError
 from npc_ga.genes import GeneSpec
+from npc_ga.nodes import cdr
 from npc_ga.nodes.cdr import EvaluationFields
 from npc_ga.sim.result import EndReason
 from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
@@ -151,23 +152,21 @@ def check_evaluation(msg: Evaluation, negative_fitness: bool = False, episode: b
 
 def refused_evaluations(columns, negative_fitness: bool = False, episode: bool = False) -> np.ndarray:
     """Return, per evaluation of a batch's columns (cdr.EvaluationColumns), whether
-    check_evaluation refuses it: its rules, for a whole batch at once.
+    check_evaluation refuses it: its rules, for a whole batch at once, on the facts the
+    reader noted of each record's numbers (cdr.FACTS).
 
     Args are check_evaluation's.
     """
-    rows = columns.rows
-    fitness, distance = rows["fitness"], rows["distance"]
-    with np.errstate(invalid="ignore"):  # NaN compares False: allowed where check_evaluation allows it
-        refused = np.isinf(fitness) | np.isinf(distance)
-        if not negative_fitness:
-            refused |= fitness < 0
-        if not episode:
-            refused |= distance < 0
-        for name in ("sim_time", "wall_time"):
-            value = rows[name]
-            refused |= ~np.isfinite(value) | (value < 0)
-    if columns.texts:
-        refused |= np.array([end not in END_REASONS for _, _, end in columns.texts])[rows["text"]]
+    rows, facts = columns.rows, cdr.FACTS
+    refusing = facts["fitness_inf"] | facts["distance_inf"] | facts["time_bad"]
+    if not negative_fitness:
+        refusing |= facts["fitness_negative"]
+    if not episode:
+        refusing |= facts["distance_negative"]
+    refused = (rows["facts"] & refusing) != 0
+    ends = [end not in END_REASONS for _, _, end in columns.texts]
+    if any(ends):
+        refused |= np.array(ends)[rows["text"]]
     return refused
 
 

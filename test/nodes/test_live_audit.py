@@ -114,9 +114,9 @@ def test_unchecked_passes_what_reason_passes_as_answers_come(settings):
     fitness[rng.random(len(individuals)) < 0.2] = math.nan
     for untrusted in ({}, {"w2": 1}, {"w1": 1}):
         audit.untrusted = dict(untrusted)
-        got = audit.unchecked(individuals, "w1", fitness)
+        got = audit.unchecked(individuals.tolist(), "w1", fitness.tolist())
         want = [audit.reason(int(i), ["w1"], float(f), math.inf) is None for i, f in zip(individuals, fitness)]
-        assert got.tolist() == want
+        assert got == want
         if "w1" in untrusted:
             assert not any(want)
         elif audit.enabled:

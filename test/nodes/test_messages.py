@@ -43,3 +43,15 @@ def test_refused_evaluations_of_an_empty_batch():
     columns = cdr.evaluation_columns(cdr.evaluation_batch_bytes([]))
     assert refused_evaluations(columns).shape == (0,)
     assert np.asarray(refused_evaluations(columns)).dtype == bool
+
+
+def test_refused_evaluations_of_a_batch_read_in_python_too():
+    # more distinct strings than the compiled reader keeps: the rows are read in Python, their facts noted after
+    fields = [
+        cdr.EvaluationFields(f"run{k}", 3, k, "w1", 0, fitness, distance, 7, 0, "fall", sim_time, 0.5)
+        for k, (fitness, distance, sim_time) in enumerate(itertools.product(EDGES, repeat=3))
+    ]
+    columns = cdr.evaluation_columns(cdr.evaluation_batch_bytes(fields))
+    assert len(columns.texts) > 64
+    got = refused_evaluations(columns)
+    assert got.tolist() == [refused_one(f) for f in fields]
