@@ -267,8 +267,9 @@ class CoordinatorNode(Node):
         self.generation = self.engine.generation
         count = len(self.candidates)
         per = self.per_individual
-        longest_first = sorted(range(count), key=lambda i: (-len(self.candidates[i].genome), i))
-        order = [i * per + e for i in longest_first for e in range(per)]
+        lengths = np.array([len(c.genome) for c in self.candidates], dtype=np.int64)
+        longest_first = np.argsort(-lengths, kind="stable").tolist()  # equal lengths by index
+        order = longest_first if per == 1 else [i * per + e for i in longest_first for e in range(per)]
         self.dispatcher.start_generation(self.generation, count * per, order=order)
         self.wire_recipes = self.recipes is not None and self.recipes.begin(self.engine)
         # coordinator.record_genomes: recipes: the bag holds this, not the genomes, of a bred generation

@@ -18,10 +18,14 @@ import os
 import struct
 import time
 import zlib
+from collections import defaultdict
+from io import BytesIO
+from itertools import chain
 from pathlib import Path
 
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+from rosbags.rosbag2.storage_mcap import PendingChunk
 
 from npc_ga.record import metadata
 from npc_ga.record.errors import BagError
@@ -32,9 +36,6 @@ STORAGES = ("mcap", "sqlite3")
 COMPRESSIONS = (None, "zstd")
 
 
-# A Chunk record: opcode (1), record length (8), message start and end time and
-# uncompressed size (8 each), then the uncompressed CRC-32 (4) (the MCAP spec).
-CHUNK_CRC_OFFSET = 1 + 8 + 3 * 8
 # A Message record: opcode 0x05, record length, channel id, sequence (0, as rosbags
 # writes it), log time and publish time, then the data.
 _MESSAGE = struct.Struct("<BQHIQQ")
@@ -43,24 +44,56 @@ CHUNK_LIMIT = 2**20  # bytes: rosbags closes a chunk past this
 
 
 def _write_chunk_crcs(store) -> None:
-    """Make rosbags' MCAP writer fill each chunk's CRC-32 (it writes 0: "not computed").
+    """Make rosbags' MCAP writer close its chunks with their CRC-32 (it writes 0: "not computed").
 
     Every chunk, whoever closes it (rosbags at its size limit, or this writer at a
-    generation's end), gets the CRC of its uncompressed records, written into the
-    chunk header that rosbags has just written; readers then detect flipped bytes.
+    generation's end), gets the CRC of its uncompressed records; readers then detect
+    flipped bytes.
     """
-    close_chunk = store.close_chunk
+    store.close_chunk = lambda: _close_chunk(store)
 
-    def close_chunk_with_crc() -> None:
-        crc = zlib.crc32(store.chunk.bio.getbuffer())
-        start = store.bio.tell()
-        close_chunk()
-        end = store.bio.tell()
-        store.bio.seek(start + CHUNK_CRC_OFFSET)
-        store.bio.write(struct.pack("<I", crc))
-        store.bio.seek(end)
 
-    store.close_chunk = close_chunk_with_crc
+_RECORD = struct.Struct("<BQ")  # opcode, record length
+
+
+def _close_chunk(store) -> None:
+    """Close rosbags' pending MCAP chunk as its McapWriter.close_chunk does, to the byte, but with
+    the chunk's CRC-32 filled in and each message index packed at once (test_record_roundtrip
+    checks both against rosbags' own): the coordinator closes a chunk of a thousand messages
+    every generation, and rosbags writes each index entry in two calls."""
+    chunk, bio = store.chunk, store.bio
+    data = chunk.bio.getvalue()
+    compressed = store.compressor(data)
+    compression = store.compression.encode()
+    times = struct.pack("<QQ", chunk.message_start_time, chunk.message_end_time)
+    body = b"".join(
+        (
+            times,
+            struct.pack("<QII", len(data), zlib.crc32(data), len(compression)),
+            compression,
+            struct.pack("<Q", len(compressed)),
+            compressed,
+        )
+    )
+    chunk_start = bio.tell()
+    bio.write(_RECORD.pack(0x06, len(body)))
+    bio.write(body)
+    chunk_end = bio.tell()
+    offsets = []
+    for cid, msgs in chunk.msgs.items():
+        offsets.append(struct.pack("<HQ", cid, bio.tell()))
+        entries = struct.pack(f"<HI{2 * len(msgs)}Q", cid, 16 * len(msgs), *chain.from_iterable(msgs))
+        bio.write(_RECORD.pack(0x07, len(entries)))
+        bio.write(entries)
+    index = BytesIO()  # the Chunk Index record's body, which rosbags writes at close
+    index.write(times)
+    index.write(struct.pack("<QQI", chunk_start, chunk_end - chunk_start, 10 * len(offsets)))
+    index.write(b"".join(offsets))
+    index.write(struct.pack("<QI", bio.tell() - chunk_end, len(compression)))
+    index.write(compression)
+    index.write(struct.pack("<QQ", len(compressed), len(data)))
+    store.chunks.append(index)
+    store.chunk = PendingChunk(2**63 - 1, 0, BytesIO(), defaultdict(list))
 
 
 class BagWriter:
@@ -130,6 +163,9 @@ class BagWriter:
         made once a topic: the coordinator records a generation this way, one or two records per individual."""
         records = list(records)
         conns = {topic: self._connection(topic, t_ns) for topic in {topic for topic, _ in records}}
+        if self._fast_mcap and TOPIC_GENERATIONS not in conns:
+            self._write_mcap_messages(records, conns, t_ns)
+            return
         for topic, data in records:
             self._append(conns[topic], topic, data, t_ns)
 
@@ -187,6 +223,39 @@ class BagWriter:
             writer.max_timestamp = t_ns
         if bio.tell() > CHUNK_LIMIT:
             store.close_chunk()
+
+    def _write_mcap_messages(self, records: list, conns: dict, t_ns: int) -> None:
+        """Append Message records (no summary among them) to the open chunk, all stamped `t_ns`: what
+        _write_mcap_message does for each, to the byte, with one write and one set of time stamps
+        per chunk. A chunk is closed past CHUNK_LIMIT, after the record that passes it, as there."""
+        store, writer, counts = self._store, self._writer, self._counts
+        ids = {topic: conn.id for topic, conn in conns.items()}
+        k = 0
+        while k < len(records):
+            chunk = store.chunk
+            bio, index, pos = chunk.bio, chunk.msgs, chunk.bio.tell()
+            parts = []
+            while k < len(records) and pos <= CHUNK_LIMIT:
+                topic, data = records[k]
+                cid = ids[topic]
+                index[cid].append((t_ns, pos))
+                parts += (_MESSAGE.pack(0x05, _MESSAGE_FIELDS + len(data), cid, 0, t_ns, t_ns), data)
+                pos += _MESSAGE.size + len(data)
+                store.channel_stats[cid] += 1
+                writer.counts[cid] += 1
+                counts[topic] += 1
+                k += 1
+            bio.write(b"".join(parts))
+            chunk.message_start_time = min(chunk.message_start_time, t_ns)
+            chunk.message_end_time = max(chunk.message_end_time, t_ns)
+            if pos > CHUNK_LIMIT:
+                store.close_chunk()
+        if records:
+            store.message_start_time = min(store.message_start_time, t_ns)
+            store.message_end_time = max(store.message_end_time, t_ns)
+            writer.min_timestamp = min(writer.min_timestamp, t_ns)
+            writer.max_timestamp = max(writer.max_timestamp, t_ns)
+            self._start, self._end = min(self._start, t_ns), max(self._end, t_ns)
 
     def end_generation(self) -> None:
         """Make everything written so far survive a kill of this process from now on."""

@@ -1,5 +1,8 @@
 """Round trips through BagWriter / BagReader / rosbags' Reader, and the CDR of rosbags vs rclpy."""
 
+import struct
+import zlib
+
 import numpy as np
 import pytest
 from bagdata import TYPES, generation_messages, run_description, write_run
@@ -155,6 +158,39 @@ def test_fast_mcap_messages_are_rosbags_own_records_to_the_byte(tmp_path, compre
             chunks = len(writer._store.chunks)
         bags.append(next(path.glob("*.mcap")).read_bytes())
     assert chunks > 3 + 2  # past the size limit, not only the generations' own closes
+    assert bags[0] == bags[1]
+
+
+def rosbags_close_with_crc(store) -> None:
+    """Close the chunk as rosbags does, then write its CRC-32 into the field rosbags leaves 0."""
+    from rosbags.rosbag2.storage_mcap import McapWriter
+
+    crc = zlib.crc32(store.chunk.bio.getbuffer())
+    start = store.bio.tell()
+    McapWriter.close_chunk(store)
+    end = store.bio.tell()
+    store.bio.seek(start + 1 + 8 + 3 * 8)  # opcode, length, start and end time, uncompressed size
+    store.bio.write(struct.pack("<I", crc))
+    store.bio.seek(end)
+
+
+@pytest.mark.parametrize("compression", [None, "zstd"])
+def test_chunks_are_closed_as_rosbags_closes_them_with_their_crc(tmp_path, monkeypatch, compression):
+    """BagWriter closes MCAP chunks itself: the file is the one rosbags' close_chunk makes, with
+    each chunk's CRC filled in, chunk closes past 1 MiB, message indexes and the summary included."""
+    import npc_ga.record.writer as writer_module
+
+    bags = []
+    for ours in (True, False):
+        if not ours:
+            monkeypatch.setattr(writer_module, "_close_chunk", rosbags_close_with_crc)
+        path = tmp_path / f"ours_{ours}" / "bag"  # the same name: the file records it
+        path.parent.mkdir()
+        with BagWriter(path, "mcap", compression) as writer:
+            write_run(writer, generations=3, population=30, genes=200)
+            chunks = len(writer._store.chunks)
+        bags.append(next(path.glob("*.mcap")).read_bytes())
+    assert chunks > 3 + 2
     assert bags[0] == bags[1]
 
 
