@@ -379,10 +379,16 @@ def test_an_authenticated_run_drops_every_forgery_and_equals_the_open_run(refere
     threads = [threading.Thread(target=injector.flood, args=(stop,), daemon=True), threading.Thread(target=flood)]
     for t in threads:
         t.start()
+    rejected = "rejected a genome batch without the current run's HMAC"
     try:
         procs, bag, _ = start_run(tmp_path, workers=0, domain=domain, run_id=run_id)
         with procs:
             code = run_under_flood(procs, injector)
+            # On a loaded machine the flood's publisher may meet w1 only as the short run ends:
+            # w1 stays configured for the run, so keep flooding until it has refused a forgery.
+            deadline = time.monotonic() + 15
+            while rejected not in (procs.log_dir / "w1.log").read_text() and time.monotonic() < deadline:
+                time.sleep(0.1)
     finally:
         stop.set()
         for t in threads:
@@ -391,7 +397,7 @@ def test_an_authenticated_run_drops_every_forgery_and_equals_the_open_run(refere
     assert code == 0
     log = (procs.log_dir / "coordinator.log").read_text()
     assert "authenticated run" in log and "without its HMAC" in log
-    assert "rejected a genome batch without the current run's HMAC" in (procs.log_dir / "w1.log").read_text()
+    assert rejected in (procs.log_dir / "w1.log").read_text()
     from npc_ga.record import BagReader
 
     assert sum(s["dropped"] for s in BagReader(bag).summaries()) > 0
