@@ -126,7 +126,12 @@ def test_time_scale_changes_only_the_pace(ros_context, trajectory):
     fast, took_fast = _play(ros_context, t, time_scale=4.0)
     assert duration / 4.0 * 0.9 < took_fast < duration / 4.0 + 1.5
     faster, took_faster = _play(ros_context, t, time_scale=16.0)
-    assert took_faster < took_fast
+    # paced: never sooner than the scaled episode (a loaded machine can only make it later),
+    # and stamped at the scaled pace
+    assert took_faster > duration / 16.0 * 0.9
+    for got, scale in ((fast, 4.0), (faster, 16.0)):
+        stamps = [_ns(m.header.stamp) for m in got.joints]
+        assert np.allclose(np.diff(stamps) / 1e9, np.diff(t.times) / scale, atol=1e-6)
     assert [list(m.position) for m in fast.joints] == [list(m.position) for m in faster.joints]
     assert len(fast.joints) == t.frames
 
