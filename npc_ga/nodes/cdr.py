@@ -307,9 +307,8 @@ def evaluation_records(rows: np.ndarray, texts: list) -> list:
             records["n_" + name] = len(data) + 1
             records[name] = data  # its NUL is the zero after it
         chosen = rows[where]
-        for name in ROW.names:
-            if name not in ("text", "facts"):
-                records[name] = chosen[name]
+        for name in ROW_NUMBERS:
+            records[name] = chosen[name]
         data, size = records.tobytes(), dtype.itemsize
         for row, k in enumerate(where.tolist()):
             out[k] = data[row * size : (row + 1) * size]
@@ -337,6 +336,15 @@ class EvaluationFields(NamedTuple):
 # batch repeats the same few, so a record costs a lookup, not three decodes.
 _TEXTS: dict = {}
 _fields = EvaluationFields._make
+
+
+def _remember(cache: dict, key, value):
+    """Store `value` under `key` in a cache of decoded strings, emptied past 1,024 entries; return it."""
+    if len(cache) >= 1024:
+        cache.clear()
+    cache[key] = value
+    return value
+
 
 # the fewest bytes an Evaluation can take: three empty strings and its numbers
 _EVAL_MIN = 3 * 5 + 4 * 4 + 4 * 8
@@ -399,9 +407,7 @@ def evaluation_batch(data: bytes) -> tuple[list, list]:
         if texts is None:
             if strings[0][-1] or strings[1][-1] or strings[2][-1]:
                 raise ValueError(f"evaluations[{k}]: a string that does not end in NUL")
-            if len(_TEXTS) >= 1024:
-                _TEXTS.clear()
-            texts = _TEXTS[strings] = tuple(b[:-1].decode() for b in strings)
+            texts = _remember(_TEXTS, strings, tuple(b[:-1].decode() for b in strings))
         run_id, worker, end_reason = texts
         v = values
         out.append(_fields((run_id, v[2], v[3], worker, v[6], v[7], v[8], v[9], v[10], end_reason, v[13], v[14])))
@@ -434,6 +440,8 @@ ROW = np.dtype(
         "itemsize": 64,
     }
 )
+# ROW's fields that are an Evaluation's own numbers (not `text` or `facts`)
+ROW_NUMBERS = tuple(name for name in ROW.names if name not in ("text", "facts"))
 # What the reader notes of each record's numbers, as `facts` bits (_evaluations.c, its FACT_* values)
 FACTS = {
     "fitness_inf": 1,
@@ -465,7 +473,7 @@ class EvaluationColumns(NamedTuple):
         else:
             chosen = [texts[t] for t in rows["text"].tolist()]
             run_ids, workers, ends = ([text[k] for text in chosen] for k in range(3))
-        c = {name: rows[name].tolist() for name in ROW.names}
+        c = {name: rows[name].tolist() for name in ROW_NUMBERS}
         numbers = (c[name] for name in EvaluationFields._fields[4:9])  # attempt, fitness, distance, steps, genes
         return list(
             map(
@@ -522,9 +530,7 @@ def evaluation_columns(data: bytes) -> EvaluationColumns:
     for strings in raw:
         text = _COLUMN_TEXTS.get(strings)
         if text is None:
-            if len(_COLUMN_TEXTS) >= 1024:
-                _COLUMN_TEXTS.clear()
-            text = _COLUMN_TEXTS[strings] = tuple(b.decode() for b in strings)
+            text = _remember(_COLUMN_TEXTS, strings, tuple(b.decode() for b in strings))
         texts.append(text)
     r = _Reader(data)
     r.pos = end

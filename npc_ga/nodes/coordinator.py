@@ -506,7 +506,7 @@ class CoordinatorNode(Node):
         passed = took
         if audit is not None:
             passed = [a and b for a, b in zip(took, audit.unchecked(tasks, worker, rows["fitness"].tolist()))]
-        if every and all(passed) and self.recorded_pool is not None and self.held.keys().isdisjoint(tasks):
+        if all(passed) and self.recorded_pool is not None and self.held.keys().isdisjoint(tasks):
             # the common batch: every answer is kept as it is
             evaluations, answers = self.evaluations, self.answers
             for individual, msg in zip(tasks, fields):

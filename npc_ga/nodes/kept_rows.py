@@ -29,9 +29,8 @@ class KeptRows:
     def add(self, msg) -> None:
         """Append the row of one Evaluation (a message, or EvaluationFields)."""
         row = np.zeros(1, cdr.ROW)
-        for name in cdr.ROW.names:
-            if name not in ("text", "facts"):
-                row[name] = getattr(msg, name)
+        for name in cdr.ROW_NUMBERS:
+            row[name] = getattr(msg, name)
         self._parts.append((row, np.array([self._code((msg.run_id, msg.worker, msg.end_reason))], dtype=np.uint32)))
 
     def last(self) -> np.ndarray:
