@@ -185,49 +185,23 @@ class BagWriter:
             # summaries get chunks of their own: a reader of summaries skips the genomes
             self._store.close_chunk()
         if self._fast_mcap:
-            self._write_mcap_message(conn, t_ns, data)
-        else:
-            self._writer.write(conn, t_ns, data)
+            self._write_mcap_messages([(topic, data)], {topic: conn}, t_ns)
+            return
+        self._writer.write(conn, t_ns, data)
         self._counts[topic] += 1
         if t_ns < self._start:
             self._start = t_ns
         if t_ns > self._end:
             self._end = t_ns
 
-    def _write_mcap_message(self, conn, t_ns: int, data: bytes) -> None:
-        """Append one Message record to the open chunk: rosbags' Writer.write and MCAP write,
-        to the byte (test_writer checks it), in one pack instead of a dozen small writes.
-
-        The coordinator writes two records per individual; through rosbags they cost it
-        more than building the genome's message."""
-        store = self._store
-        chunk = store.chunk
-        if t_ns < store.message_start_time:
-            store.message_start_time = t_ns
-        if t_ns > store.message_end_time:
-            store.message_end_time = t_ns
-        store.channel_stats[conn.id] += 1
-        if t_ns < chunk.message_start_time:
-            chunk.message_start_time = t_ns
-        if t_ns > chunk.message_end_time:
-            chunk.message_end_time = t_ns
-        bio = chunk.bio
-        chunk.msgs[conn.id].append((t_ns, bio.tell()))
-        bio.write(_MESSAGE.pack(0x05, _MESSAGE_FIELDS + len(data), conn.id, 0, t_ns, t_ns))
-        bio.write(data)
-        writer = self._writer
-        writer.counts[conn.id] += 1
-        if t_ns < writer.min_timestamp:
-            writer.min_timestamp = t_ns
-        if t_ns > writer.max_timestamp:
-            writer.max_timestamp = t_ns
-        if bio.tell() > CHUNK_LIMIT:
-            store.close_chunk()
-
     def _write_mcap_messages(self, records: list, conns: dict, t_ns: int) -> None:
-        """Append Message records (no summary among them) to the open chunk, all stamped `t_ns`: what
-        _write_mcap_message does for each, to the byte, with one write and one set of time stamps
-        per chunk. A chunk is closed past CHUNK_LIMIT, after the record that passes it, as there."""
+        """Append Message records to the open chunk, all stamped `t_ns` (a summary's own chunk is
+        opened before, by _append): what rosbags' Writer.write does for each, to the byte
+        (test_record_roundtrip checks it), with one write and one set of time stamps per chunk.
+        A chunk is closed past CHUNK_LIMIT, after the record that passes it, as rosbags does.
+
+        The coordinator writes one or two records per individual; through rosbags they cost
+        it more than building the genome's message."""
         store, writer, counts = self._store, self._writer, self._counts
         ids = {topic: conn.id for topic, conn in conns.items()}
         k = 0
