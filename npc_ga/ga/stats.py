@@ -8,6 +8,7 @@ from typing import Any
 
 import numpy as np
 
+from npc_ga.ga.operators._levels import moments_int8
 from npc_ga.ga.population import Population, positions
 from npc_ga.genes import GeneSpec
 
@@ -91,29 +92,38 @@ def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
     genes = pop.genes  # float32 genes, or the engine's int8/int16 codes
     uniform = pop.uniform_length
     if uniform is not None:
-        vals = genes.reshape(n, -1)[idx]
-        if np.issubdtype(vals.dtype, np.integer):
+        if np.issubdtype(genes.dtype, np.integer):
             # Whole numbers: exact integer sums, then the population variance per position.
-            wide = vals.astype(np.int64)
-            s1 = wide.sum(axis=0)
-            wide *= wide
-            s2 = wide.sum(axis=0)
+            if genes.dtype == np.int8:  # the paper's range: summed in place, compiled
+                cols = uniform * spec.size
+                s1, s2 = _moments(genes, idx * cols, np.full(idx.size, cols, np.int64), cols)
+            else:
+                wide = genes.reshape(n, -1)[idx].astype(np.int64)
+                s1 = wide.sum(axis=0)
+                wide *= wide
+                s2 = wide.sum(axis=0)
             var = np.maximum(s2 / idx.size - (s1 / idx.size) ** 2, 0.0)
             return float(np.sqrt(var).mean() / span)
-        vals = vals.astype(np.float64)
+        vals = genes.reshape(n, -1)[idx].astype(np.float64)
         return float(vals.std(axis=0).mean() / span)
     lengths = pop.lengths[idx]
-    if np.issubdtype(genes.dtype, np.integer) and idx.size <= 1024:
-        # The engine's integer codes: exact integer sums, one slice per genome (a few
-        # hundred), instead of a gather and a float64 block padded to the longest genome.
+    if np.issubdtype(genes.dtype, np.integer) and (genes.dtype == np.int8 or idx.size <= 1024):
+        # The engine's integer codes: exact integer sums, compiled for int8, else one slice
+        # per genome (a few hundred), instead of a gather and a float64 block padded to the
+        # longest genome.
         longest = int(lengths.max())
-        s1 = np.zeros((longest, spec.size), np.int64)
-        s2 = np.zeros((longest, spec.size), np.int64)
-        for start, length in zip(pop.starts[idx].tolist(), lengths.tolist()):
-            g = genes[start : start + length].astype(np.int64)
-            s1[:length] += g
-            g *= g
-            s2[:length] += g
+        if genes.dtype == np.int8:
+            size = spec.size
+            s1, s2 = _moments(genes, pop.starts[idx] * size, lengths * size, longest * size)
+            s1, s2 = s1.reshape(longest, size), s2.reshape(longest, size)
+        else:
+            s1 = np.zeros((longest, spec.size), np.int64)
+            s2 = np.zeros((longest, spec.size), np.int64)
+            for start, length in zip(pop.starts[idx].tolist(), lengths.tolist()):
+                g = genes[start : start + length].astype(np.int64)
+                s1[:length] += g
+                g *= g
+                s2[:length] += g
         count = np.bincount(lengths, minlength=longest + 1)[::-1].cumsum()[::-1][1:].astype(np.float64)
         ok = count >= 2
         c = count[ok][:, None]
@@ -134,3 +144,13 @@ def diversity(pop: Population, spec: GeneSpec, sample: int) -> float:
     c = count[ok][:, None]
     var = np.maximum(s2[ok] / c - (s1[ok] / c) ** 2, 0.0)
     return float(np.sqrt(var).mean() / span)
+
+
+def _moments(codes: np.ndarray, starts: np.ndarray, lengths: np.ndarray, width: int) -> tuple[np.ndarray, np.ndarray]:
+    """Return the exact per-position sums and sums of squares of int8 code runs, compiled (_levels.c):
+    run r is codes.flat[starts[r] : starts[r] + lengths[r]], aligned from its first value."""
+    s1 = np.empty(width, np.int64)
+    s2 = np.empty(width, np.int64)
+    flat = np.ascontiguousarray(codes).reshape(-1)
+    moments_int8(flat, np.ascontiguousarray(starts, np.int64), np.ascontiguousarray(lengths, np.int64), s1, s2)
+    return s1, s2

@@ -325,6 +325,23 @@ def test_diversity_of_ragged_integer_codes_equals_the_float_path():
     assert diversity(same, spec, 256) == 0.0
 
 
+def test_diversity_of_int8_codes_equals_the_integer_path():
+    """The compiled moments of int8 codes give the figure of numpy's integer sums (int16 codes), exactly."""
+    from npc_ga.ga.population import Population
+    from npc_ga.ga.stats import diversity
+
+    spec = GeneSpec()
+    rng = np.random.default_rng(6)
+    codes = rng.integers(-100, 101, size=(400 * 30, spec.size)).astype(np.int8)
+    lengths = np.full(400, 30, np.int64)
+    for sample in (2, 256, 400, 1000):
+        exact = diversity(Population(codes, lengths), spec, sample)
+        assert exact == diversity(Population(codes.astype(np.int16), lengths), spec, sample)
+    assert 0.25 < exact < 0.32
+    same = Population(np.tile(codes[:30], (400, 1)), lengths)  # 400 copies of one genome
+    assert diversity(same, spec, 256) == 0.0
+
+
 @pytest.mark.parametrize("crossover", ["uniform", "one_point", "base"])
 def test_controller_genomes_keep_their_length_range_and_dtype(crossover):
     """A controller genome is P parameters of one value each in [0, 1]: breeding never changes P."""

@@ -269,3 +269,85 @@ def test_count_int8_refuses_wrong_arrays():
         count_int8(codes, -100, np.zeros((9, 201), np.int64))
     with pytest.raises(ValueError, match="at most 8 columns and 1 to 256 levels"):
         count_int8(codes, -100, np.zeros((8, 257), np.int64))
+
+
+@pytest.mark.parametrize("low, high", [(-100, 100), (-128, 127), (-3, 5), (0, 1)])
+@pytest.mark.parametrize("converged", [False, True])
+def test_compiled_modes_equal_pick_mode_of_the_counts(low, high, converged):
+    """mode_of_bytes is pick_mode of count_levels, draws included: the same levels and the same generator state."""
+    from npc_ga.ga.operators.base import count_levels, mode_of_bytes, pick_mode
+
+    k = high - low + 1
+    rng = np.random.default_rng(k + converged)
+    parents, width = k + 40, 77
+    codes = rng.integers(low, high + 1, size=(parents + 9, width)).astype(np.int8)
+    if converged:  # outright winners, and ties of two or more levels
+        codes[:, ::2] = codes[0, ::2]
+        codes[::2, 1::4] = low
+        codes[1::2, 1::4] = high
+    pool = rng.choice(parents + 9, size=parents, replace=True).astype(np.int64)
+    spec = GeneSpec(bodies=12, low=low, high=high)
+    for n_cols in (1, 33, width):
+        counts = count_levels(codes, pool, n_cols, spec, 201)
+        a, b = np.random.default_rng(7), np.random.default_rng(7)
+        expected = pick_mode(counts, a)
+        np.testing.assert_array_equal(mode_of_bytes(codes, pool, n_cols, k, low, b), expected)
+        assert a.random() == b.random()
+
+
+def test_mode_and_moments_refuse_wrong_arrays():
+    from npc_ga.ga.operators._levels import mode_int8, moments_int8
+
+    codes = np.zeros((4, 8), np.int8)
+    rows = np.arange(4, dtype=np.int64)
+    out = [np.zeros(8, np.int64), np.zeros(8, np.int64), np.zeros(8 * 201, np.int16), np.zeros(8, np.int64)]
+    assert mode_int8(codes, rows, -100, *out) == 0  # one level wins every column
+    with pytest.raises(ValueError, match="codes: expected"):
+        mode_int8(codes.astype(np.int16), rows, -100, *out)
+    with pytest.raises(ValueError, match="tied: expected"):
+        mode_int8(codes, rows, -100, out[0], out[1], out[2].astype(np.int32), out[3])
+    with pytest.raises(ValueError, match="1 to 8 columns each"):
+        mode_int8(codes, rows, -100, np.zeros(9, np.int64), out[1], out[2], out[3])
+    with pytest.raises(ValueError, match="1 to 256 levels"):
+        mode_int8(codes, rows, -100, out[0], out[1], np.zeros(8 * 257, np.int16), out[3])
+    with pytest.raises(IndexError, match="index 4 is out of range for 4 rows"):
+        mode_int8(codes, rows + 1, -100, *out)
+    flat, sums = codes.reshape(-1), (np.zeros(8, np.int64), np.zeros(8, np.int64))
+    eights = np.full(4, 8, np.int64)
+    with pytest.raises(IndexError, match="genome 0: values \\[-8, -8 \\+ 8\\) are not within the 32 codes"):
+        moments_int8(flat, rows * 8 - 8, eights, *sums)
+    with pytest.raises(IndexError, match="genome 3: .* or longer than 8"):
+        moments_int8(flat, rows * 0, np.array([8, 8, 8, 9]), *sums)
+    with pytest.raises(IndexError, match="genome 3: values \\[25, 25 \\+ 8\\) are not"):
+        moments_int8(flat, rows * 8 + 1, eights, *sums)
+    with pytest.raises(ValueError, match="s1 and s2 of one size"):
+        moments_int8(flat, rows * 8, eights, np.zeros(7, np.int64), sums[1])
+    with pytest.raises(ValueError, match="codes: expected"):
+        moments_int8(codes, rows * 8, eights, *sums)
+
+
+def test_compiled_moments_are_the_exact_sums():
+    """moments_int8 sums runs of codes aligned from their first value: whole rows, and ragged genomes."""
+    from npc_ga.ga.operators._levels import moments_int8
+
+    rng = np.random.default_rng(11)
+    width = 2100  # wider than one block of columns
+    codes = rng.integers(-128, 128, size=(300, width)).astype(np.int8)
+    codes[:, 0] = -128  # the largest square
+    rows = rng.choice(300, size=500, replace=True).astype(np.int64)
+    s1, s2 = np.empty(width, np.int64), np.empty(width, np.int64)
+    moments_int8(codes.reshape(-1), rows * width, np.full(rows.size, width, np.int64), s1, s2)
+    wide = codes[rows].astype(np.int64)
+    np.testing.assert_array_equal(s1, wide.sum(axis=0))
+    np.testing.assert_array_equal(s2, (wide * wide).sum(axis=0))
+    flat = codes.reshape(-1)
+    lengths = rng.integers(0, width + 1, size=rows.size).astype(np.int64)
+    starts = rng.integers(0, flat.size - width, size=rows.size).astype(np.int64)
+    moments_int8(flat, starts, lengths, s1, s2)
+    e1, e2 = np.zeros(width, np.int64), np.zeros(width, np.int64)
+    for start, length in zip(starts.tolist(), lengths.tolist()):
+        g = flat[start : start + length].astype(np.int64)
+        e1[:length] += g
+        e2[:length] += g * g
+    np.testing.assert_array_equal(s1, e1)
+    np.testing.assert_array_equal(s2, e2)

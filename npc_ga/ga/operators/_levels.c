@@ -1,4 +1,5 @@
-/* Level counts of int8 gene codes per column: the base chromosome's histogram (base.py).
+/* Level counts of int8 gene codes per column: the base chromosome's histogram (base.py),
+ * its modes, and the diversity's moments (stats.py).
  *
  * At a population of 1,000 the pool holds 500 parents of 1,800 columns, and the
  * coordinator and every recipe worker count them once per generation. In numpy that
@@ -70,16 +71,206 @@ release:
     return result;
 }
 
+/* The buffers of one call: released together whatever path the call ends by. */
+typedef struct {
+    Py_buffer b[7];
+    int n;
+} Buffers;
+
+static void release_all(Buffers *bufs) {
+    for (int i = 0; i < bufs->n; i++) PyBuffer_Release(&bufs->b[i]);
+}
+
+/* Get args[i] as a C-contiguous buffer of `ndim` dimensions, items of `itemsize` bytes and
+ * format one of `formats` (the letters a format may be); name it `what` in the error. */
+static Py_buffer *get(Buffers *bufs, PyObject *arg, int writable, int ndim, Py_ssize_t itemsize, const char *formats,
+                      const char *what) {
+    Py_buffer *view = &bufs->b[bufs->n];
+    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
+    if (PyObject_GetBuffer(arg, view, flags) < 0) return NULL;
+    bufs->n++;
+    if (view->ndim != ndim || view->itemsize != itemsize || view->format == NULL || strlen(view->format) != 1 ||
+        strchr(formats, view->format[0]) == NULL) {
+        PyErr_Format(PyExc_ValueError, "%s: expected a C-contiguous array of %d dimension(s), format '%s' and %zd-byte items",
+                     what, ndim, formats, itemsize);
+        return NULL;
+    }
+    return view;
+}
+
+/* Check that every row index is in [0, rows). */
+static int rows_valid(const int64_t *idx, Py_ssize_t n, Py_ssize_t rows) {
+    for (Py_ssize_t r = 0; r < n; r++)
+        if (idx[r] < 0 || idx[r] >= rows) {
+            PyErr_Format(PyExc_IndexError, "rows: index %lld is out of range for %zd rows", (long long)idx[r], rows);
+            return 0;
+        }
+    return 1;
+}
+
+/* mode_int8(codes, rows, low, mode, ties, tied, tied_start) -> how many tied levels were written.
+ *
+ * The level counts of count_int8 over the rows `rows` of `codes`, reduced at once to what
+ * pick_mode (base.py) reads of them: per column, the first level of the largest count, how
+ * many levels share that count, and those levels in ascending order. The counts of a block
+ * of columns never leave L1, and no (columns, levels) table is written.
+ *   codes: (n, width) C-contiguous int8, every value in [low, low + levels);
+ *   rows: (p,) int64 row indices into codes;
+ *   mode, ties, tied_start: (columns,) int64 out, columns <= width;
+ *   tied: (columns * levels,) int16 out, levels = its length / columns, 1 to 256. Column c's
+ *     tied levels are tied[tied_start[c] : tied_start[c] + ties[c]] where ties[c] > 1. */
+static PyObject *mode_int8(PyObject *module, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 7) {
+        PyErr_SetString(PyExc_TypeError, "mode_int8(codes, rows, low, mode, ties, tied, tied_start) takes 7 arguments");
+        return NULL;
+    }
+    long low = PyLong_AsLong(args[2]);
+    if (low == -1 && PyErr_Occurred()) return NULL;
+    Buffers bufs = {.n = 0};
+    PyObject *result = NULL;
+    Py_buffer *in = get(&bufs, args[0], 0, 2, 1, "b", "codes");
+    Py_buffer *rows = in ? get(&bufs, args[1], 0, 1, 8, "lq", "rows") : NULL;
+    Py_buffer *mode = rows ? get(&bufs, args[3], 1, 1, 8, "lq", "mode") : NULL;
+    Py_buffer *ties = mode ? get(&bufs, args[4], 1, 1, 8, "lq", "ties") : NULL;
+    Py_buffer *tied = ties ? get(&bufs, args[5], 1, 1, 2, "h", "tied") : NULL;
+    Py_buffer *start = tied ? get(&bufs, args[6], 1, 1, 8, "lq", "tied_start") : NULL;
+    if (start == NULL) goto release;
+    Py_ssize_t n_rows = in->shape[0], width = in->shape[1], p = rows->shape[0], n_cols = mode->shape[0];
+    if (n_cols > width || ties->shape[0] != n_cols || start->shape[0] != n_cols || n_cols < 1 ||
+        tied->shape[0] % n_cols != 0 || tied->shape[0] / n_cols < 1 || tied->shape[0] / n_cols > 256) {
+        PyErr_Format(PyExc_ValueError,
+                     "mode, ties, tied_start: expected 1 to %zd columns each, and tied 1 to 256 levels per column",
+                     width);
+        goto release;
+    }
+    Py_ssize_t k = tied->shape[0] / n_cols;
+    const int64_t *idx = rows->buf;
+    if (!rows_valid(idx, p, n_rows)) goto release;
+    const int8_t *codes = in->buf;
+    int64_t *mode_out = mode->buf, *ties_out = ties->buf, *start_out = start->buf;
+    int16_t *tied_out = tied->buf;
+    Py_ssize_t written = 0;
+    uint8_t shift = (uint8_t)((-low) & 0xFF); /* level = value - low, modulo 256 */
+    Py_BEGIN_ALLOW_THREADS;
+    uint32_t block[BLOCK][256];
+    for (Py_ssize_t c0 = 0; c0 < n_cols; c0 += BLOCK) {
+        Py_ssize_t bw = n_cols - c0 < BLOCK ? n_cols - c0 : BLOCK;
+        memset(block, 0, sizeof(block));
+        for (Py_ssize_t r = 0; r < p; r++) {
+            const uint8_t *row = (const uint8_t *)(codes + idx[r] * width + c0);
+            for (Py_ssize_t j = 0; j < bw; j++) block[j][(uint8_t)(row[j] + shift)]++;
+        }
+        for (Py_ssize_t j = 0; j < bw; j++) {
+            const uint32_t *count = block[j];
+            uint32_t top = count[0];
+            Py_ssize_t first = 0, n_top = 1;
+            for (Py_ssize_t l = 1; l < k; l++) {
+                if (count[l] > top) {
+                    top = count[l];
+                    first = l;
+                    n_top = 1;
+                } else if (count[l] == top) {
+                    n_top++;
+                }
+            }
+            Py_ssize_t c = c0 + j;
+            mode_out[c] = first;
+            ties_out[c] = n_top;
+            start_out[c] = written;
+            if (n_top > 1)
+                for (Py_ssize_t l = first; l < k; l++)
+                    if (count[l] == top) tied_out[written++] = (int16_t)l;
+        }
+    }
+    Py_END_ALLOW_THREADS;
+    result = PyLong_FromSsize_t(written);
+release:
+    release_all(&bufs);
+    return result;
+}
+
+/* moments_int8(codes, starts, lengths, s1, s2): per position, the exact sum and sum of squares
+ * of the codes of some genomes, each aligned from its first value (the population
+ * diversity's moments, stats.py).
+ *   codes: (n,) int8, the genomes one after another;
+ *   starts, lengths: (p,) int64: genome r is codes[starts[r] : starts[r] + lengths[r]];
+ *   s1, s2: (width,) int64 out, width >= every length. */
+static PyObject *moments_int8(PyObject *module, PyObject *const *args, Py_ssize_t nargs) {
+    if (nargs != 5) {
+        PyErr_SetString(PyExc_TypeError, "moments_int8(codes, starts, lengths, s1, s2) takes 5 arguments");
+        return NULL;
+    }
+    Buffers bufs = {.n = 0};
+    PyObject *result = NULL;
+    Py_buffer *in = get(&bufs, args[0], 0, 1, 1, "b", "codes");
+    Py_buffer *starts = in ? get(&bufs, args[1], 0, 1, 8, "lq", "starts") : NULL;
+    Py_buffer *lengths = starts ? get(&bufs, args[2], 0, 1, 8, "lq", "lengths") : NULL;
+    Py_buffer *s1 = lengths ? get(&bufs, args[3], 1, 1, 8, "lq", "s1") : NULL;
+    Py_buffer *s2 = s1 ? get(&bufs, args[4], 1, 1, 8, "lq", "s2") : NULL;
+    if (s2 == NULL) goto release;
+    Py_ssize_t n = in->shape[0], p = starts->shape[0], width = s1->shape[0];
+    if (lengths->shape[0] != p || s2->shape[0] != width) {
+        PyErr_SetString(PyExc_ValueError, "expected starts and lengths of one size, and s1 and s2 of one size");
+        goto release;
+    }
+    const int64_t *start = starts->buf, *length = lengths->buf;
+    for (Py_ssize_t r = 0; r < p; r++)
+        if (start[r] < 0 || length[r] < 0 || length[r] > width || start[r] > n - length[r]) {
+            PyErr_Format(PyExc_IndexError,
+                         "genome %zd: values [%lld, %lld + %lld) are not within the %zd codes, or longer than %zd", r,
+                         (long long)start[r], (long long)start[r], (long long)length[r], n, width);
+            goto release;
+        }
+    const int8_t *codes = in->buf;
+    int64_t *sum = s1->buf, *squares = s2->buf;
+    Py_BEGIN_ALLOW_THREADS;
+    /* 32-bit partial sums: a block of genomes cannot overflow them (2^16 of 128^2) */
+    enum { ROWS = 1 << 16, COLS = 1024 };
+    int32_t a[COLS];
+    uint32_t b[COLS];
+    for (Py_ssize_t c0 = 0; c0 < width; c0 += COLS) {
+        Py_ssize_t bw = width - c0 < COLS ? width - c0 : COLS;
+        for (Py_ssize_t j = 0; j < bw; j++) sum[c0 + j] = squares[c0 + j] = 0;
+        for (Py_ssize_t r0 = 0; r0 < p; r0 += ROWS) {
+            Py_ssize_t r1 = p - r0 < ROWS ? p : r0 + ROWS;
+            memset(a, 0, sizeof(a));
+            memset(b, 0, sizeof(b));
+            for (Py_ssize_t r = r0; r < r1; r++) {
+                Py_ssize_t m = length[r] - c0 < bw ? length[r] - c0 : bw;
+                const int8_t *row = codes + start[r] + c0;
+                for (Py_ssize_t j = 0; j < m; j++) {
+                    int32_t v = row[j];
+                    a[j] += v;
+                    b[j] += (uint32_t)(v * v);
+                }
+            }
+            for (Py_ssize_t j = 0; j < bw; j++) {
+                sum[c0 + j] += a[j];
+                squares[c0 + j] += b[j];
+            }
+        }
+    }
+    Py_END_ALLOW_THREADS;
+    result = Py_NewRef(Py_None);
+release:
+    release_all(&bufs);
+    return result;
+}
+
 static PyMethodDef levels_methods[] = {
     {"count_int8", (PyCFunction)(void (*)(void))count_int8, METH_FASTCALL,
      "count_int8(codes, low, out): out[c, l] = the rows whose codes[:, c] equal low + l"},
+    {"mode_int8", (PyCFunction)(void (*)(void))mode_int8, METH_FASTCALL,
+     "mode_int8(codes, rows, low, mode, ties, tied, tied_start): the level counts of the rows, reduced to their modes"},
+    {"moments_int8", (PyCFunction)(void (*)(void))moments_int8, METH_FASTCALL,
+     "moments_int8(codes, starts, lengths, s1, s2): per position, the sums and sums of squares of the genomes"},
     {NULL, NULL, 0, NULL},
 };
 
 static struct PyModuleDef levels_module = {
     PyModuleDef_HEAD_INIT,
     .m_name = "_levels",
-    .m_doc = "Level counts of int8 gene codes per column, compiled (npc_ga.ga.operators.base).",
+    .m_doc = "Level counts, modes and moments of int8 gene codes per column, compiled (npc_ga.ga).",
     .m_size = -1,
     .m_methods = levels_methods,
 };

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from npc_ga.ga.operators._levels import count_int8
+from npc_ga.ga.operators._levels import count_int8, mode_int8
 from npc_ga.ga.population import Population, positions
 from npc_ga.genes import GENE_DTYPE, GeneSpec
 
@@ -193,6 +193,36 @@ def _count_bytes(picked: np.ndarray, n_cols: int, k: int, low: int) -> np.ndarra
     return counts
 
 
+def mode_of_bytes(rows: np.ndarray, pool: np.ndarray, n_cols: int, k: int, low: int, rng: np.random.Generator):
+    """Return pick_mode(count_levels(rows, pool, n_cols, ...), rng) for int8 codes, compiled (_levels.c).
+
+    Bit for bit the same, draws included: the compiled pass leaves per column pick_mode's
+    argmax, its number of tied levels and those levels in order, and the tied columns
+    draw here, as pick_mode draws.
+
+    Args:
+        rows: (count, >= n_cols) C-contiguous int8 codes, whole numbers in [low, low + k).
+        pool: (p,) int64 row indices to count.
+        n_cols: how many leading columns.
+        k: levels, at most 256.
+        low: the code of level 0.
+        rng: the generator for tie-breaking.
+
+    Returns:
+        (n_cols,) int64 levels.
+    """
+    mode = np.empty(n_cols, np.int64)
+    ties = np.empty(n_cols, np.int64)
+    start = np.empty(n_cols, np.int64)
+    tied_levels = np.empty(n_cols * k, np.int16)  # only the tied columns' part is written
+    mode_int8(rows, pool, low, mode, ties, tied_levels, start)
+    tied = np.flatnonzero(ties > 1)
+    if tied.size:
+        r = (rng.random(tied.size) * ties[tied]).astype(np.int64)  # which of the tied levels, 0..t-1
+        mode[tied] = tied_levels[start[tied] + r]
+    return mode
+
+
 def base_chromosome(
     pop: Population, pool: np.ndarray, spec: GeneSpec, rng: np.random.Generator, length: str = "max", bins: int = 201
 ) -> np.ndarray:
@@ -236,6 +266,9 @@ def base_levels(
         # same draws.
         return mode_by_sorting(padded_levels(pop, pool, values, spec, bins, n_genes), k, rng), n_genes
     if uniform is not None and uniform >= n_genes:
+        codes = values.reshape(pop.count, uniform * size)
+        if spec.encoding == "int" and codes.dtype == np.int8 and k <= 256:
+            return mode_of_bytes(np.ascontiguousarray(codes), pool, cols, k, int(spec.low), rng), n_genes
         counts = count_levels(values.reshape(pop.count, uniform * size), pool, cols, spec, bins)
     else:
         lengths = pop.lengths[pool]
