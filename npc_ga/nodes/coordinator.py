@@ -769,10 +769,11 @@ class CoordinatorNode(Node):
         self.gen_started = end
         self.elapsed += wall
         evals, genomes, findings, pool = self.evaluations, self.recorded_genomes, self.findings, self.recorded_pool
-        kept = self.kept
-        fitness = np.array([e.fitness for e in evals], dtype=np.float64)
-        appended = [int(e.genes_appended) for e in evals]
-        stats = self.engine.tell(fitness, genes_appended=appended, wall_time=self.elapsed)
+        texts = self.kept.texts
+        kept = self.kept.last()  # each individual's evaluation as a row, as the bag records it
+        stats = self.engine.tell(
+            kept["fitness"], genes_appended=kept["genes_appended"].astype(np.int64), wall_time=self.elapsed
+        )
         self.stop_reason = self.engine.stop_reason or ""
         best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
         best_genome = None
@@ -803,7 +804,7 @@ class CoordinatorNode(Node):
             evaluations=len(evals),
             stop_reason=self.stop_reason,
         )
-        self._record_answers(kept, genomes, findings, pool)
+        self._record_answers(kept, texts, genomes, findings, pool)
         self._record(summary)
         self.summary_pub.publish(summary)
         if best_genome is not None:
@@ -848,8 +849,8 @@ class CoordinatorNode(Node):
             self.close()
             self.finished.set_result(self.stop_reason)
 
-    def _record_answers(self, kept: KeptRows, genomes: list, findings: list, pool: bytes | None) -> None:
-        """Write a generation's evaluations (as `kept`) and genomes (serialized;
+    def _record_answers(self, kept: np.ndarray, texts: list, genomes: list, findings: list, pool: bytes | None) -> None:
+        """Write a generation's evaluations (as `kept`: KeptRows.last() and its `texts`) and genomes (serialized;
         or the ParentPool `pool` they were bred from, in place of the genomes), by index, and its
         audit findings.
 
@@ -864,7 +865,7 @@ class CoordinatorNode(Node):
         now = time.time_ns()
         try:
             records = [] if pool is None else [(TOPIC_PARENT_POOLS, pool)]
-            for genome, evaluation in zip(genomes, cdr.evaluation_records(kept.last(), kept.texts)):
+            for genome, evaluation in zip(genomes, cdr.evaluation_records(kept, texts)):
                 if genome is not None:
                     records.append((TOPIC_GENOMES, genome))
                 records.append((TOPIC_EVALUATIONS, evaluation))
