@@ -291,39 +291,69 @@ def test_compiled_modes_equal_pick_mode_of_the_counts(low, high, converged):
         counts = count_levels(codes, pool, n_cols, spec, 201)
         a, b = np.random.default_rng(7), np.random.default_rng(7)
         expected = pick_mode(counts, a)
-        np.testing.assert_array_equal(mode_of_bytes(codes, pool, n_cols, k, low, b), expected)
+        starts, lengths = pool * width, np.full(pool.size, n_cols, np.int64)
+        np.testing.assert_array_equal(mode_of_bytes(codes, starts, lengths, n_cols, k, low, b), expected)
         assert a.random() == b.random()
+
+
+@pytest.mark.parametrize("parents", [3, 50, 150, 201, 500])
+@pytest.mark.parametrize("ragged", [False, True])
+@pytest.mark.parametrize("length", ["max", "median", "min", "best"])
+def test_base_levels_of_int8_codes_equal_the_other_ways(parents, ragged, length):
+    """The compiled base chromosome of int8 codes equals the sorting way (fewer parents than levels)
+    and the counting way (int16 codes), levels and draws, for uniform and ragged populations."""
+    from npc_ga.ga.operators.base import base_levels, mode_by_sorting, padded_levels
+
+    spec = GeneSpec()
+    rng = np.random.default_rng(parents + 1000 * ragged)
+    n = parents + 20
+    lengths = (rng.integers(5, 40, n) if ragged else np.full(n, 30)).astype(np.int64)
+    codes = rng.integers(-100, 101, size=(int(lengths.sum()), spec.size)).astype(np.int8)
+    codes[::3] = 7  # a level that wins most positions outright
+    pool = rng.choice(n, size=parents, replace=False).astype(np.int64)
+    a, b = np.random.default_rng(9), np.random.default_rng(9)
+    mode, n_genes = base_levels(Population(codes, lengths), pool, spec, a, length=length)
+    wide, n_wide = base_levels(Population(codes.astype(np.int16), lengths), pool, spec, b, length=length)
+    assert n_genes == n_wide
+    np.testing.assert_array_equal(mode, wide)
+    assert a.random() == b.random()
+    if parents < 201:
+        c = np.random.default_rng(9)
+        padded = padded_levels(Population(codes, lengths), pool, codes, spec, 201, n_genes)
+        sorted_mode = mode_by_sorting(padded, 201, c)
+        np.testing.assert_array_equal(mode, sorted_mode)
 
 
 def test_mode_and_moments_refuse_wrong_arrays():
     from npc_ga.ga.operators._levels import mode_int8, moments_int8
 
-    codes = np.zeros((4, 8), np.int8)
-    rows = np.arange(4, dtype=np.int64)
+    codes = np.zeros(32, np.int8)  # four runs of 8
+    starts, eights = np.arange(4, dtype=np.int64) * 8, np.full(4, 8, np.int64)
     out = [np.zeros(8, np.int64), np.zeros(8, np.int64), np.zeros(8 * 201, np.int16), np.zeros(8, np.int64)]
-    assert mode_int8(codes, rows, -100, *out) == 0  # one level wins every column
+    assert mode_int8(codes, starts, eights, -100, *out) == 0  # one level wins every position
     with pytest.raises(ValueError, match="codes: expected"):
-        mode_int8(codes.astype(np.int16), rows, -100, *out)
+        mode_int8(codes.astype(np.int16), starts, eights, -100, *out)
     with pytest.raises(ValueError, match="tied: expected"):
-        mode_int8(codes, rows, -100, out[0], out[1], out[2].astype(np.int32), out[3])
-    with pytest.raises(ValueError, match="1 to 8 columns each"):
-        mode_int8(codes, rows, -100, np.zeros(9, np.int64), out[1], out[2], out[3])
+        mode_int8(codes, starts, eights, -100, out[0], out[1], out[2].astype(np.int32), out[3])
+    with pytest.raises(ValueError, match="expected one size of at least 1"):
+        mode_int8(codes, starts, eights, -100, np.zeros(9, np.int64), out[1], out[2], out[3])
     with pytest.raises(ValueError, match="1 to 256 levels"):
-        mode_int8(codes, rows, -100, out[0], out[1], np.zeros(8 * 257, np.int16), out[3])
-    with pytest.raises(IndexError, match="index 4 is out of range for 4 rows"):
-        mode_int8(codes, rows + 1, -100, *out)
-    flat, sums = codes.reshape(-1), (np.zeros(8, np.int64), np.zeros(8, np.int64))
-    eights = np.full(4, 8, np.int64)
+        mode_int8(codes, starts, eights, -100, out[0], out[1], np.zeros(8 * 257, np.int16), out[3])
+    with pytest.raises(ValueError, match="1 to 256 levels"):
+        mode_int8(codes, starts, eights, -100, out[0], out[1], np.zeros(0, np.int16), out[3])
+    with pytest.raises(ValueError, match="starts, lengths: expected one size"):
+        mode_int8(codes, starts, eights[:3], -100, *out)
+    with pytest.raises(IndexError, match="genome 3: values \\[25, 25 \\+ 8\\) are not within the 32 codes"):
+        mode_int8(codes, starts + 1, eights, -100, *out)
+    sums = (np.zeros(8, np.int64), np.zeros(8, np.int64))
     with pytest.raises(IndexError, match="genome 0: values \\[-8, -8 \\+ 8\\) are not within the 32 codes"):
-        moments_int8(flat, rows * 8 - 8, eights, *sums)
+        moments_int8(codes, starts - 8, eights, *sums)
     with pytest.raises(IndexError, match="genome 3: .* or longer than 8"):
-        moments_int8(flat, rows * 0, np.array([8, 8, 8, 9]), *sums)
-    with pytest.raises(IndexError, match="genome 3: values \\[25, 25 \\+ 8\\) are not"):
-        moments_int8(flat, rows * 8 + 1, eights, *sums)
+        moments_int8(codes, starts * 0, np.array([8, 8, 8, 9]), *sums)
     with pytest.raises(ValueError, match="s1 and s2 of one size"):
-        moments_int8(flat, rows * 8, eights, np.zeros(7, np.int64), sums[1])
+        moments_int8(codes, starts, eights, np.zeros(7, np.int64), sums[1])
     with pytest.raises(ValueError, match="codes: expected"):
-        moments_int8(codes, rows * 8, eights, *sums)
+        moments_int8(codes.reshape(4, 8), starts, eights, *sums)
 
 
 def test_compiled_moments_are_the_exact_sums():

@@ -98,56 +98,65 @@ static Py_buffer *get(Buffers *bufs, PyObject *arg, int writable, int ndim, Py_s
     return view;
 }
 
-/* Check that every row index is in [0, rows). */
-static int rows_valid(const int64_t *idx, Py_ssize_t n, Py_ssize_t rows) {
-    for (Py_ssize_t r = 0; r < n; r++)
-        if (idx[r] < 0 || idx[r] >= rows) {
-            PyErr_Format(PyExc_IndexError, "rows: index %lld is out of range for %zd rows", (long long)idx[r], rows);
+/* Check that every run codes[starts[r] : starts[r] + lengths[r]] lies within the n codes and is at
+ * most `longest` long; else raise IndexError naming the first that does not. */
+static int runs_valid(const int64_t *start, const int64_t *length, Py_ssize_t p, Py_ssize_t n, Py_ssize_t longest) {
+    for (Py_ssize_t r = 0; r < p; r++)
+        if (start[r] < 0 || length[r] < 0 || length[r] > longest || start[r] > n - length[r]) {
+            PyErr_Format(PyExc_IndexError,
+                         "genome %zd: values [%lld, %lld + %lld) are not within the %zd codes, or longer than %zd", r,
+                         (long long)start[r], (long long)start[r], (long long)length[r], n, longest);
             return 0;
         }
     return 1;
 }
 
-/* mode_int8(codes, rows, low, mode, ties, tied, tied_start) -> how many tied levels were written.
+/* mode_int8(codes, starts, lengths, low, mode, ties, tied, tied_start) -> how many tied levels were written.
  *
- * The level counts of count_int8 over the rows `rows` of `codes`, reduced at once to what
- * pick_mode (base.py) reads of them: per column, the first level of the largest count, how
- * many levels share that count, and those levels in ascending order. The counts of a block
- * of columns never leave L1, and no (columns, levels) table is written.
- *   codes: (n, width) C-contiguous int8, every value in [low, low + levels);
- *   rows: (p,) int64 row indices into codes;
- *   mode, ties, tied_start: (columns,) int64 out, columns <= width;
- *   tied: (columns * levels,) int16 out, levels = its length / columns, 1 to 256. Column c's
- *     tied levels are tied[tied_start[c] : tied_start[c] + ties[c]] where ties[c] > 1. */
+ * The level counts of some genomes' codes per position, each genome aligned from its first
+ * value (a position counts the genomes that have it), reduced at once to what pick_mode
+ * (base.py) reads of them: per position, the first level of the largest count, how many
+ * levels share that count, and those levels in ascending order. The counts of a block of
+ * positions never leave L1, and no (positions, levels) table is written.
+ *   codes: (n,) int8, the genomes one after another, every value in [low, low + levels);
+ *   starts, lengths: (p,) int64: genome r is codes[starts[r] : starts[r] + lengths[r]];
+ *   mode, ties, tied_start: (positions,) int64 out, positions >= every length;
+ *   tied: (positions * levels,) int16 out, levels = its length / positions, 1 to 256. Position
+ *     c's tied levels are tied[tied_start[c] : tied_start[c] + ties[c]] where ties[c] > 1. */
 static PyObject *mode_int8(PyObject *module, PyObject *const *args, Py_ssize_t nargs) {
-    if (nargs != 7) {
-        PyErr_SetString(PyExc_TypeError, "mode_int8(codes, rows, low, mode, ties, tied, tied_start) takes 7 arguments");
+    if (nargs != 8) {
+        PyErr_SetString(PyExc_TypeError,
+                        "mode_int8(codes, starts, lengths, low, mode, ties, tied, tied_start) takes 8 arguments");
         return NULL;
     }
-    long low = PyLong_AsLong(args[2]);
+    long low = PyLong_AsLong(args[3]);
     if (low == -1 && PyErr_Occurred()) return NULL;
     Buffers bufs = {.n = 0};
     PyObject *result = NULL;
-    Py_buffer *in = get(&bufs, args[0], 0, 2, 1, "b", "codes");
-    Py_buffer *rows = in ? get(&bufs, args[1], 0, 1, 8, "lq", "rows") : NULL;
-    Py_buffer *mode = rows ? get(&bufs, args[3], 1, 1, 8, "lq", "mode") : NULL;
-    Py_buffer *ties = mode ? get(&bufs, args[4], 1, 1, 8, "lq", "ties") : NULL;
-    Py_buffer *tied = ties ? get(&bufs, args[5], 1, 1, 2, "h", "tied") : NULL;
-    Py_buffer *start = tied ? get(&bufs, args[6], 1, 1, 8, "lq", "tied_start") : NULL;
-    if (start == NULL) goto release;
-    Py_ssize_t n_rows = in->shape[0], width = in->shape[1], p = rows->shape[0], n_cols = mode->shape[0];
-    if (n_cols > width || ties->shape[0] != n_cols || start->shape[0] != n_cols || n_cols < 1 ||
-        tied->shape[0] % n_cols != 0 || tied->shape[0] / n_cols < 1 || tied->shape[0] / n_cols > 256) {
-        PyErr_Format(PyExc_ValueError,
-                     "mode, ties, tied_start: expected 1 to %zd columns each, and tied 1 to 256 levels per column",
-                     width);
+    Py_buffer *in = get(&bufs, args[0], 0, 1, 1, "b", "codes");
+    Py_buffer *starts = in ? get(&bufs, args[1], 0, 1, 8, "lq", "starts") : NULL;
+    Py_buffer *lengths = starts ? get(&bufs, args[2], 0, 1, 8, "lq", "lengths") : NULL;
+    Py_buffer *mode = lengths ? get(&bufs, args[4], 1, 1, 8, "lq", "mode") : NULL;
+    Py_buffer *ties = mode ? get(&bufs, args[5], 1, 1, 8, "lq", "ties") : NULL;
+    Py_buffer *tied = ties ? get(&bufs, args[6], 1, 1, 2, "h", "tied") : NULL;
+    Py_buffer *tied_start = tied ? get(&bufs, args[7], 1, 1, 8, "lq", "tied_start") : NULL;
+    if (tied_start == NULL) goto release;
+    Py_ssize_t n = in->shape[0], p = starts->shape[0], n_cols = mode->shape[0];
+    if (lengths->shape[0] != p) {
+        PyErr_SetString(PyExc_ValueError, "starts, lengths: expected one size");
+        goto release;
+    }
+    if (n_cols < 1 || ties->shape[0] != n_cols || tied_start->shape[0] != n_cols || tied->shape[0] % n_cols != 0 ||
+        tied->shape[0] < n_cols || tied->shape[0] / n_cols > 256) {
+        PyErr_SetString(PyExc_ValueError,
+                        "mode, ties, tied_start: expected one size of at least 1, and tied 1 to 256 levels per position");
         goto release;
     }
     Py_ssize_t k = tied->shape[0] / n_cols;
-    const int64_t *idx = rows->buf;
-    if (!rows_valid(idx, p, n_rows)) goto release;
+    const int64_t *start = starts->buf, *length = lengths->buf;
+    if (!runs_valid(start, length, p, n, n_cols)) goto release;
     const int8_t *codes = in->buf;
-    int64_t *mode_out = mode->buf, *ties_out = ties->buf, *start_out = start->buf;
+    int64_t *mode_out = mode->buf, *ties_out = ties->buf, *start_out = tied_start->buf;
     int16_t *tied_out = tied->buf;
     Py_ssize_t written = 0;
     uint8_t shift = (uint8_t)((-low) & 0xFF); /* level = value - low, modulo 256 */
@@ -157,8 +166,9 @@ static PyObject *mode_int8(PyObject *module, PyObject *const *args, Py_ssize_t n
         Py_ssize_t bw = n_cols - c0 < BLOCK ? n_cols - c0 : BLOCK;
         memset(block, 0, sizeof(block));
         for (Py_ssize_t r = 0; r < p; r++) {
-            const uint8_t *row = (const uint8_t *)(codes + idx[r] * width + c0);
-            for (Py_ssize_t j = 0; j < bw; j++) block[j][(uint8_t)(row[j] + shift)]++;
+            Py_ssize_t m = length[r] - c0 < bw ? length[r] - c0 : bw;
+            const uint8_t *row = (const uint8_t *)(codes + start[r] + c0);
+            for (Py_ssize_t j = 0; j < m; j++) block[j][(uint8_t)(row[j] + shift)]++;
         }
         for (Py_ssize_t j = 0; j < bw; j++) {
             const uint32_t *count = block[j];
@@ -214,13 +224,7 @@ static PyObject *moments_int8(PyObject *module, PyObject *const *args, Py_ssize_
         goto release;
     }
     const int64_t *start = starts->buf, *length = lengths->buf;
-    for (Py_ssize_t r = 0; r < p; r++)
-        if (start[r] < 0 || length[r] < 0 || length[r] > width || start[r] > n - length[r]) {
-            PyErr_Format(PyExc_IndexError,
-                         "genome %zd: values [%lld, %lld + %lld) are not within the %zd codes, or longer than %zd", r,
-                         (long long)start[r], (long long)start[r], (long long)length[r], n, width);
-            goto release;
-        }
+    if (!runs_valid(start, length, p, n, width)) goto release;
     const int8_t *codes = in->buf;
     int64_t *sum = s1->buf, *squares = s2->buf;
     Py_BEGIN_ALLOW_THREADS;
@@ -261,7 +265,7 @@ static PyMethodDef levels_methods[] = {
     {"count_int8", (PyCFunction)(void (*)(void))count_int8, METH_FASTCALL,
      "count_int8(codes, low, out): out[c, l] = the rows whose codes[:, c] equal low + l"},
     {"mode_int8", (PyCFunction)(void (*)(void))mode_int8, METH_FASTCALL,
-     "mode_int8(codes, rows, low, mode, ties, tied, tied_start): the level counts of the rows, reduced to their modes"},
+     "mode_int8(codes, starts, lengths, low, mode, ties, tied, tied_start): the genomes' modes per position"},
     {"moments_int8", (PyCFunction)(void (*)(void))moments_int8, METH_FASTCALL,
      "moments_int8(codes, starts, lengths, s1, s2): per position, the sums and sums of squares of the genomes"},
     {NULL, NULL, 0, NULL},

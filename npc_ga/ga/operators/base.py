@@ -193,17 +193,21 @@ def _count_bytes(picked: np.ndarray, n_cols: int, k: int, low: int) -> np.ndarra
     return counts
 
 
-def mode_of_bytes(rows: np.ndarray, pool: np.ndarray, n_cols: int, k: int, low: int, rng: np.random.Generator):
-    """Return pick_mode(count_levels(rows, pool, n_cols, ...), rng) for int8 codes, compiled (_levels.c).
+def mode_of_bytes(
+    codes: np.ndarray, starts: np.ndarray, lengths: np.ndarray, n_cols: int, k: int, low: int, rng: np.random.Generator
+) -> np.ndarray:
+    """Return the base chromosome's levels of int8 code runs, compiled (_levels.c): pick_mode of the
+    level counts per position, where run r is codes.flat[starts[r] : starts[r] + lengths[r]], aligned
+    from its first value (a position counts the runs that have it).
 
-    Bit for bit the same, draws included: the compiled pass leaves per column pick_mode's
-    argmax, its number of tied levels and those levels in order, and the tied columns
-    draw here, as pick_mode draws.
+    Bit for bit pick_mode of those counts, draws included: the compiled pass leaves per
+    position pick_mode's argmax, its number of tied levels and those levels in order, and
+    the tied positions draw here, as pick_mode draws.
 
     Args:
-        rows: (count, >= n_cols) C-contiguous int8 codes, whole numbers in [low, low + k).
-        pool: (p,) int64 row indices to count.
-        n_cols: how many leading columns.
+        codes: int8 codes, whole numbers in [low, low + k).
+        starts, lengths: (p,) int64 runs, each at most n_cols long.
+        n_cols: how many positions.
         k: levels, at most 256.
         low: the code of level 0.
         rng: the generator for tie-breaking.
@@ -214,8 +218,18 @@ def mode_of_bytes(rows: np.ndarray, pool: np.ndarray, n_cols: int, k: int, low: 
     mode = np.empty(n_cols, np.int64)
     ties = np.empty(n_cols, np.int64)
     start = np.empty(n_cols, np.int64)
-    tied_levels = np.empty(n_cols * k, np.int16)  # only the tied columns' part is written
-    mode_int8(rows, pool, low, mode, ties, tied_levels, start)
+    tied_levels = np.empty(n_cols * k, np.int16)  # only the tied positions' part is written
+    flat = np.ascontiguousarray(codes).reshape(-1)
+    mode_int8(
+        flat,
+        np.ascontiguousarray(starts, np.int64),
+        np.ascontiguousarray(lengths, np.int64),
+        low,
+        mode,
+        ties,
+        tied_levels,
+        start,
+    )
     tied = np.flatnonzero(ties > 1)
     if tied.size:
         r = (rng.random(tied.size) * ties[tied]).astype(np.int64)  # which of the tied levels, 0..t-1
@@ -259,6 +273,12 @@ def base_levels(
     n_genes = base_length(pop.lengths[pool], length)
     cols = n_genes * size
     uniform = pop.uniform_length
+    if spec.encoding == "int" and values.dtype == np.int8 and k <= 256:
+        # The engine's paper-range codes, counted in place and reduced to modes, compiled:
+        # 4 to 13 times faster than the ways below, from 50 parents of 60 genes to 500
+        # of 50, uniform or ragged (measured). The same levels, the same draws.
+        lengths = np.minimum(pop.lengths[pool], n_genes) * size
+        return mode_of_bytes(values, pop.starts[pool] * size, lengths, cols, k, int(spec.low), rng), n_genes
     if pool.size < k:
         # Fewer parents than levels (the paper's 50 of 100): sorting each position's
         # few values is cheaper than counting over every level (measured, 50 parents:
@@ -266,9 +286,6 @@ def base_levels(
         # same draws.
         return mode_by_sorting(padded_levels(pop, pool, values, spec, bins, n_genes), k, rng), n_genes
     if uniform is not None and uniform >= n_genes:
-        codes = values.reshape(pop.count, uniform * size)
-        if spec.encoding == "int" and codes.dtype == np.int8 and k <= 256:
-            return mode_of_bytes(np.ascontiguousarray(codes), pool, cols, k, int(spec.low), rng), n_genes
         counts = count_levels(values.reshape(pop.count, uniform * size), pool, cols, spec, bins)
     else:
         lengths = pop.lengths[pool]
