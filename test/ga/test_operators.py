@@ -242,7 +242,7 @@ def test_count_levels_same_for_codes_and_genes(low, high, n_cols):
     "parents, n_cols, width", [(9, 5, 8), (201, 8, 8), (500, 1800, 1800), (300, 250, 260), (256, 33, 40)]
 )
 def test_count_levels_of_int8_codes_by_column(parents, n_cols, width):
-    """The compiled count of int8 codes is numpy's bincount per column."""
+    """The count of int8 codes is numpy's bincount per column."""
     from npc_ga.ga.operators.base import count_levels
 
     spec = GeneSpec(bodies=12, low=-100, high=100)
@@ -255,20 +255,6 @@ def test_count_levels_of_int8_codes_by_column(parents, n_cols, width):
     expected = np.stack([np.bincount(codes[pool, c].astype(np.int64) + 100, minlength=201) for c in range(n_cols)])
     np.testing.assert_array_equal(counts, expected)
     np.testing.assert_array_equal(codes, before)  # the codes are left untouched
-
-
-def test_count_int8_refuses_wrong_arrays():
-    from npc_ga.ga.operators._levels import count_int8
-
-    codes = np.zeros((4, 8), np.int8)
-    with pytest.raises(ValueError, match="codes: expected"):
-        count_int8(codes.astype(np.int16), -100, np.zeros((8, 201), np.int64))
-    with pytest.raises(ValueError, match="out: expected"):
-        count_int8(codes, -100, np.zeros((8, 201), np.int32))
-    with pytest.raises(ValueError, match="at most 8 columns and 1 to 256 levels"):
-        count_int8(codes, -100, np.zeros((9, 201), np.int64))
-    with pytest.raises(ValueError, match="at most 8 columns and 1 to 256 levels"):
-        count_int8(codes, -100, np.zeros((8, 257), np.int64))
 
 
 @pytest.mark.parametrize("low, high", [(-100, 100), (-128, 127), (-3, 5), (0, 1)])

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from npc_ga.ga.operators._levels import count_int8, mode_int8
+from npc_ga.ga.operators._levels import mode_int8
 from npc_ga.ga.population import Population, positions
 from npc_ga.genes import GENE_DTYPE, GeneSpec
 
@@ -159,8 +159,6 @@ def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec
     k = levels(spec, bins)
     exact = spec.encoding == "int"
     picked = np.take(rows, pool, axis=0, mode="clip")  # pool indices are valid; 'clip' skips a buffered copy
-    if exact and k <= 256 and picked.dtype == np.int8:
-        return _count_bytes(picked, n_cols, k, int(spec.low))
     p = max(1, pool.size)
     # Columns per bincount: counters of a block stay in L1 for large pools; small pools take
     # wider blocks so that the Python loop stays short.
@@ -183,13 +181,6 @@ def count_levels(rows: np.ndarray, pool: np.ndarray, n_cols: int, spec: GeneSpec
             q += offsets[None, :width]
             q = q.reshape(-1)
         counts[start:stop] = np.bincount(q, minlength=width * k).reshape(width, k)
-    return counts
-
-
-def _count_bytes(picked: np.ndarray, n_cols: int, k: int, low: int) -> np.ndarray:
-    """count_levels for int8 codes with at most 256 levels, compiled (_levels.c)."""
-    counts = np.empty((n_cols, k), dtype=np.int64)
-    count_int8(np.ascontiguousarray(picked), low, counts)
     return counts
 
 
