@@ -103,11 +103,14 @@ def parent_pool(
 def grown(pop: Population, seeds, counts, spec: GeneSpec, dtype) -> Population:
     """Return `pop` with counts[i] genes appended to genome i, drawn from its growth seed seeds[i]
     (the genes the simulator appended when the NPC outlived its genome)."""
+    counts = np.asarray(counts)
+    if not counts.any():
+        return pop  # nothing appended: the genomes as they are, not copied one by one
     genomes = pop.genomes()
     seeds = [int(s) for s in seeds]
     out = [
         np.concatenate((g, spec.growth_genes(seeds[i], int(k)))) if k else g
-        for i, (g, k) in enumerate(zip(genomes, np.asarray(counts).tolist()))
+        for i, (g, k) in enumerate(zip(genomes, counts.tolist()))
     ]
     return Population.from_genomes(out, spec.size, dtype)
 
