@@ -43,6 +43,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from npc_ga.errors import ConfigError
 from npc_ga.launcher import PARENT_PID_ENV  # the pid of the process whose end must end this node
+from npc_ga.nodes import heap
 from npc_ga.nodes.executor import make_executor
 
 STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -236,6 +237,8 @@ def run_node(build: Callable, prog: str, *, args=None, context=None, linger: flo
             print(f"{prog}: {exc}", file=sys.stderr, flush=True)
             return 2
         executor.add_node(node)
+        if own:
+            heap.settle()  # the process is this node's: what it made so far lives as long as it
         requested = stop.requested if stop else threading.Event()
         if stop is not None:
             # Both executors' wake() is thread-safe (the events executor has no guard conditions).
