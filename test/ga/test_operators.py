@@ -336,10 +336,12 @@ def test_mode_and_moments_refuse_wrong_arrays():
         moments_int8(codes, starts - 8, eights, *sums)
     with pytest.raises(IndexError, match="genome 3: .* or longer than 8"):
         moments_int8(codes, starts * 0, np.array([8, 8, 8, 9]), *sums)
-    with pytest.raises(ValueError, match="s1 and s2 of one size"):
+    with pytest.raises(ValueError, match="s1, s2: expected one size"):
         moments_int8(codes, starts, eights, np.zeros(7, np.int64), sums[1])
     with pytest.raises(ValueError, match="codes: expected"):
         moments_int8(codes.reshape(4, 8), starts, eights, *sums)
+    with pytest.raises(ValueError, match="starts, lengths: expected one size"):
+        moments_int8(codes, starts, eights[:3], *sums)
 
 
 def test_compiled_moments_are_the_exact_sums():

@@ -40,6 +40,20 @@ static Py_buffer *get(Buffers *bufs, PyObject *arg, int writable, int ndim, Py_s
     return view;
 }
 
+/* Get the runs every kernel here reads, args[0..2]: codes (n,) int8, and starts and lengths
+ * (p,) int64 of one size. */
+static int get_runs(Buffers *bufs, PyObject *const *args, Py_buffer **in, Py_buffer **starts, Py_buffer **lengths) {
+    *in = get(bufs, args[0], 0, 1, 1, "b", "codes");
+    *starts = *in ? get(bufs, args[1], 0, 1, 8, "lq", "starts") : NULL;
+    *lengths = *starts ? get(bufs, args[2], 0, 1, 8, "lq", "lengths") : NULL;
+    if (*lengths == NULL) return 0;
+    if ((*lengths)->shape[0] != (*starts)->shape[0]) {
+        PyErr_SetString(PyExc_ValueError, "starts, lengths: expected one size");
+        return 0;
+    }
+    return 1;
+}
+
 /* Check that every run codes[starts[r] : starts[r] + lengths[r]] lies within the n codes and is at
  * most `longest` long; else raise IndexError naming the first that does not. */
 static int runs_valid(const int64_t *start, const int64_t *length, Py_ssize_t p, Py_ssize_t n, Py_ssize_t longest) {
@@ -75,19 +89,14 @@ static PyObject *mode_int8(PyObject *module, PyObject *const *args, Py_ssize_t n
     if (low == -1 && PyErr_Occurred()) return NULL;
     Buffers bufs = {.n = 0};
     PyObject *result = NULL;
-    Py_buffer *in = get(&bufs, args[0], 0, 1, 1, "b", "codes");
-    Py_buffer *starts = in ? get(&bufs, args[1], 0, 1, 8, "lq", "starts") : NULL;
-    Py_buffer *lengths = starts ? get(&bufs, args[2], 0, 1, 8, "lq", "lengths") : NULL;
-    Py_buffer *mode = lengths ? get(&bufs, args[4], 1, 1, 8, "lq", "mode") : NULL;
+    Py_buffer *in, *starts, *lengths;
+    int runs = get_runs(&bufs, args, &in, &starts, &lengths);
+    Py_buffer *mode = runs ? get(&bufs, args[4], 1, 1, 8, "lq", "mode") : NULL;
     Py_buffer *ties = mode ? get(&bufs, args[5], 1, 1, 8, "lq", "ties") : NULL;
     Py_buffer *tied = ties ? get(&bufs, args[6], 1, 1, 2, "h", "tied") : NULL;
     Py_buffer *tied_start = tied ? get(&bufs, args[7], 1, 1, 8, "lq", "tied_start") : NULL;
     if (tied_start == NULL) goto release;
     Py_ssize_t n = in->shape[0], p = starts->shape[0], n_cols = mode->shape[0];
-    if (lengths->shape[0] != p) {
-        PyErr_SetString(PyExc_ValueError, "starts, lengths: expected one size");
-        goto release;
-    }
     if (n_cols < 1 || ties->shape[0] != n_cols || tied_start->shape[0] != n_cols || tied->shape[0] % n_cols != 0 ||
         tied->shape[0] < n_cols || tied->shape[0] / n_cols > 256) {
         PyErr_SetString(PyExc_ValueError,
@@ -154,15 +163,14 @@ static PyObject *moments_int8(PyObject *module, PyObject *const *args, Py_ssize_
     }
     Buffers bufs = {.n = 0};
     PyObject *result = NULL;
-    Py_buffer *in = get(&bufs, args[0], 0, 1, 1, "b", "codes");
-    Py_buffer *starts = in ? get(&bufs, args[1], 0, 1, 8, "lq", "starts") : NULL;
-    Py_buffer *lengths = starts ? get(&bufs, args[2], 0, 1, 8, "lq", "lengths") : NULL;
-    Py_buffer *s1 = lengths ? get(&bufs, args[3], 1, 1, 8, "lq", "s1") : NULL;
+    Py_buffer *in, *starts, *lengths;
+    int runs = get_runs(&bufs, args, &in, &starts, &lengths);
+    Py_buffer *s1 = runs ? get(&bufs, args[3], 1, 1, 8, "lq", "s1") : NULL;
     Py_buffer *s2 = s1 ? get(&bufs, args[4], 1, 1, 8, "lq", "s2") : NULL;
     if (s2 == NULL) goto release;
     Py_ssize_t n = in->shape[0], p = starts->shape[0], width = s1->shape[0];
-    if (lengths->shape[0] != p || s2->shape[0] != width) {
-        PyErr_SetString(PyExc_ValueError, "expected starts and lengths of one size, and s1 and s2 of one size");
+    if (s2->shape[0] != width) {
+        PyErr_SetString(PyExc_ValueError, "s1, s2: expected one size");
         goto release;
     }
     const int64_t *start = starts->buf, *length = lengths->buf;
