@@ -16,7 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from npc_ga.ga.population import Population, positions
+from npc_ga.ga._hash import weighted_sums
+from npc_ga.ga.population import Population
 
 _KEY_SEED = 0x6E70635F6761  # fixed: part of the recipe contract; never change
 _keys = np.zeros(0, np.uint64)
@@ -61,19 +62,11 @@ def population_hashes(pop: Population) -> np.ndarray:
         return np.zeros(0, np.uint64)
     words = _words(pop.genes)
     per_gene = words.shape[1]
-    length = pop.uniform_length
-    with np.errstate(over="ignore"):  # the sums wrap modulo 2^64
-        if length is not None:
-            rows = words.reshape(pop.count, length * per_gene).astype(np.uint64)
-            sums = np.einsum("ij,j->i", rows, _position_keys(length * per_gene))
-        else:
-            # per gene, the sum over its words times the keys of its position; then per genome
-            t, _ = positions(pop.lengths)
-            keys = _position_keys(int(pop.lengths.max()) * per_gene).reshape(-1, per_gene)
-            gene_sums = np.einsum("ij,ij->i", words.astype(np.uint64), keys[t])
-            starts = np.zeros(pop.count, np.int64)
-            np.cumsum(pop.lengths[:-1], out=starts[1:])
-            sums = np.add.reduceat(gene_sums, starts)
+    # each genome's words are one run of the flat words, its first word at key 0
+    lengths = pop.lengths * per_gene
+    sums = np.empty(pop.count, np.uint64)
+    weighted_sums(words.reshape(-1), pop.starts * per_gene, lengths, _position_keys(int(lengths.max())), sums)
+    with np.errstate(over="ignore"):  # the mix wraps modulo 2^64
         return _mix(sums ^ (pop.lengths.astype(np.uint64) * np.uint64(0x9E3779B97F4A7C15)))
 
 

@@ -152,3 +152,54 @@ def test_hashes_of_a_ragged_population_are_each_genomes_own():
     # odd row widths (bytes not a multiple of 4) hash too
     odd = [rng.integers(-100, 101, size=(n, 33)).astype(np.int8) for n in (2, 5)]
     assert len({genome_hash(g) for g in odd}) == 2
+
+
+def _contract_hash(genome: np.ndarray) -> int:
+    """The hash as genome_hash.py states it, in plain Python integers: every 32-bit word of the
+    zero-padded rows times its position's odd key, summed modulo 2^64, mixed with the length."""
+    from npc_ga.ga.genome_hash import _position_keys
+
+    mask = (1 << 64) - 1
+    raw = np.ascontiguousarray(genome).view(np.uint8).reshape(genome.shape[0], -1)
+    raw = np.concatenate((raw, np.zeros((raw.shape[0], -raw.shape[1] % 4), np.uint8)), axis=1)
+    words = raw.reshape(-1).view("<u4").tolist()
+    keys = _position_keys(len(words)).tolist()
+    h = sum(w * k for w, k in zip(words, keys)) & mask
+    h ^= (genome.shape[0] * 0x9E3779B97F4A7C15) & mask
+    for shift, mul in ((30, 0xBF58476D1CE4E5B9), (27, 0x94D049BB133111EB)):
+        h = ((h ^ (h >> shift)) * mul) & mask
+    return h ^ (h >> 31)
+
+
+@pytest.mark.parametrize("dtype, size", [(np.int8, 36), (np.int16, 36), (np.float32, 36), (np.int8, 1), (np.int8, 7)])
+def test_population_hashes_are_the_contract_for_uniform_and_ragged_populations(dtype, size):
+    rng = np.random.default_rng(size)
+    for lengths in (np.full(40, 12), rng.integers(1, 30, 40)):
+        lengths = lengths.astype(np.int64)
+        genes = rng.integers(-100, 101, size=(int(lengths.sum()), size)).astype(dtype)
+        pop = Population(genes, lengths)
+        expected = [_contract_hash(g) for g in pop.genomes()]
+        assert population_hashes(pop).tolist() == expected
+
+
+def test_the_hash_contract_has_not_moved():
+    """Hashes that recipe bags already hold: a new way of computing them must give the same numbers."""
+    codes = (np.arange(2 * 36, dtype=np.int64) % 201 - 100).astype(np.int8).reshape(2, 36)
+    assert genome_hash(codes) == _contract_hash(codes)
+    assert genome_hash(codes) == 8211425857257936889  # fixed by the contract: recipe bags hold such hashes
+
+
+def test_weighted_sums_refuse_wrong_arrays():
+    from npc_ga.ga._hash import weighted_sums
+
+    words, keys = np.zeros(8, np.uint32), np.ones(8, np.uint64)
+    starts, lengths, out = np.array([0, 4]), np.array([4, 4]), np.zeros(2, np.uint64)
+    weighted_sums(words, starts, lengths, keys, out)
+    with pytest.raises(ValueError, match="words: expected"):
+        weighted_sums(words.astype(np.int64), starts, lengths, keys, out)
+    with pytest.raises(ValueError, match="one size"):
+        weighted_sums(words, starts, lengths[:1], keys, out)
+    with pytest.raises(IndexError, match="genome 1: words \\[5, 5 \\+ 4\\) are not within the 8 words"):
+        weighted_sums(words, starts + 1, lengths, keys, out)
+    with pytest.raises(IndexError, match="or longer than the 3 keys"):
+        weighted_sums(words, starts, lengths, keys[:3], out)

@@ -68,8 +68,8 @@ def test_colcon_installs_the_ros2_run_executables(workspace):
     assert (share / "ament_index" / "resource_index" / "packages" / "npc_ga").is_file()
     assert (share / "npc_ga" / "launch" / "evolve.launch.py").is_file()
     assert (share / "npc_ga" / "config" / "demo.yaml").is_file()
-    # the controller's kernels are compiled by the package's own build, not copied
-    for kernel in ("_servo", "_simbicon", "_episode"):
+    # every C kernel is compiled by the package's own build, not copied
+    for kernel in ("_servo", "_simbicon", "_episode", "_mlp", "_levels", "_hash", "_evaluations"):
         assert list((workspace / "install" / "npc_ga").rglob(f"{kernel}.*.so")), f"colcon did not build {kernel}"
 
 
