@@ -288,15 +288,17 @@ def _evaluation_dtype(run_id: int, worker: int, end_reason: int) -> np.dtype:
     )
 
 
-def evaluation_records(rows: np.ndarray, texts: list) -> list:
+def evaluation_block(rows: np.ndarray, texts: list) -> tuple[bytes, np.ndarray]:
     """Return the CDR of the Evaluation of each of `rows` (ROW, `text` indexing `texts`, (run id,
-    worker, end reason) each): `evaluation` of each, to the byte, built for each text at once.
+    worker, end reason) each), one after another in row order, and each one's size: `evaluation`
+    of each, to the byte, built for each text at once.
 
     The coordinator records a generation's answers this way: built one by one, they cost
     more than the rest of recording them.
     """
-    out = [b""] * len(rows)
     codes = rows["text"]
+    sizes = np.zeros(len(rows), np.int64)
+    groups = []
     for code in np.unique(codes).tolist():
         where = np.flatnonzero(codes == code)
         strings = [text.encode() for text in texts[code]]
@@ -309,10 +311,21 @@ def evaluation_records(rows: np.ndarray, texts: list) -> list:
         chosen = rows[where]
         for name in ROW_NUMBERS:
             records[name] = chosen[name]
-        data, size = records.tobytes(), dtype.itemsize
-        for row, k in enumerate(where.tolist()):
-            out[k] = data[row * size : (row + 1) * size]
-    return out
+        sizes[where] = dtype.itemsize
+        groups.append((where, records))
+    starts = np.cumsum(sizes) - sizes
+    out = np.empty(int(sizes.sum()), np.uint8)
+    for where, records in groups:
+        at = starts[where][:, None] + np.arange(records.dtype.itemsize)
+        out[at.reshape(-1)] = records.view(np.uint8)
+    return out.tobytes(), sizes
+
+
+def evaluation_records(rows: np.ndarray, texts: list) -> list:
+    """Return evaluation_block's records as one bytes object each, in row order."""
+    data, sizes = evaluation_block(rows, texts)
+    ends = np.cumsum(sizes).tolist()
+    return [data[start:end] for start, end in zip([0] + ends[:-1], ends)]
 
 
 class EvaluationFields(NamedTuple):

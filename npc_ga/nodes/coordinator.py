@@ -864,11 +864,15 @@ class CoordinatorNode(Node):
         started = time.perf_counter()
         now = time.time_ns()
         try:
-            records = [] if pool is None else [(TOPIC_PARENT_POOLS, pool)]
-            for genome, evaluation in zip(genomes, cdr.evaluation_records(kept, texts)):
-                if genome is not None:
-                    records.append((TOPIC_GENOMES, genome))
-                records.append((TOPIC_EVALUATIONS, evaluation))
+            records = []
+            if pool is not None:  # recipes: the pool, then every evaluation in one block
+                self.bag.write_many([(TOPIC_PARENT_POOLS, pool)], now)
+                self.bag.write_block(TOPIC_EVALUATIONS, *cdr.evaluation_block(kept, texts), now)
+            else:  # each genome before its evaluation
+                for genome, evaluation in zip(genomes, cdr.evaluation_records(kept, texts)):
+                    if genome is not None:
+                        records.append((TOPIC_GENOMES, genome))
+                    records.append((TOPIC_EVALUATIONS, evaluation))
             records += [(TOPIC_AUDIT, data) for data in findings]
             self.bag.write_many(records, now)
         except OSError as exc:

@@ -23,6 +23,7 @@ from io import BytesIO
 from itertools import chain
 from pathlib import Path
 
+import numpy as np
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2.storage_mcap import PendingChunk
@@ -40,6 +41,10 @@ COMPRESSIONS = (None, "zstd")
 # writes it), log time and publish time, then the data.
 _MESSAGE = struct.Struct("<BQHIQQ")
 _MESSAGE_FIELDS = 2 + 4 + 8 + 8
+# _MESSAGE as a numpy record, for a block of Message records built at once (write_block)
+_MESSAGE_ROW = np.dtype(
+    [("opcode", "u1"), ("length", "<u8"), ("channel", "<u2"), ("sequence", "<u4"), ("log", "<u8"), ("publish", "<u8")]
+)
 CHUNK_LIMIT = 2**20  # bytes: rosbags closes a chunk past this
 
 
@@ -169,6 +174,61 @@ class BagWriter:
         for topic, data in records:
             self._append(conns[topic], topic, data, t_ns)
 
+    def write_block(self, topic: str, data: bytes, sizes, t_ns: int) -> None:
+        """Append len(sizes) messages of `topic`, all stamped `t_ns`, whose CDR follow one another
+        in `data`, sizes[k] bytes each: what write_many of them appends, to the byte, with the MCAP
+        records built as arrays (a generation's evaluations: a thousand records of one topic)."""
+        sizes = np.asarray(sizes, dtype=np.int64)
+        if sizes.ndim != 1 or (sizes < 0).any() or int(sizes.sum()) != len(data):
+            raise BagError(self.path, f"write_block(): sizes that add up to {int(sizes.sum())}, not {len(data)} bytes")
+        conn = self._connection(topic, t_ns)
+        if not self._fast_mcap or topic == TOPIC_GENERATIONS:
+            ends = np.cumsum(sizes).tolist()
+            self.write_many([(topic, data[a:b]) for a, b in zip([0] + ends[:-1], ends)], t_ns)
+            return
+        store, cid = self._store, conn.id
+        blob = np.frombuffer(data, np.uint8)
+        spans = sizes + _MESSAGE.size  # each record's bytes in the chunk
+        k, n, taken = 0, len(sizes), 0
+        while k < n:
+            chunk = store.chunk
+            pos = chunk.bio.tell()
+            # the records that start within the limit, as _write_mcap_messages takes them
+            starts = pos + np.cumsum(spans[k:]) - spans[k:]
+            m = int(np.searchsorted(starts, CHUNK_LIMIT, side="right"))
+            if m:
+                part = slice(k, k + m)
+                head = np.zeros(m, _MESSAGE_ROW)
+                head["opcode"], head["length"], head["channel"] = 0x05, _MESSAGE_FIELDS + sizes[part], cid
+                head["log"] = head["publish"] = t_ns
+                body = int(sizes[part].sum())
+                out = np.empty(int(spans[part].sum()), np.uint8)
+                is_head = np.zeros(out.size, bool)
+                is_head[((starts[:m] - pos)[:, None] + np.arange(_MESSAGE.size)).reshape(-1)] = True
+                out[is_head] = head.view(np.uint8)
+                out[~is_head] = blob[taken : taken + body]
+                chunk.bio.write(out.data)
+                chunk.msgs[cid].extend(zip([t_ns] * m, starts[:m].tolist()))
+                store.channel_stats[cid] += m
+                self._writer.counts[cid] += m
+                self._counts[topic] += m
+                chunk.message_start_time = min(chunk.message_start_time, t_ns)
+                chunk.message_end_time = max(chunk.message_end_time, t_ns)
+                k, taken, pos = k + m, taken + body, pos + out.size
+            if pos > CHUNK_LIMIT:
+                store.close_chunk()
+        if n:
+            self._stamp_mcap(t_ns)
+
+    def _stamp_mcap(self, t_ns: int) -> None:
+        """Widen the file's and the bag's time range to `t_ns`, once records stamped so were appended."""
+        store, writer = self._store, self._writer
+        store.message_start_time = min(store.message_start_time, t_ns)
+        store.message_end_time = max(store.message_end_time, t_ns)
+        writer.min_timestamp = min(writer.min_timestamp, t_ns)
+        writer.max_timestamp = max(writer.max_timestamp, t_ns)
+        self._start, self._end = min(self._start, t_ns), max(self._end, t_ns)
+
     def _connection(self, topic: str, t_ns: int):
         """Return `topic`'s connection, once the writer, the topic and the stamp `t_ns` are checked."""
         if self._closed:
@@ -225,11 +285,7 @@ class BagWriter:
             if pos > CHUNK_LIMIT:
                 store.close_chunk()
         if records:
-            store.message_start_time = min(store.message_start_time, t_ns)
-            store.message_end_time = max(store.message_end_time, t_ns)
-            writer.min_timestamp = min(writer.min_timestamp, t_ns)
-            writer.max_timestamp = max(writer.max_timestamp, t_ns)
-            self._start, self._end = min(self._start, t_ns), max(self._end, t_ns)
+            self._stamp_mcap(t_ns)
 
     def end_generation(self) -> None:
         """Make everything written so far survive a kill of this process from now on."""

@@ -220,3 +220,32 @@ def test_write_many_appends_what_as_many_writes_do_to_the_byte(tmp_path, storage
     with pytest.raises(BagError, match="not an npc_ga topic"):
         with BagWriter(tmp_path / "other", storage) as writer:
             writer.write_many([(TOPIC_GENOMES, b""), ("/chatter", b"")], 1)
+
+
+@pytest.mark.parametrize("storage, compression", [("mcap", None), ("mcap", "zstd"), ("sqlite3", None)])
+def test_write_block_appends_what_write_many_does_to_the_byte(tmp_path, storage, compression):
+    """A block of records of one topic, of unequal sizes, after records already in the chunk and
+    past the chunk size more than once (about 3.5 MB of genomes), as write_many appends them."""
+    rng = np.random.default_rng(4)
+    sizes = rng.integers(0, 9000, 800)
+    sizes[:3] = (0, 1, 2 * 2**20)  # an empty record, one byte, one past the chunk size on its own
+    data = rng.integers(0, 256, int(sizes.sum()), dtype=np.uint8).tobytes()
+    ends = np.cumsum(sizes).tolist()
+    records = [(TOPIC_GENOMES, data[a:b]) for a, b in zip([0] + ends[:-1], ends)]
+    bags = []
+    for block in (True, False):
+        path = tmp_path / f"block_{block}" / "bag"  # the same name: the file records it
+        path.parent.mkdir()
+        with BagWriter(path, storage, compression) as writer:
+            writer.write(TOPIC_RUN, encode(run_description(), TYPES[TOPIC_RUN]), 1)
+            for t in (5, 6):  # the second block starts in a chunk the first left open
+                if block:
+                    writer.write_block(TOPIC_GENOMES, data, sizes, t)
+                else:
+                    writer.write_many(records, t)
+            writer.end_generation()
+        bags.append(sorted(f.read_bytes() for f in path.iterdir() if f.suffix in (".mcap", ".db3", ".yaml")))
+    assert bags[0] == bags[1]
+    with pytest.raises(BagError, match="sizes that add up to 3, not 2 bytes"):
+        with BagWriter(tmp_path / "other", storage) as writer:
+            writer.write_block(TOPIC_GENOMES, b"ab", [1, 2], 1)
