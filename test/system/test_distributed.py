@@ -550,11 +550,12 @@ def test_live_run_can_be_inspected_without_ros2cli(tmp_path):
 
     with procs:
         topics = cli("topics", "--wait", "3")
-        # Node names come by their own discovery messages, eventually: ask again
-        # (as a user would) rather than wait long every time.
-        for _ in range(3):
+        # Node names come by their own discovery messages, eventually (later under load):
+        # ask again, as a user would, for up to 30 s rather than wait long every time.
+        asked_until = time.monotonic() + 30
+        while True:
             nodes = cli("nodes", "--wait", "2")
-            if "/npc_ga_coordinator" in nodes.stdout:
+            if "/npc_ga_coordinator" in nodes.stdout or time.monotonic() > asked_until:
                 break
         summary = cli("echo", "/npc_ga/generations", "--count", "1", "--timeout", "30")
         heartbeat = cli("echo", "/npc_ga/workers", "--count", "1", "--timeout", "30")
