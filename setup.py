@@ -19,9 +19,19 @@ KERNELS = [
     for n in ("_servo", "_simbicon", "_episode", "_mlp")
 ] + [
     # The base chromosome's level counts: integers, the same whatever the flags.
-    Extension(f"{PACKAGE}.ga.operators._levels", [f"{PACKAGE}/ga/operators/_levels.c"], extra_compile_args=["-O2"]),
+    Extension(
+        f"{PACKAGE}.ga.operators._levels",
+        [f"{PACKAGE}/ga/operators/_levels.c"],
+        depends=[f"{PACKAGE}/ga/_arrays.h"],
+        extra_compile_args=["-O2"],
+    ),
     # The genome hash's word sums: integers modulo 2^64, the same whatever the flags.
-    Extension(f"{PACKAGE}.ga._hash", [f"{PACKAGE}/ga/_hash.c"], extra_compile_args=["-O2"]),
+    Extension(
+        f"{PACKAGE}.ga._hash",
+        [f"{PACKAGE}/ga/_hash.c"],
+        depends=[f"{PACKAGE}/ga/_arrays.h"],
+        extra_compile_args=["-O2"],
+    ),
     # The coordinator's reader of answers: bytes in, the same numbers out.
     Extension(f"{PACKAGE}.nodes._evaluations", [f"{PACKAGE}/nodes/_evaluations.c"], extra_compile_args=["-O2"]),
 ]

@@ -8,26 +8,7 @@
  * genome is one pass over its words, with four sums in flight. Integer sums that
  * wrap modulo 2^64: the same whatever the order or the flags. */
 
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
-#include <stdint.h>
-#include <string.h>
-
-/* Get `arg` as a C-contiguous 1-D buffer of `itemsize`-byte items of one of the formats
- * `formats`, writable if asked; name it `what` in the error. */
-static int get(PyObject *arg, Py_buffer *view, int writable, Py_ssize_t itemsize, const char *formats,
-               const char *what) {
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(arg, view, flags) < 0) return 0;
-    if (view->ndim != 1 || view->itemsize != itemsize || view->format == NULL || strlen(view->format) != 1 ||
-        strchr(formats, view->format[0]) == NULL) {
-        PyErr_Format(PyExc_ValueError, "%s: expected a C-contiguous 1-D array of format '%s' and %zd-byte items",
-                     what, formats, itemsize);
-        PyBuffer_Release(view);
-        return 0;
-    }
-    return 1;
-}
+#include "_arrays.h"
 
 /* weighted_sums(words, starts, lengths, keys, out): out[r] = sum over j < lengths[r] of
  * words[starts[r] + j] * keys[j], modulo 2^64.
@@ -38,35 +19,23 @@ static PyObject *weighted_sums(PyObject *module, PyObject *const *args, Py_ssize
         PyErr_SetString(PyExc_TypeError, "weighted_sums(words, starts, lengths, keys, out) takes 5 arguments");
         return NULL;
     }
-    Py_buffer b[5];
-    static const struct {
-        int writable;
-        Py_ssize_t itemsize;
-        const char *formats, *what;
-    } spec[5] = {{0, 4, "IL", "words"}, {0, 8, "lq", "starts"}, {0, 8, "lq", "lengths"}, {0, 8, "LQ", "keys"},
-                 {1, 8, "LQ", "out"}};
-    int got = 0;
+    Buffers bufs = {.n = 0};
     PyObject *result = NULL;
-    for (; got < 5; got++)
-        if (!get(args[got], &b[got], spec[got].writable, spec[got].itemsize, spec[got].formats, spec[got].what))
-            goto release;
-    Py_ssize_t n = b[0].shape[0], p = b[1].shape[0], m = b[3].shape[0];
-    if (b[2].shape[0] != p || b[4].shape[0] != p) {
-        PyErr_SetString(PyExc_ValueError, "starts, lengths, out: expected one size");
+    Py_buffer *in, *starts, *lengths;
+    int runs = get_runs(&bufs, args, 4, "IL", "words", &in, &starts, &lengths);
+    Py_buffer *key = runs ? get(&bufs, args[3], 0, 1, 8, "LQ", "keys") : NULL;
+    Py_buffer *sums = key ? get(&bufs, args[4], 1, 1, 8, "LQ", "out") : NULL;
+    if (sums == NULL) goto release;
+    Py_ssize_t n = in->shape[0], p = starts->shape[0], m = key->shape[0];
+    if (sums->shape[0] != p) {
+        PyErr_SetString(PyExc_ValueError, "starts, out: expected one size");
         goto release;
     }
-    const uint32_t *words = b[0].buf;
-    const int64_t *start = b[1].buf, *length = b[2].buf;
-    const uint64_t *keys = b[3].buf;
-    uint64_t *out = b[4].buf;
-    for (Py_ssize_t r = 0; r < p; r++)
-        if (start[r] < 0 || length[r] < 0 || length[r] > m || start[r] > n - length[r]) {
-            PyErr_Format(PyExc_IndexError,
-                         "genome %zd: words [%lld, %lld + %lld) are not within the %zd words, or longer than the %zd "
-                         "keys",
-                         r, (long long)start[r], (long long)start[r], (long long)length[r], n, m);
-            goto release;
-        }
+    const uint32_t *words = in->buf;
+    const int64_t *start = starts->buf, *length = lengths->buf;
+    const uint64_t *keys = key->buf;
+    uint64_t *out = sums->buf;
+    if (!runs_within(start, length, p, n, m, "words", "words", "the ", " keys")) goto release;
     Py_BEGIN_ALLOW_THREADS;
     for (Py_ssize_t r = 0; r < p; r++) {
         const uint32_t *w = words + start[r];
@@ -84,7 +53,7 @@ static PyObject *weighted_sums(PyObject *module, PyObject *const *args, Py_ssize
     Py_END_ALLOW_THREADS;
     result = Py_NewRef(Py_None);
 release:
-    for (int i = 0; i < got; i++) PyBuffer_Release(&b[i]);
+    release_all(&bufs);
     return result;
 }
 

@@ -6,66 +6,9 @@
  * positions has its counters in L1 while the parents stream past, with the GIL released.
  * The counts and sums are integers: the same as any other way of counting them. */
 
-#define PY_SSIZE_T_CLEAN
-#include <Python.h>
-#include <stdint.h>
-#include <string.h>
+#include "../_arrays.h"
 
 #define BLOCK 32 /* positions per pass: 32 x 256 uint32 counters, 32 KB */
-
-/* The buffers of one call: released together whatever path the call ends by. */
-typedef struct {
-    Py_buffer b[7]; /* the most one call takes */
-    int n;
-} Buffers;
-
-static void release_all(Buffers *bufs) {
-    for (int i = 0; i < bufs->n; i++) PyBuffer_Release(&bufs->b[i]);
-}
-
-/* Get args[i] as a C-contiguous buffer of `ndim` dimensions, items of `itemsize` bytes and
- * format one of `formats` (the letters a format may be); name it `what` in the error. */
-static Py_buffer *get(Buffers *bufs, PyObject *arg, int writable, int ndim, Py_ssize_t itemsize, const char *formats,
-                      const char *what) {
-    Py_buffer *view = &bufs->b[bufs->n];
-    int flags = PyBUF_C_CONTIGUOUS | PyBUF_FORMAT | (writable ? PyBUF_WRITABLE : 0);
-    if (PyObject_GetBuffer(arg, view, flags) < 0) return NULL;
-    bufs->n++;
-    if (view->ndim != ndim || view->itemsize != itemsize || view->format == NULL || strlen(view->format) != 1 ||
-        strchr(formats, view->format[0]) == NULL) {
-        PyErr_Format(PyExc_ValueError, "%s: expected a C-contiguous array of %d dimension(s), format '%s' and %zd-byte items",
-                     what, ndim, formats, itemsize);
-        return NULL;
-    }
-    return view;
-}
-
-/* Get the runs every kernel here reads, args[0..2]: codes (n,) int8, and starts and lengths
- * (p,) int64 of one size. */
-static int get_runs(Buffers *bufs, PyObject *const *args, Py_buffer **in, Py_buffer **starts, Py_buffer **lengths) {
-    *in = get(bufs, args[0], 0, 1, 1, "b", "codes");
-    *starts = *in ? get(bufs, args[1], 0, 1, 8, "lq", "starts") : NULL;
-    *lengths = *starts ? get(bufs, args[2], 0, 1, 8, "lq", "lengths") : NULL;
-    if (*lengths == NULL) return 0;
-    if ((*lengths)->shape[0] != (*starts)->shape[0]) {
-        PyErr_SetString(PyExc_ValueError, "starts, lengths: expected one size");
-        return 0;
-    }
-    return 1;
-}
-
-/* Check that every run codes[starts[r] : starts[r] + lengths[r]] lies within the n codes and is at
- * most `longest` long; else raise IndexError naming the first that does not. */
-static int runs_valid(const int64_t *start, const int64_t *length, Py_ssize_t p, Py_ssize_t n, Py_ssize_t longest) {
-    for (Py_ssize_t r = 0; r < p; r++)
-        if (start[r] < 0 || length[r] < 0 || length[r] > longest || start[r] > n - length[r]) {
-            PyErr_Format(PyExc_IndexError,
-                         "genome %zd: values [%lld, %lld + %lld) are not within the %zd codes, or longer than %zd", r,
-                         (long long)start[r], (long long)start[r], (long long)length[r], n, longest);
-            return 0;
-        }
-    return 1;
-}
 
 /* mode_int8(codes, starts, lengths, low, mode, ties, tied, tied_start) -> how many tied levels were written.
  *
@@ -90,7 +33,7 @@ static PyObject *mode_int8(PyObject *module, PyObject *const *args, Py_ssize_t n
     Buffers bufs = {.n = 0};
     PyObject *result = NULL;
     Py_buffer *in, *starts, *lengths;
-    int runs = get_runs(&bufs, args, &in, &starts, &lengths);
+    int runs = get_runs(&bufs, args, 1, "b", "codes", &in, &starts, &lengths);
     Py_buffer *mode = runs ? get(&bufs, args[4], 1, 1, 8, "lq", "mode") : NULL;
     Py_buffer *ties = mode ? get(&bufs, args[5], 1, 1, 8, "lq", "ties") : NULL;
     Py_buffer *tied = ties ? get(&bufs, args[6], 1, 1, 2, "h", "tied") : NULL;
@@ -105,7 +48,7 @@ static PyObject *mode_int8(PyObject *module, PyObject *const *args, Py_ssize_t n
     }
     Py_ssize_t k = tied->shape[0] / n_cols;
     const int64_t *start = starts->buf, *length = lengths->buf;
-    if (!runs_valid(start, length, p, n, n_cols)) goto release;
+    if (!runs_within(start, length, p, n, n_cols, "values", "codes", "", "")) goto release;
     const int8_t *codes = in->buf;
     int64_t *mode_out = mode->buf, *ties_out = ties->buf, *start_out = tied_start->buf;
     int16_t *tied_out = tied->buf;
@@ -164,7 +107,7 @@ static PyObject *moments_int8(PyObject *module, PyObject *const *args, Py_ssize_
     Buffers bufs = {.n = 0};
     PyObject *result = NULL;
     Py_buffer *in, *starts, *lengths;
-    int runs = get_runs(&bufs, args, &in, &starts, &lengths);
+    int runs = get_runs(&bufs, args, 1, "b", "codes", &in, &starts, &lengths);
     Py_buffer *s1 = runs ? get(&bufs, args[3], 1, 1, 8, "lq", "s1") : NULL;
     Py_buffer *s2 = s1 ? get(&bufs, args[4], 1, 1, 8, "lq", "s2") : NULL;
     if (s2 == NULL) goto release;
@@ -174,7 +117,7 @@ static PyObject *moments_int8(PyObject *module, PyObject *const *args, Py_ssize_
         goto release;
     }
     const int64_t *start = starts->buf, *length = lengths->buf;
-    if (!runs_valid(start, length, p, n, width)) goto release;
+    if (!runs_within(start, length, p, n, width, "values", "codes", "", "")) goto release;
     const int8_t *codes = in->buf;
     int64_t *sum = s1->buf, *squares = s2->buf;
     Py_BEGIN_ALLOW_THREADS;
@@ -222,7 +165,7 @@ static PyMethodDef levels_methods[] = {
 static struct PyModuleDef levels_module = {
     PyModuleDef_HEAD_INIT,
     .m_name = "_levels",
-    .m_doc = "Level counts, modes and moments of int8 gene codes per column, compiled (npc_ga.ga).",
+    .m_doc = "Modes and moments of int8 gene codes per position, compiled (npc_ga.ga).",
     .m_size = -1,
     .m_methods = levels_methods,
 };
