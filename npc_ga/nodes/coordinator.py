@@ -34,7 +34,8 @@ from npc_ga.nodes.audit import AUDITOR, BEST, LiveAudit, leader_to_check
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish, publish_cdr
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.kept_rows import KeptRows
-from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.logs import WARN_EVERY, NodeLog
 from npc_ga.nodes.messages import (
     check_evaluation,
     episode_evaluation,
@@ -126,6 +127,7 @@ class CoordinatorNode(Node):
             automatically_declare_parameters_from_overrides=True,
             start_parameter_services=parameter_services(),
         )
+        self.log = NodeLog(self.get_logger())
         names = self.list_parameters([], ListParameters.Request.DEPTH_RECURSIVE).names
         params = {
             p.name: from_ros_value(p.value) for p in self.get_parameters(names) if p.name not in NON_CONFIG_PARAMETERS
@@ -192,7 +194,7 @@ class CoordinatorNode(Node):
         self.genome_bytes = 0  # bytes of genomes sent in full
         self.wire_recipes = False
         if self.auth is not None:
-            self.get_logger().info("authenticated run: messages without this run's HMAC are dropped")
+            self.log.info("authenticated run: messages without this run's HMAC are dropped")
 
         self.publish_run()
         self._begin_generation()
@@ -214,7 +216,7 @@ class CoordinatorNode(Node):
                     f"({engine.stop_reason}) at generation {engine.generation - 1}: nothing to resume"
                 )
             self.parent_run_id = parent
-            self.get_logger().info(f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
+            self.log.info(f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
             return engine, history
         return new_engine(self.config), []
 
@@ -237,10 +239,10 @@ class CoordinatorNode(Node):
 
             started = time.monotonic()
             copied = carry_history(coord.resume_bag, bag)
-            self.get_logger().info(
+            self.log.info(
                 f"carried {copied} recorded generations from {coord.resume_bag} ({time.monotonic() - started:.1f} s)"
             )
-        self.get_logger().info(f"recording to {path}")
+        self.log.info(f"recording to {path}")
         return bag
 
     def publish_run(self) -> None:
@@ -302,9 +304,7 @@ class CoordinatorNode(Node):
             msg = deserialize_message(data, msgtype) if decode is None else decode(data)
         except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
             self.dispatcher.dropped += 1
-            self.get_logger().warning(
-                f"dropped a malformed {msgtype.__name__}: {exc}", throttle_duration_sec=WARN_EVERY
-            )
+            self.log.warning(f"dropped a malformed {msgtype.__name__}: {exc}", every=WARN_EVERY)
             return None
         if authentic:
             return msg
@@ -312,9 +312,9 @@ class CoordinatorNode(Node):
         if run_of(msg) == self.run_id:
             self.unauthenticated += 1
             self.dispatcher.dropped += 1
-            self.get_logger().warning(
+            self.log.warning(
                 f"dropped {self.unauthenticated} {msgtype.__name__} of this run so far without its HMAC",
-                throttle_duration_sec=WARN_EVERY,
+                every=WARN_EVERY,
             )
         return None
 
@@ -326,16 +326,14 @@ class CoordinatorNode(Node):
         if self.auth is not None and not self._heartbeat_nonces.fresh(msg.name, msg.nonce):
             self.unauthenticated += 1
             self.dispatcher.dropped += 1
-            self.get_logger().warning(
-                f"dropped a replayed heartbeat of {msg.name[:64]!r}", throttle_duration_sec=WARN_EVERY
-            )
+            self.log.warning(f"dropped a replayed heartbeat of {msg.name[:64]!r}", every=WARN_EVERY)
             return
         if not valid_worker_name(msg.name):
             # Its genome topic could not even be named: one such heartbeat must not end the run.
             self.dispatcher.dropped += 1
             if len(self._bad_names) < 100 and msg.name not in self._bad_names:  # heartbeats repeat: say it once
                 self._bad_names.add(msg.name)
-                self.get_logger().warning(
+                self.log.warning(
                     f"dropped the heartbeats of a worker named {msg.name[:80]!r}: not a valid "
                     f"worker name (letters, digits and single '_', a letter first, at most 64)"
                 )
@@ -446,11 +444,11 @@ class CoordinatorNode(Node):
         expected = count if per > 1 else 0
         if len(episodes) != expected:
             self.dispatcher.dropped += max(1, count)
-            self.get_logger().warning(
+            self.log.warning(
                 f"dropped an evaluation batch with {len(episodes)} episode indices for {count} "
                 f"evaluations: this run expects {expected} ("
                 + ("one per episode task)" if expected else "none: its genomes run all their episodes)"),
-                throttle_duration_sec=WARN_EVERY,
+                every=WARN_EVERY,
             )
             return
         # The rules checked for the whole batch at once; an evaluation they refuse goes the
@@ -494,7 +492,7 @@ class CoordinatorNode(Node):
         every = all(took)
         if not every:
             dropped = sorted({v for v in verdicts if v != ACCEPTED})
-            self.get_logger().debug(
+            self.log.debug(
                 f"dropped {took.count(False)} evaluations of generation {int(generation[0])} from {worker}: {dropped}"
             )
             if not any(took):
@@ -537,7 +535,7 @@ class CoordinatorNode(Node):
                 raise ConfigError("EvaluationBatch.episodes", episode, f"an episode index in [0, {per - 1}]")
         except ConfigError as exc:
             self.dispatcher.dropped += 1
-            self.get_logger().warning(f"dropped malformed evaluation: {exc}", throttle_duration_sec=WARN_EVERY)
+            self.log.warning(f"dropped malformed evaluation: {exc}", every=WARN_EVERY)
             return
         self._answer(msg, episode)
 
@@ -547,7 +545,7 @@ class CoordinatorNode(Node):
         task = msg.individual * per + episode
         verdict = self.dispatcher.accept(msg.generation, task, msg.worker, msg.attempt)
         if verdict != ACCEPTED:
-            self.get_logger().debug(
+            self.log.debug(
                 f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} "
                 f"episode {episode} from {msg.worker}"
             )
@@ -672,9 +670,7 @@ class CoordinatorNode(Node):
             self._distrust(worker, individual)
 
     def _report_finding(self, finding) -> None:
-        self.get_logger().warning(
-            f"audit: {finding.describe()}; the run uses the simulated result", throttle_duration_sec=WARN_EVERY
-        )
+        self.log.warning(f"audit: {finding.describe()}; the run uses the simulated result", every=WARN_EVERY)
         out = AuditFinding()
         out.run_id = self.run_id
         out.generation = finding.generation
@@ -690,13 +686,13 @@ class CoordinatorNode(Node):
 
     def _distrust(self, worker: str, checking: int) -> None:
         """Stop trusting `worker`: check its other answers of the generation, and send it no more work."""
-        self.get_logger().warning(
+        self.log.warning(
             f"audit: worker {worker[:64]!r} sent an answer its genome does not reproduce: every answer of it "
             "is checked from now on, and it gets no work while a trusted worker is alive"
         )
         lost = self.dispatcher.release(worker)
         if lost:
-            self.get_logger().info(f"re-sending {lost} genomes in flight to {worker[:64]!r}")
+            self.log.info(f"re-sending {lost} genomes in flight to {worker[:64]!r}")
         for individual, answers in enumerate(self.answers):
             if individual != checking and answers is not None and any(a.worker == worker for a in answers):
                 self.answers[individual] = None
@@ -744,7 +740,7 @@ class CoordinatorNode(Node):
         now = time.monotonic()
         requeued = self.dispatcher.expire(now)
         if requeued:
-            self.get_logger().warning(f"re-sending {len(requeued)} genomes of silent workers")
+            self.log.warning(f"re-sending {len(requeued)} genomes of silent workers")
         self._update_readiness()
         if self.held:
             generation = self.generation
@@ -755,7 +751,7 @@ class CoordinatorNode(Node):
         self.dispatch()
         if not self.dispatcher.alive(now) and now - self._last_wait_log > 10:
             self._last_wait_log = now
-            self.get_logger().info("waiting for workers")
+            self.log.info("waiting for workers")
 
     def _finish_generation(self) -> None:
         end = time.monotonic()
@@ -809,37 +805,37 @@ class CoordinatorNode(Node):
         self.summary_pub.publish(summary)
         if best_genome is not None:
             self.best_pub.publish(best_genome)
-        self.get_logger().info(
+        self.log.info(
             f"generation {stats.generation}: best {stats.best:.3f} mean {stats.mean:.3f} "
             f"({len(evals) / wall if wall > 0 else 0:.1f} evals/s)"
         )
         if self.stop_reason:
             done = self.engine.generation - self.start_generation
-            self.get_logger().info(
+            self.log.info(
                 f"stopped: {self.stop_reason} ({done} generations in {self.elapsed:.3f} s of evolution, "
                 f"{self.record_seconds:.3f} s of it recording)"
             )
             if self.auth is not None:
-                self.get_logger().info(
+                self.log.info(
                     f"authentication: dropped {self.unauthenticated} messages of this run without its HMAC "
                     f"or with a replayed nonce; {self.auth.cpu_seconds:.3f} s of CPU computing HMACs"
                 )
             if self.recipes is not None:
                 r = self.recipes
-                self.get_logger().info(
+                self.log.info(
                     f"recipes: {r.generations} generations sent as recipes, {r.requests} requests for "
                     f"parents in full answered, {r.refused_requests} refused"
                 )
             sent = self.genome_bytes + (0 if self.recipes is None else self.recipes.bytes)
             individuals = max(1, done * self.config.ga.population_size)
-            self.get_logger().info(
+            self.log.info(
                 f"wire: {sent} bytes of genomes, parents and recipes sent to workers, "
                 f"{sent / individuals:.1f} per individual"
             )
             if self.audit is not None:
                 false = sum(self.audit.untrusted.values())
                 who = ", ".join(f"{w[:64]!r} {n}" for w, n in sorted(self.audit.untrusted.items()))
-                self.get_logger().info(
+                self.log.info(
                     f"audit: {self.sent_checks} answers checked by a second worker, {self.audit.checked} "
                     f"simulated again here, {false} false"
                     + (f" (untrusted workers: {who})" if who else "")
@@ -898,7 +894,7 @@ class CoordinatorNode(Node):
         self.failure = f"the bag {self.bag_path} cannot be written ({exc.strerror or exc})"
         last = self.last_recorded
         kept = "no complete generation" if last is None else f"every generation up to {last}"
-        self.get_logger().error(f"{self.failure}: the run stops; the bag holds {kept}")
+        self.log.error(f"{self.failure}: the run stops; the bag holds {kept}")
         self.bag = None  # nothing more is written; the file stays as the last commit left it
         if not self.finished.done():
             self.finished.set_result("bag_error")

@@ -55,9 +55,6 @@ WATCH_PERIOD = 0.2
 # without dispatching anything when given no timeout.
 SPIN_SLICE = 1.0
 
-# s between two warnings of one kind: a flood of bad messages must not make a node spend its time logging
-WARN_EVERY = 5.0
-
 
 def parameter_services() -> bool:
     """Return whether nodes start rclpy's parameter services: yes, unless NPC_GA_PARAMETER_SERVICES=off.

@@ -32,7 +32,7 @@ from npc_ga.ga.breed import ParentPool as ParentPoolOf
 from npc_ga.ga.recipes import Rebuilder, parents_from_message, parents_of
 from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import NonceWindow, RunAuth, publish, publish_cdr
-from npc_ga.nodes.lifecycle import WARN_EVERY
+from npc_ga.nodes.logs import WARN_EVERY
 from npc_ga.nodes.messages import RebuiltGenome
 from npc_ga.nodes.qos import (
     GENOME_QOS,
@@ -118,7 +118,7 @@ class RecipeSender:
     """The coordinator's end: latches each generation's parents, sends recipes, answers requests.
 
     Args:
-        node: the coordinator node (its publishers, subscriptions and logger).
+        node: the coordinator node (its publishers and subscriptions).
         run_id: the run.
         auth: the run's RunAuth, or None in an open run.
     """
@@ -220,7 +220,7 @@ class RecipeReceiver:
     asked of its coordinator, before it refuses the recipe.
 
     Args:
-        node: the worker node (publishers, subscriptions, logger, and the counters
+        node: the worker node (publishers, subscriptions, its NodeLog `log`, and the counters
             `rejected` and `refused_rebuilds`).
         config: the run's RunConfig.
         seed: the run seed.
@@ -429,4 +429,4 @@ class RecipeReceiver:
 
     def _reject(self, what: str, why, count: int = 1) -> None:
         self.node.rejected += count
-        self.node.get_logger().warning(f"rejected {what}: {why}", throttle_duration_sec=WARN_EVERY)
+        self.node.log.warning(f"rejected {what}: {why}", every=WARN_EVERY)

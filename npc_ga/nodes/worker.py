@@ -32,7 +32,8 @@ from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunC
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import RunAuth, load_secret, publish, publish_cdr
-from npc_ga.nodes.lifecycle import WARN_EVERY, parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.logs import WARN_EVERY, NodeLog
 from npc_ga.nodes.messages import evaluation_fields, genome_from_msg
 from npc_ga.nodes.qos import (
     GENOME_QOS,
@@ -111,6 +112,7 @@ class WorkerNode(Node):
         super().__init__(
             "npc_ga_worker_" + str(os.getpid()), context=context, start_parameter_services=parameter_services()
         )
+        self.log = NodeLog(self.get_logger())
         name = self.declare_parameter("worker_name", "").value or default_worker_name()
         if not valid_worker_name(name):
             raise ConfigError(
@@ -203,7 +205,7 @@ class WorkerNode(Node):
         self._heartbeat.start()
         self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self.on_summary, RESULTS_QOS)
         self.create_timer(1.0, self.check_coordinator)
-        self.get_logger().info(f"worker {name} waiting for a run on {TOPIC_RUN}")
+        self.log.info(f"worker {name} waiting for a run on {TOPIC_RUN}")
 
     def on_run(self, msg: RunDescription) -> None:
         """Configure the simulator for a newly announced run, once the run served now has ended."""
@@ -216,7 +218,7 @@ class WorkerNode(Node):
             if msg.run_id not in self._waiting_runs:
                 if len(self._waiting_runs) >= MAX_WAITING_RUNS:
                     self._waiting_runs.pop(next(iter(self._waiting_runs)))
-                self.get_logger().info(f"run {msg.run_id} waits: serving run {self.run_id} until it ends")
+                self.log.info(f"run {msg.run_id} waits: serving run {self.run_id} until it ends")
             self._waiting_runs.pop(msg.run_id, None)
             self._waiting_runs[msg.run_id] = msg  # the newest last
             return
@@ -230,9 +232,7 @@ class WorkerNode(Node):
             simulator = make_simulator(config)
         except ConfigError as exc:
             self.rejected += 1
-            self.get_logger().warning(
-                f"rejected run description {msg.run_id!r}: {exc}", throttle_duration_sec=WARN_EVERY
-            )
+            self.log.warning(f"rejected run description {msg.run_id!r}: {exc}", every=WARN_EVERY)
             return
         # the key first: the heartbeat thread signs with it as soon as it sees the run id
         if self.auth is not None:
@@ -255,7 +255,7 @@ class WorkerNode(Node):
         self._parked = []
         # The coordinator's liveness timeout is set against the run's heartbeat period.
         self.heartbeat_period = config.coordinator.heartbeat_period
-        self.get_logger().info(f"configured for run {msg.run_id} (seed {msg.seed})")
+        self.log.info(f"configured for run {msg.run_id} (seed {msg.seed})")
         self.publish_status()
 
     def on_summary(self, msg: GenerationSummary) -> None:
@@ -270,7 +270,7 @@ class WorkerNode(Node):
             if msg.stop_reason and not self._stop_reported:
                 self._stop_reported = msg.stop_reason[:80]
                 self._stop_reported_at = time.monotonic()
-                self.get_logger().info(
+                self.log.info(
                     f"run {self.run_id} reports its stop ({self._stop_reported}): serving it until its coordinator goes"
                 )
             return
@@ -315,14 +315,14 @@ class WorkerNode(Node):
         """The current run has ended: exit (exit_when_run_ends), or join a run that waits."""
         if self.exit_when_run_ends:
             if not self.finished.done():
-                self.get_logger().info(
+                self.log.info(
                     f"{why}: exiting (exit_when_run_ends); {self.rejected} messages rejected since it started"
                 )
                 self.finished.set_result(why)
             return
         if self._waiting_runs:
             _, msg = self._waiting_runs.popitem()  # the newest
-            self.get_logger().info(f"{why}: joining run {msg.run_id}")
+            self.log.info(f"{why}: joining run {msg.run_id}")
             self._configure(msg)
 
     def request_stop(self) -> None:
@@ -354,23 +354,21 @@ class WorkerNode(Node):
     def _enqueue(self, data: bytes) -> None:
         if self.auth is not None and not self.auth.verify(data):
             self.rejected += 1
-            self.get_logger().warning(
+            self.log.warning(
                 "rejected a genome batch without the current run's HMAC",
-                throttle_duration_sec=WARN_EVERY,
+                every=WARN_EVERY,
             )
             return
         try:
             batch = deserialize_message(data, GenomeBatch)
         except Exception as exc:  # noqa: BLE001 - a bad message must not kill the node
             self.rejected += 1
-            self.get_logger().warning(
-                f"rejected a genome batch that does not deserialize: {exc}", throttle_duration_sec=WARN_EVERY
-            )
+            self.log.warning(f"rejected a genome batch that does not deserialize: {exc}", every=WARN_EVERY)
             return
         if self.auth is not None:
             if batch.nonce <= self._genome_nonce:
                 self.rejected += 1
-                self.get_logger().warning("rejected a replayed genome batch", throttle_duration_sec=WARN_EVERY)
+                self.log.warning("rejected a replayed genome batch", every=WARN_EVERY)
                 return
             self._genome_nonce = batch.nonce
         self._accept(batch.genomes, batch.revoked, batch.episodes)
@@ -379,18 +377,18 @@ class WorkerNode(Node):
         """Queue the genomes of this worker in the current run, note the revocations; refuse the rest."""
         if len(genomes) > MAX_GENOMES_PER_MESSAGE or len(revoked) > MAX_RECIPES_PER_MESSAGE or not (genomes or revoked):
             self.rejected += 1
-            self.get_logger().warning(
+            self.log.warning(
                 f"rejected genome batch of {len(genomes)} genomes and {len(revoked)} revocations: must hold "
                 f"1 to {MAX_GENOMES_PER_MESSAGE} genomes or 1 to {MAX_RECIPES_PER_MESSAGE} revocations",
-                throttle_duration_sec=WARN_EVERY,
+                every=WARN_EVERY,
             )
             return
         if len(episodes) not in (0, len(genomes)):
             self.rejected += 1
-            self.get_logger().warning(
+            self.log.warning(
                 f"rejected genome batch of {len(genomes)} genomes with {len(episodes)} episode "
                 f"indices: must have none (whole genomes) or one per genome (episode tasks)",
-                throttle_duration_sec=WARN_EVERY,
+                every=WARN_EVERY,
             )
             return
         newest = self._newest
@@ -427,9 +425,7 @@ class WorkerNode(Node):
     def _take_recipes(self, data: bytes) -> None:
         if self.recipes is None:
             self.rejected += 1
-            self.get_logger().warning(
-                f"rejected a recipe batch: run {self.run_id!r} does not send recipes", throttle_duration_sec=WARN_EVERY
-            )
+            self.log.warning(f"rejected a recipe batch: run {self.run_id!r} does not send recipes", every=WARN_EVERY)
             return
         generation, tasks = self.recipes.on_recipes(data)
         if generation > self._newest:
@@ -472,7 +468,7 @@ class WorkerNode(Node):
         # counted one by one, said once per batch: a flood of them must not cost a log line each
         self.rejected += count
         more = f" (and {count - 1} more of the batch)" if count > 1 else ""
-        self.get_logger().warning(f"rejected {first}: {fault}{more}", throttle_duration_sec=WARN_EVERY)
+        self.log.warning(f"rejected {first}: {fault}{more}", every=WARN_EVERY)
 
     def _newer(self, generation: int) -> None:
         """Note a newer generation sent here; forget the revocations of older ones (skipped anyway)."""
@@ -610,9 +606,7 @@ class WorkerNode(Node):
                 raise ConfigError("GenomeBatch.episodes", episode, "none: a force genome has one episode")
         except ConfigError as exc:  # sizes above, or values (NaN, out of range) in evaluate
             self.rejected += 1
-            self.get_logger().warning(
-                f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}", throttle_duration_sec=WARN_EVERY
-            )
+            self.log.warning(f"rejected genome (gen {msg.generation} ind {msg.individual}): {exc}", every=WARN_EVERY)
             return None
         scale = self.config.coordinator.time_scale
         if scale > 0:
@@ -637,7 +631,7 @@ class WorkerNode(Node):
         """Stop the heartbeat thread, say what this worker did, then stop the node."""
         self._stopping.set()
         self._heartbeat.join(timeout=2)
-        self.get_logger().info(
+        self.log.info(
             f"evaluated {self.evaluated} tasks, rejected {self.rejected} messages "
             f"({self.refused_rebuilds} recipes of another hash), skipped {self.skipped} tasks"
             + ("" if self._secret is None else f"; {self._auth_cpu():.3f} s of CPU computing HMACs")

@@ -8,6 +8,7 @@ from npc_ga.errors import ConfigError
 from npc_ga.ga import Engine, GAConfig
 from npc_ga.ga.recipes import Rebuilder, parents_from_message, parents_of
 from npc_ga.genes import GeneSpec
+from npc_ga.nodes.logs import NodeLog
 from npc_ga.nodes.recipe_wire import pool_message, recorded_pool
 from npc_ga.record.msgtypes import decode
 from npc_ga.record.topics import TYPE_PARENT_POOL
@@ -85,7 +86,7 @@ def test_genes_out_of_range_are_refused(engine):
 
 
 class ReceiverHost:
-    """What a RecipeReceiver reads of its worker node: a real rclpy node, a name and the counters."""
+    """What a RecipeReceiver reads of its worker node: a real rclpy node, its log, a name and the counters."""
 
     def __init__(self):
         import rclpy
@@ -95,11 +96,9 @@ class ReceiverHost:
 
         rclpy.init(context=self.context, domain_id=pick_domain_id())
         self.node = rclpy.create_node("recipe_receiver_test", context=self.context)
+        self.log = NodeLog(self.node.get_logger())
         self.worker_name, self.rejected, self.refused_rebuilds = "w1", 0, 0
         self.requests = []
-
-    def get_logger(self):
-        return self.node.get_logger()
 
     def close(self):
         import rclpy
