@@ -29,6 +29,7 @@ HEADER = b"\x00\x01\x00\x00"  # little-endian CDR, as rmw writes it
 _U32 = struct.Struct("<I")
 _U32X2 = struct.Struct("<II")
 _U32X3 = struct.Struct("<III")
+_U32X4 = struct.Struct("<IIII")
 _U64 = struct.Struct("<Q")
 _U64_U32 = struct.Struct("<QI")
 _PARENTS = [struct.Struct(f"<I{k}i") for k in range(3)]  # count, then none, one or two parents
@@ -120,6 +121,26 @@ def genome_batch(run_id: str, generation: int, sends, episodes=(), nonce: int = 
     if episodes:
         buf += struct.pack(f"<{len(episodes)}I", *episodes)
     buf += _U32.pack(0)  # revoked: none
+    _pad(buf, 8)
+    buf += _U64.pack(nonce)
+    buf += _U32.pack(0)  # mac: empty
+    return bytes(buf)
+
+
+def revocation_batch(run_id: str, generation: int, refs, nonce: int = 0) -> bytes:
+    """Return the CDR of a GenomeBatch that only takes genomes back, with an empty mac.
+
+    Args:
+        run_id, generation: the run and generation of every genome revoked.
+        refs: (individual, attempt, episode) per GenomeRef, in order.
+        nonce: the batch's nonce (an authenticated run signs the bytes afterwards).
+    """
+    buf = bytearray(HEADER)
+    buf += _U32X3.pack(0, 0, len(refs))  # no genomes, no episodes, then the revoked
+    run = _STRINGS[run_id]  # a whole number of 4-byte words: every GenomeRef stays aligned
+    for individual, attempt, episode in refs:
+        buf += run
+        buf += _U32X4.pack(generation, individual, attempt, episode)
     _pad(buf, 8)
     buf += _U64.pack(nonce)
     buf += _U32.pack(0)  # mac: empty

@@ -13,6 +13,7 @@ into the one Evaluation the bag records, equal to a whole-genome evaluation.
 
 from __future__ import annotations
 
+import functools
 import math
 import os
 import time
@@ -31,7 +32,7 @@ from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunC
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
 from npc_ga.nodes.audit import AUDITOR, BEST, LiveAudit, leader_to_check
-from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish, publish_cdr
+from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish_cdr
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.kept_rows import KeptRows
 from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
@@ -72,7 +73,6 @@ from npc_ga_msgs.msg import (
     GenerationSummary,
     Genome,
     GenomeBatch,
-    GenomeRef,
     RunDescription,
     WorkerStatus,
 )
@@ -372,18 +372,11 @@ class CoordinatorNode(Node):
             pub = self.genome_pubs.get(worker)
             if pub is None:
                 continue
-            for start in range(0, len(pairs), MAX_RECIPES_PER_MESSAGE):
-                refs = [
-                    GenomeRef(
-                        run_id=self.run_id,
-                        generation=self.generation,
-                        individual=task // self.per_individual,
-                        attempt=a,
-                        episode=task % self.per_individual,
-                    )
-                    for task, a in pairs[start : start + MAX_RECIPES_PER_MESSAGE]
-                ]
-                publish(pub, GenomeBatch(revoked=refs), self.auth)
+            per = self.per_individual
+            refs = [(task // per, a, task % per) for task, a in pairs]
+            for start in range(0, len(refs), MAX_RECIPES_PER_MESSAGE):
+                part = refs[start : start + MAX_RECIPES_PER_MESSAGE]
+                publish_cdr(pub, functools.partial(cdr.revocation_batch, self.run_id, self.generation, part), self.auth)
         if self.gen_started is None:
             self.gen_started = now
         # Several batches per worker, not one: a worker answers a batch as a whole,
@@ -800,9 +793,10 @@ class CoordinatorNode(Node):
             evaluations=len(evals),
             stop_reason=self.stop_reason,
         )
+        summary_cdr = serialize_message(summary)  # once, for the bag and the topic
         self._record_answers(kept, texts, genomes, findings, pool)
-        self._record(summary)
-        self.summary_pub.publish(summary)
+        self._record(summary_cdr, stats.generation)
+        self.summary_pub.publish(summary_cdr)
         if best_genome is not None:
             self.best_pub.publish(best_genome)
         self.log.info(
@@ -875,15 +869,15 @@ class CoordinatorNode(Node):
             self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started
 
-    def _record(self, summary: GenerationSummary) -> None:
-        """Complete the generation in the bag: its summary, then make it durable."""
+    def _record(self, summary: bytes, generation: int) -> None:
+        """Complete generation `generation` in the bag: its summary (CDR), then make it durable."""
         if self.bag is None:
             return
         started = time.perf_counter()
         try:
-            self.bag.write(TOPIC_GENERATIONS, serialize_message(summary), time.time_ns())
+            self.bag.write(TOPIC_GENERATIONS, summary, time.time_ns())
             self.bag.end_generation()
-            self.last_recorded = summary.generation
+            self.last_recorded = generation
         except OSError as exc:
             self._bag_failed(exc)
         self.record_seconds += time.perf_counter() - started

@@ -15,7 +15,7 @@ from npc_ga.ga.engine import Candidate
 from npc_ga.nodes import cdr
 from npc_ga.nodes.messages import evaluation_fields, evaluation_msg, genome_msg
 from npc_ga.sim.result import EndReason, EpisodeResult
-from npc_ga_msgs.msg import Evaluation, GenomeBatch
+from npc_ga_msgs.msg import Evaluation, GenomeBatch, GenomeRef
 
 
 def assert_same_cdr(ours: bytes, msg) -> None:
@@ -63,6 +63,17 @@ def test_genome_batch_is_serialize_message_of_the_batch(rng, episodes):
         batch.episodes = eps
         batch.nonce = 123456789012345
         assert_same_cdr(cdr.genome_batch("run7", 11, sends, eps, nonce=123456789012345), batch)
+
+
+def test_revocation_batch_is_serialize_message_of_the_batch(rng):
+    for run_id in ("147d0209a6aa", "r", "run_7", ""):
+        for size in (1, 2, 7):
+            refs = [tuple(int(x) for x in rng.integers(0, 2**31, 3)) for _ in range(size)]
+            batch = GenomeBatch(nonce=int(rng.integers(0, 2**63)))
+            batch.revoked = [
+                GenomeRef(run_id=run_id, generation=9, individual=i, attempt=a, episode=e) for i, a, e in refs
+            ]
+            assert_same_cdr(cdr.revocation_batch(run_id, 9, refs, nonce=batch.nonce), batch)
 
 
 def test_evaluation_is_serialize_message(rng):
