@@ -32,13 +32,35 @@ def _scalar(v) -> str:
     return json.dumps(str(v))
 
 
+class Rendered(dict):
+    """A mapping that is never changed, whose YAML is worked out once per indent.
+
+    A topic's metadata (name, type, QoS) is the same in every rewrite of the file,
+    and rendering it was most of a rewrite's cost.
+    """
+
+    def __init__(self, items: dict):
+        super().__init__(items)
+        self._yaml: dict = {}
+
+    def yaml(self, indent: int) -> str:
+        """Return dump_yaml(self, indent)."""
+        text = self._yaml.get(indent)
+        if text is None:
+            text = self._yaml[indent] = dump_yaml(dict(self), indent)
+        return text
+
+
 def dump_yaml(obj, indent: int = 0) -> str:
     """Return `obj` (dicts, lists, scalars) as block-style YAML."""
     pad = " " * indent
     lines: list[str] = []
     if isinstance(obj, dict):
         for k, v in obj.items():
-            if isinstance(v, (dict, list)) and v:
+            if isinstance(v, Rendered) and v:
+                lines.append(f"{pad}{k}:")
+                lines.append(v.yaml(indent + 2))
+            elif isinstance(v, (dict, list)) and v:
                 lines.append(f"{pad}{k}:")
                 lines.append(dump_yaml(v, indent + 2))
             else:
@@ -54,20 +76,29 @@ def dump_yaml(obj, indent: int = 0) -> str:
     return "\n".join(lines)
 
 
-def topic_entry(name: str, msgtype: str, digest: str, count: int, qos=None) -> dict:
-    """Return one `topics_with_message_count` entry."""
+def topic_metadata(name: str, msgtype: str, digest: str, qos=None) -> Rendered:
+    """Return one topic's `topic_metadata` (its QoS: npc_ga's own for its topics if not given)."""
     if qos is None:
         qos = rosbags_qos(name) if name in TOPICS else []
-    return {
-        "topic_metadata": {
+    return Rendered(
+        {
             "name": name,
             "type": msgtype,
             "serialization_format": "cdr",
             "offered_qos_profiles": dump_qos_v9(qos),
             "type_description_hash": digest,
-        },
-        "message_count": count,
-    }
+        }
+    )
+
+
+def counted(topic: Rendered, count: int) -> dict:
+    """Return one `topics_with_message_count` entry: a topic's metadata and its message count."""
+    return {"topic_metadata": topic, "message_count": count}
+
+
+def topic_entry(name: str, msgtype: str, digest: str, count: int, qos=None) -> dict:
+    """Return one `topics_with_message_count` entry."""
+    return counted(topic_metadata(name, msgtype, digest, qos), count)
 
 
 def build(

@@ -153,6 +153,7 @@ class BagWriter:
             self._conns[name] = self._writer.add_connection(
                 name, spec.msgtype, typestore=store, offered_qos_profiles=rosbags_qos(name)
             )
+        self._topic_metadata: dict = {}  # name -> metadata.topic_metadata, rendered once for every rewrite
         self._filename = self._store.path.name
         self._closed = False
         self._commit()  # an empty but readable bag from the start
@@ -318,10 +319,11 @@ class BagWriter:
         self._write_metadata(committed)
 
     def _write_metadata(self, custom: dict) -> None:
-        topics = [
-            metadata.topic_entry(name, c.msgtype, c.digest, self._committed_counts[name], c.ext.offered_qos_profiles)
-            for name, c in self._conns.items()
-        ]
+        blocks = self._topic_metadata
+        for name, c in self._conns.items():
+            if name not in blocks:
+                blocks[name] = metadata.topic_metadata(name, c.msgtype, c.digest, c.ext.offered_qos_profiles)
+        topics = [metadata.counted(blocks[name], self._committed_counts[name]) for name in self._conns]
         mode = ""
         if self.compression == "zstd" and self.storage == "sqlite3":
             mode = "message"

@@ -133,13 +133,18 @@ def test_custom_data_counts_the_generation_summaries(tmp_path, storage):
             ]
         )
 
+    def summaries():
+        info = yaml.safe_load((path / "metadata.yaml").read_text())["rosbag2_bagfile_information"]
+        (entry,) = [t for t in info["topics_with_message_count"] if t["topic_metadata"]["name"] == TOPIC_GENERATIONS]
+        return entry["message_count"]
+
     with BagWriter(path, storage=storage) as w:
         w.write(TOPIC_RUN, encode(run_description(), TYPES[TOPIC_RUN]), 1)
         w.end_generation()
-        assert recorded() == 0
+        assert recorded() == summaries() == 0
         write_run(w, 3, start=1)
-        assert recorded() == 3
-    assert recorded() == 3
+        assert recorded() == summaries() == 3  # the topics' metadata is rendered once, their counts every time
+    assert recorded() == summaries() == 3
     repair_bag(path)
     assert recorded() == 3
 
@@ -249,3 +254,19 @@ def test_write_block_appends_what_write_many_does_to_the_byte(tmp_path, storage,
     with pytest.raises(BagError, match="sizes that add up to 3, not 2 bytes"):
         with BagWriter(tmp_path / "other", storage) as writer:
             writer.write_block(TOPIC_GENOMES, b"ab", [1, 2], 1)
+
+
+def test_rendered_topic_metadata_dumps_as_plain_mappings():
+    import json
+
+    from npc_ga.record import metadata
+
+    entries = [
+        metadata.topic_entry(name, spec.msgtype, "RIHS01_" + "ab" * 32, k)
+        for k, (name, spec) in enumerate(TOPICS.items())
+    ]
+    info = {"version": 9, "topics_with_message_count": entries, "custom_data": {"generations": "3"}}
+    plain = json.loads(json.dumps(info))  # the same content in plain dicts and lists
+    for _ in range(2):  # rendered, then from the cache
+        assert metadata.dump_yaml(info) == metadata.dump_yaml(plain)
+        assert metadata.dump_yaml({"outer": [info]}) == metadata.dump_yaml({"outer": [plain]})
