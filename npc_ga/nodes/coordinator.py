@@ -392,9 +392,12 @@ class CoordinatorNode(Node):
     def _send(self, worker: str, assignments: list) -> None:
         per = self.per_individual
         if self.wire_recipes:
-            tasks = [divmod(a.individual, per) for a in assignments]
-            episodes = [e for _, e in tasks] if per > 1 else []
-            self.recipes.send(worker, [(i, a.attempt) for (i, _), a in zip(tasks, assignments)], episodes)
+            attempts = [a.attempt for a in assignments]
+            if per == 1:
+                self.recipes.send(worker, [a.individual for a in assignments], attempts, [])
+            else:
+                tasks = [divmod(a.individual, per) for a in assignments]
+                self.recipes.send(worker, [i for i, _ in tasks], attempts, [e for _, e in tasks])
             return
         sends, episodes = [], []
         for a in assignments:

@@ -171,12 +171,12 @@ class RecipeSender:
         self.generations += 1
         return True
 
-    def send(self, worker: str, tasks, episodes) -> None:
-        """Send worker `worker` the recipes of `tasks` ((individual, attempt) each) of this generation."""
-        individuals = [i for i, _ in tasks]
+    def send(self, worker: str, individuals: list, attempts: list, episodes: list) -> None:
+        """Send worker `worker` the recipes of these individuals of this generation: an attempt
+        each, and an episode each (episode tasks) or none."""
         # CDR written directly (cdr.py): a message object for rclpy to convert costs more
         run_id, generation = self.run_id, self.generation
-        attempts, hashes = [a for _, a in tasks], self._hashes[individuals]
+        hashes = self._hashes[individuals]
         self.bytes += publish_cdr(
             self.recipe_pubs[worker],
             lambda nonce: cdr.recipe_batch(run_id, generation, individuals, attempts, episodes, hashes, nonce),
