@@ -1,8 +1,4 @@
 import gc
-import os
-import random
-import subprocess
-import sys
 
 import pytest
 
@@ -54,22 +50,8 @@ sys.exit(run_node(Probe, "probe", args=["probe"]))
 """
 
 
-def test_a_node_of_its_own_process_runs_with_the_collector_settled(tmp_path):
-    env = {
-        **os.environ,
-        "ROS_DOMAIN_ID": str(random.SystemRandom().randint(150, 230)),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-    }
-    proc = subprocess.Popen(
-        [sys.executable, "-c", NODE_OF_ITS_OWN], cwd=tmp_path, env=env, stdout=subprocess.PIPE, text=True
-    )
-    try:
-        out, _ = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0
+def test_a_node_of_its_own_process_runs_with_the_collector_settled(run_in_own_process):
+    out, _ = run_in_own_process(NODE_OF_ITS_OWN)
     threshold, frozen = (int(x) for x in out.split())
     assert threshold == heap.GEN0_THRESHOLD
     assert frozen > 1000

@@ -1,8 +1,3 @@
-import os
-import random
-import subprocess
-import sys
-
 # Lines written by NodeLog in a process of its own, whose console format shows every
 # field of the record: rcutils reads the format once, when logging starts.
 LOGGING_PROCESS = """
@@ -45,38 +40,17 @@ rclpy.shutdown()
 """
 
 
-def run_probe(tmp_path):
-    env = {
-        **os.environ,
-        "ROS_DOMAIN_ID": str(random.SystemRandom().randint(150, 230)),
-        "ROS_AUTOMATIC_DISCOVERY_RANGE": "LOCALHOST",
-        "RCUTILS_CONSOLE_OUTPUT_FORMAT": "{severity}|{name}|{function_name}|{line_number}|{message}",
-    }
-    proc = subprocess.Popen(
-        [sys.executable, "-c", LOGGING_PROCESS],
-        cwd=tmp_path,
-        env=env,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        text=True,
-    )
-    try:
-        out, err = proc.communicate(timeout=60)
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-            proc.wait()
-    assert proc.returncode == 0, err
-    return out.splitlines(), [line.split("|") for line in err.splitlines() if line.count("|") == 4]
-
-
 def line_of(text: str) -> str:
     """The line number in LOGGING_PROCESS (as `python -c` counts) of the first line holding `text`."""
     return str(next(i for i, line in enumerate(LOGGING_PROCESS.splitlines(), start=1) if text in line))
 
 
-def test_node_log_writes_rclpy_records_throttled_per_call_site(tmp_path):
-    returned, records = run_probe(tmp_path)
+def test_node_log_writes_rclpy_records_throttled_per_call_site(run_in_own_process):
+    out, err = run_in_own_process(
+        LOGGING_PROCESS, RCUTILS_CONSOLE_OUTPUT_FORMAT="{severity}|{name}|{function_name}|{line_number}|{message}"
+    )
+    returned = out.splitlines()
+    records = [line.split("|") for line in err.splitlines() if line.count("|") == 4]
     assert returned == [
         "said True",
         "flood [True, False, False, False, False]",
