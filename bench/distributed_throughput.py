@@ -24,32 +24,30 @@ the Simulator's own loop on that core (`ratio_per_worker_simulator`) it is what
 the distribution alone costs one worker.
 
 The nodes run with rclpy's parameter services (their default); `off` runs them
-without, and `compare` runs the system both ways in every round, alternating
-which goes first (about 1.5 times as long as the default). `--auth` runs it as
-an open run (default), an authenticated one (a shared secret: every genome
-batch, answer and heartbeat signed and checked), or both. `--audit` runs it with
-the coordinator's live audit at its defaults (on: every new best of the run and
-1 % of the answers simulated again, by a second worker), without it (off), or
-both; with both compares every round runs all three sides. A compare reports two
-costs: of the throughput (best round of each side), and of the CPU time of all
-the run's processes per evaluation (from /proc, over the generations after the
-first; median of the rounds). Both vary from round to round on a shared machine
-by more than 2 %, so a compare also reports each cost by its parts, from the run
-itself: `auth_hmac_share`, the CPU time the coordinator and the workers spent
-computing HMACs (each counts its own and logs it at its end) over the run's CPU
-time; and `audit_episodes`, the episodes the audit simulated again (the
-coordinator's count) over the run's evaluations; `audit_simulated`, the simulated
-time of those episodes over the run's (the audit checks leaders, whose episodes
-are the longest); and `audit_wait`, the time the
-generations waited for the audit's checks once every other answer was in (the
-coordinator's count) over their wall time.
+without. `--auth` runs the system as an open run (default) or an authenticated one
+(a shared secret: every genome batch, answer and heartbeat signed and checked).
+`--audit` runs it with the coordinator's live audit at its defaults (on: every new
+best of the run and 1 % of the answers simulated again, by a second worker) or
+without it (off). `compare`, for any of the three, measures what the setting
+costs: both sides at the same time, with worker i of both on core i, in
+2 x --rounds rounds that swap which side starts first (measure_cost says why), as
+the medians of two costs per round: of the throughput (evaluations/s over the
+generations' wall time) and of the CPU time of all the side's processes per
+evaluation (from /proc, over the generations after the first). A compare also
+reports each cost by its parts, from the runs themselves: `auth_hmac_share`, the
+CPU time the coordinator and the workers spent computing HMACs (each counts its
+own and logs it at its end) over the run's CPU time; and `audit_episodes`, the
+episodes the audit simulated again (the coordinator's count) over the run's
+evaluations; `audit_simulated`, the simulated time of those episodes over the
+run's (the audit checks leaders, whose episodes are the longest); and
+`audit_wait`, the time the generations waited for the audit's checks once every
+other answer was in (the coordinator's count) over their wall time.
 
 Prints `RESULT ratio=... ratio_simulator=... system_evals_per_s=... bound_evals_per_s=...` last
 (with --per-worker also `ratio_per_worker=... ratio_per_worker_simulator=...`)
-(with a compare also `system_evals_per_s_services_off=... services_cost=...`,
-`system_evals_per_s_auth=... auth_cost=... auth_cpu_cost=... auth_hmac_share=...` or
-`system_evals_per_s_no_audit=... audit_cost=... audit_cpu_cost=... audit_episodes=...
-audit_simulated=... audit_wait=...`).
+(with a compare also `services_cost=... services_cpu_cost=...`,
+`auth_cost=... auth_cpu_cost=... auth_hmac_share=...` or
+`audit_cost=... audit_cpu_cost=... audit_episodes=... audit_simulated=... audit_wait=...`).
 """
 
 from __future__ import annotations
@@ -126,13 +124,19 @@ HMAC_LINE = re.compile(r"; (\d+\.\d+) s of CPU computing HMACs")
 
 
 def run_system(
-    tmp: Path, config: dict, workers: int, side: str = "on", coordinator_cpu: int | None = None
+    tmp: Path,
+    config: dict,
+    workers: int,
+    side: str = "on",
+    coordinator_cpu: int | None = None,
+    domain_id: int | None = None,
 ) -> SystemRun:
     """Run the evolution over ROS (see SystemRun).
 
     `side`: the parameter services 'on' or 'off' (an open run), 'auth' (services on,
     an authenticated run), or 'no_audit' (services on, an open run, the live audit off).
     `coordinator_cpu`: the core the coordinator is pinned to (taskset), if any.
+    `domain_id`: the run's ROS domain (a random private one if None).
     """
     from npc_ga.nodes.auth import SECRET_ENV
     from npc_ga.record import BagReader
@@ -145,7 +149,8 @@ def run_system(
         config = {**config, "coordinator": {**config["coordinator"], "audit_best": False, "audit_rate": 0.0}}
         cfg.write_text(yaml.safe_dump({"/**": {"ros__parameters": config}}))
     services = "on" if side in ("auth", "no_audit") else side
-    env = {**ros_env(random.SystemRandom().randint(150, 230)), PARAMETER_SERVICES_ENV: services}
+    domain = random.SystemRandom().randint(150, 230) if domain_id is None else domain_id
+    env = {**ros_env(domain), PARAMETER_SERVICES_ENV: services}
     env.pop(SECRET_ENV, None)
     if side == "auth":
         env[SECRET_ENV] = "the secret of an authenticated benchmark run"
@@ -266,11 +271,6 @@ def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
 
 class Figures(NamedTuple):
     rates: dict  # side -> system evaluations/s (best round)
-    cpu: dict  # side -> CPU s of all processes per evaluation (median of the rounds)
-    checked: dict  # side -> episodes the audit simulated again / evaluations (the rounds' largest)
-    hmac: dict  # side -> CPU s computing HMACs / CPU s of the steady state's rate over the run (largest)
-    audit_wait: dict  # side -> s generations waited for audit checks / the generations' wall s (largest)
-    audit_simulated: dict  # side -> the checks' share of the simulated time (largest)
     bare_rate: float  # bare-DART episodes/s (best round)
     sim_rate: float  # Simulator episodes/s (best round)
     generations: int
@@ -327,15 +327,69 @@ def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple
         )
     return Figures(
         {side: evals / min(times) for side, times in system.items()},
-        {side: statistics.median(values) for side, values in cpu.items()},
-        {side: max(values) / evals for side, values in checked.items()},
-        {side: max(values) for side, values in hmac_share.items()},
-        {side: max(values) for side, values in waited.items()},
-        {side: max(values) for side, values in again.items()},
         bound_evals / min(bare),
         bound_evals / min(simulated),
         evals // config["ga"]["population_size"],
     )
+
+
+def _percents(fractions) -> str:
+    return ", ".join(f"{100 * f:+.2f}" for f in fractions)
+
+
+def at_once(jobs: list) -> list:
+    """Return the SystemRuns of run_system(tmp, config, workers, side, domain_id=domain) for each
+    (tmp, config, workers, side, domain) of `jobs`, all running at the same time."""
+    import threading
+
+    out: dict = {}
+
+    def run(k: int, tmp: Path, config: dict, workers: int, side: str, domain: int) -> None:
+        out[k] = run_system(tmp, config, workers, side, domain_id=domain)
+
+    threads = [threading.Thread(target=run, args=(k, *job)) for k, job in enumerate(jobs)]
+    for thread in threads:
+        thread.start()
+    for thread in threads:
+        thread.join()
+    if len(out) != len(jobs):
+        raise SystemExit(f"{len(jobs) - len(out)} of {len(jobs)} runs at the same time failed (see above)")
+    return [out[k] for k in range(len(jobs))]
+
+
+class Cost(NamedTuple):
+    throughput: list  # per round, 1 - the side's evaluations/s / the reference's
+    cpu: list  # per round, the side's CPU per evaluation / the reference's - 1
+    runs: list  # the side's SystemRuns
+
+
+def measure_cost(config: dict, workers: int, tmp: Path, rounds: int, side: str, reference: str) -> Cost:
+    """Return what running as `side` costs against `reference`: both at the same time, `rounds` times.
+
+    Run one after the other, two runs of the same side differ here by up to 17 %:
+    the machine is shared, and its load moves from minute to minute. Run at the same
+    time, with worker i of both on core i (as --pin-workers), both meet the same
+    machine, and two runs of one side differ by less than 1 % (0.992-1.002 in
+    throughput, 0.996-1.002 in CPU per evaluation, 3 rounds). The sides swap the
+    order in which they start every round. A side that needs more CPU can use the
+    other's idle moments (a generation's tail, its start), so its throughput cost
+    may read lower than on a machine of its own; the CPU per evaluation is the work.
+    """
+    throughput, cpu, runs = [], [], []
+    domains = random.SystemRandom().sample(range(150, 231), 2 * rounds)
+    for i in range(rounds):
+        order = (side, reference) if i % 2 == 0 else (reference, side)
+        jobs = [(tmp / f"cost{i}_{name}", config, workers, name, domains[2 * i + k]) for k, name in enumerate(order)]
+        out = dict(zip(order, at_once(jobs)))
+        ours, theirs = out[side], out[reference]
+        throughput.append(1 - (ours.evaluations / ours.seconds) / (theirs.evaluations / theirs.seconds))
+        cpu.append(ours.cpu_per_evaluation / theirs.cpu_per_evaluation - 1)
+        runs.append(ours)
+    print(
+        f"  {side} against {reference}, at the same time: throughput cost {_percents(throughput)} %, "
+        f"CPU per evaluation {_percents(cpu)} %"
+    )
+    return Cost(throughput, cpu, runs)
 
 
 def measure_per_worker(tmp: Path, rounds: int) -> tuple[float, float, float]:
@@ -392,17 +446,24 @@ def main() -> None:
         help="the coordinator's live audit at its defaults (on, the default), off, or both (compare)",
     )
     args = parser.parse_args()
-    sides = ("off", "on") if args.parameter_services == "compare" else (args.parameter_services,)
+    side = "on"
+    if args.parameter_services == "off":
+        side = "off"
     if args.auth == "on":
-        sides = ("auth",)
+        side = "auth"
     if args.audit == "off":
-        sides = ("no_audit",)
-    if "compare" in (args.auth, args.audit):  # both compares: one run of each side per round
-        sides = tuple(
-            side
-            for side, wanted in (("no_audit", args.audit), ("on", "compare"), ("auth", args.auth))
-            if wanted == "compare"
+        side = "no_audit"
+    # (name, side, reference) of each cost asked for: the side's against the reference's
+    compares = [
+        (name, pair[0], pair[1])
+        for name, wanted, pair in (
+            ("services", args.parameter_services, ("on", "off")),
+            ("auth", args.auth, ("auth", "on")),
+            ("audit", args.audit, ("on", "no_audit")),
         )
+        if wanted == "compare"
+    ]
+    sides = (side,)
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
@@ -428,25 +489,21 @@ def main() -> None:
         print(f"  Simulator: {sim_rate:.1f} episodes/s in {args.workers} processes")
         figures[paper_dt] = (system_rate, bare_rate, sim_rate, figures_of)
     system_rate, bare_rate, sim_rate, figures_of = figures[False]
-    rates, cpu = figures_of.rates, figures_of.cpu
     extra = ""
-    if "auth" in rates and "on" in rates:
-        system_rate = rates["on"]
-        extra += f" system_evals_per_s_auth={rates['auth']:.1f} auth_cost={1 - rates['auth'] / rates['on']:+.3f}"
-        extra += f" auth_cpu_cost={cpu['auth'] / cpu['on'] - 1:+.4f} auth_hmac_share={figures_of.hmac['auth']:.4f}"
-    if "no_audit" in rates and "on" in rates:
-        extra += (
-            f" system_evals_per_s_no_audit={rates['no_audit']:.1f}"
-            f" audit_cost={1 - rates['on'] / rates['no_audit']:+.3f}"
-            f" audit_cpu_cost={cpu['on'] / cpu['no_audit'] - 1:+.4f}"
-            f" audit_episodes={figures_of.checked['on']:.4f}"
-            f" audit_simulated={figures_of.audit_simulated['on']:.4f}"
-            f" audit_wait={figures_of.audit_wait['on']:.4f}"
-        )
-    if "off" in rates and "on" in rates:
-        extra += (
-            f" system_evals_per_s_services_off={rates['off']:.1f} services_cost={1 - rates['on'] / rates['off']:+.3f}"
-        )
+    for name, compared, reference in compares:
+        with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
+            cost = measure_cost(workload(), args.workers, Path(tmp), 2 * args.rounds, compared, reference)
+        extra += f" {name}_cost={statistics.median(cost.throughput):+.4f}"
+        extra += f" {name}_cpu_cost={statistics.median(cost.cpu):+.4f}"
+        if name == "auth":
+            share = max(r.hmac_seconds / (r.cpu_per_evaluation * r.evaluations) for r in cost.runs)
+            extra += f" auth_hmac_share={share:.4f}"
+        if name == "audit":
+            extra += (
+                f" audit_episodes={max(r.checked / r.evaluations for r in cost.runs):.4f}"
+                f" audit_simulated={max(r.audit_simulated for r in cost.runs):.4f}"
+                f" audit_wait={max(r.audit_wait / r.seconds for r in cost.runs):.4f}"
+            )
     if True in figures:
         extra += f" ratio_paper_dt={figures[True][0] / figures[True][1]:.3f}"
     if args.per_worker or args.long:
