@@ -270,63 +270,54 @@ def run_bound(bag: Path, processes: int) -> tuple[float, float, int]:
 
 
 class Figures(NamedTuple):
-    rates: dict  # side -> system evaluations/s (best round)
+    rate: float  # system evaluations/s (best round)
     bare_rate: float  # bare-DART episodes/s (best round)
     sim_rate: float  # Simulator episodes/s (best round)
     generations: int
 
 
-def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, sides: tuple = ("on",)) -> Figures:
-    """Return the Figures of one workload.
+def measure(config: dict, workers: int, tmp: Path, rounds: int = 3, side: str = "on") -> Figures:
+    """Return the Figures of one workload, the system run as `side` (see run_system).
 
-    A side is a way of running the system (see run_system). System and bound
-    alternate, `rounds` times each (and the sides swap their order every round):
-    on a shared machine the load drifts (the same run varies by 5-10 % from
-    minute to minute here), so each keeps its best round (for the bound, the strictest).
+    System and bound alternate, `rounds` times each: on a shared machine the load
+    drifts (the same run varies by 5-10 % from minute to minute here), so each keeps
+    its best round (for the bound, the strictest).
     """
-    system: dict = {side: [] for side in sides}
-    cpu: dict = {side: [] for side in sides}
-    checked: dict = {side: [] for side in sides}
-    hmac_share: dict = {side: [] for side in sides}
-    waited: dict = {side: [] for side in sides}
-    again: dict = {side: [] for side in sides}
-    coordinator: dict = {side: [] for side in sides}
+    system, cpu, coordinator, checked, waited, again, hmac_share = [], [], [], [], [], [], []
     bare, simulated = [], []
     for i in range(rounds):
-        for side in sides if i % 2 == 0 else sides[::-1]:
-            run = run_system(tmp / f"round{i}_{side}", config, workers, side)
-            evals, bag = run.evaluations, run.bag
-            system[side].append(run.seconds)
-            cpu[side].append(run.cpu_per_evaluation)
-            coordinator[side].append(run.coordinator_cpu)
-            checked[side].append(run.checked)
-            hmac_share[side].append(run.hmac_seconds / (run.cpu_per_evaluation * run.evaluations))
-            waited[side].append(run.audit_wait / run.seconds)
-            again[side].append(run.audit_simulated)
+        run = run_system(tmp / f"round{i}_{side}", config, workers, side)
+        evals, bag = run.evaluations, run.bag
+        system.append(run.seconds)
+        cpu.append(run.cpu_per_evaluation)
+        coordinator.append(run.coordinator_cpu)
+        checked.append(run.checked)
+        hmac_share.append(run.hmac_seconds / (run.cpu_per_evaluation * run.evaluations))
+        waited.append(run.audit_wait / run.seconds)
+        again.append(run.audit_simulated)
         bare_seconds, sim_seconds, bound_evals = run_bound(bag, workers)
         bare.append(bare_seconds)
         simulated.append(sim_seconds)
-    runs = "; ".join(f"system ({side}) {', '.join(f'{t:.2f}' for t in times)} s" for side, times in system.items())
     print(
-        f"  rounds: {runs}; bare DART {', '.join(f'{b:.2f}' for b in bare)} s; "
+        f"  rounds: system ({side}) {', '.join(f'{t:.2f}' for t in system)} s; "
+        f"bare DART {', '.join(f'{b:.2f}' for b in bare)} s; "
         f"Simulator {', '.join(f'{b:.2f}' for b in simulated)} s"
     )
-    for side, values in cpu.items():
-        print(
-            f"  CPU of all processes per evaluation ({side}): "
-            + ", ".join(f"{1e3 * v:.3f}" for v in values)
-            + f" ms, median {1e3 * statistics.median(values):.3f} (the coordinator's: "
-            + ", ".join(f"{1e3 * c:.3f}" for c in coordinator[side])
-            + " ms); episodes simulated again by the audit: "
-            + ", ".join(str(c) for c in checked[side])
-            + f" of {evals}, "
-            + ", ".join(f"{100 * a:.2f}" for a in again[side])
-            + " % of the simulated time"
-            + (f"; waits for its checks {', '.join(f'{100 * w:.2f}' for w in waited[side])} % of the wall time")
-            + (f"; HMACs {', '.join(f'{100 * h:.2f}' for h in hmac_share[side])} % of it" if side == "auth" else "")
-        )
+    print(
+        f"  CPU of all processes per evaluation ({side}): "
+        + ", ".join(f"{1e3 * v:.3f}" for v in cpu)
+        + f" ms, median {1e3 * statistics.median(cpu):.3f} (the coordinator's: "
+        + ", ".join(f"{1e3 * c:.3f}" for c in coordinator)
+        + " ms); episodes simulated again by the audit: "
+        + ", ".join(str(c) for c in checked)
+        + f" of {evals}, "
+        + ", ".join(f"{100 * a:.2f}" for a in again)
+        + " % of the simulated time"
+        + (f"; waits for its checks {', '.join(f'{100 * w:.2f}' for w in waited)} % of the wall time")
+        + (f"; HMACs {', '.join(f'{100 * h:.2f}' for h in hmac_share)} % of it" if side == "auth" else "")
+    )
     return Figures(
-        {side: evals / min(times) for side, times in system.items()},
+        evals / min(system),
         bound_evals / min(bare),
         bound_evals / min(simulated),
         evals // config["ga"]["population_size"],
@@ -463,32 +454,29 @@ def main() -> None:
         )
         if wanted == "compare"
     ]
-    sides = (side,)
     variants = [("default physics_dt 0.01", False)] + ([("paper physics_dt 0.02", True)] if args.long else [])
     figures = {}
     for name, paper_dt in variants:
         config = workload(paper_dt)
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:
-            figures_of = measure(config, args.workers, Path(tmp), args.rounds, sides)
-        rates, bare_rate, sim_rate = figures_of.rates, figures_of.bare_rate, figures_of.sim_rate
+            figures_of = measure(config, args.workers, Path(tmp), args.rounds, side)
+        system_rate, bare_rate, sim_rate = figures_of.rate, figures_of.bare_rate, figures_of.sim_rate
         generations = figures_of.generations
         print(
             f"{name}: paper series 2, seed {config['seed']}, population "
             f"{config['ga']['population_size']}, {generations} generations"
         )
-        for side, rate in rates.items():
-            print(
-                f"  system:    {rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers "
-                f"over ROS 2, {SIDES.get(side, 'parameter services ' + side)})"
-            )
-        system_rate = rates[sides[-1]]
+        print(
+            f"  system:    {system_rate:.1f} evaluations/s over {args.workers} workers (coordinator + workers "
+            f"over ROS 2, {SIDES.get(side, 'parameter services ' + side)})"
+        )
         print(
             f"  bound:     {bare_rate:.1f} episodes/s of bare DART in {args.workers} processes "
             f"(checked bit for bit against the Simulator)"
         )
         print(f"  Simulator: {sim_rate:.1f} episodes/s in {args.workers} processes")
-        figures[paper_dt] = (system_rate, bare_rate, sim_rate, figures_of)
-    system_rate, bare_rate, sim_rate, figures_of = figures[False]
+        figures[paper_dt] = (system_rate, bare_rate, sim_rate)
+    system_rate, bare_rate, sim_rate = figures[False]
     extra = ""
     for name, compared, reference in compares:
         with tempfile.TemporaryDirectory(prefix="npc_ga_bench_") as tmp:

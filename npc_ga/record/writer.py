@@ -153,7 +153,11 @@ class BagWriter:
             self._conns[name] = self._writer.add_connection(
                 name, spec.msgtype, typestore=store, offered_qos_profiles=rosbags_qos(name)
             )
-        self._topic_metadata: dict = {}  # name -> metadata.topic_metadata, rendered once for every rewrite
+        # each topic's metadata, rendered once for every rewrite of metadata.yaml
+        self._topic_metadata = {
+            name: metadata.topic_metadata(name, c.msgtype, c.digest, c.ext.offered_qos_profiles)
+            for name, c in self._conns.items()
+        }
         self._filename = self._store.path.name
         self._closed = False
         self._commit()  # an empty but readable bag from the start
@@ -319,11 +323,7 @@ class BagWriter:
         self._write_metadata(committed)
 
     def _write_metadata(self, custom: dict) -> None:
-        blocks = self._topic_metadata
-        for name, c in self._conns.items():
-            if name not in blocks:
-                blocks[name] = metadata.topic_metadata(name, c.msgtype, c.digest, c.ext.offered_qos_profiles)
-        topics = [metadata.counted(blocks[name], self._committed_counts[name]) for name in self._conns]
+        topics = [metadata.counted(block, self._committed_counts[name]) for name, block in self._topic_metadata.items()]
         mode = ""
         if self.compression == "zstd" and self.storage == "sqlite3":
             mode = "message"
