@@ -27,6 +27,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/ParentPool.msg"
   "msg/RecipeBatch.msg"
   "msg/PoolRequest.msg"
+  "msg/Validation.msg"
   DEPENDENCIES builtin_interfaces
 )
 

@@ -199,13 +199,19 @@ def _done_line(bag: Path | None, heard: list, prior: tuple[float, int] | None) -
         try:
             with BagReader(bag) as reader:
                 summaries = reader.summaries()
+                validated = reader.validated_best()
         except BagError as exc:
             print(f"npc-ga evolve: cannot read the bag for the run's outcome: {exc}", file=sys.stderr)
-            summaries = []
+            summaries, validated = [], None
         if summaries:
             last = summaries[-1]
             best = max(summaries, key=lambda s: s["best_fitness"])
-            return _format_done(last["stop_reason"], last["generation"], best["best_fitness"], best["generation"])
+            line = _format_done(last["stop_reason"], last["generation"], best["best_fitness"], best["generation"])
+            if validated is None:
+                return line
+            from npc_ga.record.report import validated_line
+
+            return f"{line}\n{validated_line(validated)}"
     if not heard:
         return ""
     last = heard[-1]

@@ -111,6 +111,12 @@ class _CsvReader:
     def summaries(self):
         return self._summaries
 
+    def validations(self):
+        return []  # the paper's runs evolve forces: no controller leaders to validate
+
+    def validated_best(self):
+        return None
+
     def runs(self):
         return self._runs
 

@@ -43,6 +43,7 @@ from npc_ga.nodes.messages import (
     evaluation_msg,
     refused_evaluations,
     summary_msg,
+    validation_msg,
 )
 from npc_ga.nodes.qos import (
     BEST_QOS,
@@ -61,11 +62,13 @@ from npc_ga.nodes.qos import (
     TOPIC_GENOMES,
     TOPIC_PARENT_POOLS,
     TOPIC_RUN,
+    TOPIC_VALIDATION,
     TOPIC_WORKERS,
     valid_worker_name,
     worker_genome_topic,
 )
 from npc_ga.nodes.recipe_wire import RecipeSender, recorded_pool
+from npc_ga.nodes.validation import LeaderValidation
 from npc_ga_msgs.msg import (
     AuditFinding,
     Evaluation,
@@ -74,6 +77,7 @@ from npc_ga_msgs.msg import (
     Genome,
     GenomeBatch,
     RunDescription,
+    Validation,
     WorkerStatus,
 )
 
@@ -167,6 +171,8 @@ class CoordinatorNode(Node):
         else:
             self.audit = None
         self.audit_pub = self.create_publisher(AuditFinding, TOPIC_AUDIT, RESULTS_QOS)
+        self.validation = self._make_validation() if controller else None
+        self.validation_pub = self.create_publisher(Validation, TOPIC_VALIDATION, SUMMARY_QOS)
         self.sent_checks = 0  # tasks sent to a second worker to check an answer
         # seconds generations waited for the audit after their last answer of a first attempt
         self.audit_wait = 0.0
@@ -219,6 +225,45 @@ class CoordinatorNode(Node):
             self.log.info(f"resumed run {parent} from {coord.resume_bag} at generation {engine.generation}")
             return engine, history
         return new_engine(self.config), []
+
+    def _make_validation(self) -> LeaderValidation | None:
+        """The leaders' validation (nodes/validation.py), counted up to a resumed run's last generation."""
+        validation = LeaderValidation(self.config)
+        if not validation.enabled:
+            return None
+        resume = self.config.coordinator.resume_bag
+        if resume:
+            from npc_ga.record import BagReader
+
+            # The same leaders are validated as in a run that was never stopped: those counted before
+            # the resume are counted again, and those validated then are not validated again.
+            with BagReader(resume) as reader:
+                done = [(v["generation"], v["individual"]) for v in reader.validations()]
+                validation = LeaderValidation(self.config, done=done)
+                for summary in self.history:
+                    g, i = summary["generation"], summary["best_individual"]
+                    genome = next((x for x in reader.generation(g).genomes if x["individual"] == i), None)
+                    if genome is not None:
+                        validation.consider(g, i, summary["best_fitness"], genome["forces"])
+        validation.start()  # before the workers wait on this process
+        return validation
+
+    def _record_validations(self, finalists: list) -> None:
+        """Publish and record validations that have finished (written with the next generation's commit)."""
+        for f in finalists:
+            msg = validation_msg(self.run_id, f, self.config.controller, stamp_now())
+            self.validation_pub.publish(msg)
+            walked = "walks" if f.nominal_walked else "falls"
+            self.log.info(
+                f"validated generation {f.generation} individual {f.individual} (training fitness {f.fitness:.3f}): "
+                f"{walked} the {msg.nominal_seconds:g} s nominal episode ({f.nominal_distance:.2f} m), "
+                f"walks {f.walked} of {msg.episodes} pushed episodes"
+            )
+            if self.bag is not None:
+                try:
+                    self.bag.write(TOPIC_VALIDATION, serialize_message(msg), time.time_ns())
+                except OSError as exc:
+                    self._bag_failed(exc)
 
     def _open_bag(self):
         coord = self.config.coordinator
@@ -745,6 +790,8 @@ class CoordinatorNode(Node):
             if self.finished.done() or self.generation != generation:
                 return  # the generation ended: the next one is sent already
         self.dispatch()
+        if self.validation is not None:
+            self._record_validations(self.validation.poll())
         if not self.dispatcher.alive(now) and now - self._last_wait_log > 10:
             self._last_wait_log = now
             self.log.info("waiting for workers")
@@ -757,6 +804,7 @@ class CoordinatorNode(Node):
                 # what the audit cost the generation's wall time: checks still out, or simulated
                 # here, once every other answer was in (0 when they were done before)
                 self.audit_wait += max(0.0, end - self.last_answer)
+        if self.audit is not None or self.validation is not None:
             self.simulated += sum(a.sim_time for answers in self.answers for a in answers)
         self.gen_started = end
         self.elapsed += wall
@@ -768,6 +816,7 @@ class CoordinatorNode(Node):
         )
         self.stop_reason = self.engine.stop_reason or ""
         best_eval = evals[stats.best_index] if 0 <= stats.best_index < len(evals) else None
+        leader = None if best_eval is None else self.candidates[best_eval.individual]  # before the next ask
         best_genome = None
         if self.config.coordinator.publish_best and best_eval is not None:
             best_genome = genomes[best_eval.individual]
@@ -798,6 +847,12 @@ class CoordinatorNode(Node):
         )
         summary_cdr = serialize_message(summary)  # once, for the bag and the topic
         self._record_answers(kept, texts, genomes, findings, pool)
+        if self.validation is not None and leader is not None:
+            self.validation.consider(stats.generation, best_eval.individual, stats.best, leader.genome)
+            if self.stop_reason:
+                self._record_validations(self.validation.drain())
+            else:
+                self._record_validations(self.validation.poll())
         self._record(summary_cdr, stats.generation)
         self.summary_pub.publish(summary_cdr)
         if best_genome is not None:
@@ -838,6 +893,13 @@ class CoordinatorNode(Node):
                     + (f" (untrusted workers: {who})" if who else "")
                     + f"; generations waited {self.audit_wait:.3f} s for checks after their last answer; "
                     f"checks simulated {self.audit_simulated:.1f} s again of the {self.simulated:.1f} s taken"
+                )
+            if self.validation is not None:
+                v = self.validation
+                share = 100.0 * v.sim_time / self.simulated if self.simulated > 0 else 0.0
+                self.log.info(
+                    f"validation: {v.validated} leaders validated, {v.sim_time:.1f} s simulated "
+                    f"({share:.1f} % of the {self.simulated:.1f} s of training)"
                 )
             self.close()
             self.finished.set_result(self.stop_reason)
@@ -897,7 +959,9 @@ class CoordinatorNode(Node):
             self.finished.set_result("bag_error")
 
     def close(self) -> None:
-        """Close the bag (idempotent)."""
+        """Close the bag and the validation process (idempotent)."""
+        if self.validation is not None:
+            self.validation.close()
         if self.bag is not None:
             self.bag.close()
             self.bag = None

@@ -18,7 +18,7 @@ from npc_ga.genes import GeneSpec
 from npc_ga.nodes import cdr
 from npc_ga.nodes.cdr import EvaluationFields
 from npc_ga.sim.result import EndReason
-from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome
+from npc_ga_msgs.msg import Evaluation, GenerationSummary, Genome, Validation
 
 UINT64_MAX = 2**64 - 1
 END_REASONS = tuple(r.value for r in EndReason)
@@ -204,4 +204,24 @@ def summary_msg(
     msg.wall_time = float(wall_time)
     msg.evaluations_per_s = float(evaluations / wall_time) if wall_time > 0 else 0.0
     msg.stop_reason = stop_reason or ""
+    return msg
+
+
+def validation_msg(run_id: str, finalist, controller, stamp) -> Validation:
+    """Return the Validation message of a leader's validation (a watch.select.Finalist) under
+    `controller` (the run's ControllerConfig: the validation's lengths and counts)."""
+    msg = Validation()
+    msg.run_id = run_id
+    msg.generation = int(finalist.generation)
+    msg.individual = int(finalist.individual)
+    msg.training_fitness = float(finalist.fitness)
+    msg.nominal_seconds = float(controller.validate_seconds)
+    msg.nominal_walked = bool(finalist.nominal_walked)
+    msg.nominal_distance = float(finalist.nominal_distance)
+    msg.nominal_time = float(finalist.nominal_time)
+    msg.episodes = int(controller.validate_episodes)
+    msg.walked = int(finalist.walked)
+    msg.mean_reward = float(finalist.mean_reward)
+    msg.sim_time = float(finalist.sim_time)
+    msg.stamp = stamp
     return msg

@@ -16,6 +16,7 @@ from npc_ga.record.topics import (  # noqa: F401
     TOPIC_GENOMES,
     TOPIC_PARENT_POOLS,
     TOPIC_RUN,
+    TOPIC_VALIDATION,
     TOPIC_WORKERS,
     TOPICS,
     QosSpec,

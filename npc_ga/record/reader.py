@@ -21,8 +21,15 @@ from npc_ga.record.topics import (
     TOPIC_GENOMES,
     TOPIC_PARENT_POOLS,
     TOPIC_RUN,
+    TOPIC_VALIDATION,
     TOPICS,
 )
+
+
+def validation_rank(v: dict) -> tuple:
+    """Larger is better, of a recorded Validation: the nominal walk, then the pushed episodes walked,
+    their mean reward, the training fitness, then the earlier leader (as `npc-ga select` ranks)."""
+    return (v["nominal_walked"], v["walked"], v["mean_reward"], v["training_fitness"], -v["generation"])
 
 
 @dataclass
@@ -294,9 +301,14 @@ class BagReader:
         if not self._summaries:
             raise BagError(self.path, "holds no complete generation")
         if best or individual is None:
-            pool = self.summaries() if generation is None else [self.generation(generation).summary]
-            top = max(pool, key=lambda s: s["best_fitness"])
-            generation, individual = top["generation"], top["best_individual"]
+            validated = self.validated_best() if generation is None else None
+            if validated is not None:
+                # a controller run: its best is its best validated leader, not its luckiest
+                generation, individual = validated["generation"], validated["individual"]
+            else:
+                pool = self.summaries() if generation is None else [self.generation(generation).summary]
+                top = max(pool, key=lambda s: s["best_fitness"])
+                generation, individual = top["generation"], top["best_individual"]
         elif generation is None:
             raise BagError(self.path, f"individual={individual} needs a generation")
         gen = self.generation(generation)
@@ -376,6 +388,22 @@ class BagReader:
         if TOPIC_AUDIT not in self.conns:
             return []  # a bag of an older run, or of a run whose audit found nothing
         return [self._decode(data, TOPIC_AUDIT) for _, data in self._iter(TOPIC_AUDIT)]
+
+    def validations(self) -> list[dict]:
+        """Return every recorded Validation of a complete generation's leader, in time order, one per leader."""
+        if TOPIC_VALIDATION not in self.conns:
+            return []  # not a controller run, or one recorded before runs validated their leaders
+        out = {}
+        for _, data in self._iter(TOPIC_VALIDATION):
+            v = self._decode(data, TOPIC_VALIDATION)
+            if v["generation"] in self._summaries:
+                out.setdefault((v["generation"], v["individual"]), v)
+        return list(out.values())
+
+    def validated_best(self) -> dict | None:
+        """Return the best recorded Validation (`validation_rank`), or None if the bag has none."""
+        validations = self.validations()
+        return max(validations, key=validation_rank) if validations else None
 
     def messages(self, topics=None):
         """Yield (topic, msgtype, t_ns, cdr_bytes) of `topics` (default: all npc_ga topics) in time order."""

@@ -57,6 +57,7 @@ def format_report(reader) -> str:
         f"evaluations: {evaluations} recorded, {summaries[-1]['evaluations_total']} counted by the engine",
         f"best fitness: {best['best_fitness']:.4f} in generation {best['generation']}, individual "
         f"{best['best_individual']} (distance {best['best_distance']:.3f} m, {best['best_steps']} steps)",
+        *validation_lines(reader.validations(), reader.validated_best()),
         f"wall time: {wall:.1f} s, {wall / len(summaries) * 1000 / 60:.1f} min per 1000 generations",
         *audit_lines(reader.audit_findings(), audited(runs)),
         "",
@@ -69,6 +70,30 @@ def format_report(reader) -> str:
             f"{s['best_distance']:>9.3f}  {s['best_steps']:>6}"
         )
     return "\n".join(lines) + "\n"
+
+
+def validated_line(v: dict) -> str:
+    """Return the line that names a controller run's best validated leader (a recorded Validation)."""
+    nominal = "walks" if v["nominal_walked"] else f"falls at {v['nominal_time']:.1f} s of"
+    return (
+        f"validated best: generation {v['generation']} individual {v['individual']} "
+        f"(training fitness {v['training_fitness']:.3f}): {nominal} the {v['nominal_seconds']:g} s nominal "
+        f"episode ({v['nominal_distance']:.1f} m), walks {v['walked']} of {v['episodes']} pushed episodes"
+        "; --best takes it"
+    )
+
+
+def validation_lines(validations: list[dict], best: dict | None) -> list[str]:
+    """Return the report's lines on a controller run's validated leaders (none for other runs)."""
+    if best is None:
+        return []
+    walkers = sum(1 for v in validations if v["nominal_walked"])
+    cost = sum(v["sim_time"] for v in validations)
+    return [
+        validated_line(best),
+        f"validation: {len(validations)} leaders run on held-out episodes ({walkers} walk the nominal one), "
+        f"{cost:.1f} s simulated",
+    ]
 
 
 def audited(runs: list[dict]) -> bool:

@@ -39,6 +39,7 @@ TOPIC_GENERATIONS = "/npc_ga/generations"
 TOPIC_WORKERS = "/npc_ga/workers"
 TOPIC_AUDIT = "/npc_ga/audit"
 TOPIC_PARENT_POOLS = "/npc_ga/parent_pools"
+TOPIC_VALIDATION = "/npc_ga/validation"
 
 TYPE_RUN = f"{PACKAGE}/msg/RunDescription"
 TYPE_GENOME = f"{PACKAGE}/msg/Genome"
@@ -47,6 +48,7 @@ TYPE_SUMMARY = f"{PACKAGE}/msg/GenerationSummary"
 TYPE_WORKER_STATUS = f"{PACKAGE}/msg/WorkerStatus"
 TYPE_AUDIT_FINDING = f"{PACKAGE}/msg/AuditFinding"
 TYPE_PARENT_POOL = f"{PACKAGE}/msg/ParentPool"
+TYPE_VALIDATION = f"{PACKAGE}/msg/Validation"
 
 QOS_LATCHED = QosSpec("reliable", "transient_local", "keep_last", 1)
 QOS_DATA = QosSpec("reliable", "volatile", "keep_last", 1000)
@@ -67,6 +69,8 @@ TOPICS: dict[str, TopicSpec] = {
         # what each generation was bred from, latched live (nodes/recipe_wire.py); in a bag of
         # coordinator.record_genomes: recipes, in place of the genomes of every bred generation
         TopicSpec(TOPIC_PARENT_POOLS, TYPE_PARENT_POOL, QOS_LATCHED, required=False),
+        # a controller run's leaders on held-out episodes (nodes/validation.py); other runs have none
+        TopicSpec(TOPIC_VALIDATION, TYPE_VALIDATION, QOS_HISTORY, required=False),
     )
 }
 
@@ -78,6 +82,7 @@ MSG_NAMES = (
     "WorkerStatus",
     "AuditFinding",
     "ParentPool",
+    "Validation",
 )
 
 

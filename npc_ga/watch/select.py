@@ -30,6 +30,9 @@ class Finalist:
     nominal_walked: bool  # its nominal episode of `seconds` walked
     walked: int  # validation episodes that walked TRIAL_SECONDS
     mean_reward: float  # over the validation episodes
+    nominal_distance: float = 0.0  # m forward on the nominal episode
+    nominal_time: float = 0.0  # s the nominal episode lasted
+    sim_time: float = 0.0  # s simulated by the nominal and validation episodes together
 
     @property
     def rank(self) -> tuple:
@@ -128,22 +131,40 @@ def _pooled_finalist(task) -> Finalist:
 
 def _run_finalist(sim, task) -> Finalist:
     """One finalist's nominal episode and validation episodes, on `sim` (the run's BehaviourSimulator)."""
+    g, i, fitness, genes, episodes, seconds = task
+    return validate(sim, g, i, fitness, genes, episodes, seconds)
+
+
+def validate(sim, generation: int, individual: int, fitness: float, genes, episodes: int, seconds: float) -> Finalist:
+    """Run one controller on its nominal episode of `seconds` and on `episodes` VALIDATE episodes.
+
+    Args:
+        sim: the run's BehaviourSimulator.
+        generation, individual, fitness: what the run recorded of it.
+        genes: its genes.
+
+    Returns:
+        Its Finalist: what it walked, and the simulated time that cost.
+    """
     from npc_ga.sim.controller import conditions
     from npc_ga.sim.controller.gait import gait_facts
     from npc_ga.watch.gait import trial_episodes, walked
 
-    g, i, fitness, genes, episodes, seconds = task
     nominal = sim.nominal(genes, seconds)
     target = sim.config.controller.target_speed
-    nominal_walked = walked(gait_facts(nominal.trajectory), nominal.end_reason.value, target, seconds)
+    facts = gait_facts(nominal.trajectory)
+    nominal_walked = walked(facts, nominal.end_reason.value, target, seconds)
     trials = trial_episodes(sim, genes, episodes, conditions.VALIDATE)
     return Finalist(
-        generation=g,
-        individual=i,
+        generation=generation,
+        individual=individual,
         fitness=fitness,
         nominal_walked=nominal_walked,
         walked=sum(t["walked"] for t in trials),
-        mean_reward=float(np.mean([t["reward"] for t in trials])),
+        mean_reward=float(np.mean([t["reward"] for t in trials])) if trials else 0.0,
+        nominal_distance=float(facts.distance),
+        nominal_time=float(nominal.sim_time),
+        sim_time=float(nominal.sim_time + sum(t["survival_time"] for t in trials)),
     )
 
 

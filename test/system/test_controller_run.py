@@ -74,3 +74,51 @@ def test_a_controller_run_over_ros_equals_the_in_process_run(tmp_path, optimizer
         assert pools == (3 if optimizer == "ga" else 0)
     # the episodes of a generation differ from the next one's, so the same genome scores differently
     assert len({f for gen in local["fitness"].values() for f, *_ in gen}) > len(local["fitness"][0])
+
+
+def test_a_controller_run_validates_its_leaders_and_its_best_is_the_best_validated(tmp_path):
+    """Defect: the best by training fitness of a controller run can fall on the next episode; the run's
+    best is now the leader that walks the held-out episodes best, as the bag records them."""
+    from npc_ga.config import RunConfig
+    from npc_ga.record.genome_file import export_genome
+    from npc_ga.record.reader import validation_rank
+    from npc_ga.sim.behaviour import BehaviourSimulator
+    from npc_ga.watch.select import validate
+
+    top = 3
+    config = {
+        **CONTROLLER,
+        "ga": {**CONTROLLER["ga"], "max_generations": 6},
+        "controller": {**CONTROLLER["controller"], "validate_top": top, "validate_episodes": 2},
+    }
+    bag = run_evolution(tmp_path, workers=2, config=config)
+    reader = BagReader(bag)
+    summaries = reader.summaries()
+    # Which leaders are validated: each whose training fitness ranks among the `top` best leaders so
+    # far; an elite that leads again is the same controller, counted once.
+    expected, scores, seen = [], [], set()
+    for s in summaries:
+        genes = reader.individual(s["generation"], s["best_individual"]).genome["forces"].tobytes()
+        if genes not in seen and (len(scores) < top or s["best_fitness"] > min(scores)):
+            seen.add(genes)
+            expected.append((s["generation"], s["best_individual"]))
+            scores = sorted([*scores, s["best_fitness"]])[-top:]
+    validations = reader.validations()
+    assert [(v["generation"], v["individual"]) for v in validations] == expected
+    assert len(expected) < len(summaries)  # the rule left some leaders out
+    # Each recorded validation is what the leader's genes do on the held-out episodes.
+    sim = BehaviourSimulator(RunConfig.from_dict(config))
+    for v in validations[:2]:
+        genes = reader.individual(v["generation"], v["individual"]).genome["forces"]
+        found = validate(sim, v["generation"], v["individual"], v["training_fitness"], genes, 2, 20.0)
+        assert (v["nominal_walked"], v["walked"], v["mean_reward"]) == (
+            found.nominal_walked,
+            found.walked,
+            pytest.approx(found.mean_reward, rel=1e-12),
+        )
+        assert v["nominal_time"] == pytest.approx(found.nominal_time) and v["sim_time"] > 0
+    best = max(validations, key=validation_rank)
+    picked = reader.individual(best=True)
+    assert (picked.generation, picked.individual) == (best["generation"], best["individual"])
+    doc = export_genome(reader, tmp_path / "best.json", best=True)
+    assert (doc["generation"], doc["individual"]) == (best["generation"], best["individual"])

@@ -37,8 +37,11 @@ _RANGES = {
     "push_start_max": (0.0, 3600.0, False),
     "friction_low": (0.0, 1e3, True),
     "friction_high": (0.0, 1e3, True),
+    "validate_top": (0, 10**6, False),
+    "validate_episodes": (0, 1000, False),
+    "validate_seconds": (10.0, 3600.0, False),
 }
-_INTEGER_FIELDS = ("episodes", "push_from_generation", "push_ramp_generations")
+_INTEGER_FIELDS = ("episodes", "push_from_generation", "push_ramp_generations", "validate_top", "validate_episodes")
 
 
 @dataclass(frozen=True)
@@ -80,6 +83,13 @@ class ControllerConfig:
         push_start_min, push_start_max: s, the push starts uniformly in this window.
         friction_low, friction_high: the ground and feet's friction coefficient
             of a randomized episode, log-uniform in this range.
+        validate_top: the coordinator validates each generation's leader whose
+            training fitness ranks among the run's validate_top best leaders so far
+            (0: none), and the run's best is the best validated one
+            (npc_ga/nodes/validation.py).
+        validate_episodes: pushed VALIDATE episodes of a validation (10 s each, the
+            same for every leader), besides the nominal one.
+        validate_seconds: s of the validation's nominal episode (no noise, no push).
     """
 
     family: str = "simbicon"
@@ -107,6 +117,9 @@ class ControllerConfig:
     push_start_max: float = 4.0
     friction_low: float = 0.8
     friction_high: float = 10.0
+    validate_top: int = 10
+    validate_episodes: int = 5
+    validate_seconds: float = 20.0
 
     def __post_init__(self):
         if self.family not in FAMILIES:
