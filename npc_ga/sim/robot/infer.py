@@ -6,8 +6,10 @@
   both point the same way.
 - Up: the model axis (+-x, +-y, +-z) along which such a pair hangs farthest
   (human.urdf is y-up, the G1 z-up), unless the config sets it.
-- Forward: toes point forward; the feet's geometry reaches farther ahead of the
-  ankle than behind it. Left = up x forward.
+- Forward: knees bend backward (a knee's range is one-sided: in its middle the
+  foot has swung behind); where the knees do not tell, toes point forward (the
+  feet's geometry reaches farther ahead of the ankle than behind it). Left = up x
+  forward.
 - Roles: in the standing pose, each single-DoF joint of a leg turns about one world
   axis (within 45 deg): y pitch, x roll, z yaw. The first pitch joint is the hip,
   the knee is the pitch joint nearest half the hip's height (within 25-75 %), the
@@ -162,12 +164,41 @@ def find_forward(skel, feet, up: np.ndarray, source: str) -> np.ndarray:
                 d = (pts - ankle) @ c
                 scores[i] += d.max() - (-d).max()
             com_scores[i] += (body.getCOM() - ankle) @ c
-    for s in (scores, com_scores):
+    knee = _knee_scores(skel, feet, up, candidates)
+    for s in (knee, scores, com_scores):
         if s.max() > 1e-3:
             return candidates[int(np.argmax(s))]
     raise ModelError(
         source, f"feet {list(feet)}", "cannot tell forward: the feet reach as far ahead as behind; set model.forward"
     )
+
+
+def _knee_scores(skel, feet, up: np.ndarray, candidates) -> np.ndarray:
+    """Score forward candidates by the knees: in the middle of its range a knee has swung the foot backward.
+
+    The knee is a single-axis joint across the legs' forward plane (axis at right
+    angles to up) between 25 % and 75 % of the hip's height above the foot. Knee
+    ranges are one-sided (they bend one way only); where they are not, the
+    scores are 0 and the feet decide.
+    """
+    out = np.zeros(len(candidates))
+    for name in feet:
+        foot = skel.getBodyNode(name)
+        end = foot.getWorldTransform().translation()
+        chain = [j for j in _chain(foot) if _single_axis(j)]
+        if not chain:
+            continue
+        top = (_joint_world(chain[0])[0] - end) @ up
+        for joint in chain:
+            where, axis = _joint_world(joint)
+            share = ((where - end) @ up) / top if top > 0 else 0.0
+            low, high = joint.getPositionLowerLimit(0), joint.getPositionUpperLimit(0)
+            if abs(axis @ up) > 0.3 or not 0.25 <= share <= 0.75 or not np.isfinite(low + high):
+                continue
+            swing = (low + high) / 2 * np.cross(axis, end - where)
+            out += np.array([-(swing @ c) for c in candidates])
+            break
+    return out
 
 
 def root_rotation(up: np.ndarray, forward: np.ndarray) -> np.ndarray:

@@ -171,8 +171,10 @@ class RobotModel:
 
     def __init__(self, config: ModelConfig):
         self.config = config
-        self.source = config.path
+        self.source = "npc.urdf (the built-in NPC)" if config.builtin else config.path
         self.description = read_description(config.format, config.path, config.package_dirs)
+        if config.builtin:
+            self.description = dataclasses.replace(self.description, source=self.source)
         if config.format == "urdf":
             self._prepare_urdf()
         else:

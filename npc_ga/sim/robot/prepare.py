@@ -9,7 +9,9 @@ simulate something else or something slower:
 - weld_frames: DART gives every link without <inertial> a mass of 1 kg (human.urdf
   has 19 such virtual links, 19 phantom kg; the G1 has 4 sensor frames). A frame
   on a fixed joint is merged into its parent (its geometry and child joints move
-  there); a frame on a moving joint gets a negligible mass, FRAME_MASS.
+  there); so is a link with no geometry on a fixed joint (Talos's sole and
+  camera links carry token masses), its mass and inertia added exactly; a frame
+  on a moving joint gets a negligible mass, FRAME_MASS.
 - set_collision: by default only the feet collide, from their own primitives; a
   mesh that must collide becomes its bounding box (a mesh collider costs about 3x
   the step, and FCL's mesh contacts are noisy); a foot with no collision geometry
@@ -51,11 +53,13 @@ class Frame:
     joint: str | None
     action: str
     into: str | None = None
+    mass: float = 0.0
 
     def describe(self) -> str:
         """One line: what was done with the frame."""
         if self.action == "welded":
-            return f"{self.link}: welded into {self.into} (fixed joint {self.joint})"
+            held = f", its {self.mass:g} kg added" if self.mass else ""
+            return f"{self.link}: welded into {self.into} (fixed joint {self.joint}{held})"
         how = "the root" if self.joint is None else f"joint {self.joint} moves"
         return f"{self.link}: given {FRAME_MASS:g} kg ({how})"
 
@@ -108,6 +112,53 @@ def _is_frame(link) -> bool:
     return mass is None or mass == 0.0
 
 
+def _weldable(link) -> bool:
+    """A frame, or a link with no geometry at all (a sole or sensor link given a token mass, as Talos's)."""
+    return _is_frame(link) or not (link.findall("visual") or link.findall("collision"))
+
+
+def _inertia(inertial) -> tuple[float, np.ndarray, np.ndarray]:
+    """Return (mass, centre, inertia about the centre) of an <inertial>, in its link's frame."""
+    pose = origin_pose(inertial)
+    el = inertial.find("inertia")
+    get = (lambda k: 0.0) if el is None else (lambda k: float(el.get(k, "0")))
+    own = np.array(
+        [
+            [get("ixx"), get("ixy"), get("ixz")],
+            [get("ixy"), get("iyy"), get("iyz")],
+            [get("ixz"), get("iyz"), get("izz")],
+        ]
+    )
+    rot = pose[:3, :3]
+    return float(inertial.find("mass").get("value", "0")), pose[:3, 3], rot @ own @ rot.T
+
+
+def _add_mass(parent, child, pose: np.ndarray) -> float:
+    """Add the child's <inertial> (placed by `pose` in the parent) to the parent's; return the mass added."""
+    inertial = child.find("inertial")
+    if inertial is None or inertial_mass(child) == 0.0:
+        return 0.0
+    m2, c2, i2 = _inertia(inertial)
+    c2, i2 = pose[:3, :3] @ c2 + pose[:3, 3], pose[:3, :3] @ i2 @ pose[:3, :3].T
+    old = parent.find("inertial")
+    m1, c1, i1 = (0.0, np.zeros(3), np.zeros((3, 3))) if old is None else _inertia(old)
+    mass = m1 + m2
+    com = (m1 * c1 + m2 * c2) / mass
+    total = np.zeros((3, 3))
+    for m, c, i in ((m1, c1, i1), (m2, c2, i2)):
+        d = c - com
+        total += i + m * (d @ d * np.eye(3) - np.outer(d, d))
+    if old is not None:
+        parent.remove(old)
+    new = ET.Element("inertial")
+    ET.SubElement(new, "origin", xyz=" ".join(f"{v:.12g}" for v in com), rpy="0 0 0")
+    ET.SubElement(new, "mass", value=f"{mass:.12g}")
+    keys = (("ixx", 0, 0), ("ixy", 0, 1), ("ixz", 0, 2), ("iyy", 1, 1), ("iyz", 1, 2), ("izz", 2, 2))
+    ET.SubElement(new, "inertia", **{k: f"{total[i, j]:.12g}" for k, i, j in keys})
+    parent.insert(0, new)
+    return m2
+
+
 def _move_geometry(src, dst, pose: np.ndarray, tags=("visual", "collision")) -> None:
     """Move `src`'s geometry elements into `dst`, their origins composed with `pose` (src in dst)."""
     for tag in tags:
@@ -136,7 +187,7 @@ def weld_frames(root: ET.Element) -> list[Frame]:
     while True:
         by_child = {_child(j): j for j in root.findall("joint")}
         todo = [
-            n for n, link in links.items() if n in by_child and by_child[n].get("type") == "fixed" and _is_frame(link)
+            n for n, link in links.items() if n in by_child and by_child[n].get("type") == "fixed" and _weldable(link)
         ]
         if not todo:
             break
@@ -144,17 +195,20 @@ def weld_frames(root: ET.Element) -> list[Frame]:
         joint, link = by_child[name], links.pop(name)
         parent = links[_parent(joint)]
         pose = origin_pose(joint)
+        added = _add_mass(parent, link, pose)
         _move_geometry(link, parent, pose)
         _reparent(root, name, parent.get("name"), pose)
         root.remove(joint)
         root.remove(link)
-        frames.append(Frame(name, joint.get("name"), "welded", parent.get("name")))
+        frames.append(Frame(name, joint.get("name"), "welded", parent.get("name"), added))
     by_child = {_child(j): j for j in root.findall("joint")}
     root_name = next(n for n in links if n not in by_child)
     top = links[root_name]
     kids = [j for j in root.findall("joint") if _parent(j) == root_name]
-    if inertial_mass(top) is None and len(kids) == 1 and kids[0].get("type") == "fixed":
+    if _is_frame(top) and len(kids) == 1 and kids[0].get("type") == "fixed":
         joint = kids[0]
+        for empty in top.findall("inertial"):
+            top.remove(empty)
         child = links.pop(_child(joint))
         pose = origin_pose(joint)
         inertial = child.find("inertial")
@@ -174,7 +228,9 @@ def weld_frames(root: ET.Element) -> list[Frame]:
         links = {link.get("name"): link for link in root.findall("link")}
     by_child = {_child(j): j for j in root.findall("joint")}
     for name, link in links.items():
-        if inertial_mass(link) is None:
+        if inertial_mass(link) is None or (name == root_name and _is_frame(link)):
+            for empty in link.findall("inertial"):
+                link.remove(empty)
             joint = by_child.get(name)
             _weigh(link)
             frames.append(Frame(name, None if joint is None else joint.get("name"), "weighted"))

@@ -3,8 +3,9 @@
 DART accepts much that cannot walk: a negative mass, an inertia that is not
 positive definite, a robot fixed to the world. It warns on stderr or crashes
 later. These checks name the problem before anything starts. A link with zero
-mass on a fixed joint is a frame (npc_ga.sim.robot.prepare welds it), not an
-error; a missing effort limit is only a warning (the run says which).
+mass on a fixed joint, or a zero-mass root, is a frame (npc_ga.sim.robot.prepare
+welds it), not an error, and a point mass (zero inertia) on a fixed joint is
+welded into its parent's body; a missing effort limit is only a warning (the run says which).
 """
 
 from __future__ import annotations
@@ -154,7 +155,7 @@ def _check_inertial(link, source: str, moving: bool, joint) -> None:
     if not np.isfinite(mass) or mass < 0:
         raise ModelError(source, where, f"negative mass {mass} kg" if mass < 0 else f"mass {mass} is not finite")
     if mass == 0:
-        if moving:
+        if moving and joint is not None:
             how = "it is the root" if joint is None else f"joint {joint.get('name')!r} is {joint.get('type')}"
             raise ModelError(source, where, f"zero mass on a link that moves ({how})")
         return  # a frame on a fixed joint
@@ -167,7 +168,9 @@ def _check_inertial(link, source: str, moving: bool, joint) -> None:
         raise ModelError(source, where, f"bad <inertia>: {exc}") from None
     tensor = np.array([[xx, xy, xz], [xy, yy, yz], [xz, yz, zz]])
     eig = np.linalg.eigvalsh(tensor) if np.all(np.isfinite(tensor)) else np.array([np.nan])
-    if not np.all(eig > 0):
+    # On a fixed joint a point mass (zero inertia) is welded into its parent's body: harmless.
+    fixed_point_mass = not moving and np.all(eig >= -1e-12 * max(1.0, float(np.abs(eig).max())))
+    if not (np.all(eig > 0) or fixed_point_mass):
         raise ModelError(
             source,
             where,
