@@ -280,6 +280,9 @@ class RobotModel:
         skel = build_skeleton(self.description, self.sim_text)
         for i in range(1, skel.getNumJoints()):
             skel.getJoint(i).setLimitEnforcement(True)
+        for i in np.flatnonzero(~np.isfinite(getattr(self, "effort_limits", np.zeros(0)))):
+            skel.setForceLowerLimit(int(i), -np.inf)  # no effort in the description: no limit, not 0
+            skel.setForceUpperLimit(int(i), np.inf)
         if self.config.format != "urdf" and self.config.collision == "feet" and hasattr(self, "_legs"):
             for i in range(skel.getNumBodyNodes()):
                 body = skel.getBodyNode(i)

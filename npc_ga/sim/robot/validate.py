@@ -31,7 +31,9 @@ def parse_xml(text: str, source: str, root_tag: str | None = "robot") -> ET.Elem
         root = ET.fromstring(text)  # noqa: S314 (a user's own robot description)
     except ET.ParseError as exc:
         line, column = exc.position
-        raise ModelError(source, f"line {line}, column {column + 1}", f"bad XML: {exc.msg}") from None
+        raise ModelError(
+            source, f"line {line}, column {column + 1}", f"bad XML: {exc.msg.split(': line ')[0]}"
+        ) from None
     if root_tag and root.tag != root_tag:
         raise ModelError(source, f"<{root.tag}>", f"the root element is <{root.tag}>, not <{root_tag}>")
     return root
@@ -90,6 +92,8 @@ def tree(root: ET.Element, source: str) -> tuple[dict, dict, str]:
 def check_urdf(root: ET.Element, source: str) -> list[str]:
     """Check a URDF's tree, floating base, joints and inertias; return its warnings.
 
+    A <limit> without effort gets effort="0" written in (urdfdom refuses it otherwise).
+
     Raises:
         ModelError: the first problem found (see the module docstring).
     """
@@ -129,6 +133,8 @@ def _check_joint(joint, source: str) -> list[str]:
         if np.linalg.norm(vec) < 1e-9:
             raise ModelError(source, where, "its axis is zero")
         limit = joint.find("limit")
+        if limit is None and kind != "continuous":
+            raise ModelError(source, where, f"a {kind} joint needs a <limit> (lower, upper, effort, velocity)")
         try:
             lower = float(limit.get("lower", "0")) if limit is not None else 0.0
             upper = float(limit.get("upper", "0")) if limit is not None else 0.0
@@ -138,6 +144,9 @@ def _check_joint(joint, source: str) -> list[str]:
         if kind != "continuous" and limit is not None and upper < lower:
             raise ModelError(source, where, f"its lower limit {lower} is above its upper limit {upper}")
         if effort <= 0:
+            if limit is not None:
+                limit.set("effort", "0")  # urdfdom refuses a <limit> without one; 0 reads as none (RobotModel)
+                limit.set("velocity", limit.get("velocity", "0"))
             return [f"joint {name!r} has no effort limit: its torque is not limited"]
     return []
 
