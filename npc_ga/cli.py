@@ -454,6 +454,9 @@ def build_parser() -> argparse.ArgumentParser:
     from npc_ga.watch.commands import add_watch_commands  # render, export-motion
 
     add_watch_commands(sub)
+    from npc_ga.watch.model_cmd import add_model_command  # model: a robot description's map
+
+    add_model_command(sub, _command)
     try:
         from npc_ga.nodes.play import add_play_arguments
         from npc_ga.nodes.replay import add_replay_arguments
