@@ -302,7 +302,7 @@ def cmd_report(args) -> int:
         write_ends_csv,
     )
 
-    reader = BagReader(args.bag)
+    reader = BagReader(args.bag)  # which checks every chunk: a report never vouches for changed bytes
     print(format_report(reader))
     summaries = reader.summaries()
     png = args.png or str(Path(args.bag).with_suffix("")) + "_fitness.png"
@@ -350,10 +350,9 @@ def cmd_replay(args) -> int:
     """Republish a bag's topics (see `npc_ga.nodes.replay`, which starts rclpy itself)."""
     _set_domain(args)
     from npc_ga.nodes.replay import run_replay
-    from npc_ga.record.topics import TOPICS
 
-    _say_where("replay", args.topics or list(TOPICS))
-    return run_replay(args, prog="npc-ga replay") or 0
+    # named once the bag is found readable: a bad bag gives one line, its error
+    return run_replay(args, prog="npc-ga replay", announce=lambda topics: _say_where("replay", topics)) or 0
 
 
 def cmd_play(args) -> int:

@@ -1,4 +1,4 @@
-# Heartbeat of one worker (topic /npc_ga/workers), about once a second.
+# Heartbeat of one worker (topic /npc_ga/workers), every coordinator.heartbeat_period (0.5 s by default).
 
 string name                   # unique worker name (also its genome topic: /npc_ga/worker/<name>/genomes)
 string host                   # host name of the machine it runs on

@@ -88,6 +88,7 @@ class ReplayNode(Node):
         }
         self.published = 0
         self.done = False
+        self.failure = ""  # why the replay stopped early (run_node prints it and exits 3)
         self.finished = Future()
         self._wait_until = time.monotonic() + wait_subscribers
         self._pending = None
@@ -113,6 +114,23 @@ class ReplayNode(Node):
         return self._pending
 
     def _tick(self) -> None:
+        # No exception may escape a timer callback: the executor would log it as FATAL with its
+        # stack and the process would die mid-replay. A bag that turns unreadable ends the replay.
+        try:
+            self._publish_due()
+        except BagError as exc:
+            self._fail(str(exc))
+        except Exception as exc:  # noqa: BLE001 - any other fault ends the replay, named in one line
+            self._fail(f"{type(exc).__name__}: {exc}")
+
+    def _fail(self, problem: str) -> None:
+        self.failure = problem
+        self.done = True
+        self._timer.cancel()
+        if not self.finished.done():
+            self.finished.set_result(self.published)
+
+    def _publish_due(self) -> None:
         if self.done:
             return
         if self._t0_wall is None and not self._ready():
@@ -149,16 +167,20 @@ class ReplayNode(Node):
         self._timer = self.create_timer(delay, self._tick)
 
 
-def run_replay(args, context=None, prog: str = "replay") -> int:
+def run_replay(args, context=None, prog: str = "replay", announce=None) -> int:
     """Replay a bag as described by parsed `args` (see add_replay_arguments); return an exit code.
 
     `prog` starts every line it prints: 'replay' under ros2 run, 'npc-ga replay' from the npc-ga command.
+    `announce(topics)` is called once the bag is found readable, before anything is published.
     """
     try:
         reader = BagReader(args.bag)
     except BagError as exc:
         print(f"{prog}: {exc}", file=sys.stderr)
         return 2
+    # BagReader checked every chunk as it opened: a corrupt bag is named before anything is published
+    if announce is not None:
+        announce(args.topics or [t for t in reader.conns if reader.counts.get(t)])
     try:
         # The linger gives reliable DDS a moment to deliver the last samples before the publishers go.
         return run_node(

@@ -10,6 +10,10 @@ class BagError(ValueError):
         super().__init__(f"{self.path}: {problem}")
 
 
+class IncompatibleBag(BagError):
+    """A bag of a format, version or storage this npc_ga does not know: read nothing, change nothing."""
+
+
 class GenomeFileError(ValueError):
     """An exported genome file is unreadable or a field of it is invalid; the text names both."""
 

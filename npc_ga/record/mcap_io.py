@@ -203,6 +203,16 @@ def chunk_bytes(bio: BinaryIO, chunk: Chunk) -> bytes:
     return data
 
 
+def check_chunks(bio: BinaryIO, chunks: list[Chunk]) -> None:
+    """Read every chunk once, checking its size and CRC-32.
+
+    Raises:
+        McapFormatError: the first chunk that fails, named by its byte offset.
+    """
+    for chunk in chunks:
+        chunk_bytes(bio, chunk)
+
+
 def chunk_records(data: bytes) -> Iterator[tuple[int, int, int, int]]:
     """Yield (opcode, record offset, body offset, body length) of the records inside a chunk."""
     off = 0

@@ -10,7 +10,7 @@ from ruamel.yaml.error import YAMLError
 
 from npc_ga.errors import yaml_problem
 from npc_ga.record import metadata as bagmeta
-from npc_ga.record.errors import BagError
+from npc_ga.record.errors import BagError, IncompatibleBag
 from npc_ga.record.msgtypes import decode, get_npc_typestore
 from npc_ga.record.rebuild import GenerationChain
 from npc_ga.record.storage import McapStore, SqliteStore
@@ -97,18 +97,22 @@ def find_storage(path: Path) -> tuple[Path, dict | None]:
     if meta_file.exists():
         info, version, storage, files = read_metadata(meta_file)
         if version > bagmeta.ROSBAG2_VERSION:
-            raise BagError(meta_file, f"incompatible: rosbag2 metadata version {version}, this npc_ga reads <= 9")
+            raise IncompatibleBag(
+                meta_file, f"incompatible: rosbag2 metadata version {version}, this npc_ga reads <= 9"
+            )
         if storage not in ("mcap", "sqlite3"):
-            raise BagError(meta_file, f"incompatible: storage {storage!r}, this npc_ga reads 'mcap' and 'sqlite3'")
+            raise IncompatibleBag(
+                meta_file, f"incompatible: storage {storage!r}, this npc_ga reads 'mcap' and 'sqlite3'"
+            )
         if len(files) != 1:
-            raise BagError(meta_file, f"incompatible: {len(files)} storage files, npc_ga bags have exactly 1")
+            raise IncompatibleBag(meta_file, f"incompatible: {len(files)} storage files, npc_ga bags have exactly 1")
         if (info.get("compression_mode") or "").lower() == "file":
-            raise BagError(meta_file, "incompatible: file compression (npc_ga writes none or per chunk/message)")
+            raise IncompatibleBag(meta_file, "incompatible: file compression (npc_ga writes none or per chunk/message)")
         custom = info.get("custom_data") or {}
         if custom.get("format") == bagmeta.BAG_FORMAT:
             fmt = int(custom.get("format_version", 0))
             if fmt > bagmeta.BAG_FORMAT_VERSION:
-                raise BagError(
+                raise IncompatibleBag(
                     meta_file,
                     f"incompatible: npc_ga bag format {fmt}, this npc_ga {bagmeta.__version__} "
                     f"reads <= {bagmeta.BAG_FORMAT_VERSION}",
@@ -145,6 +149,9 @@ class BagReader:
             self._store = SqliteStore(file, self.path, message_compression=(mode == "message"))
         try:
             self._check()
+            # Every chunk is checked once at open, not only those a query reads: a command must not
+            # report, export or replay a bag whose bytes changed elsewhere as if it were whole.
+            self._store.verify()
             self._load()
         except BaseException:
             self._store.close()

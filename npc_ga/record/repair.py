@@ -7,7 +7,7 @@ from pathlib import Path
 
 from npc_ga.record import mcap_io
 from npc_ga.record import metadata as bagmeta
-from npc_ga.record.errors import BagError
+from npc_ga.record.errors import BagError, IncompatibleBag
 from npc_ga.record.msgtypes import get_npc_typestore
 from npc_ga.record.reader import find_storage
 from npc_ga.record.storage import SQLITE_MAGIC
@@ -28,6 +28,8 @@ def _digest(msgtype: str, stored: str) -> str:
 def _locate(path: Path) -> tuple[Path, Path, dict | None]:
     try:
         file, info = find_storage(path)
+    except IncompatibleBag:
+        raise  # a format this npc_ga does not know: rewriting it would lose what it does not understand
     except BagError:
         if not path.is_dir():
             raise
@@ -110,6 +112,8 @@ def _repair_mcap(file: Path, done: list[str], old_custom: dict):
         try:
             sc = mcap_io.scan(bio)
             mcap_io.complete_definitions(bio, sc)
+            # a chunk whose bytes changed is not a torn tail: keeping it, or cutting there, would hide it
+            mcap_io.check_chunks(bio, sc.chunks)
         except mcap_io.McapFormatError as exc:
             raise BagError(file, f"cannot repair: {exc}") from None
         _refuse_foreign(file, (ch[1] for ch in sc.channels.values()))
@@ -138,8 +142,9 @@ def _repair_mcap(file: Path, done: list[str], old_custom: dict):
             cut = keep[-1].index_end if keep else sc.data_start
             text = bagmeta.dump_yaml(_info(file, topics, start, end, "", "", old_custom, size=0))
             mcap_io.close_file(bio, sc, keep, text)
+            why = sc.problem or "its footer is missing or damaged"
             done.append(
-                f"MCAP file had no summary ({sc.problem}): kept {len(keep)} chunks, cut the file from "
+                f"MCAP file had no summary ({why}): kept {len(keep)} chunks, cut the file from "
                 f"{sc.size} to {cut} bytes (dropping {len(dropped)} chunks = {lost} messages of an unfinished "
                 "generation, and any torn record); wrote the last message index, the summary and the footer"
             )

@@ -66,6 +66,17 @@ class McapStore:
         except (mcap_io.McapFormatError, struct.error, zstd.ZstdError) as exc:
             raise BagError(self.file, f"corrupt chunk: {exc}") from None
 
+    def verify(self) -> None:
+        """Check every chunk's CRC-32 (readers otherwise check only the chunks they read).
+
+        Raises:
+            BagError: naming the file and the first chunk that fails.
+        """
+        try:
+            mcap_io.check_chunks(self.bio, self.scan.chunks)
+        except (mcap_io.McapFormatError, zstd.ZstdError) as exc:
+            raise BagError(self.file, f"corrupt chunk: {exc}") from None
+
     def close(self) -> None:
         self.bio.close()
 
@@ -134,6 +145,15 @@ class SqliteStore:
                 yield cid, t, zstd.decompress(data) if self.zstd else bytes(data)
         except (sqlite3.DatabaseError, zstd.ZstdError) as exc:
             raise BagError(self.file, f"corrupt database: {exc}") from None
+
+    def verify(self) -> None:
+        """Read every message once (SQLite checks its pages as it reads them).
+
+        Raises:
+            BagError: naming the file and what SQLite found.
+        """
+        for _ in self.messages([c.id for c in self.conns]):
+            pass
 
     def close(self) -> None:
         self.db.close()

@@ -68,8 +68,8 @@ def test_corrupted(small_bag):
     assert path.name in str(info.value)
 
 
-def test_flipped_bytes_in_a_chunk_name_the_corrupt_generation(tmp_path):
-    """MCAP chunks carry a CRC-32: a few flipped payload bytes are caught, and the generation named."""
+def test_flipped_bytes_in_a_chunk_name_the_corrupt_chunk(tmp_path):
+    """MCAP chunks carry a CRC-32: a few flipped payload bytes are caught, and the chunk named."""
     from bagdata import write_run
 
     from npc_ga.record import BagWriter, mcap_io
@@ -90,10 +90,8 @@ def test_flipped_bytes_in_a_chunk_name_the_corrupt_generation(tmp_path):
     middle = target.data_offset + target.compressed_size // 2
     data[middle : middle + 200] = bytes(b ^ 0xFF for b in data[middle : middle + 200])
     file.write_bytes(bytes(data))
-    with BagReader(path) as r:
-        r.generation(1)  # the other generations still read
-        with pytest.raises(BagError, match="generation 2 is corrupt: corrupt chunk: chunk at byte .* fails its CRC-32"):
-            r.generation(2)
+    # caught at open, whichever generation a command would read: none reads a changed bag as whole
+    refused(path, f"corrupt chunk: chunk at byte {target.offset} fails its CRC-32")
 
 
 def test_head_destroyed(small_bag):
@@ -193,3 +191,23 @@ def test_incompatible_versions(small_bag, tmp_path):
         db.commit()
         db.close()
     refused(changed, "incompatible.*type hash")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "problem"),
+    [
+        ('format_version: "1"', 'format_version: "999"', "incompatible: npc_ga bag format 999"),
+        ("  version: 9", "  version: 99", "incompatible: rosbag2 metadata version 99"),
+    ],
+)
+def test_repair_refuses_a_newer_format_and_changes_nothing(small_bag, tmp_path, old, new, problem):
+    path, _ = small_bag
+    newer = tmp_path / "newer"
+    shutil.copytree(path, newer)
+    meta = newer / "metadata.yaml"
+    meta.write_text(meta.read_text().replace(old, new, 1))
+    before = {p.name: p.read_bytes() for p in newer.iterdir()}
+    with pytest.raises(BagError, match=problem):
+        repair_bag(newer)
+    assert {p.name: p.read_bytes() for p in newer.iterdir()} == before
+    refused(newer, problem)
