@@ -103,12 +103,29 @@ def test_bag_commands_refuse_a_missing_bag_in_one_line(command, tmp_path, capsys
     assert err.startswith(f"npc-ga {command}: ") and "does not exist" in err and "\n" not in err
 
 
-@pytest.mark.parametrize("command", ["replay", "play"])
-def test_replay_and_play_speak_as_npc_ga_and_name_what_they_publish(command, tmp_path, capsys, monkeypatch):
+def test_play_speaks_as_npc_ga_and_names_what_it_publishes(tmp_path, capsys, monkeypatch):
     # the commands set the domain in this process's environment: restored after the test
     monkeypatch.setenv("ROS_DOMAIN_ID", "0")
     monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    assert main([command, str(tmp_path / "missing"), "--domain-id", "7"]) == 2
+    assert main(["play", str(tmp_path / "missing"), "--domain-id", "7"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err[0].startswith(f"npc-ga {command}: publishing ") and "ROS_DOMAIN_ID=7 (this machine only)" in err[0]
-    assert err[-1].startswith(f"npc-ga {command}: ") and "does not exist" in err[-1]
+    assert err[0].startswith("npc-ga play: publishing ") and "ROS_DOMAIN_ID=7 (this machine only)" in err[0]
+    assert err[-1].startswith("npc-ga play: ") and "does not exist" in err[-1]
+
+
+def test_replay_names_what_it_publishes_only_once_the_bag_is_readable(tmp_path, capfd, monkeypatch):
+    from record.bagdata import write_run
+
+    from npc_ga.record import BagWriter
+
+    monkeypatch.setenv("ROS_DOMAIN_ID", "0")
+    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    assert main(["replay", str(tmp_path / "missing"), "--fast", "--domain-id", "7"]) == 2
+    err = capfd.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("npc-ga replay: ") and "does not exist" in err[0]
+    with BagWriter(tmp_path / "bag") as w:
+        write_run(w, 2)
+    assert main(["replay", str(tmp_path / "bag"), "--fast", "--domain-id", "7"]) == 0
+    err = capfd.readouterr().err.strip().splitlines()
+    assert err[0].startswith("npc-ga replay: publishing /npc_ga/run")
+    assert "ROS_DOMAIN_ID=7 (this machine only)" in err[0]
