@@ -3,8 +3,8 @@
 The preparation (mesh colliders turned into boxes, feet given a box) and the map
 (contact points, which way the toes point) need the extent of geometry without
 loading it into DART. Meshes are read here with numpy: binary and ASCII STL and
-OBJ exactly, COLLADA (DAE) from its position arrays with its unit, but without
-its node transforms (an approximation, stated where it is used).
+OBJ exactly; COLLADA (DAE) from its position arrays, placed by the scene's node
+transforms (translate, rotate, scale, matrix) and its unit.
 """
 
 from __future__ import annotations
@@ -108,22 +108,53 @@ def _stl_vertices(data: bytes) -> np.ndarray:
 
 
 def _dae_vertices(data: bytes) -> np.ndarray:
+    """Return a COLLADA file's vertices in metres: each geometry placed by the scene nodes that instance it."""
     root = ET.fromstring(data)  # noqa: S314 (a mesh of the user's own description)
     ns = root.tag[: root.tag.index("}") + 1] if root.tag.startswith("{") else ""
     unit = root.find(f"{ns}asset/{ns}unit")
     scale = float(unit.get("meter", "1")) if unit is not None else 1.0
-    out = []
-    for mesh in root.iter(f"{ns}mesh"):
-        vertices = mesh.find(f"{ns}vertices")
-        if vertices is None:
-            continue
-        for inp in vertices.findall(f"{ns}input"):
-            if inp.get("semantic") == "POSITION":
-                src = mesh.find(f"{ns}source[@id='{inp.get('source', '').lstrip('#')}']")
-                arr = None if src is None else src.find(f"{ns}float_array")
-                if arr is not None and arr.text:
-                    out.append(np.array(arr.text.split(), dtype=float).reshape(-1, 3))
-    return scale * np.concatenate(out) if out else np.zeros((0, 3))
+    geometries = {}
+    for geometry in root.iter(f"{ns}geometry"):
+        out = []
+        for mesh in geometry.iter(f"{ns}mesh"):
+            for inp in mesh.iterfind(f"{ns}vertices/{ns}input"):
+                if inp.get("semantic") == "POSITION":
+                    src = mesh.find(f"{ns}source[@id='{inp.get('source', '').lstrip('#')}']")
+                    arr = None if src is None else src.find(f"{ns}float_array")
+                    if arr is not None and arr.text:
+                        out.append(np.array(arr.text.split(), dtype=float).reshape(-1, 3))
+        if out:
+            geometries[geometry.get("id")] = np.concatenate(out)
+    placed = []
+
+    def walk(node, pose):
+        for el in node:
+            tag = el.tag[len(ns) :]
+            vals = np.array(el.text.split(), dtype=float) if el.text and tag != "node" else None
+            step = np.eye(4)
+            if tag == "translate":
+                step[:3, 3] = vals
+            elif tag == "scale":
+                step[:3, :3] = np.diag(vals)
+            elif tag == "rotate":
+                axis, angle = vals[:3] / np.linalg.norm(vals[:3]), math.radians(vals[3])
+                k = np.array([[0, -axis[2], axis[1]], [axis[2], 0, -axis[0]], [-axis[1], axis[0], 0]])
+                step[:3, :3] = np.eye(3) + math.sin(angle) * k + (1 - math.cos(angle)) * k @ k
+            elif tag == "matrix":
+                step = vals.reshape(4, 4)
+            pose = pose @ step
+        for el in node:
+            if el.tag == f"{ns}instance_geometry" and el.get("url", "").lstrip("#") in geometries:
+                v = geometries[el.get("url").lstrip("#")]
+                placed.append(v @ pose[:3, :3].T + pose[:3, 3])
+            elif el.tag == f"{ns}node":
+                walk(el, pose)
+
+    for scene in root.iter(f"{ns}visual_scene"):
+        walk(scene, np.eye(4))
+    if not placed:  # no scene: the geometries as they are
+        placed = list(geometries.values())
+    return scale * np.concatenate(placed) if placed else np.zeros((0, 3))
 
 
 def geometry_points(geometry, mesh_path=None) -> np.ndarray:

@@ -203,8 +203,8 @@ class RobotModel:
     def _prepare_urdf(self) -> None:
         cfg, src = self.config, self.source
         root = parse_xml(self.description.text, src)
+        self.locked = prepare.lock_joints(root, cfg.lock)  # first: a locked link's zero mass is a frame's
         self.warnings = check_urdf(root, src)
-        self.locked = prepare.lock_joints(root, cfg.lock)
         self.frames = prepare.weld_frames(root)
         kin = copy.deepcopy(root)
         prepare.strip_visuals(kin)
