@@ -22,10 +22,11 @@ from npc_ga.ga.config import GAConfig
 from npc_ga.genes import ENCODINGS, GeneSpec
 from npc_ga.sim.config import SimConfig
 from npc_ga.sim.controller.config import ControllerConfig
+from npc_ga.sim.robot.model import ModelConfig
 
 STORAGES = ("mcap", "sqlite3")
 AUDIT_BY = ("workers", "coordinator")
-SECTIONS = ("seed", "genome", "sim", "ga", "coordinator", "controller")
+SECTIONS = ("seed", "genome", "sim", "ga", "coordinator", "controller", "model")
 
 
 GENOMES_ON_WIRE = ("full", "recipes")
@@ -145,6 +146,8 @@ class RunConfig:
     coordinator: CoordinatorConfig = field(default_factory=CoordinatorConfig)
     # How a controller genome is scored (genome.kind 'controller'); forces runs ignore it.
     controller: ControllerConfig = field(default_factory=ControllerConfig)
+    # Which robot is simulated (npc_ga/sim/robot): the paper's NPC unless a description is named.
+    model: ModelConfig = field(default_factory=ModelConfig)
 
     @classmethod
     def from_dict(cls, data: dict) -> RunConfig:
@@ -170,6 +173,7 @@ class RunConfig:
             "ga": GAConfig.from_dict,
             "coordinator": lambda v: _section(v, "coordinator", CoordinatorConfig),
             "controller": ControllerConfig.from_dict,
+            "model": ModelConfig.from_dict,
         }
         sections = {}
         for name, build in builders.items():
@@ -193,6 +197,7 @@ class RunConfig:
             "ga": self.ga.to_dict(),
             "coordinator": asdict(self.coordinator),
             "controller": self.controller.to_dict(),
+            "model": self.model.to_dict(),
         }
 
     def to_json(self) -> str:

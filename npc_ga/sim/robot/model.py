@@ -18,7 +18,13 @@ import numpy as np
 from npc_ga.errors import ConfigError
 from npc_ga.sim.robot import infer, prepare
 from npc_ga.sim.robot.biped_map import LEG_ROLES, SIDES
-from npc_ga.sim.robot.description import Description, build_skeleton, read_description, resolve_uri
+from npc_ga.sim.robot.description import (
+    Description,
+    build_skeleton,
+    package_directories,
+    read_description,
+    resolve_uri,
+)
 from npc_ga.sim.robot.errors import ModelError
 from npc_ga.sim.robot.validate import check_urdf, parse_xml
 
@@ -44,6 +50,10 @@ class ModelConfig:
         up, forward: the model's up and forward axes ('x', '-y', ...); None infers them.
         roles: ((role, name), ...) overrides of the inferred map: 'left.knee' ->
             joint name, 'left.foot' -> body name, 'torso' -> body name.
+        text: the description itself, prepared (RobotModel.text), in place of the
+            file: what a run carries in its run description, so that a worker on
+            another machine needs no file. Preparing a prepared text again changes
+            nothing. Set by the coordinator (`carried`), not by hand.
     """
 
     urdf: str | None = None
@@ -56,6 +66,7 @@ class ModelConfig:
     up: str | None = None
     forward: str | None = None
     roles: tuple = field(default=())
+    text: str | None = None
 
     def __post_init__(self):
         files = [f for f in ("urdf", "sdf", "mjcf") if getattr(self, f) is not None]
@@ -66,6 +77,8 @@ class ModelConfig:
             raise ConfigError(f"{PREFIX}.{files[1]}", getattr(self, files[1]), f"unset when model.{files[0]} is set")
         if not isinstance(self.builtin, bool):
             raise ConfigError(f"{PREFIX}.builtin", self.builtin, "true or false")
+        if self.text is not None and (not isinstance(self.text, str) or not self.text.strip()):
+            raise ConfigError(f"{PREFIX}.text", str(self.text)[:40], "a robot description's text, or unset")
         if self.builtin and files:
             raise ConfigError(f"{PREFIX}.builtin", self.builtin, f"false when model.{files[0]} is set")
         if not files:
@@ -172,7 +185,11 @@ class RobotModel:
     def __init__(self, config: ModelConfig):
         self.config = config
         self.source = "npc.urdf (the built-in NPC)" if config.builtin else config.path
-        self.description = read_description(config.format, config.path, config.package_dirs)
+        if config.text is not None:
+            packages = package_directories(config.package_dirs)
+            self.description = Description(config.format, config.text, config.path, packages, config.path)
+        else:
+            self.description = read_description(config.format, config.path, config.package_dirs)
         if config.builtin:
             self.description = dataclasses.replace(self.description, source=self.source)
         if config.format == "urdf":
@@ -329,6 +346,16 @@ def load_model(config: ModelConfig | dict | None = None) -> RobotModel:
     elif isinstance(config, dict):
         config = ModelConfig.from_dict(config)
     return RobotModel(config)
+
+
+def carried(config: ModelConfig) -> tuple[ModelConfig, RobotModel]:
+    """Return (the config with the prepared description as its `text`, the model): what a run carries.
+
+    Raises:
+        ModelError: the description is bad (nothing of the run has started).
+    """
+    model = RobotModel(config)
+    return (config if config.text is not None else config.replace(text=model.text)), model
 
 
 def description_of(model: RobotModel) -> Description:

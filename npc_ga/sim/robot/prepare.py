@@ -94,7 +94,8 @@ def lock_joints(root: ET.Element, patterns) -> list[str]:
             raise ConfigError("model.lock", pattern, f"a regular expression ({exc})") from None
     locked, used = [], set()
     for joint in root.findall("joint"):
-        if joint.get("type") not in MOVING or joint.get("type") == "floating":
+        # a fixed joint that matches is one locked before: a run's carried text was prepared already
+        if joint.get("type") not in (*MOVING, "fixed") or joint.get("type") == "floating":
             continue
         hits = [p for p, rx in compiled if rx.fullmatch(joint.get("name", ""))]
         if hits:
@@ -228,7 +229,11 @@ def weld_frames(root: ET.Element) -> list[Frame]:
         links = {link.get("name"): link for link in root.findall("link")}
     by_child = {_child(j): j for j in root.findall("joint")}
     for name, link in links.items():
-        if inertial_mass(link) is None or (name == root_name and _is_frame(link)):
+        if inertial_mass(link) == FRAME_MASS and name != root_name:
+            # weighed before: a run's carried text was prepared already
+            joint = by_child.get(name)
+            frames.append(Frame(name, None if joint is None else joint.get("name"), "weighted"))
+        elif inertial_mass(link) is None or (name == root_name and _is_frame(link)):
             for empty in link.findall("inertial"):
                 link.remove(empty)
             joint = by_child.get(name)
