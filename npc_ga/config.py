@@ -24,6 +24,9 @@ from npc_ga.sim.config import SimConfig
 from npc_ga.sim.controller.config import ControllerConfig
 from npc_ga.sim.robot.model import ModelConfig
 
+# controller families that drive any biped through its map (npc_ga/sim/robot/biped_map.py)
+MAPPED_FAMILIES = ("biped",)
+
 STORAGES = ("mcap", "sqlite3")
 AUDIT_BY = ("workers", "coordinator")
 SECTIONS = ("seed", "genome", "sim", "ga", "coordinator", "controller", "model")
@@ -330,8 +333,28 @@ def _cross_checks(sections: dict) -> list:
                     "false for genome.kind 'forces' (a force tape has one episode to split)",
                 )
             )
+    errors += _model_checks(genome, sections["controller"], sections["model"])
     errors += _memory_check(genome, ga, sections["sim"])
     return errors
+
+
+def _model_checks(genome, controller, model) -> list:
+    """Return the errors of a model that the run's genome or controller family cannot drive."""
+    if model.builtin:
+        return []
+    if genome.kind != "controller":
+        why = "the built-in NPC (no urdf, sdf or mjcf) for genome.kind 'forces': a tape holds one force per NPC body"
+        return [ConfigError(f"model.{model.format}", model.path, why)]
+    if controller.family not in MAPPED_FAMILIES:
+        return [
+            ConfigError(
+                "controller.family",
+                controller.family,
+                f"one of {MAPPED_FAMILIES} for a model from a robot description (model.{model.format}); "
+                f"{controller.family!r} is written for the built-in NPC's joints",
+            )
+        ]
+    return []
 
 
 def _force_tape_checks(genome, ga, sim) -> list:

@@ -173,3 +173,29 @@ def test_a_value_valid_with_the_others_given_is_not_named():
     with pytest.raises(ConfigError) as err:
         RunConfig.from_dict({"sim": {"control_dt": 0.06, "physics_dt": 0.03, "friction": -1.0}})
     assert not isinstance(err.value, ConfigErrors) and err.value.field == "sim.friction"
+
+
+@pytest.mark.parametrize(
+    ("data", "field"),
+    [
+        (
+            {"model": {"urdf": "package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"}},
+            "model.urdf",
+        ),
+        (
+            {
+                "genome": {"kind": "controller"},
+                "ga": {"initial_genes": 23},
+                "model": {"urdf": "package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"},
+            },
+            "controller.family",
+        ),
+        ({"model": {"urdf": "a.urdf", "sdf": "b.sdf"}}, "model.sdf"),
+        ({"model": {"collision": "some"}}, "model.collision"),
+        ({"model": {"colour": "red"}}, "model.colour"),
+    ],
+)
+def test_a_model_the_run_cannot_drive_is_refused_by_name(data, field):
+    with pytest.raises(ConfigError) as info:
+        RunConfig.from_dict(data)
+    assert field in str(info.value)

@@ -171,7 +171,7 @@ def documented_keys(section: str) -> set[str]:
     return keys
 
 
-@pytest.mark.parametrize("section", ["genome", "sim", "ga", "coordinator", "controller"])
+@pytest.mark.parametrize("section", ["genome", "sim", "ga", "coordinator", "controller", "model"])
 def test_parameters_md_lists_every_key_of_the_config(section):
     from npc_ga.config import RunConfig
 

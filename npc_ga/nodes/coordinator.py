@@ -13,6 +13,7 @@ into the one Evaluation the bag records, equal to a whole-genome evaluation.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import os
@@ -26,6 +27,7 @@ from rcl_interfaces.srv import ListParameters
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from rclpy.task import Future
+from std_msgs.msg import String
 
 import npc_ga
 from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunConfig, unflatten
@@ -61,6 +63,7 @@ from npc_ga.nodes.qos import (
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,
     TOPIC_PARENT_POOLS,
+    TOPIC_ROBOT_DESCRIPTION,
     TOPIC_RUN,
     TOPIC_VALIDATION,
     TOPIC_WORKERS,
@@ -112,6 +115,30 @@ def run_config(params: dict) -> RunConfig:
     return RunConfig.from_dict({**data, "coordinator": coordinator})
 
 
+def carry_model(config: RunConfig) -> RunConfig:
+    """Return `config` with its model's prepared description in it, so that the run description carries
+    it and a worker on another machine needs no file (the built-in NPC ships with every worker).
+
+    Raises:
+        ModelError: a bad description, named by file, element and fault (before anything starts).
+    """
+    if config.model.builtin or config.model.text is not None:
+        return config
+    from npc_ga.sim.robot.model import carried
+
+    model, _ = carried(config.model)
+    return dataclasses.replace(config, model=model)
+
+
+def robot_description(config: RunConfig) -> str:
+    """Return the URDF text that /robot_description carries: the model's prepared text, or the NPC's file."""
+    if config.model.text is not None:
+        return config.model.text
+    from npc_ga.sim.robot.model import NPC_URDF
+
+    return NPC_URDF.read_text(encoding="utf-8")
+
+
 def as_message(answer) -> Evaluation:
     """Return an answer (an Evaluation, or the EvaluationFields read from one) as an Evaluation message."""
     if isinstance(answer, Evaluation):
@@ -137,7 +164,7 @@ class CoordinatorNode(Node):
             p.name: from_ros_value(p.value) for p in self.get_parameters(names) if p.name not in NON_CONFIG_PARAMETERS
         }
         refuse_parameter_changes(self)
-        self.config = run_config(unflatten(params))
+        self.config = carry_model(run_config(unflatten(params)))
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])
         # A controller's summed reward can be below 0; the paper's R = L x T cannot.
@@ -163,6 +190,7 @@ class CoordinatorNode(Node):
         self.record_seconds = 0.0
 
         self.run_pub = self.create_publisher(RunDescription, TOPIC_RUN, RUN_QOS)
+        self.robot_pub = self.create_publisher(String, TOPIC_ROBOT_DESCRIPTION, RUN_QOS)
         self.summary_pub = self.create_publisher(GenerationSummary, TOPIC_GENERATIONS, SUMMARY_QOS)
         self.best_pub = self.create_publisher(Genome, TOPIC_BEST, BEST_QOS)
         self.audit = LiveAudit(self.config, lambda claimed, result: evaluation_msg(claimed, AUDITOR, result))
@@ -304,8 +332,12 @@ class CoordinatorNode(Node):
         msg.stamp = stamp_now()
         data = serialize_message(msg)
         self.run_pub.publish(msg)
+        robot = String(data=robot_description(self.config))
+        self.robot_pub.publish(robot)
         if self.bag is not None:
-            self.bag.write(TOPIC_RUN, data, time.time_ns())
+            now = time.time_ns()
+            self.bag.write(TOPIC_RUN, data, now)
+            self.bag.write(TOPIC_ROBOT_DESCRIPTION, serialize_message(robot), now)
             self.bag.end_generation()
 
     # -- one generation ---------------------------------------------------

@@ -15,6 +15,7 @@ from npc_ga.record.topics import (  # noqa: F401
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,
     TOPIC_PARENT_POOLS,
+    TOPIC_ROBOT_DESCRIPTION,
     TOPIC_RUN,
     TOPIC_VALIDATION,
     TOPIC_WORKERS,

@@ -20,6 +20,7 @@ from npc_ga.record.topics import (
     TOPIC_GENERATIONS,
     TOPIC_GENOMES,
     TOPIC_PARENT_POOLS,
+    TOPIC_ROBOT_DESCRIPTION,
     TOPIC_RUN,
     TOPIC_VALIDATION,
     TOPICS,
@@ -395,6 +396,14 @@ class BagReader:
         if TOPIC_AUDIT not in self.conns:
             return []  # a bag of an older run, or of a run whose audit found nothing
         return [self._decode(data, TOPIC_AUDIT) for _, data in self._iter(TOPIC_AUDIT)]
+
+    def robot_description(self) -> str | None:
+        """Return the URDF text of the robot the run simulated (the last recorded), or None for a bag
+        recorded before runs carried one."""
+        if TOPIC_ROBOT_DESCRIPTION not in self.conns:
+            return None
+        texts = [self._decode(data, TOPIC_ROBOT_DESCRIPTION)["data"] for _, data in self._iter(TOPIC_ROBOT_DESCRIPTION)]
+        return texts[-1] if texts else None
 
     def validations(self) -> list[dict]:
         """Return every recorded Validation of a complete generation's leader, in time order, one per leader."""

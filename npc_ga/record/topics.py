@@ -40,6 +40,8 @@ TOPIC_WORKERS = "/npc_ga/workers"
 TOPIC_AUDIT = "/npc_ga/audit"
 TOPIC_PARENT_POOLS = "/npc_ga/parent_pools"
 TOPIC_VALIDATION = "/npc_ga/validation"
+# the robot simulated, as RViz and Foxglove read a robot (std_msgs/String of URDF text, latched)
+TOPIC_ROBOT_DESCRIPTION = "/robot_description"
 
 TYPE_RUN = f"{PACKAGE}/msg/RunDescription"
 TYPE_GENOME = f"{PACKAGE}/msg/Genome"
@@ -49,6 +51,7 @@ TYPE_WORKER_STATUS = f"{PACKAGE}/msg/WorkerStatus"
 TYPE_AUDIT_FINDING = f"{PACKAGE}/msg/AuditFinding"
 TYPE_PARENT_POOL = f"{PACKAGE}/msg/ParentPool"
 TYPE_VALIDATION = f"{PACKAGE}/msg/Validation"
+TYPE_STRING = "std_msgs/msg/String"
 
 QOS_LATCHED = QosSpec("reliable", "transient_local", "keep_last", 1)
 QOS_DATA = QosSpec("reliable", "volatile", "keep_last", 1000)
@@ -71,6 +74,8 @@ TOPICS: dict[str, TopicSpec] = {
         TopicSpec(TOPIC_PARENT_POOLS, TYPE_PARENT_POOL, QOS_LATCHED, required=False),
         # a controller run's leaders on held-out episodes (nodes/validation.py); other runs have none
         TopicSpec(TOPIC_VALIDATION, TYPE_VALIDATION, QOS_HISTORY, required=False),
+        # the robot's URDF once at the start of the run (bags of older runs have none)
+        TopicSpec(TOPIC_ROBOT_DESCRIPTION, TYPE_STRING, QOS_LATCHED, required=False),
     )
 }
 

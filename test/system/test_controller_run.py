@@ -120,5 +120,8 @@ def test_a_controller_run_validates_its_leaders_and_its_best_is_the_best_validat
     best = max(validations, key=validation_rank)
     picked = reader.individual(best=True)
     assert (picked.generation, picked.individual) == (best["generation"], best["individual"])
+    from npc_ga.sim.robot.model import NPC_URDF
+
+    assert reader.robot_description() == NPC_URDF.read_text()  # from the start, as Foxglove and RViz read a robot
     doc = export_genome(reader, tmp_path / "best.json", best=True)
     assert (doc["generation"], doc["individual"]) == (best["generation"], best["individual"])
