@@ -11,6 +11,8 @@ from npc_ga.errors import ConfigError
 
 _ARRAYS = ("times", "positions", "orientations", "joint_positions", "parents", "box_body", "box_sizes", "box_offsets")
 _NAMES = ("body_names", "dof_names")
+# which bodies a gait is read from, and the standing height: the NPC's unless a model says otherwise
+_ROLES = ("feet", "pelvis", "torso", "standing_height")
 
 
 @dataclass(frozen=True, eq=False)
@@ -30,6 +32,9 @@ class Trajectory:
         box_body: (S,) body index of each box shape (a body may have several).
         box_sizes: (S, 3) full edge lengths of each box along the body's x, y, z.
         box_offsets: (S, 3) centre of each box in its body's frame.
+        feet: the (left, right) foot bodies' names.
+        pelvis, torso: the root body's and the torso's names.
+        standing_height: m, the pelvis's height in the standing pose.
     """
 
     times: np.ndarray
@@ -42,6 +47,10 @@ class Trajectory:
     box_body: np.ndarray
     box_sizes: np.ndarray
     box_offsets: np.ndarray
+    feet: tuple = ("foot_l", "foot_r")
+    pelvis: str = "pelvis"
+    torso: str = "torso"
+    standing_height: float = 0.97
 
     @property
     def frames(self) -> int:
@@ -51,7 +60,9 @@ class Trajectory:
     def save(self, path) -> None:
         """Write the trajectory to `path` as an uncompressed .npz file."""
         arrays = {name: getattr(self, name) for name in _ARRAYS}
-        arrays["names_json"] = np.array(json.dumps({n: list(getattr(self, n)) for n in _NAMES}))
+        names = {n: list(getattr(self, n)) for n in _NAMES}
+        names.update({n: getattr(self, n) for n in _ROLES})
+        arrays["names_json"] = np.array(json.dumps(names))
         with open(path, "wb") as fh:  # a file object keeps numpy from appending '.npz'
             np.savez(fh, **arrays)
 
@@ -74,14 +85,16 @@ class Trajectory:
                 raise ConfigError("trajectory", str(path), f"an .npz holding {missing}")
             arrays = {n: data[n] for n in _ARRAYS}
             names = json.loads(str(data["names_json"]))
-        return cls(**arrays, **{n: tuple(names[n]) for n in _NAMES})
+        # a file saved before trajectories named their roles is of the NPC
+        roles = {n: (tuple(names[n]) if n == "feet" else names[n]) for n in _ROLES if n in names}
+        return cls(**arrays, **{n: tuple(names[n]) for n in _NAMES}, **roles)
 
     def equals(self, other: Trajectory) -> bool:
         """Return True if every field of `other` is bit-identical to this one."""
         for f in fields(self):
             a, b = getattr(self, f.name), getattr(other, f.name)
-            if f.name in _NAMES:
-                if tuple(a) != tuple(b):
+            if f.name in _NAMES or f.name in _ROLES:
+                if (tuple(a) if f.name in _NAMES else a) != (tuple(b) if f.name in _NAMES else b):
                     return False
             elif a.shape != b.shape or a.dtype != b.dtype or a.tobytes() != b.tobytes():
                 return False

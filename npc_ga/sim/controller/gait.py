@@ -14,10 +14,8 @@ import numpy as np
 from npc_ga.errors import ConfigError
 from npc_ga.sim.trajectory import Trajectory
 
-FOOT_BODIES = ("foot_l", "foot_r")
 FOOT_DOWN = 0.02  # m: a foot is down when its lowest box corner is below this
 FLIGHT_TIME = 0.1  # s: both feet up longer than this is flight
-STANDING_PELVIS_HEIGHT = 0.97
 FLIGHT_MARGIN = 0.25  # m above standing height: the project's flight rule
 
 
@@ -73,7 +71,7 @@ def foot_heights(traj: Trajectory) -> np.ndarray:
     """Return (F, 2) the lowest box-corner height of the left and right foot in every frame."""
     out = np.empty((traj.frames, 2))
     signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)], float)
-    for k, name in enumerate(FOOT_BODIES):
+    for k, name in enumerate(traj.feet):
         b = traj.body_names.index(name)
         rot = _rotations(traj.orientations[:, b])  # (F, 3, 3)
         low = np.full(traj.frames, np.inf)
@@ -116,14 +114,14 @@ def gait_facts(traj: Trajectory, foot_down: float = FOOT_DOWN, flight_time: floa
     Raises:
         ConfigError: the trajectory has fewer than 2 frames or lacks the feet, pelvis or torso.
     """
-    for name in FOOT_BODIES + ("pelvis", "torso"):
+    for name in (*traj.feet, traj.pelvis, traj.torso):
         if name not in traj.body_names:
             raise ConfigError("trajectory.body_names", traj.body_names, f"names including {name!r}")
     if traj.frames < 2:
         raise ConfigError("trajectory.frames", traj.frames, "at least 2 frames")
     times = traj.times
-    pelvis = traj.positions[:, traj.body_names.index("pelvis")]
-    torso_q = traj.orientations[:, traj.body_names.index("torso")]
+    pelvis = traj.positions[:, traj.body_names.index(traj.pelvis)]
+    torso_q = traj.orientations[:, traj.body_names.index(traj.torso)]
     cos_tilt = 1.0 - 2.0 * (torso_q[:, 1] ** 2 + torso_q[:, 2] ** 2)  # R[2, 2]
     down = foot_heights(traj) < foot_down
     both_up = ~down.any(axis=1)
@@ -149,5 +147,5 @@ def gait_facts(traj: Trajectory, foot_down: float = FOOT_DOWN, flight_time: floa
         max_pelvis_height=top,
         flight_time=flight,
         longest_flight=longest,
-        flew=bool(longest > flight_time or top > STANDING_PELVIS_HEIGHT + FLIGHT_MARGIN),
+        flew=bool(longest > flight_time or top > traj.standing_height + FLIGHT_MARGIN),
     )
