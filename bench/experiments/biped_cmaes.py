@@ -32,7 +32,36 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import biped_models  # noqa: E402
 
 from npc_ga.sim.controller import biped, biped_episode  # noqa: E402
-from npc_ga.sim.controller.params import decode  # noqa: E402
+from npc_ga.sim.controller.params import decode, encode  # noqa: E402
+
+# The first hand-set values of the scale-free table, before biped.DEFAULTS were searched
+# on both models (--start hand): the G1 fell within 1 s with them, the human walked 5 s.
+HAND_SET = {
+    "step_time": 1.2,
+    "min_phase": 0.45,
+    "swing_hip_base": 0.15,
+    "swing_hip_cd": 0.5,
+    "swing_hip_cv": 0.8,
+    "lateral_base": -0.05,
+    "lateral_cd": 0.6,
+    "lateral_cv": 0.6,
+    "swing_knee_early": 1.5,
+    "swing_knee_late": 0.15,
+    "knee_switch": 0.45,
+    "stance_knee": 0.5,
+    "stance_ankle": -0.4,
+    "toe_up": 0.0,
+    "lean": 0.0,
+    "torso_kp": 2.0,
+    "torso_kd": 0.8,
+    "swing_hip_kp": 1.4,
+    "swing_hip_cap": 0.7,
+    "knee_kp": 1.0,
+    "joint_kd": 0.25,
+    "stance_ankle_kp": 0.2,
+    "start_vx": 0.12,
+    "start_vy": -0.045,
+}
 
 
 def _log(fh, text: str) -> None:
@@ -57,7 +86,7 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--model", choices=sorted(biped_models.MODELS), default="g1")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--start", choices=("random", "default"), default="random")
+    ap.add_argument("--start", choices=("random", "default", "hand"), default="random")
     ap.add_argument("--popsize", type=int, default=14)
     ap.add_argument("--sigma0", type=float, default=None, help="0.25 from random starts, 0.2 from default")
     ap.add_argument("--budget", type=float, default=600.0, help="wall seconds of search at most")
@@ -106,10 +135,43 @@ def main(argv=None) -> int:
         opts = {"bounds": [0.0, 1.0], "popsize": pop, "seed": seed, "verbose": -9}
         return cma.CMAEvolutionStrategy(list(x0), sigma0, opts)
 
-    x0 = biped.default_genes(model.biped_map) if args.start == "default" else rng.uniform(0.0, 1.0, n)
+    if args.start == "default":
+        x0 = biped.default_genes(model.biped_map)
+    elif args.start == "hand":
+        x0 = encode(biped.PARAMETERS, HAND_SET)
+    else:
+        x0 = rng.uniform(0.0, 1.0, n)
     es = new_es(x0, popsize, args.seed * 1000 + 1)
     since_restart = 0
     survived20 = False
+
+    def score(g):
+        """One episode of genes g, with the run's bookkeeping; returns its facts."""
+        nonlocal episodes, since_restart, sim_steps, survived20, best, first_valid, stop_at
+        f = biped_episode.evaluate(model, g, biped_episode.NOMINAL, args.duration)
+        episodes += 1
+        since_restart += 1
+        sim_steps += int(round(f.time / model.physics_dt))
+        if f.time >= args.duration - 1e-9 and not f.fell:
+            survived20 = True
+        if f.fitness > best["fitness"]:
+            best = {"fitness": f.fitness, "genes": g.tolist(), "facts": f.summary(), "episode": episodes}
+        if first_valid is None and f.valid(args.duration):
+            first_valid = {
+                "wall_s": time.perf_counter() - t0,
+                "episodes": episodes,
+                "generation": gen,
+                "restarts": restarts,
+                "genes": g.tolist(),
+                "facts": f.summary(),
+            }
+            _log(log, "VALID " + json.dumps(first_valid))
+            stop_at = time.perf_counter() - t0 + args.continue_after_valid
+        return f
+
+    if args.start != "random":
+        f = score(np.asarray(x0))  # the start itself is episode 1
+        _log(log, f"start {json.dumps(f.summary())}")
     while True:
         now = time.perf_counter() - t0
         if now > args.budget or (stop_at is not None and now > stop_at):
@@ -119,28 +181,10 @@ def main(argv=None) -> int:
         gen_best = None
         for x in xs:
             g = np.clip(np.asarray(x), 0.0, 1.0)
-            f = biped_episode.evaluate(model, g, biped_episode.NOMINAL, args.duration)
-            episodes += 1
-            since_restart += 1
-            sim_steps += int(round(f.time / model.physics_dt))
+            f = score(g)
             fits.append(-f.fitness)
-            if f.time >= args.duration - 1e-9 and not f.fell:
-                survived20 = True
             if gen_best is None or f.fitness > gen_best[0].fitness:
                 gen_best = (f, g)
-            if f.fitness > best["fitness"]:
-                best = {"fitness": f.fitness, "genes": g.tolist(), "facts": f.summary(), "episode": episodes}
-            if first_valid is None and f.valid(args.duration):
-                first_valid = {
-                    "wall_s": time.perf_counter() - t0,
-                    "episodes": episodes,
-                    "generation": gen,
-                    "restarts": restarts,
-                    "genes": g.tolist(),
-                    "facts": f.summary(),
-                }
-                _log(log, "VALID " + json.dumps(first_valid))
-                stop_at = time.perf_counter() - t0 + args.continue_after_valid
         es.tell(xs, fits)
         gf = gen_best[0]
         wall = time.perf_counter() - t0

@@ -116,32 +116,37 @@ PARAMETERS = (
 )
 PARAMETER_NAMES = tuple(p.name for p in PARAMETERS)
 
-# The map's default start: physical values, scale-free like the table.
+# The map's default start, scale-free like the table: one vector for every model. Found by
+# CMA-ES on the G1 and the human model at once (the sum plus the minimum of both fitnesses,
+# 10 s nominal episodes, 422 s from a hand-set start), then rounded to 4 decimals. With
+# it the G1 walks 20 s (12.3 m, 125 alternating touchdowns, drift 0.11 m) and the human
+# model 20 s (12.4 m, 108, but drift 1.5 m). Gaits are chaotic: 2-decimal rounding of the
+# same values falls within 5 s.
 DEFAULTS = {
-    "step_time": 1.2,
-    "min_phase": 0.45,
-    "swing_hip_base": 0.15,
-    "swing_hip_cd": 0.5,
-    "swing_hip_cv": 0.8,
-    "lateral_base": -0.05,
-    "lateral_cd": 0.6,
-    "lateral_cv": 0.6,
-    "swing_knee_early": 1.5,
-    "swing_knee_late": 0.15,
-    "knee_switch": 0.45,
-    "stance_knee": 0.5,
-    "stance_ankle": -0.4,
-    "toe_up": 0.0,
-    "lean": 0.0,
-    "torso_kp": 2.0,
-    "torso_kd": 0.8,
-    "swing_hip_kp": 1.4,
-    "swing_hip_cap": 0.7,
-    "knee_kp": 1.0,
-    "joint_kd": 0.25,
-    "stance_ankle_kp": 0.2,
-    "start_vx": 0.12,
-    "start_vy": -0.045,
+    "step_time": 0.6032,
+    "min_phase": 0.4515,
+    "swing_hip_base": 0.3346,
+    "swing_hip_cd": 0.1128,
+    "swing_hip_cv": 0.9196,
+    "lateral_base": -0.0485,
+    "lateral_cd": 0.3919,
+    "lateral_cv": 0.5903,
+    "swing_knee_early": 1.6544,
+    "swing_knee_late": 0.3406,
+    "knee_switch": 0.61,
+    "stance_knee": 0.4974,
+    "stance_ankle": -0.1918,
+    "toe_up": -0.1699,
+    "lean": -0.0572,
+    "torso_kp": 2.2482,
+    "torso_kd": 0.9399,
+    "swing_hip_kp": 1.7371,
+    "swing_hip_cap": 0.7557,
+    "knee_kp": 0.5183,
+    "joint_kd": 0.2704,
+    "stance_ankle_kp": 0.0617,
+    "start_vx": 0.1245,
+    "start_vy": -0.0671,
 }
 
 LEFT, RIGHT = 0, 1

@@ -297,7 +297,9 @@ class BipedSimulator:
         world.setCollisionDetector(_new_detector())
         policy.reset()
 
-    def run(self, genes, cond: Conditions = NOMINAL, duration: float = 20.0, detail: bool = False) -> Facts:
+    def run(
+        self, genes, cond: Conditions = NOMINAL, duration: float = 20.0, detail: bool = False, on_step=None
+    ) -> Facts:
         """Simulate one episode of `genes` under `cond` for up to `duration` s.
 
         Args:
@@ -305,6 +307,8 @@ class BipedSimulator:
             cond: push and friction.
             duration: s.
             detail: also measure the torques, limits and joint speeds per role (slower).
+            on_step: called with the control step's index after each one's physics steps
+                (a recorder of poses), or None.
 
         Returns:
             The episode's facts; `detail` holds, per role, max |tau| / effort, the share
@@ -425,6 +429,8 @@ class BipedSimulator:
             reward += r * w_dt
             height_sum += ql[5]
             t_done = t + 1
+            if on_step is not None:
+                on_step(t)
         com = skel.getCOM()
         y_end = float(com[1] - y0)
         distance = float(com[0] - x0)
