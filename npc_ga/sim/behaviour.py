@@ -20,6 +20,22 @@ from npc_ga.sim.controller import conditions as episode_conditions
 from npc_ga.sim.result import EndReason, EpisodeResult, expectation
 
 
+def controller_simulator(config):
+    """Return the episode simulator of a controller run: the NPC's own families, or a mapped robot's.
+
+    Raises:
+        ConfigError: the model's description is bad, or the family cannot drive it.
+    """
+    if config.controller.family == "biped":
+        from npc_ga.sim.controller.mapped import MappedControllerSimulator
+        from npc_ga.sim.robot.model import RobotModel
+
+        return MappedControllerSimulator(config.controller, config.sim, RobotModel(config.model))
+    from npc_ga.sim.controller.runner import ControllerSimulator
+
+    return ControllerSimulator(config.controller, config.sim)
+
+
 class BehaviourSimulator:
     """Evaluate controller genomes of one run (genome.kind 'controller'); build one per process.
 
@@ -31,14 +47,12 @@ class BehaviourSimulator:
     """
 
     def __init__(self, config):
-        from npc_ga.sim.controller.runner import ControllerSimulator
-
         if config.genome.kind != "controller":
             raise ConfigError("genome.kind", config.genome.kind, "'controller' for a BehaviourSimulator")
         self.config = config
         self.cfg = config.controller
         self.seed = config.seed
-        self.simulator = ControllerSimulator(config.controller, config.sim)
+        self.simulator = controller_simulator(config)
         self.parameters = len(self.simulator.table)
 
     @property

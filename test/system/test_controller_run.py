@@ -125,3 +125,45 @@ def test_a_controller_run_validates_its_leaders_and_its_best_is_the_best_validat
     assert reader.robot_description() == NPC_URDF.read_text()  # from the start, as Foxglove and RViz read a robot
     doc = export_genome(reader, tmp_path / "best.json", best=True)
     assert (doc["generation"], doc["individual"]) == (best["generation"], best["individual"])
+
+
+G1 = "package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"
+G1_CONTROLLER = {
+    "seed": 5,
+    "genome": {"kind": "controller"},
+    "model": {"urdf": G1, "lock": ["waist_.*", ".*_shoulder_.*", ".*_elbow_joint", ".*_wrist_.*"]},
+    "sim": {"friction": 1.0},
+    "ga": {
+        "optimizer": "cmaes",
+        "population_size": 4,
+        "initial_genes": 24,
+        "max_generations": 2,
+        "target_fitness": None,
+        "cma_batch": 0,
+    },
+    "controller": {
+        "family": "biped",
+        "episodes": 1,
+        "episode_time": 0.4,
+        "physics_dt": 0.002,
+        "control_dt": 0.002,
+        "validate_top": 0,
+    },
+    "coordinator": {"heartbeat_period": 0.2, "worker_timeout": 2.0, "in_flight_per_worker": 2, "batch_size": 1},
+}
+
+
+def test_a_g1_controller_run_over_ros_equals_the_in_process_run_and_carries_its_robot(tmp_path):
+    """The workers build the G1 from the run description's text alone, and simulate what one process does."""
+    bag = run_evolution(tmp_path, workers=2, config=G1_CONTROLLER)
+    over_ros = outcome(bag)
+    local = local_outcome(G1_CONTROLLER)
+    assert over_ros["fitness"] == local["fitness"]
+    assert len({f for gen in local["fitness"].values() for f, *_ in gen}) > 1  # the genomes differ
+    reader = BagReader(bag)
+    text = reader.robot_description()
+    assert "left_ankle_roll_link" in text and 'name="left_shoulder_pitch_joint" type="fixed"' in text
+    from npc_ga.config import RunConfig
+
+    # the run description carries the same prepared text: a worker elsewhere needs no file
+    assert RunConfig.from_json(reader.run_description()["config_json"]).model.text == text

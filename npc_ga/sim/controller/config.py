@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from npc_ga.errors import ConfigError
 from npc_ga.ranges import check_ranges, record_from_dict
 
-FAMILIES = ("simbicon", "mlp")
+FAMILIES = ("simbicon", "mlp", "biped")
 FITNESS_KINDS = ("reward", "distance_x_steps")
 PREFIX = "controller"
 

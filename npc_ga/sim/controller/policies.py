@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 from npc_ga.errors import ConfigError
-from npc_ga.sim.controller import mlp, simbicon
+from npc_ga.sim.controller import biped, mlp, simbicon
 
+# 'biped' drives any robot through its biped map (mapped.py runs its episodes, and builds its policy)
 FAMILY_TABLES = {
     "simbicon": (simbicon.PARAMETERS, simbicon.SimbiconPolicy),
     "mlp": (mlp.PARAMETERS, mlp.MlpPolicy),
+    "biped": (biped.PARAMETERS, biped.BipedPolicy),
 }
 
 
