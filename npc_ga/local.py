@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from npc_ga.config import RunConfig
+from npc_ga.errors import ConfigError
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,19 @@ def evolve_local(
     return engine
 
 
+def default_genes(family: str) -> np.ndarray:
+    """Return a controller family's default start as a (P, 1) genome (ga.cma_mean 'default').
+
+    Raises:
+        ConfigError: the family has no default start.
+    """
+    if family != "biped":
+        raise ConfigError("ga.cma_mean", "default", f"a family with a default start ('biped'), not {family!r}")
+    from npc_ga.sim.controller.biped import default_genes as biped_defaults
+
+    return np.asarray(biped_defaults(), dtype=np.float64).reshape(-1, 1)
+
+
 def new_engine(config: RunConfig):
     """Return a fresh engine of `config` (its ga.optimizer), seeded from coordinator.initial_genome if it names one."""
     from npc_ga.ga import make_engine
@@ -100,4 +114,6 @@ def new_engine(config: RunConfig):
         from npc_ga.record.genome_file import load_genome
 
         initial, _meta = load_genome(config.coordinator.initial_genome)
+    elif config.ga.cma_mean == "default" and config.genome.kind == "controller":
+        initial = default_genes(config.controller.family)
     return make_engine(config.ga, config.genome, seed=config.seed, initial=initial)

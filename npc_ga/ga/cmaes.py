@@ -73,6 +73,8 @@ class CMAEngine:
             if arr.shape != (self.size, 1):
                 raise ConfigError("initial.shape", arr.shape, f"({self.size}, 1): one value per parameter")
             self._start(arr[:, 0].astype(np.float64))
+        elif config.cma_mean == "default":
+            raise ConfigError("ga.cma_mean", "default", "a controller run, whose family's default genes start it")
         elif config.cma_batch == 0 and config.cma_mean == "random":
             self._start(keys.keyed(self.seed, 0, keys.INIT).uniform(0.0, 1.0, self.size))
 
@@ -108,6 +110,9 @@ class CMAEngine:
         if self._candidates is None:
             if self._es is None and self.config.cma_mean == "center":
                 self._start(np.full(self.size, 0.5))  # the first search, or a restart with new draws
+            elif self._es is None and self.config.cma_batch == 0:
+                # a restart without a batch: a new random mean, keyed by the generation it starts in
+                self._start(keys.keyed(self.seed, self.generation, keys.INIT).uniform(0.0, 1.0, self.size))
             if self._es is None:
                 draws = keys.keyed(self.seed, self.generation, keys.INIT)
                 self._solutions = list(draws.uniform(0.0, 1.0, (self.config.cma_batch, self.size)))

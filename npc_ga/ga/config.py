@@ -12,7 +12,9 @@ from npc_ga.ga.operators.registry import is_int, is_number, lookup
 
 PREFIX = "ga"
 OPTIMIZERS = ("ga", "cmaes")
-CMA_MEANS = ("random", "center")  # where a CMA-ES search starts: a random batch, or 0.5 everywhere
+# where a CMA-ES search starts: a random batch (or mean), 0.5 everywhere, or the controller family's
+# default parameters (the first search only; restarts start at random)
+CMA_MEANS = ("random", "center", "default")
 
 
 @dataclass(frozen=True)

@@ -115,3 +115,24 @@ def test_a_centred_search_starts_and_restarts_at_one_half():
     assert np.abs(again - 0.5).max() < 0.05 * 6 and not np.array_equal(again, genes)  # the centre, new draws
     with pytest.raises(ConfigError, match="ga.cma_mean"):
         GAConfig(cma_mean="best")
+
+
+def test_without_a_batch_a_restart_samples_a_new_random_mean():
+    eng = make_engine(config(cma_batch=0, cma_stall=1, cma_sigma=0.05, max_generations=None), SPEC, seed=6)
+    first = eng.ask()
+    eng.tell(fitness(first))
+    eng.tell([-10.0] * 10)  # no gain for cma_stall generations: a restart
+    assert eng.restarts == 1
+    again = eng.ask()
+    assert len(again) == 10 and {c.operator for c in again} == {"cmaes"}  # a full population, not an empty batch
+    means = [np.mean([c.genome[:, 0] for c in gen], axis=0) for gen in (first, again)]
+    assert np.abs(means[0] - means[1]).max() > 0.2  # around another random mean
+
+
+def test_a_default_start_needs_the_run_to_give_it():
+    with pytest.raises(ConfigError, match="ga.cma_mean"):
+        make_engine(config(cma_mean="default"), SPEC, seed=6)
+    start = np.full((8, 1), 0.3)
+    eng = make_engine(config(cma_mean="default", cma_sigma=0.03), SPEC, seed=6, initial=start)
+    genes = np.array([c.genome[:, 0] for c in eng.ask()])
+    assert np.abs(genes - 0.3).max() < 0.03 * 6
