@@ -88,10 +88,23 @@ def matrix_to_euler(rot: np.ndarray, order: str) -> np.ndarray:
 _END_SITES = {"forearm": (0.0, 0.0, -0.40), "foot": (0.17, 0.0, -0.08)}
 
 
-def _joint_points(traj) -> np.ndarray:
-    """World positions (12, 3) in the standing pose of each body's BVH joint (the root: its centre)."""
+def _is_npc(traj) -> bool:
     from npc_ga.sim import model
 
+    return tuple(traj.body_names) == tuple(model.BODY_NAMES)
+
+
+def _joint_points(traj) -> np.ndarray:
+    """World positions (B, 3) in the standing pose of each body's BVH joint (the root: its centre).
+
+    The NPC's bodies are recorded at their centres of mass, so its joints come from its
+    body table; a robot from a description is recorded at its links' frames, which sit
+    at their joints.
+    """
+    from npc_ga.sim import model
+
+    if not _is_npc(traj):
+        return np.asarray(traj.positions[0], dtype=float).copy()
     pts = np.zeros((len(traj.body_names), 3))
     for i, name in enumerate(traj.body_names):
         spec = model.BODY_SPECS[model.BODY_NAMES.index(name)]
@@ -106,8 +119,17 @@ def joint_offsets(traj) -> np.ndarray:
 
 
 def local_rotations(traj) -> np.ndarray:
-    """Return each body's rotation relative to its parent (F, 12, 3, 3), the root's relative to the world."""
-    world = quaternion_matrices(traj.orientations)  # (F, 12, 3, 3)
+    """Return each body's rotation relative to its parent (F, B, 3, 3), the root's relative to the world.
+
+    BVH's rest pose has every joint unrotated, with the OFFSETs in world axes. The
+    NPC's bodies are aligned with the world standing; a description's links need not
+    be (the G1's knee frames are pitched), so each body's rotation is taken from its
+    standing orientation, R(t) R(0)^T: at frame 0 all are the identity, and the
+    joints' positions follow exactly from the standing OFFSETs.
+    """
+    world = quaternion_matrices(traj.orientations)  # (F, B, 3, 3)
+    if not _is_npc(traj):
+        world = world @ np.swapaxes(world[:1], -1, -2)
     out = world.copy()
     for i, p in enumerate(traj.parents):
         if p >= 0:

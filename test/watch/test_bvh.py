@@ -145,3 +145,21 @@ def test_walk_cycle_refuses_a_motion_without_a_stride():
     times = np.round(np.arange(0, 3.0001, 0.02), 6)
     with pytest.raises(ConfigError, match="two left touchdowns"):
         walk_cycle(_stepping(times, np.ones(len(times), bool)))
+
+
+def test_a_robot_from_its_description_exports_bones_of_its_kinematic_tree(tmp_path, up):
+    """The G1's links are recorded at their joints, not all aligned with the world standing: the BVH's
+    rest pose is the standing pose, and its forward kinematics reproduce every link's origin."""
+    from npc_ga.config import load_yaml
+    from npc_ga.local import default_genes
+    from npc_ga.sim.behaviour import BehaviourSimulator
+
+    sim = BehaviourSimulator(load_yaml("config/walk_g1.yaml"))
+    traj = sim.nominal(default_genes("biped")[:, 0], 1.0).trajectory
+    info = write_bvh(traj, tmp_path / "g1.bvh", up=up, scale=100.0)
+    bvh = parse_bvh(tmp_path / "g1.bvh")
+    assert info["joints"] == len(traj.body_names) and bvh.joints[0].name == "pelvis"
+    assert np.allclose(bvh.motion[0, 3:], 0.0, atol=1e-6)  # frame 0: the rest pose
+    order = [list(traj.body_names).index(j.name) for j in bvh.joints]
+    want = traj.positions[:, order] @ _axes(up).T * 100.0
+    assert np.abs(bvh.world_positions() - want).max() < 1e-2  # cm

@@ -176,6 +176,13 @@ class MappedControllerSimulator:
         facts = tuple(self.run(policy, cond, steps) for cond in conditions)
         return Evaluation(float(np.mean([f.fitness for f in facts])), facts)
 
+    def role_limits(self, genes, seconds: float) -> dict:
+        """Run the nominal episode of `genes` for `seconds`, measuring each joint role's limits: max |tau| /
+        effort, the shares of physics steps at the torque clip and at a position limit, max |qdot| /
+        velocity limit and the share of steps above it."""
+        facts = self._sim.run(self.policy(genes).genes, PushConditions(), seconds, detail=True)
+        return facts.detail.get("roles", {})
+
     def _push(self, cond: Conditions) -> PushConditions:
         force = float(np.linalg.norm(cond.push_force))
         scale = force * cond.push_duration / REF_IMPULSE if force > 0 else 0.0
