@@ -72,6 +72,7 @@ from npc_ga.nodes.qos import (
 )
 from npc_ga.nodes.recipe_wire import RecipeSender, recorded_pool
 from npc_ga.nodes.validation import LeaderValidation
+from npc_ga.sim.robot.model import description_text
 from npc_ga_msgs.msg import (
     AuditFinding,
     Evaluation,
@@ -128,15 +129,6 @@ def carry_model(config: RunConfig) -> RunConfig:
 
     model, _ = carried(config.model)
     return dataclasses.replace(config, model=model)
-
-
-def robot_description(config: RunConfig) -> str:
-    """Return the URDF text that /robot_description carries: the model's prepared text, or the NPC's file."""
-    if config.model.text is not None:
-        return config.model.text
-    from npc_ga.sim.robot.model import NPC_URDF
-
-    return NPC_URDF.read_text(encoding="utf-8")
 
 
 def as_message(answer) -> Evaluation:
@@ -332,7 +324,7 @@ class CoordinatorNode(Node):
         msg.stamp = stamp_now()
         data = serialize_message(msg)
         self.run_pub.publish(msg)
-        robot = String(data=robot_description(self.config))
+        robot = String(data=description_text(self.config.model))
         self.robot_pub.publish(robot)
         if self.bag is not None:
             now = time.time_ns()

@@ -4,6 +4,11 @@
     play --live                     # the best of each generation of a running evolution
 
 SOURCE is a bag, a genome file (npc-ga export) or a saved trajectory (.npz).
+Once, latched (transient local, as robot_state_publisher does):
+
+    /robot_description  std_msgs/String: the URDF of the robot simulated (the NPC's,
+                      or the carried description of a robot from its own)
+
 Per frame of the episode (one per 0.02 s control step) it publishes, all with
 the same stamp:
 
@@ -32,12 +37,12 @@ from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.task import Future
 from sensor_msgs.msg import JointState
-from std_msgs.msg import ColorRGBA
+from std_msgs.msg import ColorRGBA, String
 from visualization_msgs.msg import Marker, MarkerArray
 
 from npc_ga.argtypes import positive_float
 from npc_ga.nodes.lifecycle import run_node, run_script
-from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_RUN
+from npc_ga.nodes.qos import BEST_QOS, RUN_QOS, TOPIC_BEST, TOPIC_ROBOT_DESCRIPTION, TOPIC_RUN
 from npc_ga.watch.bvh import local_rotations
 from npc_ga.watch.render import body_colour, quaternion_matrices
 from npc_ga_msgs.msg import Genome, RunDescription
@@ -82,8 +87,14 @@ class PlayNode(Node):
         wait_subscribers: float = 0.0,
         context=None,
         node_name: str = "npc_ga_play",
+        robot_description: str | None = None,
     ):
         super().__init__(node_name, context=context)
+        # latched, as robot_state_publisher does: RViz's RobotModel and Foxglove's 3D panel draw the
+        # robot from it and the links' frames on /tf
+        self.robot_pub = self.create_publisher(String, TOPIC_ROBOT_DESCRIPTION, RUN_QOS)
+        if robot_description is not None:
+            self.robot_pub.publish(String(data=robot_description))
         if not time_scale > 0:
             raise ValueError(f"time_scale={time_scale} is invalid: must be a number > 0")
         self.time_scale, self.loop, self.frame_id = float(time_scale), loop, frame_id
@@ -110,7 +121,7 @@ class PlayNode(Node):
         world = quaternion_matrices(t.orientations)  # (F, 12, 3, 3)
         self._traj = t
         self._world_quat = _quats_xyzw(world)
-        self._local_quat = _quats_xyzw(local_rotations(t))
+        self._local_quat = _quats_xyzw(local_rotations(t, from_standing=False))  # TF: each link's own frame
         # translation of each body in its parent's frame, the root's in the world
         local_pos = t.positions.copy()
         for i, p in enumerate(t.parents):
@@ -331,6 +342,15 @@ def run_play(args, context=None, prog: str = "play") -> int:
             return 2
         if replay is not None:
             print(f"{prog}: {replay.individual.source}: {replay.check.describe()}", file=sys.stderr)
+    robot = None
+    if trajectory is not None:
+        from npc_ga.sim.robot.model import ModelConfig, description_text
+
+        # a re-simulated individual's own model; a saved trajectory of the NPC, the NPC's
+        if replay is not None:
+            robot = description_text(replay.individual.config.model)
+        elif tuple(trajectory.body_names)[:1] == ("pelvis",) and "foot_l" in trajectory.body_names:
+            robot = description_text(ModelConfig())
 
     def build(context):
         if args.live:
@@ -342,6 +362,7 @@ def run_play(args, context=None, prog: str = "play") -> int:
             frame_id=args.frame_id,
             wait_subscribers=args.wait_subscribers,
             context=context,
+            robot_description=robot,
         )
 
     # The linger lets reliable DDS deliver the last samples.

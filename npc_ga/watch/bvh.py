@@ -118,17 +118,18 @@ def joint_offsets(traj) -> np.ndarray:
     return np.array([pts[i] - (pts[p] if p >= 0 else 0.0) for i, p in enumerate(traj.parents)])
 
 
-def local_rotations(traj) -> np.ndarray:
+def local_rotations(traj, from_standing: bool | None = None) -> np.ndarray:
     """Return each body's rotation relative to its parent (F, B, 3, 3), the root's relative to the world.
 
     BVH's rest pose has every joint unrotated, with the OFFSETs in world axes. The
     NPC's bodies are aligned with the world standing; a description's links need not
     be (the G1's knee frames are pitched), so each body's rotation is taken from its
     standing orientation, R(t) R(0)^T: at frame 0 all are the identity, and the
-    joints' positions follow exactly from the standing OFFSETs.
+    joints' positions follow exactly from the standing OFFSETs. With from_standing=False the
+    rotations are the bodies' own, relative to their parents' (what TF carries).
     """
     world = quaternion_matrices(traj.orientations)  # (F, B, 3, 3)
-    if not _is_npc(traj):
+    if (not _is_npc(traj)) if from_standing is None else from_standing:
         world = world @ np.swapaxes(world[:1], -1, -2)
     out = world.copy()
     for i, p in enumerate(traj.parents):

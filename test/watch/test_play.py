@@ -210,3 +210,60 @@ def test_play_refuses_both_or_neither_source(tmp_path):
 
     assert main(["play"]) == 2
     assert main(["play", "x.json", "--live"]) == 2
+
+
+def test_a_robot_from_its_description_plays_as_rviz_draws_it(ros_context):
+    """The G1's links on /tf compose to their simulated poses, under the names of the latched
+    /robot_description's links: what RViz's RobotModel and Foxglove's 3D panel need."""
+    import xml.etree.ElementTree as ET  # noqa: S405 (our own text)
+
+    from std_msgs.msg import String
+
+    from npc_ga.config import load_yaml
+    from npc_ga.local import default_genes
+    from npc_ga.sim.behaviour import BehaviourSimulator
+    from npc_ga.sim.robot.model import description_text
+
+    config = load_yaml("config/walk_g1.yaml")
+    t = BehaviourSimulator(config).nominal(default_genes("biped")[:, 0], 0.2).trajectory
+    text = description_text(config.model)
+    latched = QoSProfile(
+        depth=1,
+        reliability=ReliabilityPolicy.RELIABLE,
+        durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        history=HistoryPolicy.KEEP_LAST,
+    )
+    listener = Listener(ros_context)
+    robots = []
+    listener.node.create_subscription(String, "/robot_description", robots.append, latched)
+    node = PlayNode(t, time_scale=10.0, wait_subscribers=5.0, context=ros_context, robot_description=text)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(node)
+    ex.add_node(listener.node)
+    assert spin_until(ex, node.finished.done, 30.0)
+    spin_until(ex, lambda: len(listener.tf) >= t.frames and robots, 5.0)
+    node.destroy_node()
+    listener.node.destroy_node()
+    assert robots and robots[0].data == text
+    links = {link.get("name") for link in ET.fromstring(text).findall("link")}
+    world_rot = quaternion_matrices(t.orientations)
+    assert len(listener.tf) == t.frames
+    for f in (0, t.frames - 1):
+        tfs = {tf.child_frame_id: tf for tf in listener.tf[f].transforms}
+        assert set(tfs) == set(t.body_names) and set(tfs) <= links
+        pose = {"world": (np.zeros(3), np.eye(3))}
+
+        def world_pose(name, tfs=tfs, pose=pose):
+            if name not in pose:
+                tf = tfs[name]
+                parent_pos, parent_rot = world_pose(tf.header.frame_id)
+                tr = tf.transform.translation
+                rot = quaternion_matrices(_quat_wxyz(tf.transform.rotation))
+                pose[name] = (parent_pos + parent_rot @ [tr.x, tr.y, tr.z], parent_rot @ rot)
+            return pose[name]
+
+        for b, name in enumerate(t.body_names):
+            pos, rot = world_pose(name)
+            assert np.allclose(pos, t.positions[f, b], atol=1e-9), (f, name)
+            assert np.allclose(rot, world_rot[f, b], atol=1e-9), (f, name)
+    assert tfs["left_knee_link"].header.frame_id == "left_hip_yaw_link"

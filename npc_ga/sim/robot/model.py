@@ -348,6 +348,16 @@ def load_model(config: ModelConfig | dict | None = None) -> RobotModel:
     return RobotModel(config)
 
 
+def description_text(config: ModelConfig) -> str:
+    """Return the URDF text that /robot_description carries for a model config: its carried, prepared
+    text, or the built-in NPC's file (no DART needed, so a coordinator can call it)."""
+    if config.text is not None:
+        return config.text
+    if config.builtin:
+        return NPC_URDF.read_text(encoding="utf-8")
+    return carried(config)[0].text
+
+
 def carried(config: ModelConfig) -> tuple[ModelConfig, RobotModel]:
     """Return (the config with the prepared description as its `text`, the model): what a run carries.
 
