@@ -245,7 +245,7 @@ def test_a_robot_from_its_description_plays_as_rviz_draws_it(ros_context):
     node.destroy_node()
     listener.node.destroy_node()
     assert robots and robots[0].data == text
-    links = {link.get("name") for link in ET.fromstring(text).findall("link")}
+    links = {link.get("name") for link in ET.fromstring(text).findall("link")}  # noqa: S314 (our own text)
     world_rot = quaternion_matrices(t.orientations)
     assert len(listener.tf) == t.frames
     for f in (0, t.frames - 1):
