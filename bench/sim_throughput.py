@@ -8,6 +8,9 @@ as its last line:
            controller_episodes_per_s=... controller_ratio=... controller_ratio_min=...
            controller_ratio_max=... controller_ratio_reads=... controller_torque_max_ratio=...
 
+The G1 part (bench/g1_speed.py, in a process of its own) measures the Unitree G1 per collision
+setting and with its arms locked, and its controller against a bare loop of the same torques.
+
 The controller part (bench/controller_speed.py, in the same processes) times
 closed-loop controller episodes of the walker of docs/walk_results/ (nominal and
 pushed, 10 s) against a bare DART loop replaying the torques those episodes
@@ -32,6 +35,7 @@ import statistics
 import subprocess
 import sys
 import time
+from pathlib import Path
 
 import dartpy as dart
 import numpy as np
@@ -189,13 +193,33 @@ def main(argv=None) -> None:
     parser.add_argument("--seed", type=int, default=2021)
     parser.add_argument("--physics-dt", type=float, default=None)
     parser.add_argument(
-        "--part", choices=("paper", "controller", "both"), default="both", help="which simulator to measure"
+        "--part",
+        choices=("paper", "controller", "both", "g1", "all"),
+        default="all",
+        help="which simulator to measure: the paper's, the NPC's controller, both, the G1 (bench/g1_speed.py), all",
     )
     parser.add_argument("--one", action="store_true", help=argparse.SUPPRESS)  # measure here, print JSON
     args = parser.parse_args(argv)
     if args.one:
         print(json.dumps(measure_one(args)))
         return
+    g1 = None
+    if args.part in ("g1", "all"):
+        # the G1 part measures in a process of its own (its rounds alternate within it)
+        script = str(Path(__file__).with_name("g1_speed.py"))
+        out = subprocess.run([sys.executable, script], capture_output=True, text=True)
+        if out.returncode != 0:
+            raise SystemExit(f"the G1 part failed:\n{out.stdout}{out.stderr}")
+        lines = out.stdout.strip().splitlines()
+        print("\n".join(lines[:-1]), flush=True)
+        g1 = lines[-1].removeprefix("RESULT ")
+        if args.part == "g1":
+            print("RESULT " + g1)
+            return
+    if args.part == "all":
+        args.part = "both"
+        # the children measure the other two parts (argparse takes the last --part)
+        argv = list(argv if argv is not None else sys.argv[1:]) + ["--part", "both"]
     processes = args.processes or (5 if args.long else 3)
     child = [sys.executable, __file__, "--one"] + (argv if argv is not None else sys.argv[1:])
     runs = []
@@ -227,6 +251,8 @@ def main(argv=None) -> None:
         result.append(report_paper(runs, args))
     if "controller" in runs[0]:
         result.append(report_controller(runs))
+    if g1 is not None:
+        result.append(g1)
     print("RESULT " + " ".join(result))
 
 
