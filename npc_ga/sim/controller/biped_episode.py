@@ -13,6 +13,15 @@ height (below FALL_HEIGHT of the standing height) or the torso tilt (above
 fall_tilt_deg): with only the feet colliding a fallen robot sinks through the ground,
 so contacts cannot tell.
 
+Physics step, measured (dartpy 6.20, FCL, feet-only collision, limits enforced): 0.002 s
+for both models. At 0.002 all searches from random starts walked (G1 3 of 3, human 3 of
+3). At 0.004 the G1's search from random seed 1 found no 20 s survival in 1,008 episodes
+(2 restarts), against a valid walk after 679 at 0.002; the human's walked after 592
+episodes (360 at 0.002). Walkers are tuned to their step: of the G1's 3 random-start
+walkers 2 still walk 20 s at 0.001, 1 at 0.004 and none at 0.005. Random genes blow up
+(|qdot| > 200 rad/s within 3 s) in 0 of 8 episodes up to 0.004 and 1 of 8 at 0.005 on the
+G1; on the human model in 0 of 8 up to 0.003 and 1 of 8 at 0.004 and at 0.005.
+
 Reward, per second of simulated time, with u = v_x / v0 the forward speed of the
 centre of mass in the model's speed unit v0 = sqrt(g L), y its lateral offset from
 the start, L the leg length:
