@@ -27,9 +27,19 @@ import time
 import cma
 import numpy as np
 
-sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+# the models as the runs load them: the configs' model sections, prepared and mapped by npc_ga
+CONFIGS = {"g1": "config/walk_g1.yaml", "human": "config/walk_human.yaml"}
 
-import biped_models  # noqa: E402
+
+def load(name: str, physics_dt: float = 0.002):
+    """Return biped_episode's model of config CONFIGS[name]'s robot."""
+    from npc_ga.config import load_yaml
+    from npc_ga.sim.controller.mapped import biped_model
+    from npc_ga.sim.robot.model import RobotModel
+
+    config = load_yaml(CONFIGS[name])
+    return biped_model(RobotModel(config.model), physics_dt, config.sim.friction)
+
 
 from npc_ga.sim.controller import biped, biped_episode  # noqa: E402
 from npc_ga.sim.controller.params import decode, encode  # noqa: E402
@@ -84,7 +94,7 @@ def push_test(model, genes, scale: float, count: int = 10, seed: int = 12345, du
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--model", choices=sorted(biped_models.MODELS), default="g1")
+    ap.add_argument("--model", choices=sorted(CONFIGS), default="g1")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--start", choices=("random", "default", "hand"), default="random")
     ap.add_argument("--popsize", type=int, default=14)
@@ -100,7 +110,7 @@ def main(argv=None) -> int:
     args = ap.parse_args(argv)
 
     kwargs = {} if args.physics_dt is None else {"physics_dt": args.physics_dt}
-    model = biped_models.MODELS[args.model](**kwargs)
+    model = load(args.model, **kwargs)
     rng = np.random.default_rng(args.seed)
     n = len(biped.PARAMETERS)
     sigma0 = args.sigma0 if args.sigma0 is not None else (0.25 if args.start == "random" else 0.2)

@@ -94,6 +94,20 @@ def model_boxes(model, skeleton) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return np.array(body, dtype=np.int32), np.array(sizes, float), np.array(offsets, float)
 
 
+def biped_model(model, physics_dt: float, friction: float) -> BipedModel:
+    """Return biped_episode's model of a RobotModel: its simulator text, map and standing rotation."""
+    return BipedModel(
+        name=model.source,
+        urdf=model.sim_text,
+        uri=model.description.base,
+        packages=dict(model.description.packages),
+        biped_map=model.map,
+        root_rotation=tuple(float(x) for x in rotation_vector(model.root_rotation)),
+        physics_dt=physics_dt,
+        friction=friction,
+    )
+
+
 class MappedControllerSimulator:
     """A robot from its description, driven by the 'biped' family; build one per process.
 
@@ -111,17 +125,7 @@ class MappedControllerSimulator:
             raise ConfigError("controller.family", cfg.family, "'biped' for a mapped model")
         self.cfg, self.sim, self.model = cfg, sim, model
         self.table = biped.PARAMETERS
-        bm = BipedModel(
-            name=model.source,
-            urdf=model.sim_text,
-            uri=model.description.base,
-            packages=dict(model.description.packages),
-            biped_map=model.map,
-            root_rotation=tuple(float(x) for x in rotation_vector(model.root_rotation)),
-            physics_dt=cfg.physics_dt,
-            friction=sim.friction,
-        )
-        self._sim = BipedSimulator(bm, control_dt=cfg.control_dt)
+        self._sim = BipedSimulator(biped_model(model, cfg.physics_dt, sim.friction), control_dt=cfg.control_dt)
         skel = self._sim.skel
         self.dofs = self._sim.n
         self.dof_names = tuple(skel.getDof(i).getName() for i in range(self.dofs))

@@ -1,9 +1,7 @@
-"""The mapped-biped walking policy (npc_ga/sim/controller/biped.py) on a G1 prepared and mapped by hand."""
+"""The mapped-biped walking policy (npc_ga/sim/controller/biped.py) on the G1 as npc_ga loads and maps it."""
 
 import dataclasses
 import math
-import os
-import sys
 
 import numpy as np
 import pytest
@@ -11,13 +9,16 @@ import pytest
 from npc_ga.sim.controller import biped, biped_episode
 from npc_ga.sim.controller.params import decode, encode
 
-sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "..", "..", "bench", "experiments"))
-import biped_models  # noqa: E402
+G1 = "package://example-robot-data/robots/g1_description/urdf/g1_29dof_rev_1_0.urdf"
+ARMS = ("waist_.*", ".*_shoulder_.*", ".*_elbow_joint", ".*_wrist_.*")
 
 
 @pytest.fixture(scope="module")
 def g1():
-    return biped_models.g1()
+    from npc_ga.sim.controller.mapped import biped_model
+    from npc_ga.sim.robot.model import ModelConfig, RobotModel
+
+    return biped_model(RobotModel(ModelConfig(urdf=G1, lock=ARMS)), 0.002, 1.0)
 
 
 @pytest.fixture(scope="module")
@@ -25,12 +26,12 @@ def sim(g1):
     return biped_episode.BipedSimulator(g1)
 
 
-def test_map_by_hand(g1):
-    """The hand map has 12 leg DoFs after the root, and the G1's size."""
+def test_the_inferred_map_has_the_legs_and_the_size_of_the_g1(g1):
+    """The map has 12 leg DoFs after the root, and the G1's size."""
     m = g1.biped_map
     dofs = m.left.dofs() + m.right.dofs()
     assert sorted(dofs) == list(range(6, 18))
-    assert 33.0 < m.mass < 34.0  # the 4 sensor frames weigh 0.01 kg each, not DART's 1 kg
+    assert 33.0 < m.mass < 34.0  # the 4 sensor frames are welded, not DART's 1 kg each
     assert 0.65 < m.leg_length < 0.72
     assert 0.75 < m.standing_height < 0.82
 
