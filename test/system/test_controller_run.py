@@ -167,3 +167,7 @@ def test_a_g1_controller_run_over_ros_equals_the_in_process_run_and_carries_its_
 
     # the run description carries the same prepared text: a worker elsewhere needs no file
     assert RunConfig.from_json(reader.run_description()["config_json"]).model.text == text
+    # the bag alone re-simulates every recorded evaluation
+    from npc_ga.cli import main
+
+    assert main(["audit", str(bag)]) == 0

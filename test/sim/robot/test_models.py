@@ -178,3 +178,28 @@ def test_npc_ga_model_prints_the_exact_error(tmp_path, capsys):
     assert main(["model", str(tmp_path / "bad.urdf")]) == 2
     err = capsys.readouterr().err
     assert err == f"npc-ga model: bad config: {tmp_path / 'bad.urdf'}: line 1, column 25: bad XML: mismatched tag\n"
+
+
+def test_the_npc_through_the_urdf_path_has_the_built_in_bodies(npc):
+    """Every body of npc.urdf, standing, has the built-in NPC's mass, centre of mass and inertia (world axes),
+    and its joints' limits: the same robot through the loader as through npc_ga/sim/body.py."""
+    from npc_ga.sim import model as builtin
+    from npc_ga.sim.config import SimConfig
+
+    ref, _ = builtin.build_biped(SimConfig())
+    ref.setPositions(builtin.standing_positions(ref, _))
+    skel = npc.build_skeleton()
+    for name in builtin.BODY_NAMES:
+        a, b = ref.getBodyNode(name), skel.getBodyNode(name)
+        assert b.getMass() == pytest.approx(a.getMass(), rel=1e-9), name
+        assert np.allclose(b.getCOM(), a.getCOM(), atol=1e-9), name
+        rot_a, rot_b = a.getWorldTransform().rotation(), b.getWorldTransform().rotation()
+        inertia_a = rot_a @ a.getInertia().getMoment() @ rot_a.T
+        inertia_b = rot_b @ b.getInertia().getMoment() @ rot_b.T
+        assert np.allclose(inertia_b, inertia_a, atol=1e-9), name
+    for i in range(6, ref.getNumDofs()):
+        dof = ref.getDof(i)
+        other = skel.getDof(dof.getName())
+        assert other is not None, dof.getName()
+        assert other.getPositionLowerLimit() == pytest.approx(dof.getPositionLowerLimit())
+        assert other.getPositionUpperLimit() == pytest.approx(dof.getPositionUpperLimit())
