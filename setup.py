@@ -60,6 +60,7 @@ setup(
             "worker = npc_ga.nodes.worker:main",
             "replay = npc_ga.nodes.replay:main",
             "play = npc_ga.nodes.play:main",
+            "teleop = npc_ga.nodes.teleop:main",
             "npc-ga = npc_ga.cli:main",
         ],
     },

@@ -364,6 +364,14 @@ def cmd_play(args) -> int:
     return run_play(args, prog="npc-ga play") or 0
 
 
+def cmd_teleop(args) -> int:
+    """Publish keyboard commands on /cmd_vel (see `npc_ga.nodes.teleop`)."""
+    _set_domain(args)
+    from npc_ga.nodes.teleop import run_teleop
+
+    return run_teleop(args, prog="npc-ga teleop") or 0
+
+
 def _command(sub, name: str, summary: str, details: str = "") -> argparse.ArgumentParser:
     """Add subcommand `name`: `summary` in the list of commands, summary and details in its own --help."""
     return sub.add_parser(
@@ -474,6 +482,17 @@ def build_parser() -> argparse.ArgumentParser:
     add_play_arguments(pp)
     _live_options(pp)
     pp.set_defaults(func=cmd_play)
+    from npc_ga.nodes.teleop import add_teleop_arguments
+
+    tp = _command(
+        sub,
+        "teleop",
+        "drive from the keyboard: geometry_msgs/Twist on /cmd_vel at 10 Hz",
+        "Arrows or WASD change the speed and the turn, space stops turning at the slowest speed, q quits.",
+    )
+    add_teleop_arguments(tp)
+    _live_options(tp)
+    tp.set_defaults(func=cmd_teleop)
     return parser
 
 
