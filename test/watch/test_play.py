@@ -46,6 +46,24 @@ def _quat_wxyz(q) -> np.ndarray:
     return np.array([q.w, q.x, q.y, q.z])
 
 
+def world_poses(tfs: dict) -> dict:
+    """Compose TF transforms {child: TransformStamped} up to the world frame: {frame: (position, rotation)}."""
+    pose = {"world": (np.zeros(3), np.eye(3))}
+
+    def world_pose(name):
+        if name not in pose:
+            tf = tfs[name]
+            parent_pos, parent_rot = world_pose(tf.header.frame_id)
+            tr = tf.transform.translation
+            rot = quaternion_matrices(_quat_wxyz(tf.transform.rotation))
+            pose[name] = (parent_pos + parent_rot @ [tr.x, tr.y, tr.z], parent_rot @ rot)
+        return pose[name]
+
+    for name in tfs:
+        world_pose(name)
+    return pose
+
+
 def _play(context, trajectory, time_scale):
     listener = Listener(context)
     node = PlayNode(trajectory, time_scale=time_scale, wait_subscribers=5.0, context=context)
@@ -100,20 +118,10 @@ def test_joint_states_tf_and_markers_agree_with_the_simulator(ros_context, traje
     for f, msg in enumerate(got.tf):
         tfs = {tf.child_frame_id: tf for tf in msg.transforms}
         assert set(tfs) == set(t.body_names)
-        pose = {"world": (np.zeros(3), np.eye(3))}
-
-        def world_pose(name, tfs=tfs, pose=pose):  # compose the TF tree up to the world frame
-            if name not in pose:
-                tf = tfs[name]
-                parent_pos, parent_rot = world_pose(tf.header.frame_id)
-                tr = tf.transform.translation
-                rot = quaternion_matrices(_quat_wxyz(tf.transform.rotation))
-                pose[name] = (parent_pos + parent_rot @ [tr.x, tr.y, tr.z], parent_rot @ rot)
-            return pose[name]
-
+        poses = world_poses(tfs)
         for b, name in enumerate(t.body_names):
             assert _ns(tfs[name].header.stamp) == stamps[f]
-            pos, rot = world_pose(name)
+            pos, rot = poses[name]
             assert np.allclose(pos, t.positions[f, b], atol=1e-9), (f, name)
             assert np.allclose(rot, world_rot[f, b], atol=1e-9), (f, name)
         parents = {name: tfs[name].header.frame_id for name in t.body_names}
@@ -251,19 +259,9 @@ def test_a_robot_from_its_description_plays_as_rviz_draws_it(ros_context):
     for f in (0, t.frames - 1):
         tfs = {tf.child_frame_id: tf for tf in listener.tf[f].transforms}
         assert set(tfs) == set(t.body_names) and set(tfs) <= links
-        pose = {"world": (np.zeros(3), np.eye(3))}
-
-        def world_pose(name, tfs=tfs, pose=pose):
-            if name not in pose:
-                tf = tfs[name]
-                parent_pos, parent_rot = world_pose(tf.header.frame_id)
-                tr = tf.transform.translation
-                rot = quaternion_matrices(_quat_wxyz(tf.transform.rotation))
-                pose[name] = (parent_pos + parent_rot @ [tr.x, tr.y, tr.z], parent_rot @ rot)
-            return pose[name]
-
+        poses = world_poses(tfs)
         for b, name in enumerate(t.body_names):
-            pos, rot = world_pose(name)
+            pos, rot = poses[name]
             assert np.allclose(pos, t.positions[f, b], atol=1e-9), (f, name)
             assert np.allclose(rot, world_rot[f, b], atol=1e-9), (f, name)
     assert tfs["left_knee_link"].header.frame_id == "left_hip_yaw_link"
