@@ -171,3 +171,20 @@ def test_a_g1_controller_run_over_ros_equals_the_in_process_run_and_carries_its_
     from npc_ga.cli import main
 
     assert main(["audit", str(bag)]) == 0
+
+
+def test_a_humanoid_npc_ga_was_never_tuned_on_starts_from_a_config_of_a_few_lines(tmp_path):
+    """Talos (example-robot-data), from its URDF: the map is inferred, and a run over ROS starts and records."""
+    talos = {
+        "genome": {"kind": "controller"},
+        "model": {
+            "urdf": "package://example-robot-data/robots/talos_data/robots/talos_reduced.urdf",
+            "lock": ["(?!leg_).*"],
+        },
+        "controller": {"family": "biped", "episodes": 1, "episode_time": 0.3, "physics_dt": 0.002, "control_dt": 0.002},
+        "ga": {"optimizer": "cmaes", "initial_genes": 24, "population_size": 4, "max_generations": 1, "cma_batch": 0},
+    }
+    bag = run_evolution(tmp_path, workers=2, config=talos)
+    reader = BagReader(bag)
+    assert len(reader.summaries()) == 1 and len(reader.generation(0).evaluations) == 4
+    assert 'name="leg_left_4_joint" type="revolute"' in reader.robot_description()
