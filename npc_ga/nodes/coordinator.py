@@ -194,6 +194,7 @@ class CoordinatorNode(Node):
         self.validation = self._make_validation() if controller else None
         self.validation_pub = self.create_publisher(Validation, TOPIC_VALIDATION, SUMMARY_QOS)
         self.sent_checks = 0  # tasks sent to a second worker to check an answer
+        self.backups = 0  # late genomes copied to an idle worker (Dispatcher._back_up), over the run
         # seconds generations waited for the audit after their last answer of a first attempt
         self.audit_wait = 0.0
         self.last_answer = 0.0  # time.monotonic() of the generation's last answer not a check
@@ -552,7 +553,9 @@ class CoordinatorNode(Node):
         if (generation != generation[0]).any():
             return False
         tasks = rows["individual"].tolist()
-        verdicts = self.dispatcher.accept_batch(int(generation[0]), tasks, worker, rows["attempt"].tolist())
+        verdicts = self.dispatcher.accept_batch(
+            int(generation[0]), tasks, worker, rows["attempt"].tolist(), time.monotonic()
+        )
         took = [v == ACCEPTED for v in verdicts]
         every = all(took)
         if not every:
@@ -608,7 +611,7 @@ class CoordinatorNode(Node):
         """Judge a well-formed answer of this run to one task; drop stale, duplicate and unassigned ones."""
         per = self.per_individual
         task = msg.individual * per + episode
-        verdict = self.dispatcher.accept(msg.generation, task, msg.worker, msg.attempt)
+        verdict = self.dispatcher.accept(msg.generation, task, msg.worker, msg.attempt, time.monotonic())
         if verdict != ACCEPTED:
             self.log.debug(
                 f"dropped {verdict} evaluation gen {msg.generation} ind {msg.individual} "
@@ -849,6 +852,7 @@ class CoordinatorNode(Node):
                 best_genome = cdr.genome(self.run_id, self.generation, best, best_eval.worker, best_eval.attempt)
         # What the summary reports of this generation, read before the next one resets it.
         resent, dropped = self.dispatcher.resent, self.dispatcher.dropped
+        self.backups += self.dispatcher.backups
         alive = len(self.dispatcher.alive(time.monotonic()))
         if not self.stop_reason:
             # Both workers wait from the last answer until the next genomes arrive:
@@ -902,6 +906,8 @@ class CoordinatorNode(Node):
                     f"recipes: {r.generations} generations sent as recipes, {r.requests} requests for "
                     f"parents in full answered, {r.refused_requests} refused"
                 )
+            if self.backups:
+                self.log.info(f"{self.backups} late genomes were copied to idle workers at generations' tails")
             sent = self.genome_bytes + (0 if self.recipes is None else self.recipes.bytes)
             individuals = max(1, done * self.config.ga.population_size)
             self.log.info(

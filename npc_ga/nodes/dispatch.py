@@ -20,6 +20,13 @@ DUPLICATE = "duplicate"  # that individual already has a result
 UNASSIGNED = "unassigned"  # no such (individual, worker, attempt) was ever sent
 OUT_OF_RANGE = "out_of_range"
 
+# A genome still out at a generation's tail, while a worker is idle, is late after
+# BACKUP_FACTOR times the typical answer time (the median of the last TYPICAL_OF
+# answers), and at least BACKUP_MIN seconds: it then gets a copy on the idle worker.
+BACKUP_FACTOR = 2.0
+BACKUP_MIN = 1.0
+TYPICAL_OF = 64
+
 
 @dataclass
 class WorkerSlot:
@@ -67,6 +74,9 @@ class Dispatcher:
         self._revoked: dict[str, list[tuple[int, int]]] = {}
         self._checks: deque[int] = deque()  # answered tasks sent again to check the answer, in order
         self._exclude: dict[int, frozenset] = {}  # such a task -> the workers it must not go to
+        self._durations: deque[float] = deque(maxlen=TYPICAL_OF)  # s from send to answer, the last ones
+        self._backed_up: set[int] = set()  # tasks of the generation given a copy on an idle worker
+        self.backups = 0
 
     def start_generation(self, generation: int, count: int, order=None) -> None:
         """Forget the last generation and queue individuals 0..count-1.
@@ -95,6 +105,8 @@ class Dispatcher:
         self._revoked = {}
         self._checks = deque()
         self._exclude = {}
+        self._backed_up = set()
+        self.backups = 0
         for slot in self.workers.values():
             slot.in_flight.clear()
 
@@ -303,6 +315,10 @@ class Dispatcher:
         first counts and the other is dropped, so the run does not change. Either
         way the generation ends when the work does, not when the unluckiest queue does.
         """
+        out = self._move(live, now)
+        return out + self._back_up(live, now)
+
+    def _move(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
         out = []
         # The busiest worker gives first (the first of equals in `live` order): a heap of
         # (-in flight, position), refreshed lazily, so that a tail costs O(W log W), not O(W^2).
@@ -337,6 +353,32 @@ class Dispatcher:
                     heapq.heappush(heap, (-len(slot.in_flight), k))
         return out
 
+    def _back_up(self, live: list[WorkerSlot], now: float) -> list[Assignment]:
+        """Give each late genome a copy on an idle worker, the oldest first, once.
+
+        A worker that is alive but starved of CPU (or slow) holds its genome until
+        it answers, and nothing is left to move: without a copy the generation would
+        wait for it, up to the worker timeout. The copy is issued, not moved: the
+        first answer counts and the other is dropped as a duplicate, so the run does
+        not change; the generation then takes as long as the faster of the two.
+        """
+        idle = [s for s in live if not s.in_flight]
+        if not idle or not self._durations:
+            return []
+        late_after = max(BACKUP_MIN, BACKUP_FACTOR * sorted(self._durations)[len(self._durations) // 2])
+        late = sorted(
+            (sent_at, individual)
+            for slot in self.workers.values()
+            for individual, (_attempt, sent_at) in slot.in_flight.items()
+            if now - sent_at >= late_after and individual not in self._backed_up and individual not in self._exclude
+        )
+        out = []
+        for (_sent_at, individual), slot in zip(late, idle):
+            self._backed_up.add(individual)
+            out.append(self._issue(individual, slot, now))
+        self.backups += len(out)
+        return out
+
     def take_revocations(self) -> dict[str, list[tuple[int, int]]]:
         """Return, and forget, the (individual, attempt) pairs moved away from each worker since the last call.
 
@@ -346,7 +388,7 @@ class Dispatcher:
         revoked, self._revoked = self._revoked, {}
         return revoked
 
-    def accept_batch(self, generation: int, tasks: list, worker: str, attempts: list) -> list:
+    def accept_batch(self, generation: int, tasks: list, worker: str, attempts: list, now: float | None = None) -> list:
         """Judge a batch of results of `worker`, task by task, as accept() does: the same verdicts,
         each taking effect before the next is judged; what is rare goes through accept() itself."""
         if generation != self.generation:
@@ -358,7 +400,7 @@ class Dispatcher:
         verdicts = []
         for task, attempt in zip(tasks, attempts):
             if rare and (task in self._queued or task in self._exclude) or not 0 <= task < count:
-                verdicts.append(self.accept(generation, task, worker, attempt))
+                verdicts.append(self.accept(generation, task, worker, attempt, now))
             elif task in done:
                 self.dropped += 1
                 verdicts.append(DUPLICATE)
@@ -368,15 +410,17 @@ class Dispatcher:
             else:
                 done.add(task)
                 if slot is not None:
-                    slot.in_flight.pop(task, None)
+                    sent = slot.in_flight.pop(task, None)
+                    if now is not None and sent is not None and sent[0] == attempt:
+                        self._durations.append(now - sent[1])
                 if attempt_of(task, 0) > 0:  # re-sent or moved: it may still be in flight elsewhere
                     for other in self.workers.values():
                         other.in_flight.pop(task, None)
                 verdicts.append(ACCEPTED)
         return verdicts
 
-    def accept(self, generation: int, individual: int, worker: str, attempt: int) -> str:
-        """Judge one result: ACCEPTED, or why it is dropped."""
+    def accept(self, generation: int, individual: int, worker: str, attempt: int, now: float | None = None) -> str:
+        """Judge one result: ACCEPTED, or why it is dropped. `now` (the clock of assign) times the answer."""
         verdict = self._judge(generation, individual, worker, attempt)
         if verdict != ACCEPTED:
             self.dropped += 1
@@ -385,7 +429,9 @@ class Dispatcher:
         self._exclude.pop(individual, None)
         slot = self.workers.get(worker)
         if slot is not None:
-            slot.in_flight.pop(individual, None)
+            sent = slot.in_flight.pop(individual, None)
+            if now is not None and sent is not None and sent[0] == attempt:
+                self._durations.append(now - sent[1])
         if self._attempts.get(individual, 0) > 0:
             # Re-sent or moved: it may still be in flight elsewhere, or queued again.
             # Only then, so that an answer costs the same with 2 workers or 300.

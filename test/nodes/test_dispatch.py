@@ -399,3 +399,32 @@ def test_accept_batch_judges_and_leaves_the_dispatcher_as_accept_one_by_one():
 
 class WorkerSlotLike:
     in_flight: dict = {}
+
+
+def test_a_straggler_gets_a_backup_on_an_idle_worker_long_before_the_timeout():
+    """Defect: a worker starved of CPU kept its one genome until worker_timeout (15 s) every generation.
+    Once its genome is late (twice the generation's typical answer time, and at least 1 s) and a worker
+    is idle, a copy goes to that worker; whichever answer comes first counts."""
+    d = Dispatcher(2, 15.0, 60.0)
+    d.start_generation(0, 4)
+    ready(d, "slow")
+    ready(d, "fast")
+    sent = d.assign(0.0)  # 2 each
+    slow = [x for x in sent if x.worker == "slow"]
+    for x in sent:
+        if x.worker == "fast":
+            assert d.accept(0, x.individual, "fast", x.attempt, now=0.5) == ACCEPTED  # typical: 0.5 s
+    assert d.accept(0, slow[0].individual, "slow", slow[0].attempt, now=0.5) == ACCEPTED
+    for t in (0.5, 0.9):  # not late yet: 1 s at least
+        d.heartbeat("slow", 8, t)
+        d.heartbeat("fast", 8, t)
+        assert d.assign(t) == []
+    d.heartbeat("slow", 8, 1.2)
+    d.heartbeat("fast", 8, 1.2)
+    backup = d.assign(1.2)
+    assert [(x.individual, x.worker, x.attempt) for x in backup] == [(slow[1].individual, "fast", 1)]
+    assert d.take_revocations() == {}  # a copy, not a move: the slow worker may still answer first
+    assert d.assign(1.3) == []  # one backup per genome
+    assert d.accept(0, slow[1].individual, "fast", 1, now=1.4) == ACCEPTED
+    assert d.accept(0, slow[1].individual, "slow", slow[1].attempt, now=2.0) == DUPLICATE
+    assert d.done and d.resent == 0
