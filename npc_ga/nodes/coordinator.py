@@ -37,7 +37,7 @@ from npc_ga.nodes.audit import AUDITOR, BEST, LiveAudit, leader_to_check
 from npc_ga.nodes.auth import NonceWindow, RunAuth, load_secret, publish_cdr
 from npc_ga.nodes.dispatch import ACCEPTED, Dispatcher
 from npc_ga.nodes.kept_rows import KeptRows
-from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.lifecycle import make_read_only, parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.logs import WARN_EVERY, NodeLog
 from npc_ga.nodes.messages import (
     check_evaluation,
@@ -156,6 +156,7 @@ class CoordinatorNode(Node):
             p.name: from_ros_value(p.value) for p in self.get_parameters(names) if p.name not in NON_CONFIG_PARAMETERS
         }
         refuse_parameter_changes(self)
+        make_read_only(self, {"run_id": "the run's id (default: a random one)"})
         self.config = carry_model(run_config(unflatten(params)))
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])

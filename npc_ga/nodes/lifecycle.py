@@ -37,7 +37,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 import rclpy
-from rcl_interfaces.msg import SetParametersResult
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 from rclpy.executors import ExternalShutdownException
 from rclpy.signals import SignalHandlerOptions
 
@@ -66,6 +66,29 @@ def parameter_services() -> bool:
     if choice not in ("on", "off"):
         raise ConfigError(PARAMETER_SERVICES_ENV, choice, "'on' or 'off'")
     return choice == "on"
+
+
+def make_read_only(node, descriptions: dict | None = None) -> None:
+    """Declare every parameter of `node` read-only, with a description, so that `ros2 param describe`
+    and other tools can tell before a set that the node reads them once, when it starts.
+
+    Args:
+        descriptions: {name: what it is}; a run config key's default says where it is documented.
+    """
+    descriptions = descriptions or {}
+    for name in node.list_parameters([], 0).names:
+        if name in ("use_sim_time", "start_type_description_service"):
+            continue  # ROS's own, which rclpy manages
+        current = node.describe_parameter(name)
+        what = descriptions.get(name, f"run config key {name} (docs/parameters.md)")
+        descriptor = ParameterDescriptor(
+            name=name,
+            type=current.type,
+            description=f"{what}; read once, when the node starts: restart it to change",
+            read_only=True,
+            dynamic_typing=current.dynamic_typing,
+        )
+        node.set_descriptor(name, descriptor)
 
 
 def refuse_parameter_changes(node) -> None:

@@ -32,7 +32,7 @@ from npc_ga.config import MAX_GENOMES_PER_MESSAGE, MAX_RECIPES_PER_MESSAGE, RunC
 from npc_ga.errors import ConfigError
 from npc_ga.nodes import cdr
 from npc_ga.nodes.auth import RunAuth, load_secret, publish, publish_cdr
-from npc_ga.nodes.lifecycle import parameter_services, refuse_parameter_changes, run_node
+from npc_ga.nodes.lifecycle import make_read_only, parameter_services, refuse_parameter_changes, run_node
 from npc_ga.nodes.logs import WARN_EVERY, NodeLog
 from npc_ga.nodes.messages import evaluation_fields, genome_from_msg
 from npc_ga.nodes.qos import (
@@ -86,6 +86,16 @@ TAKE_EVERY = 0.0005  # s
 # round trips), and no more, so that a generation's tail stays short.
 ADAPTIVE_WINDOW = 0.05  # s
 MIN_CAPACITY = 16
+
+
+# what `ros2 param describe` says of each of the worker's parameters
+WORKER_PARAMETERS = {
+    "worker_name": "this worker's name on the run's topics (default: host and pid)",
+    "capacity": "genomes this worker wants in flight (0: adaptive, from the times of its recent tasks)",
+    "cpu": "the CPU this worker runs on (-1: the scheduler's choice)",
+    "exit_when_run_ends": "exit with 0 when the run served ends, instead of waiting for the next run",
+    "run_id": "serve only the run of this id ('': the first run announced)",
+}
 
 
 def adaptive_capacity(task_seconds: list) -> int:
@@ -142,6 +152,7 @@ class WorkerNode(Node):
         self._waiting_runs: dict = {}  # run id -> the latest description of a run not served yet
         self._stopped_runs: set = set()  # runs that reported their stop and whose coordinator went: never joined again
         refuse_parameter_changes(self)
+        make_read_only(self, WORKER_PARAMETERS)
         self._secret = load_secret()
         self.auth = None  # the current run's RunAuth, in an authenticated run
         self.auth_seconds = 0.0  # CPU time computing HMACs for the runs before it

@@ -93,6 +93,11 @@ def test_worker_parameters_can_be_listed_and_read(run):
         "worker_name": "w1",
         "exit_when_run_ends": False,
     }
+    described = probe.answer(client.describe_parameters(["worker_name", "exit_when_run_ends"])).descriptors
+    assert all(d.read_only for d in described)
+    assert (
+        "outlive" not in described[1].description and "instead of waiting for the next run" in described[1].description
+    )
 
 
 def test_parameters_read_once_refuse_a_change_and_say_why(run):
@@ -101,7 +106,10 @@ def test_parameters_read_once_refuse_a_change_and_say_why(run):
     client = probe.client("/npc_ga_coordinator")
     result = probe.answer(client.set_parameters([Parameter("ga.population_size", value=99)]))
     assert not result.results[0].successful
-    assert "read once" in result.results[0].reason
+    assert "read-only" in result.results[0].reason
+    # declared read-only with a description, so that tools can tell before they try
+    described = probe.answer(client.describe_parameters(["ga.population_size"])).descriptors[0]
+    assert described.read_only and "read once, when the node starts" in described.description
     assert probe.values(client, ["ga.population_size"]) == {"ga.population_size": SMALL["ga"]["population_size"]}
     time.sleep(0.5)
     assert procs.coordinator.poll() is None
