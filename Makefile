@@ -7,7 +7,7 @@ STAMP := $(VENV)/.npc_ga-installed
 MSG_SOURCES := $(wildcard msg_defs/msg/*.msg) msg_defs/cmake/ros_wheels.cmake msg_defs/CMakeLists.txt msg_defs/package.xml msg_defs/pyproject.toml \
 	$(wildcard msg_defs/tf2_msgs/msg/*.msg) msg_defs/tf2_msgs/CMakeLists.txt msg_defs/tf2_msgs/pyproject.toml
 
-.PHONY: venv test lint demo bench clean
+.PHONY: venv test lint demo demo-paper bench clean
 
 venv: $(STAMP)
 
@@ -36,7 +36,12 @@ lint: venv
 	$(BIN)/ruff check .
 	$(BIN)/ruff format --check .
 
+# A walking controller evolved for 3 minutes on 2 workers, then its walk rendered.
 demo: venv
+	$(BIN)/python -m npc_ga.demo --config config/demo_walk.yaml --workers 2
+
+# The paper's open-loop mode: a small population, under a minute.
+demo-paper: venv
 	$(BIN)/npc-ga evolve --config config/demo.yaml --workers 2
 
 bench: venv

@@ -152,7 +152,7 @@ def _run(*args: str, cwd: Path) -> tuple[int, str, str]:
 
 @lru_cache(maxsize=1)
 def demo_run() -> dict:
-    """Run `make demo`'s command into a temporary bag; return its output and its best's verdict."""
+    """Run `make demo-paper`'s command into a temporary bag; return its output and its best's verdict."""
     from npc_ga.record import BagReader
     from npc_ga.watch.resimulate import load_individual, resimulate
 
@@ -199,8 +199,8 @@ def demo_run() -> dict:
 
 
 def demo_output() -> str:
-    """Return what `make demo` prints (stderr, then stdout, as a terminal shows them)."""
-    return indent(["$ make demo", *demo_run()["output"]])
+    """Return what `make demo-paper` prints (stderr, then stdout, as a terminal shows them)."""
+    return indent(["$ make demo-paper", *demo_run()["output"]])
 
 
 def demo_export() -> str:
