@@ -157,6 +157,23 @@ def analyse(bag: Path, wall: float, seconds: float = 20.0) -> dict:
     }
 
 
+def artefacts(bag: Path, out: Path, name: str) -> None:
+    """Write beside a run's JSON its fitness curve and table (`npc-ga report`) and the gait of its best
+    (`npc-ga gait --best --seconds 20 --trials 10`), with no machine paths in them."""
+    import contextlib
+    import io
+
+    from npc_ga.cli import main as npc_ga
+
+    with contextlib.redirect_stdout(io.StringIO()):
+        npc_ga(["report", str(bag), "--png", str(out / f"{name}.png"), "--csv", str(out / f"{name}.csv")])
+    text = io.StringIO()
+    with contextlib.redirect_stdout(text):
+        npc_ga(["gait", str(bag), "--best", "--seconds", "20", "--trials", "10"])
+    lines = text.getvalue().replace(str(bag), f"runs/{bag.name}").splitlines()
+    (out / f"{name}_gait.txt").write_text("\n".join(lines[:-1]) + "\n")
+
+
 def row(r: dict) -> str:
     n, f = r["nominal"], r["first_valid"]
     worst = max(v["max_tau_ratio"] for v in r["limits"].values())
@@ -185,14 +202,21 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, required=True)
     ap.add_argument("--runs", type=Path, default=Path("runs"))
     ap.add_argument("--wall-time", type=float, help="the runs' ga.wall_time in s (default: the config's)")
+    ap.add_argument("--artefacts", nargs="+", type=Path, metavar="BAG", help="only write the curves and gaits of BAGs")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
+    if args.artefacts:
+        for bag, seed in zip(args.artefacts, args.seeds):
+            artefacts(bag, args.out, f"{args.start}_seed{seed}")
+        return 0
     args.runs.mkdir(parents=True, exist_ok=True)
     results = []
     for seed in args.seeds:
         name = f"{args.start}_seed{seed}"
         bag, wall = evolve(args.config, seed, args.start, args.runs, args.out / f"{name}.log", args.wall_time)
         result = {"config": str(args.config), "start": args.start, **analyse(bag, wall)}
+        artefacts(bag, args.out, name)
+        result["bag"] = f"runs/{bag.name}"  # where the run was recorded (not kept in the repository)
         (args.out / f"{name}.json").write_text(json.dumps(result, indent=1) + "\n")
         results.append(result)
         print(row(result), flush=True)

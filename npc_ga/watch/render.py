@@ -133,10 +133,20 @@ def quaternion_matrices(q: np.ndarray) -> np.ndarray:
 
 
 def body_colour(name: str) -> tuple:
-    """Return the RGB colour of a body by its name."""
+    """Return the RGB colour of a body by its name: the trunk blue, the left side orange, the right green.
+
+    The NPC's bodies end in _l and _r; a description's links usually say left or
+    right (the G1's left_knee_link, Talos's leg_left_4_link); any other link is
+    drawn as the trunk.
+    """
     if name in _COLOURS:
         return _COLOURS[name]
-    return _LEFT if name.endswith("_l") else _RIGHT
+    low = name.lower()
+    if low.endswith("_l") or "left" in low or low.startswith("l_"):
+        return _LEFT
+    if low.endswith("_r") or "right" in low or low.startswith("r_"):
+        return _RIGHT
+    return _COLOURS["torso"]
 
 
 def box_corners(traj, frame: int) -> np.ndarray:
