@@ -116,19 +116,22 @@ def run_config(params: dict) -> RunConfig:
     return RunConfig.from_dict({**data, "coordinator": coordinator})
 
 
-def carry_model(config: RunConfig) -> RunConfig:
+def carry_model(config: RunConfig) -> tuple[RunConfig, list[str]]:
     """Return `config` with its model's prepared description in it, so that the run description carries
-    it and a worker on another machine needs no file (the built-in NPC ships with every worker).
+    it and a worker on another machine needs no file (the built-in NPC ships with every worker), and
+    what the preparation has to tell the user (a joint without an effort limit, a foot given a box).
 
     Raises:
         ModelError: a bad description, named by file, element and fault (before anything starts).
     """
     if config.model.builtin or config.model.text is not None:
-        return config
+        return config, []
     from npc_ga.sim.robot.model import carried
 
-    model, _ = carried(config.model)
-    return dataclasses.replace(config, model=model)
+    model, robot = carried(config.model)
+    notes = [f"model: {line}" for line in (*robot.warnings, *robot.collision_notes)]
+    notes += [f"model: {f.describe()}" for f in robot.frames]
+    return dataclasses.replace(config, model=model), notes
 
 
 def as_message(answer) -> Evaluation:
@@ -157,7 +160,9 @@ class CoordinatorNode(Node):
         }
         refuse_parameter_changes(self)
         make_read_only(self, {"run_id": "the run's id (default: a random one)"})
-        self.config = carry_model(run_config(unflatten(params)))
+        self.config, notes = carry_model(run_config(unflatten(params)))
+        for line in notes:
+            self.log.info(line)
         run_id = self.get_parameter("run_id").value if self.has_parameter("run_id") else ""
         self.run_id = str(run_id or uuid.uuid4().hex[:12])
         # A controller's summed reward can be below 0; the paper's R = L x T cannot.

@@ -167,6 +167,9 @@ def test_a_g1_controller_run_over_ros_equals_the_in_process_run_and_carries_its_
 
     # the run description carries the same prepared text: a worker elsewhere needs no file
     assert RunConfig.from_json(reader.run_description()["config_json"]).model.text == text
+    # the coordinator said what the preparation did: the G1's 4 sensor frames welded into their links
+    log = (tmp_path / "run_logs" / "coordinator.log").read_text()
+    assert "model: imu_in_torso: welded into torso_link" in log
     # the bag alone re-simulates every recorded evaluation
     from npc_ga.cli import main
 
