@@ -172,7 +172,9 @@ class WorkerNode(Node):
             EvaluationBatch, TOPIC_EVALUATION_BATCHES, RESULTS_QOS, event_callbacks=HOT_PUBLISHER
         )
         self.status_pub = self.create_publisher(WorkerStatus, TOPIC_WORKERS, STATUS_QOS)
-        self.create_subscription(RunDescription, TOPIC_RUN, self.on_run, RUN_QOS)
+        # raw, as every subscription of the worker: bytes that are no message are refused through
+        # the node's logger, never printed by the C layer beneath rclpy
+        self.create_subscription(RunDescription, TOPIC_RUN, self.on_run_bytes, RUN_QOS, raw=True)
         # raw: bytes that are no GenomeBatch are counted as rejected, not lost inside rclpy
         self.genome_sub = self.create_subscription(
             GenomeBatch,
@@ -214,9 +216,33 @@ class WorkerNode(Node):
         self._stopping = threading.Event()  # set when the node is to stop: ends episodes and heartbeats
         self._heartbeat = threading.Thread(target=self._heartbeat_loop, name="heartbeat", daemon=True)
         self._heartbeat.start()
-        self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self.on_summary, RESULTS_QOS)
+        self.create_subscription(GenerationSummary, TOPIC_GENERATIONS, self.on_summary_bytes, RESULTS_QOS, raw=True)
         self.create_timer(1.0, self.check_coordinator)
         self.log.info(f"worker {name} waiting for a run on {TOPIC_RUN}")
+
+    def _message(self, data: bytes, msgtype):
+        """Return `data` deserialized as `msgtype`, or (counted as rejected) the error it raised."""
+        try:
+            return deserialize_message(data, msgtype)
+        except Exception as exc:  # noqa: BLE001 - any bytes: rclpy raises its own errors for them
+            self.rejected += 1
+            return exc
+
+    def on_run_bytes(self, data: bytes) -> None:
+        """A RunDescription as bytes: taken by on_run, or refused through the logger."""
+        msg = self._message(data, RunDescription)
+        if isinstance(msg, Exception):
+            self.log.warning(f"rejected a RunDescription that does not deserialize: {msg}", every=WARN_EVERY)
+            return
+        self.on_run(msg)
+
+    def on_summary_bytes(self, data: bytes) -> None:
+        """A GenerationSummary as bytes: taken by on_summary, or refused through the logger."""
+        msg = self._message(data, GenerationSummary)
+        if isinstance(msg, Exception):
+            self.log.warning(f"rejected a GenerationSummary that does not deserialize: {msg}", every=WARN_EVERY)
+            return
+        self.on_summary(msg)
 
     def on_run(self, msg: RunDescription) -> None:
         """Configure the simulator for a newly announced run, once the run served now has ended."""
