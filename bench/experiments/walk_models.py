@@ -203,11 +203,25 @@ def main(argv=None) -> int:
     ap.add_argument("--runs", type=Path, default=Path("runs"))
     ap.add_argument("--wall-time", type=float, help="the runs' ga.wall_time in s (default: the config's)")
     ap.add_argument("--artefacts", nargs="+", type=Path, metavar="BAG", help="only write the curves and gaits of BAGs")
+    ap.add_argument("--analyse", nargs="+", type=Path, metavar="BAG", help="only measure the recorded runs BAGs again")
     args = ap.parse_args(argv)
     args.out.mkdir(parents=True, exist_ok=True)
     if args.artefacts:
         for bag, seed in zip(args.artefacts, args.seeds):
             artefacts(bag, args.out, f"{args.start}_seed{seed}")
+        return 0
+    if args.analyse:
+        # measure recorded runs again (their JSON's run wall time is kept)
+        results = []
+        for bag, seed in zip(args.analyse, args.seeds):
+            name = f"{args.start}_seed{seed}"
+            old = json.loads((args.out / f"{name}.json").read_text())
+            result = {"config": str(args.config), "start": args.start, **analyse(bag, old["run_wall_s"])}
+            artefacts(bag, args.out, name)
+            result["bag"] = f"runs/{bag.name}"
+            (args.out / f"{name}.json").write_text(json.dumps(result, indent=1) + "\n")
+            results.append(result)
+        report(results)
         return 0
     args.runs.mkdir(parents=True, exist_ok=True)
     results = []
@@ -220,6 +234,12 @@ def main(argv=None) -> int:
         (args.out / f"{name}.json").write_text(json.dumps(result, indent=1) + "\n")
         results.append(result)
         print(row(result), flush=True)
+    report(results)
+    return 0
+
+
+def report(results: list) -> None:
+    """Print the table of the runs and, last, the RESULT line."""
     print(HEADER)
     for r in results:
         print(row(r))
@@ -236,7 +256,6 @@ def main(argv=None) -> int:
             ]
         )
     )
-    return 0
 
 
 if __name__ == "__main__":

@@ -12,7 +12,7 @@ from npc_ga.errors import ConfigError
 _ARRAYS = ("times", "positions", "orientations", "joint_positions", "parents", "box_body", "box_sizes", "box_offsets")
 _NAMES = ("body_names", "dof_names")
 # which bodies a gait is read from, and the standing height: the NPC's unless a model says otherwise
-_ROLES = ("feet", "pelvis", "torso", "standing_height")
+_ROLES = ("feet", "pelvis", "torso", "standing_height", "torso_up")
 
 
 @dataclass(frozen=True, eq=False)
@@ -35,6 +35,9 @@ class Trajectory:
         feet: the (left, right) foot bodies' names.
         pelvis, torso: the root body's and the torso's names.
         standing_height: m, the pelvis's height in the standing pose.
+        torso_up: the torso's up axis in its own frame, standing: (0, 0, 1) for the NPC,
+            whose bodies stand aligned with the world; a description's link frames need
+            not (the human model's are y-up), and its torso's tilt is measured from it.
     """
 
     times: np.ndarray
@@ -51,6 +54,7 @@ class Trajectory:
     pelvis: str = "pelvis"
     torso: str = "torso"
     standing_height: float = 0.97
+    torso_up: tuple = (0.0, 0.0, 1.0)
 
     @property
     def frames(self) -> int:
@@ -86,7 +90,7 @@ class Trajectory:
             arrays = {n: data[n] for n in _ARRAYS}
             names = json.loads(str(data["names_json"]))
         # a file saved before trajectories named their roles is of the NPC
-        roles = {n: (tuple(names[n]) if n == "feet" else names[n]) for n in _ROLES if n in names}
+        roles = {n: (tuple(names[n]) if n in ("feet", "torso_up") else names[n]) for n in _ROLES if n in names}
         return cls(**arrays, **{n: tuple(names[n]) for n in _NAMES}, **roles)
 
     def equals(self, other: Trajectory) -> bool:

@@ -122,7 +122,10 @@ def gait_facts(traj: Trajectory, foot_down: float = FOOT_DOWN, flight_time: floa
     times = traj.times
     pelvis = traj.positions[:, traj.body_names.index(traj.pelvis)]
     torso_q = traj.orientations[:, traj.body_names.index(traj.torso)]
-    cos_tilt = 1.0 - 2.0 * (torso_q[:, 1] ** 2 + torso_q[:, 2] ** 2)  # R[2, 2]
+    if tuple(traj.torso_up) == (0.0, 0.0, 1.0):
+        cos_tilt = 1.0 - 2.0 * (torso_q[:, 1] ** 2 + torso_q[:, 2] ** 2)  # R[2, 2]
+    else:  # the world z of the torso's own standing up axis
+        cos_tilt = _rotations(torso_q)[:, 2, :] @ np.asarray(traj.torso_up, dtype=float)
     down = foot_heights(traj) < foot_down
     both_up = ~down.any(axis=1)
     dt = np.diff(times)

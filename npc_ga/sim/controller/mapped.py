@@ -140,11 +140,15 @@ class MappedControllerSimulator:
         self._parents = tuple(parents)
         self._boxes = None  # built at the first recorded episode (it may read meshes)
         m = model.map
+        # the torso's up axis in its own frame, as it stands (a y-up model's links are y-up)
+        standing = model.build_skeleton()
+        up = np.asarray(standing.getBodyNode(m.torso).getWorldTransform().rotation()).T @ np.array([0.0, 0.0, 1.0])
         self._roles = {
             "feet": (m.left.foot, m.right.foot),
             "pelvis": m.pelvis,
             "torso": m.torso,
             "standing_height": float(m.standing_height),
+            "torso_up": tuple(float(x) for x in up),
         }
 
     @property

@@ -132,3 +132,16 @@ def test_encode_roundtrip():
     values = dict(zip(biped.PARAMETER_NAMES, decode(biped.PARAMETERS, genes)))
     assert values["step_time"] == pytest.approx(1.0)
     assert values["lean"] == pytest.approx(0.0)
+
+
+def test_a_y_up_models_torso_tilt_is_measured_from_its_own_standing_up_axis():
+    """The human model's links are y-up: its standing torso, as recorded, tilts 0 deg, not 90."""
+    from npc_ga.config import load_yaml
+    from npc_ga.local import default_genes
+    from npc_ga.sim.behaviour import BehaviourSimulator
+    from npc_ga.sim.controller.gait import gait_facts
+
+    sim = BehaviourSimulator(load_yaml("config/walk_human.yaml"))
+    traj = sim.nominal(default_genes("biped")[:, 0], 0.1).trajectory
+    assert np.allclose(traj.torso_up, (0.0, 1.0, 0.0), atol=1e-9)
+    assert gait_facts(traj).max_tilt_deg < 15.0
