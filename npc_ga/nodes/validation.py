@@ -25,21 +25,7 @@ from concurrent.futures import ProcessPoolExecutor
 
 import numpy as np
 
-from npc_ga.watch.select import Finalist, validate
-
-_SIM = None  # the validation process's simulator of the run
-
-
-def _start_process(config_json: str) -> None:
-    global _SIM
-    from npc_ga.config import RunConfig
-    from npc_ga.sim.behaviour import BehaviourSimulator
-
-    _SIM = BehaviourSimulator(RunConfig.from_json(config_json))
-
-
-def _validate(task) -> Finalist:
-    return validate(_SIM, *task)
+from npc_ga.watch.select import Finalist, pooled_finalist, start_process
 
 
 class LeaderValidation:
@@ -59,7 +45,7 @@ class LeaderValidation:
         self._done = set(done)
         self._scores: list[float] = []  # the run's best leader fitnesses, ascending, at most `top`
         self._seen: set = set()  # genes of the leaders counted, as bytes: a kept elite counts once
-        self._pending: list = []  # (future, generation, individual), in the order submitted
+        self._pending: list = []  # the futures of the validations sent, in the order sent
         self._pool = None
         self.validated = 0
         self.sim_time = 0.0  # s simulated by the validations taken
@@ -72,7 +58,7 @@ class LeaderValidation:
         """Start the validation process (spawned: a DART world does not survive a fork)."""
         if self.enabled and self._pool is None:
             context = multiprocessing.get_context("spawn")
-            self._pool = ProcessPoolExecutor(1, mp_context=context, initializer=_start_process, initargs=(self._json,))
+            self._pool = ProcessPoolExecutor(1, mp_context=context, initializer=start_process, initargs=(self._json,))
 
     def consider(self, generation: int, individual: int, fitness: float, genes) -> bool:
         """Count a generation's leader; validate it if it ranks among the run's best leaders.
@@ -92,23 +78,19 @@ class LeaderValidation:
             return False  # validated before a resume: its record is in the bag
         self.start()
         task = (generation, individual, float(fitness), genes, self.episodes, self.seconds)
-        self._pending.append((self._pool.submit(_validate, task), generation, individual))
+        self._pending.append(self._pool.submit(pooled_finalist, task))
         return True
-
-    @property
-    def pending(self) -> int:
-        return len(self._pending)
 
     def poll(self) -> list[Finalist]:
         """Return the validations finished so far, in the order they were sent."""
         out = []
-        while self._pending and self._pending[0][0].done():
-            out.append(self._take(self._pending.pop(0)[0]))
+        while self._pending and self._pending[0].done():
+            out.append(self._take(self._pending.pop(0)))
         return out
 
     def drain(self) -> list[Finalist]:
         """Wait for every validation sent, and return them in order."""
-        out = [self._take(future) for future, _, _ in self._pending]
+        out = [self._take(future) for future in self._pending]
         self._pending.clear()
         return out
 
@@ -121,7 +103,7 @@ class LeaderValidation:
     def close(self) -> None:
         """End the validation process (what is still running is dropped)."""
         if self._pool is not None:
-            for future, _, _ in self._pending:
+            for future in self._pending:
                 future.cancel()
             self._pool.shutdown(wait=False, cancel_futures=True)
             self._pool = None

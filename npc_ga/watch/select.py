@@ -108,16 +108,17 @@ def select(reader, config, top: int = 10, episodes: int = 10, seconds: float = 2
         # spawn: a DART world does not survive a fork of a process that has one
         context = multiprocessing.get_context("spawn")
         with ProcessPoolExecutor(
-            min(jobs, len(tasks)), mp_context=context, initializer=_start_process, initargs=(config.to_json(),)
+            min(jobs, len(tasks)), mp_context=context, initializer=start_process, initargs=(config.to_json(),)
         ) as pool:
-            finalists = list(pool.map(_pooled_finalist, tasks))
+            finalists = list(pool.map(pooled_finalist, tasks))
     return sorted(finalists, key=lambda f: f.rank, reverse=True)
 
 
 _SIM = None  # a pool process's simulator of the run being selected from
 
 
-def _start_process(config_json: str) -> None:
+def start_process(config_json: str) -> None:
+    """Build a pool process's simulator of the run (a process pool's initializer)."""
     global _SIM
     from npc_ga.config import RunConfig
     from npc_ga.sim.behaviour import BehaviourSimulator
@@ -125,7 +126,8 @@ def _start_process(config_json: str) -> None:
     _SIM = BehaviourSimulator(RunConfig.from_json(config_json))
 
 
-def _pooled_finalist(task) -> Finalist:
+def pooled_finalist(task) -> Finalist:
+    """Run one finalist's task (as `select` builds it) in a pool process that start_process began."""
     return _run_finalist(_SIM, task)
 
 
