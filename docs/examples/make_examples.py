@@ -114,9 +114,6 @@ class _CsvReader:
     def validations(self):
         return []  # the paper's runs evolve forces: no controller leaders to validate
 
-    def validated_best(self):
-        return None
-
     def runs(self):
         return self._runs
 

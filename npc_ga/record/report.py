@@ -7,6 +7,7 @@ import json
 from pathlib import Path
 
 from npc_ga.record.msgtypes import get_npc_typestore
+from npc_ga.record.reader import validation_rank
 from npc_ga.record.topics import TYPE_SUMMARY
 
 
@@ -57,7 +58,7 @@ def format_report(reader) -> str:
         f"evaluations: {evaluations} recorded, {summaries[-1]['evaluations_total']} counted by the engine",
         f"best fitness: {best['best_fitness']:.4f} in generation {best['generation']}, individual "
         f"{best['best_individual']} (distance {best['best_distance']:.3f} m, {best['best_steps']} steps)",
-        *validation_lines(reader.validations(), reader.validated_best()),
+        *validation_lines(reader.validations()),
         f"wall time: {wall:.1f} s, {wall / len(summaries) * 1000 / 60:.1f} min per 1000 generations",
         *audit_lines(reader.audit_findings(), audited(runs)),
         "",
@@ -83,10 +84,11 @@ def validated_line(v: dict) -> str:
     )
 
 
-def validation_lines(validations: list[dict], best: dict | None) -> list[str]:
+def validation_lines(validations: list[dict]) -> list[str]:
     """Return the report's lines on a controller run's validated leaders (none for other runs)."""
-    if best is None:
+    if not validations:
         return []
+    best = max(validations, key=validation_rank)
     walkers = sum(1 for v in validations if v["nominal_walked"])
     cost = sum(v["sim_time"] for v in validations)
     return [
