@@ -367,7 +367,6 @@ class BipedSimulator:
             over_vel = np.zeros(n)
             frames = 0
 
-        q0 = skel.getPositions()
         x0 = skel.getCOM()[0]
         y0 = skel.getCOM()[1]
         reward = 0.0
@@ -388,7 +387,7 @@ class BipedSimulator:
             if ql[5] < fall_z:
                 fell = True
                 break
-            changed = act(ql, vl)
+            act(ql, vl)
             if policy.tilt > max_tilt:
                 max_tilt = policy.tilt
             if math.cos(policy.tilt) < fall_cos:
@@ -421,7 +420,6 @@ class BipedSimulator:
                 step(False)
             if t == push_last - 1:
                 root.clearExternalForces()
-            del changed
             # reward of the control step
             com = policy.com  # as of the act, before the physics steps
             u = policy.com_v[0] * inv_v0
@@ -468,7 +466,6 @@ class BipedSimulator:
                 row["max_vel_ratio"] = max(row["max_vel_ratio"], float(max_vel[d]))
                 row["over_vel_share"] = max(row["over_vel_share"], float(over_vel[d] / frames))
             info = {"roles": per_role, "physics_steps": frames}
-        del q0
         return Facts(
             fitness=float(fitness),
             time=t_done * cdt,
